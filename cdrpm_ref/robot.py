@@ -1,0 +1,208 @@
+"""The robot: anchors, inertia, cable density and tension limits, with the KNTU CDRPM preset.
+
+Frames and units: see :mod:`cdrpm_ref.kinematics`. Everything is SI.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import CdrpmError
+from .kinematics import CableGeometry, cable_geometry, forward_kinematics, jacobian_from_geometry
+from .rotation import Array
+
+#: Vertex order of the frame and platform cubes: signs (sx, sy, sz), cable i uses vertex i.
+VERTEX_SIGNS: Array = np.array(list(itertools.product((1.0, -1.0), repeat=3)))
+
+#: Named pairings: platform vertex of cable i = frame vertex signs times these factors.
+PAIRINGS: dict[str, tuple[float, float, float]] = {
+    # frame (sx, sy, sz) -> platform (sx, sy, -sz): cables cross vertically (the preset)
+    "crossed": (1.0, 1.0, -1.0),
+    # frame (sx, sy, sz) -> platform (sx, sy, sz): rank 5 at the centre, no moment about y
+    "plain": (1.0, 1.0, 1.0),
+}
+
+
+def _array(name: str, value: object, shape: tuple[int, ...] | None = None) -> Array:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise CdrpmError(f"{name}: not an array of numbers ({exc})") from None
+    if shape is not None and arr.shape != shape:
+        raise CdrpmError(f"{name}: shape {arr.shape}, expected {shape}")
+    if not np.all(np.isfinite(arr)):
+        raise CdrpmError(f"{name}: contains a non-finite number")
+    return arr
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A cable-driven parallel robot with n >= 7 cables and a rigid platform.
+
+    Args:
+        frame_anchors: (n, 3) a_i, the cable exits on the frame, in the fixed frame A [m].
+        platform_anchors: (n, 3) e_i (the paper's E_i, B_i) in the platform frame B, relative
+            to the centre of mass G [m].
+        mass: platform mass M [kg].
+        inertia: platform inertia about G in B [kg m^2], a (3, 3) symmetric positive definite
+            matrix or its (3,) diagonal.
+        cable_density: rho, mass per unit length of every cable [kg/m].
+        tension_min: lowest tension a drive gives [N], >= 0.
+        tension_max: highest tension a drive gives [N].
+    """
+
+    frame_anchors: Array
+    platform_anchors: Array
+    mass: float
+    inertia: Array
+    cable_density: float = 0.0
+    tension_min: float = 0.0
+    tension_max: float = 5000.0
+    name: str = field(default="custom", compare=False)
+
+    def __post_init__(self) -> None:
+        fa = _array("frame_anchors", self.frame_anchors)
+        if fa.ndim != 2 or fa.shape[1] != 3:
+            raise CdrpmError(f"frame_anchors: shape {fa.shape}, expected (n, 3)")
+        n = fa.shape[0]
+        if n < 7:
+            raise CdrpmError(f"frame_anchors: {n} cables, a 6-DOF platform needs at least 7")
+        pa = _array("platform_anchors", self.platform_anchors)
+        if pa.shape != fa.shape:
+            raise CdrpmError(
+                f"platform_anchors: shape {pa.shape}, expected {fa.shape} like frame_anchors"
+            )
+        mass = float(_array("mass", self.mass, ()))
+        if mass <= 0:
+            raise CdrpmError(f"mass: {mass} kg, must be > 0")
+        inertia = _array("inertia", self.inertia)
+        if inertia.shape == (3,):
+            inertia = np.diag(inertia)
+        if inertia.shape != (3, 3):
+            raise CdrpmError(f"inertia: shape {inertia.shape}, expected (3,) or (3, 3)")
+        if not np.allclose(inertia, inertia.T, rtol=1e-12, atol=1e-15):
+            raise CdrpmError("inertia: not symmetric")
+        if np.min(np.linalg.eigvalsh(inertia)) <= 0:
+            raise CdrpmError("inertia: not positive definite")
+        rho = float(_array("cable_density", self.cable_density, ()))
+        if rho < 0:
+            raise CdrpmError(f"cable_density: {rho} kg/m, must be >= 0")
+        tmin = float(_array("tension_min", self.tension_min, ()))
+        tmax = float(_array("tension_max", self.tension_max, ()))
+        if tmin < 0:
+            raise CdrpmError(f"tension_min: {tmin} N, a cable cannot push")
+        if tmax <= tmin:
+            raise CdrpmError(f"tension_max: {tmax} N, must exceed tension_min {tmin} N")
+        pairs = np.hstack([fa, pa])
+        for i, j in itertools.combinations(range(n), 2):
+            if np.allclose(pairs[i], pairs[j], atol=1e-9, rtol=0):
+                raise CdrpmError(f"frame_anchors/platform_anchors: cables {i} and {j} coincide")
+        zero = np.linalg.norm(pa - fa, axis=1) < 1e-9
+        if np.any(zero):
+            raise CdrpmError(
+                f"frame_anchors/platform_anchors: cable {int(np.argmax(zero))} has its anchors "
+                "coincident at the centre pose (zero length)"
+            )
+        for name, value in [
+            ("frame_anchors", fa),
+            ("platform_anchors", pa),
+            ("inertia", inertia),
+        ]:
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "mass", mass)
+        object.__setattr__(self, "cable_density", rho)
+        object.__setattr__(self, "tension_min", tmin)
+        object.__setattr__(self, "tension_max", tmax)
+
+    # ----------------------------------------------------------------- presets
+    @classmethod
+    def kntu_cdrpm(
+        cls, pairing: str | tuple[float, float, float] = "crossed", **overrides: object
+    ) -> Robot:
+        """Table I of the paper: frame half sizes (1, 2, 1) m, platform half size 0.1 m,
+        5 kg, 0.033 kg m^2 about each axis, rho = 0.007 kg/m.
+
+        Args:
+            pairing: which platform vertex each frame vertex meets: ``"crossed"`` (the preset,
+                frame (sx, sy, sz) to platform (sx, sy, -sz)), ``"plain"`` (same signs), or a
+                tuple of sign factors applied to the frame vertex's signs.
+            **overrides: any constructor field, e.g. ``cable_density=0.0``.
+        """
+        if isinstance(pairing, str):
+            if pairing not in PAIRINGS:
+                raise CdrpmError(f"pairing: {pairing!r}, expected one of {sorted(PAIRINGS)}")
+            factors = np.array(PAIRINGS[pairing])
+            name = f"kntu_cdrpm_{pairing}"
+        else:
+            factors = _array("pairing", pairing, (3,))
+            if not np.all(np.abs(factors) == 1.0):
+                raise CdrpmError("pairing: sign factors must be +1 or -1")
+            name = "kntu_cdrpm_" + "".join("+" if f > 0 else "-" for f in factors)
+        args: dict[str, object] = dict(
+            frame_anchors=VERTEX_SIGNS * np.array([1.0, 2.0, 1.0]),
+            platform_anchors=VERTEX_SIGNS * factors * 0.1,
+            mass=5.0,
+            inertia=np.array([0.033, 0.033, 0.033]),
+            cable_density=0.007,
+            tension_min=0.0,
+            tension_max=5000.0,
+            name=name,
+        )
+        args.update(overrides)
+        return cls(**args)  # type: ignore[arg-type]
+
+    def replace(self, **changes: object) -> Robot:
+        """A copy with some fields changed (validated again)."""
+        args: dict[str, object] = {
+            f: getattr(self, f)
+            for f in (
+                "frame_anchors",
+                "platform_anchors",
+                "mass",
+                "inertia",
+                "cable_density",
+                "tension_min",
+                "tension_max",
+                "name",
+            )
+        }
+        args.update(changes)
+        return Robot(**args)  # type: ignore[arg-type]
+
+    # -------------------------------------------------------------- kinematics
+    @property
+    def n_cables(self) -> int:
+        """Number of cables n."""
+        return int(self.frame_anchors.shape[0])
+
+    def geometry(self, position: Array, rotation: Array) -> CableGeometry:
+        """Cable vectors at a pose (position of G in A [m], rotation B -> A)."""
+        return cable_geometry(self.frame_anchors, self.platform_anchors, position, rotation)
+
+    def cable_lengths(self, position: Array, rotation: Array) -> Array:
+        """(n,) cable lengths [m] at a pose, eq. (2)."""
+        return self.geometry(position, rotation).length
+
+    def jacobian(self, position: Array, rotation: Array) -> Array:
+        """(n, 6) Jacobian of eq. (6): ``dL/dt = J @ [v_G; omega]``, both in A."""
+        return jacobian_from_geometry(self.geometry(position, rotation))
+
+    def structure_matrix(self, position: Array, rotation: Array) -> Array:
+        """(6, n) matrix W = -J^T mapping tensions [N] to the wrench at G in A [N; N m]."""
+        return -self.jacobian(position, rotation).T
+
+    def forward_kinematics(
+        self,
+        lengths: Array,
+        guess_position: Array | None = None,
+        guess_rotation: Array | None = None,
+    ) -> tuple[Array, Array]:
+        """Pose (position [m], rotation B -> A) from cable lengths [m], from a guess
+        (the centre pose by default)."""
+        gp = np.zeros(3) if guess_position is None else guess_position
+        gr = np.eye(3) if guess_rotation is None else guess_rotation
+        return forward_kinematics(self.frame_anchors, self.platform_anchors, lengths, gp, gr)

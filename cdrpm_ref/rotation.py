@@ -1,0 +1,95 @@
+"""Rotations: quaternions (scalar first, ``[w, x, y, z]``), rotation vectors, skew matrices.
+
+Every quaternion in this package is unit, scalar first, and maps platform frame B to fixed
+frame A: ``v_A = R(q) @ v_B``. Angular velocities are in the fixed frame A unless a name says
+otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+def skew(v: Array) -> Array:
+    """Cross-product matrix: ``skew(a) @ b == np.cross(a, b)``; works on (..., 3) stacks."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def quat_to_matrix(q: Array) -> Array:
+    """Rotation matrix of a quaternion ``[w, x, y, z]`` (normalised here), B to A."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat(rot: Array) -> Array:
+    """Unit quaternion ``[w, x, y, z]`` with ``w >= 0`` of a rotation matrix."""
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(np.asarray(rot, dtype=float)).as_quat()
+    q = np.array([w, x, y, z])
+    return q if w >= 0 else -q
+
+
+def rotvec_to_quat(rv: Array) -> Array:
+    """Quaternion ``[w, x, y, z]`` of a rotation vector (axis times angle [rad])."""
+    rv = np.asarray(rv, dtype=float)
+    angle = float(np.linalg.norm(rv))
+    if angle < 1e-300:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    axis = rv / angle
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+
+
+def quat_to_rotvec(q: Array) -> Array:
+    """Rotation vector [rad] of a quaternion ``[w, x, y, z]``, angle in [0, pi]."""
+    q = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    if q[0] < 0:
+        q = -q
+    s = float(np.linalg.norm(q[1:]))
+    if s < 1e-300:
+        return np.zeros(3)
+    angle = 2.0 * np.arctan2(s, q[0])
+    return angle * q[1:] / s
+
+
+def quat_multiply(p: Array, q: Array) -> Array:
+    """Hamilton product ``p * q`` of quaternions ``[w, x, y, z]``."""
+    pw, pv = p[0], np.asarray(p[1:])
+    qw, qv = q[0], np.asarray(q[1:])
+    return np.concatenate([[pw * qw - pv @ qv], pw * qv + qw * pv + np.cross(pv, qv)])
+
+
+def quat_derivative(q: Array, omega_world: Array) -> Array:
+    """Time derivative of ``q`` under an angular velocity in the fixed frame [rad/s]:
+    ``dq/dt = 1/2 [0, omega] * q``."""
+    return 0.5 * quat_multiply(np.concatenate([[0.0], omega_world]), q)
+
+
+def orientation_error(q_a: Array, q_b: Array) -> float:
+    """Angle [rad] of the rotation between two orientations, in [0, pi].
+
+    Computed as ``2 atan2(|vec(conj(q_a) q_b)|, |w|)``, accurate to roundoff for small angles
+    (an ``arccos`` of the dot product would lose half the digits).
+    """
+    qa = np.asarray(q_a, dtype=float) / np.linalg.norm(q_a)
+    qb = np.asarray(q_b, dtype=float) / np.linalg.norm(q_b)
+    conj = np.concatenate([[qa[0]], -qa[1:]])
+    d = quat_multiply(conj, qb)
+    return 2.0 * float(np.arctan2(np.linalg.norm(d[1:]), abs(d[0])))
