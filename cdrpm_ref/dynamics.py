@@ -38,7 +38,7 @@ import numpy as np
 
 from .errors import CdrpmError
 from .robot import Robot
-from .rotation import Array, quat_derivative, quat_to_matrix, skew
+from .rotation import Array, cross, quat_derivative, quat_to_matrix, skew
 
 CableModel = Literal["stretching", "inextensible"]
 KAPPA: dict[str, float] = {"stretching": 0.5, "inextensible": 1.0}
@@ -134,7 +134,7 @@ class Model:
         g, q, v, w = split_state(y)
         rot = quat_to_matrix(q)
         geo = self.robot.geometry(g, rot)
-        sdot = v + np.cross(w, geo.E)
+        sdot = v + cross(w, geo.E)
         rate = np.einsum("ij,ij->i", sdot, geo.u)
         return CableState(
             E=geo.E,
@@ -144,7 +144,7 @@ class Model:
             sdot=sdot,
             rate=rate,
             sdot_perp=sdot - rate[:, None] * geo.u,
-            centripetal=np.cross(w, np.cross(w, geo.E)),
+            centripetal=cross(w, cross(w, geo.E)),
         )
 
     def inertia_world(self, y: Array) -> Array:
@@ -190,15 +190,11 @@ class Model:
         mm = self._mass_matrix(y, cs, mp)
         w = y[10:13]
         inertia = self.inertia_world(y)
-        b = (
-            np.asarray(tensions)[:, None] * cs.u
-            + np.einsum("nij,nj->ni", mp, cs.centripetal)
-            + h
-        )
+        b = np.asarray(tensions)[:, None] * cs.u + np.einsum("nij,nj->ni", mp, cs.centripetal) + h
         wd = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
         rhs = np.empty(6)
         rhs[:3] = wd[:3] + self.robot.mass * self.gravity - b.sum(axis=0)
-        rhs[3:] = wd[3:] - np.cross(w, inertia @ w) - np.cross(cs.E, b).sum(axis=0)
+        rhs[3:] = wd[3:] - cross(w, inertia @ w) - cross(cs.E, b).sum(axis=0)
         return np.linalg.solve(mm, rhs)
 
     def derivative(self, y: Array, tensions: Array, wrench: Array | None = None) -> Array:
@@ -214,7 +210,7 @@ class Model:
         """Forces of the cables at a state and platform acceleration ``[a_G; alpha]`` in A."""
         cs = self.cable_state(y)
         mp, h = self._cable_terms(cs)
-        sdd = accel[:3] + np.cross(accel[3:], cs.E) + cs.centripetal
+        sdd = accel[:3] + cross(accel[3:], cs.E) + cs.centripetal
         inertial = -np.einsum("nij,nj->ni", mp, sdd) - h
         tau_u = np.asarray(tensions)[:, None] * cs.u
         on_platform = -tau_u + inertial
@@ -227,17 +223,14 @@ class Model:
         q_sdot = 0.5 * cs.sdot + (k - 0.5) * cs.rate[:, None] * cs.u
         q_sdd = 0.5 * sdd + (k - 0.5) * np.einsum("ij,ij->i", cs.u, sdd)[:, None] * cs.u
         dq_sdot = (k - 0.5) * (
-            udot * cs.rate[:, None]
-            + cs.u * np.einsum("ij,ij->i", udot, cs.sdot)[:, None]
+            udot * cs.rate[:, None] + cs.u * np.einsum("ij,ij->i", udot, cs.sdot)[:, None]
         )
         dp = rho * cs.rate[:, None] * q_sdot + m[:, None] * (dq_sdot + q_sdd)
         flux = (2 * k - 1) * rho * (cs.rate**2)[:, None] * cs.u
         pivot = dp + on_platform + tau_u - flux
         return CableForces(on_platform, inertial, axial, radial, pivot)
 
-    def residual(
-        self, y: Array, yp: Array, tensions: Array, wrench: Array | None = None
-    ) -> Array:
+    def residual(self, y: Array, yp: Array, tensions: Array, wrench: Array | None = None) -> Array:
         """Implicit form (13), ``F(y, y', w_D, tau)`` (13,): zero along a solution."""
         res = np.empty(STATE_SIZE)
         res[0:3] = yp[0:3] - y[7:10]
@@ -263,10 +256,7 @@ class Model:
             - forces.sum(axis=0)
         )
         res[3:] = (
-            inertia @ accel[3:]
-            + np.cross(w, inertia @ w)
-            - wd[3:]
-            - np.cross(cs_e, forces).sum(axis=0)
+            inertia @ accel[3:] + cross(w, inertia @ w) - wd[3:] - cross(cs_e, forces).sum(axis=0)
         )
         return res
 
@@ -297,5 +287,5 @@ class Model:
         m = self.robot.cable_density * cs.length
         k = self.kappa
         p = m[:, None] * (0.5 * cs.sdot + (k - 0.5) * cs.rate[:, None] * cs.u)
-        angular = (m / 3.0)[:, None] * np.cross(cs.s, cs.sdot)
+        angular = (m / 3.0)[:, None] * cross(cs.s, cs.sdot)
         return p, angular

@@ -148,9 +148,7 @@ def _dop853(
     return Trajectory(t_eval.copy(), _normalise(sol.y.T), "DOP853", {"nfev": float(sol.nfev)})
 
 
-def rk4_step(
-    model: Model, t: float, y: Array, h: float, tensions: Array, wrench: Array
-) -> Array:
+def rk4_step(model: Model, t: float, y: Array, h: float, tensions: Array, wrench: Array) -> Array:
     """One classical RK4 step of length ``h`` [s] under constant inputs (zero-order hold)."""
     k1 = model.derivative(y, tensions, wrench)
     k2 = model.derivative(y + 0.5 * h * k1, tensions, wrench)
@@ -170,9 +168,7 @@ def _rk4(
     """Fixed-step RK4; the inputs are sampled at the start of each step and held."""
     steps_per = np.diff(t_eval) / dt
     counts = np.rint(steps_per).astype(int)
-    if np.any(np.abs(steps_per - counts) > 1e-9 * np.maximum(1.0, steps_per)) or np.any(
-        counts < 1
-    ):
+    if np.any(np.abs(steps_per - counts) > 1e-9 * np.maximum(1.0, steps_per)) or np.any(counts < 1):
         raise CdrpmError(f"dt: {dt} s does not divide every sample interval")
     out = np.empty((t_eval.size, STATE_SIZE))
     out[0] = y = y0

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rotation import Array, quat_to_matrix, rotvec_to_quat
+from .rotation import Array, cross, quat_to_matrix, rotvec_to_quat
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ def cable_geometry(
 
 def jacobian_from_geometry(geo: CableGeometry) -> Array:
     """(n, 6) Jacobian ``[u_i^T, (E_i x u_i)^T]`` of eq. (6)."""
-    return np.hstack([geo.u, np.cross(geo.E, geo.u)])
+    return np.hstack([geo.u, cross(geo.E, geo.u)])
 
 
 def forward_kinematics(

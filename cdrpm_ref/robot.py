@@ -195,6 +195,12 @@ class Robot:
         """(6, n) matrix W = -J^T mapping tensions [N] to the wrench at G in A [N; N m]."""
         return -self.jacobian(position, rotation).T
 
+    def clip_tensions(self, tensions: Array) -> tuple[Array, int]:
+        """Tensions [N] clipped to [tension_min, tension_max], and how many were clipped."""
+        tau = np.asarray(tensions, dtype=float)
+        clipped = np.clip(tau, self.tension_min, self.tension_max)
+        return clipped, int(np.count_nonzero(clipped != tau))
+
     def forward_kinematics(
         self,
         lengths: Array,

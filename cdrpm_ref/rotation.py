@@ -7,10 +7,13 @@ otherwise.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+#: Arrays of floats; kept loose (NDArray[Any]) so that lists and float arrays type-check alike.
+Array = NDArray[Any]
 
 
 def skew(v: Array) -> Array:
@@ -24,6 +27,16 @@ def skew(v: Array) -> Array:
     out[..., 2, 0] = -v[..., 1]
     out[..., 2, 1] = v[..., 0]
     return out
+
+
+def cross(a: Array, b: Array) -> Array:
+    """Cross product over the last axis, broadcasting like ``np.cross`` but several times
+    faster for the small (n, 3) stacks of this package."""
+    a = np.asarray(a)
+    b = np.asarray(b)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def quat_to_matrix(q: Array) -> Array:
@@ -73,7 +86,7 @@ def quat_multiply(p: Array, q: Array) -> Array:
     """Hamilton product ``p * q`` of quaternions ``[w, x, y, z]``."""
     pw, pv = p[0], np.asarray(p[1:])
     qw, qv = q[0], np.asarray(q[1:])
-    return np.concatenate([[pw * qw - pv @ qv], pw * qv + qw * pv + np.cross(pv, qv)])
+    return np.concatenate([[pw * qw - pv @ qv], pw * qv + qw * pv + cross(pv, qv)])
 
 
 def quat_derivative(q: Array, omega_world: Array) -> Array:

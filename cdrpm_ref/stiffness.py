@@ -18,9 +18,7 @@ from .robot import Robot
 from .rotation import Array, skew
 
 
-def geometric_stiffness(
-    robot: Robot, position: Array, rotation: Array, tensions: Array
-) -> Array:
+def geometric_stiffness(robot: Robot, position: Array, rotation: Array, tensions: Array) -> Array:
     """(6, 6) stiffness ``K = -d(-J^T tau)/d[g; theta]`` at a pose, tensions [N] constant."""
     geo = robot.geometry(position, rotation)
     tau = np.asarray(tensions, dtype=float)
@@ -88,7 +86,9 @@ def vertical_equilibrium(model: Model, tensions: Array, bracket: float = 0.9) ->
 
 def vertical_stiffness(model: Model, z: float, tensions: Array) -> float:
     """k_zz = K[2, 2] at (0, 0, z), level [N/m]."""
-    return float(geometric_stiffness(model.robot, np.array([0.0, 0.0, z]), np.eye(3), tensions)[2, 2])
+    return float(
+        geometric_stiffness(model.robot, np.array([0.0, 0.0, z]), np.eye(3), tensions)[2, 2]
+    )
 
 
 def vertical_potential(model: Model, z: float, tensions: Array) -> float:
@@ -102,7 +102,7 @@ def vertical_period(model: Model, tensions: Array, z_start: float = 0.0) -> tupl
     ``z_start`` [m], by quadrature of the energy, and the other turning point [m].
 
     Uses ``T = 2 int dz / sqrt(2 (V(z_start) - V(z)) / M)`` with Gauss-Chebyshev
-    quadrature for the inverse-square-root ends (Gauss-Chebyshev). The rigid platform only: valid for rho = 0.
+    quadrature for the inverse-square-root ends. The rigid platform only: valid for rho = 0.
     """
     z0 = vertical_equilibrium(model, tensions)
     v_start = vertical_potential(model, z_start, tensions)

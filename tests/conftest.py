@@ -1,0 +1,53 @@
+"""Shared fixtures: seeded random geometries and states."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cdrpm_ref import Robot
+from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
+
+
+def random_robot(rng: np.random.Generator, cable_density: float = 0.007) -> Robot:
+    """A random 7-12 cable robot: frame anchors on a 1-3 m box, platform anchors within
+    0.05-0.25 m of G, a non-diagonal inertia about G (kg m^2)."""
+    n = int(rng.integers(7, 13))
+    half = rng.uniform(1.0, 3.0, size=3)
+    frame = rng.uniform(-1.0, 1.0, size=(n, 3)) * half
+    # push every frame anchor onto the box's surface so the centre is inside
+    frame /= np.max(np.abs(frame) / half, axis=1, keepdims=True)
+    platform = rng.uniform(-0.25, 0.25, size=(n, 3))
+    a = rng.normal(size=(3, 3))
+    inertia = 0.02 * np.eye(3) + 0.01 * a @ a.T
+    return Robot(
+        frame_anchors=frame,
+        platform_anchors=platform,
+        mass=float(rng.uniform(1.0, 10.0)),
+        inertia=inertia,
+        cable_density=cable_density,
+    )
+
+
+def random_pose(rng: np.random.Generator, reach: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """A position within ``reach`` m of the centre and a rotation of up to 0.5 rad."""
+    position = rng.uniform(-reach, reach, size=3)
+    rv = rng.normal(size=3)
+    rv *= rng.uniform(0.0, 0.5) / np.linalg.norm(rv)
+    return position, quat_to_matrix(rotvec_to_quat(rv))
+
+
+def random_state(rng: np.random.Generator) -> np.ndarray:
+    """A state (13,) with a random pose and twist (|v| ~ 0.5 m/s, |omega| ~ 1 rad/s)."""
+    from cdrpm_ref.rotation import matrix_to_quat
+
+    position, rot = random_pose(rng)
+    return np.concatenate(
+        [position, matrix_to_quat(rot), rng.normal(0, 0.5, 3), rng.normal(0, 1.0, 3)]
+    )
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A generator with a fixed seed, new in every test."""
+    return np.random.default_rng(20261214)
