@@ -1,0 +1,1 @@
+"""Runners: they own the time loop, the controller and the seeds, and drive any engine."""

@@ -1,0 +1,92 @@
+"""The ``cdrpm-bench`` command: list, run, all.
+
+Exit status: 0 when every comparison passes, 1 when one fails, 2 for bad input (one line on
+stderr naming the file and the key; nothing is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from bench.engines import ENGINES
+from bench.scenario import SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
+from cdrpm_ref import CdrpmError
+
+RUNNABLE = ("open_loop", "pd")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cdrpm-bench", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser(
+        "list", help="list the shipped scenarios", description="List the shipped scenarios."
+    )
+    run = sub.add_parser("run", help="run scenarios", description="Run scenario files or folders.")
+    run.add_argument("paths", nargs="+", type=Path, help="scenario files or folders")
+    run.add_argument(
+        "--engine", action="append", choices=sorted(ENGINES), help="run only these engines"
+    )
+    run.add_argument("--out", type=Path, default=Path("results"), help="results folder")
+    run.add_argument("--fresh", action="store_true", help="ignore stored runs, simulate again")
+    run.add_argument("--samples", type=int, help="override a tolerance scenario's sample count")
+    everything = sub.add_parser(
+        "all", help="run every shipped scenario", description="Run every shipped scenario."
+    )
+    everything.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
+    everything.add_argument("--fresh", action="store_true", help="simulate again")
+    return parser
+
+
+def _load(paths: list[Path]) -> list[Scenario]:
+    files = find_scenarios(paths)
+    return [load_scenario(p) for p in files]
+
+
+def _run(paths: list[Path], out: Path, engines: list[str] | None, fresh: bool) -> int:
+    from bench.run import run_scenario
+
+    scenarios = _load(paths)  # every file is validated before anything runs
+    failed = False
+    for scenario in scenarios:
+        if scenario.kind not in RUNNABLE:
+            print(f"{scenario.id}: kind {scenario.kind!r} not run yet (tolerance studies: issue 5)")
+            continue
+        summary = run_scenario(scenario, out / "results", engines, fresh)
+        verdict = "PASS" if summary["passed"] else "FAIL"
+        failed |= not summary["passed"]
+        parts = [
+            f"{name}: {c.get('max_position_error_m', float('nan')):.1e} m "
+            f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"
+            for name, c in summary["comparisons"].items()
+        ]
+        print(f"{verdict} {scenario.id}  " + "; ".join(parts))
+    return 1 if failed else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "list":
+            for path in find_scenarios([SCENARIO_ROOT]):
+                scenario = load_scenario(path)
+                print(f"{scenario.id:32s} {scenario.kind:10s} {scenario.description}")
+            return 0
+        if args.command == "run":
+            return _run(args.paths, args.out, args.engine, args.fresh)
+        if args.command == "all":
+            status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
+            from cdrpm_ref.demo import main as demo
+
+            demo(["--out", str(args.out)])
+            return status
+    except (CdrpmError, FileNotFoundError) as exc:
+        print(f"cdrpm-bench: {exc}".splitlines()[0], file=sys.stderr)
+        return 2
+    return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,182 @@
+"""The MuJoCo engine: the generated MJCF (massless spatial tendons), stepped by MuJoCo."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+
+from cdrpm_ref import CdrpmError, IntegrationError, Robot
+from cdrpm_ref.rotation import Array
+
+from .. import mjcf
+from . import conventions as cv
+from .base import Choice, Engine, Positive, Setting
+
+_INTEGRATORS = {
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+def warning_counts(data: mujoco.MjData) -> Array:
+    """(mjNWARNING,) MuJoCo's warning counters of a data object (all zero when clean)."""
+    return np.array([w.number for w in data.warning], dtype=int)
+
+
+def dense_tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> Array:
+    """(ntendon, nv) dense ``ten_J`` on ``qvel``, whichever layout this MuJoCo uses.
+
+    MuJoCo >= 3.6 stores ``ten_J`` sparse, with its row and column indices in the model;
+    older versions store it dense.
+    """
+    out = np.zeros((model.ntendon, model.nv))
+    if hasattr(model, "ten_J_rownnz"):
+        mujoco.mju_sparse2dense(
+            out, data.ten_J, model.ten_J_rownnz, model.ten_J_rowadr, model.ten_J_colind
+        )
+    else:
+        out[:] = np.asarray(data.ten_J).reshape(model.ntendon, model.nv)
+    return out
+
+
+class MujocoEngine(Engine):
+    """MuJoCo on the MJCF that :func:`bench.mjcf.robot_mjcf` writes for the engine's robot.
+
+    Cable lengths and the Jacobian come from MuJoCo (``ten_length``, ``ten_J``); the tensions
+    go in as ``ctrl`` (gain -1 actuators on the tendons), the disturbance wrench as the
+    platform's ``xfrc_applied``. The tendons carry no mass.
+
+    Settings:
+        integrator: ``"RK4"`` (default), ``"Euler"``, ``"implicit"`` or ``"implicitfast"``.
+        timestep: MuJoCo's step [s] (1e-4); every output interval must be a whole number of
+            steps.
+
+    Args:
+        robot: the robot; its ``cable_density`` is not representable and is ignored.
+        gravity: (3,) gravitational acceleration in A [m/s^2], written to ``opt.gravity``.
+        settings: the settings above; None for the defaults.
+
+    Raises:
+        IntegrationError: (from :meth:`advance`) MuJoCo raised a warning, e.g. a bad
+            acceleration that would make it silently reset the state.
+    """
+
+    name: ClassVar[str] = "mujoco"
+    SETTINGS: ClassVar[Mapping[str, Setting]] = {
+        "integrator": Choice("RK4", tuple(_INTEGRATORS), "MuJoCo integrator"),
+        "timestep": Positive(1e-4, "s", "MuJoCo time step"),
+    }
+    cable_mass: ClassVar[bool] = False
+
+    def __init__(
+        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+    ) -> None:
+        super().__init__(robot, gravity, settings)
+        self.xml = mjcf.robot_mjcf(
+            robot,
+            "cdrpm",
+            gravity=self.gravity,
+            timestep=float(self.settings["timestep"]),
+            integrator=str(self.settings["integrator"]),
+        )
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.model.opt.gravity[:] = self.gravity
+        self.model.opt.timestep = float(self.settings["timestep"])
+        self.model.opt.integrator = _INTEGRATORS[str(self.settings["integrator"])]
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        obj = mujoco.mjtObj
+        self._body = mujoco.mj_name2id(m, obj.mjOBJ_BODY, "platform")
+        joint = mujoco.mj_name2id(m, obj.mjOBJ_JOINT, "platform")
+        self._qadr = int(m.jnt_qposadr[joint])
+        self._vadr = int(m.jnt_dofadr[joint])
+        cables = mjcf.cable_names(robot)
+        self._tendons = np.array([mujoco.mj_name2id(m, obj.mjOBJ_TENDON, c) for c in cables])
+        self._actuators = np.array([mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, c) for c in cables])
+        if np.any(self._tendons < 0) or np.any(self._actuators < 0) or self._body < 0:
+            raise CdrpmError("mujoco: the generated model lacks a named body, tendon or actuator")
+        self.reset(0.0, np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)]))
+
+    # --------------------------------------------------------------- helpers
+    def _qpos(self) -> Array:
+        return np.array(self.data.qpos[self._qadr : self._qadr + 7])
+
+    def _qvel(self) -> Array:
+        return np.array(self.data.qvel[self._vadr : self._vadr + 6])
+
+    def _set_inputs(self, tensions: Array, wrench: Array) -> None:
+        self.data.ctrl[self._actuators] = tensions
+        self.data.xfrc_applied[self._body] = cv.reference_to_mujoco_wrench(wrench)
+
+    def _check_warnings(self, what: str) -> None:
+        counts = warning_counts(self.data)
+        if np.any(counts):
+            names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts)]
+            raise IntegrationError(f"mujoco: {what} raised warnings {names}")
+
+    # ------------------------------------------------------------ interface
+    def _reset(self, state: Array) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        qpos, qvel = cv.reference_to_mujoco_state(state)
+        self.data.qpos[self._qadr : self._qadr + 7] = qpos
+        self.data.qvel[self._vadr : self._vadr + 6] = qvel
+        self.data.time = self._t
+        mujoco.mj_forward(self.model, self.data)
+
+    def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
+        dt = float(self.model.opt.timestep)
+        intervals = np.diff(np.concatenate([[self._t], t_out])) / dt
+        counts = np.rint(intervals).astype(int)
+        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
+            raise CdrpmError(f"mujoco.timestep: {dt} s does not divide every output interval")
+        self._set_inputs(tensions, wrench)
+        out = np.empty((t_out.size, 13))
+        for k, (count, t_k) in enumerate(zip(counts, t_out, strict=True)):
+            mujoco.mj_step(self.model, self.data, int(count))
+            self.data.time = float(t_k)  # no drift from summing dt
+            out[k] = cv.mujoco_to_reference_state(self._qpos(), self._qvel())
+        self._check_warnings("advance")
+        # leave position-dependent quantities (ten_length, ten_J, ...) at the final state
+        mujoco.mj_forward(self.model, self.data)
+        return out
+
+    def state(self) -> Array:
+        """(13,) current reference state, from ``qpos`` and ``qvel``."""
+        return cv.mujoco_to_reference_state(self._qpos(), self._qvel())
+
+    def cable_lengths(self) -> Array:
+        """(n,) ``ten_length`` [m] at the current state."""
+        mujoco.mj_fwdPosition(self.model, self.data)
+        return np.array(self.data.ten_length[self._tendons])
+
+    def jacobian(self) -> Array:
+        """(n, 6) ``ten_J`` at the current state, converted to act on ``[v; omega]`` in A."""
+        mujoco.mj_fwdPosition(self.model, self.data)
+        jac = dense_tendon_jacobian(self.model, self.data)[self._tendons]
+        return cv.mujoco_to_reference_jacobian(self._qpos(), jac[:, self._vadr : self._vadr + 6])
+
+    def mass_matrix(self) -> Array:
+        """(6, 6) MuJoCo's joint-space inertia (``mj_fullM``), converted to ``[a_G; alpha]``
+        in A."""
+        mujoco.mj_fwdPosition(self.model, self.data)
+        full = np.zeros((self.model.nv, self.model.nv))
+        try:  # MuJoCo >= 3.6: mj_fullM(m, d, dst)
+            mujoco.mj_fullM(self.model, self.data, full)
+        except TypeError:  # older: mj_fullM(m, dst, qM)
+            mujoco.mj_fullM(self.model, full, self.data.qM)
+        block = full[self._vadr : self._vadr + 6, self._vadr : self._vadr + 6]
+        return cv.mujoco_to_reference_mass_matrix(self._qpos(), block)
+
+    def accelerations(self, tensions: Array, wrench: Array | None = None) -> Array:
+        """``[a_G [m/s^2]; alpha [rad/s^2]]`` in A from ``mj_forward``'s ``qacc``; ctrl and
+        ``xfrc_applied`` are left set to these inputs."""
+        wd = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
+        self._set_inputs(np.asarray(tensions, dtype=float), wd)
+        mujoco.mj_forward(self.model, self.data)
+        qacc = np.array(self.data.qacc[self._vadr : self._vadr + 6])
+        return cv.mujoco_to_reference_acceleration(self._qpos(), qacc)

@@ -1,0 +1,279 @@
+"""The Pinocchio engine: the platform built from the generated MJCF, cables as an external
+force, forward dynamics by ABA (inverse dynamics by RNEA, mass matrix by CRBA)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Mapping
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from cdrpm_ref import CdrpmError, IntegrationError, Robot
+from cdrpm_ref.rotation import Array, quat_to_matrix
+
+from .. import mjcf
+from . import conventions as cv
+from .base import Choice, Engine, Positive, Setting
+
+
+def _world_sites(xml: str) -> dict[str, Array]:
+    """Positions [m] of the sites placed directly in ``<worldbody>``, by name.
+
+    Pinocchio's MJCF parser keeps the sites of moving bodies as frames but drops those of the
+    world body, so the frame anchors are read from the same MJCF text here.
+    """
+    root = ET.fromstring(xml)
+    out: dict[str, Array] = {}
+    for site in root.findall("./worldbody/site"):
+        out[site.attrib["name"]] = np.array([float(x) for x in site.attrib["pos"].split()])
+    return out
+
+
+def build_model(xml: str) -> pin.Model:
+    """A Pinocchio model from MJCF text (``pin.buildModelFromMJCF`` reads only files).
+
+    The world sites are added as frames on the universe joint, so that every anchor of the
+    robot lives in the Pinocchio model.
+    """
+    handle, path = tempfile.mkstemp(suffix=".xml", prefix="cdrpm_")
+    try:
+        with os.fdopen(handle, "w") as f:
+            f.write(xml)
+        model = pin.buildModelFromMJCF(path)
+    finally:
+        os.unlink(path)
+    for name, pos in _world_sites(xml).items():
+        model.addFrame(pin.Frame(name, 0, 0, pin.SE3(np.eye(3), pos), pin.FrameType.OP_FRAME))
+    return model
+
+
+class PinocchioEngine(Engine):
+    """The rigid platform in Pinocchio, from the same MJCF as the MuJoCo engine.
+
+    The state is integrated in Pinocchio's own coordinates ``x = [q (7, xyzw), v (6, local)]``;
+    each right-hand side evaluation computes the cable wrench from the anchors of the Pinocchio
+    model, passes it (and the disturbance) to ``pin.aba`` as an external force in the joint's
+    local frame, and returns ``[dq/dt, dv/dt]``. The cables carry no mass.
+
+    Settings:
+        method: ``"DOP853"`` (scipy, adaptive; default) or ``"RK4"`` (fixed step).
+        rtol: relative tolerance of DOP853 (1e-10).
+        atol: absolute tolerance of DOP853, in state units (1e-12).
+        timestep: RK4 step [s] (1e-4); every output interval must be a whole number of steps.
+
+    Args:
+        robot: the robot; its ``cable_density`` is ignored.
+        gravity: (3,) gravitational acceleration in A [m/s^2], set as ``model.gravity``.
+        settings: the settings above; None for the defaults.
+    """
+
+    name: ClassVar[str] = "pinocchio"
+    SETTINGS: ClassVar[Mapping[str, Setting]] = {
+        "method": Choice("DOP853", ("DOP853", "RK4"), "integrator"),
+        "rtol": Positive(1e-10, "", "relative tolerance (DOP853)"),
+        "atol": Positive(1e-12, "", "absolute tolerance (DOP853), state units"),
+        "timestep": Positive(1e-4, "s", "RK4 step"),
+    }
+    cable_mass: ClassVar[bool] = False
+
+    def __init__(
+        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+    ) -> None:
+        super().__init__(robot, gravity, settings)
+        self.xml = mjcf.robot_mjcf(robot, "cdrpm", gravity=self.gravity)
+        model = build_model(self.xml)
+        model.gravity = pin.Motion(self.gravity, np.zeros(3))
+        if model.njoints != 2 or model.nq != 7 or model.nv != 6:
+            raise CdrpmError("pinocchio: expected one free-flyer joint in the generated MJCF")
+        if not model.jointPlacements[1].isIdentity() or np.any(model.inertias[1].lever != 0.0):
+            raise CdrpmError("pinocchio: the free flyer's frame must be at G, aligned with B")
+        self.model = model
+        self.data = model.createData()
+        frame_sites, platform_sites = mjcf.site_names(robot)
+        self._frame_ids = [model.getFrameId(s) for s in frame_sites]
+        self._platform_ids = [model.getFrameId(s) for s in platform_sites]
+        if max(self._frame_ids + self._platform_ids) >= model.nframes:
+            raise CdrpmError("pinocchio: the model lacks an anchor frame")
+        for fid in self._platform_ids:
+            if model.frames[fid].parentJoint != 1:
+                raise CdrpmError("pinocchio: a platform anchor is not on the free flyer")
+        # anchors as the Pinocchio model holds them: a_i in A, e_i in the joint frame (= B)
+        self._a = np.array([model.frames[f].placement.translation for f in self._frame_ids])
+        self._e = np.array([model.frames[f].placement.translation for f in self._platform_ids])
+        self._fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            self._fext.append(pin.Force.Zero())
+        self._zero_tau = np.zeros(6)
+        self._x = np.concatenate([np.zeros(3), [0.0, 0.0, 0.0, 1.0], np.zeros(6)])
+
+    # ------------------------------------------------------------- dynamics
+    def _local_wrench(self, q: Array, tensions: Array, wrench: Array) -> Array:
+        """Cable + disturbance wrench ``[f; n]`` on the platform in B about G [N; N m]."""
+        rot = quat_to_matrix(cv.xyzw_to_wxyz(q[3:7]))
+        s = self._e - (self._a - q[0:3]) @ rot  # cable vectors A_i -> B_i, in B
+        u = s / np.sqrt(np.einsum("ij,ij->i", s, s))[:, None]
+        pull = -tensions[:, None] * u
+        out = cv.reference_to_pinocchio_wrench(q, wrench)
+        out[0:3] += pull.sum(axis=0)
+        out[3:6] += np.cross(self._e, pull).sum(axis=0)
+        return out
+
+    def _ddq(self, q: Array, v: Array, tensions: Array, wrench: Array) -> Array:
+        f = self._local_wrench(q, tensions, wrench)
+        self._fext[1] = pin.Force(f[0:3], f[3:6])
+        return np.asarray(pin.aba(self.model, self.data, q, v, self._zero_tau, self._fext))
+
+    def _rhs(self, x: Array, tensions: Array, wrench: Array) -> Array:
+        q = x[0:7].copy()
+        q[3:7] /= np.linalg.norm(q[3:7])  # Pinocchio assumes a unit quaternion
+        v = x[7:13]
+        rot = quat_to_matrix(cv.xyzw_to_wxyz(q[3:7]))
+        qx, qy, qz, qw = x[3:7]
+        wx, wy, wz = v[3:6]
+        dx = np.empty(13)
+        dx[0:3] = rot @ v[0:3]
+        # dq/dt = 1/2 q * [0, w_B] (Hamilton product), written out in xyzw order
+        dx[3] = 0.5 * (qw * wx + qy * wz - qz * wy)
+        dx[4] = 0.5 * (qw * wy + qz * wx - qx * wz)
+        dx[5] = 0.5 * (qw * wz + qx * wy - qy * wx)
+        dx[6] = -0.5 * (qx * wx + qy * wy + qz * wz)
+        dx[7:13] = self._ddq(q, v, tensions, wrench)
+        return dx
+
+    # ------------------------------------------------------------ interface
+    def _reset(self, state: Array) -> None:
+        q, v = cv.reference_to_pinocchio_state(state)
+        self._x = np.concatenate([q, v])
+
+    def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
+        def rhs(t: float, x: Array) -> Array:
+            return self._rhs(x, tensions, wrench)
+
+        if self.settings["method"] == "DOP853":
+            xs = self._dop853(rhs, t_out)
+        else:
+            xs = self._rk4(rhs, t_out)
+        if not np.all(np.isfinite(xs)):
+            raise IntegrationError(f"pinocchio {self.settings['method']}: non-finite state")
+        xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
+        self._x = xs[-1].copy()
+        return np.array([cv.pinocchio_to_reference_state(x[0:7], x[7:13]) for x in xs])
+
+    def _dop853(self, rhs: Callable[[float, Array], Array], t_out: Array) -> Array:
+        sol = solve_ivp(
+            rhs,
+            (self._t, float(t_out[-1])),
+            self._x,
+            method="DOP853",
+            t_eval=t_out,
+            rtol=float(self.settings["rtol"]),
+            atol=float(self.settings["atol"]),
+        )
+        if not sol.success:
+            raise IntegrationError(f"pinocchio DOP853: {sol.message}")
+        return np.array(sol.y.T)
+
+    def _rk4(self, rhs: Callable[[float, Array], Array], t_out: Array) -> Array:
+        dt = float(self.settings["timestep"])
+        edges = np.concatenate([[self._t], t_out])
+        intervals = np.diff(edges) / dt
+        counts = np.rint(intervals).astype(int)
+        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
+            raise CdrpmError(f"pinocchio.timestep: {dt} s does not divide every output interval")
+        x = self._x.copy()
+        out = np.empty((t_out.size, 13))
+        for k, count in enumerate(counts):
+            h = (edges[k + 1] - edges[k]) / count
+            for _ in range(count):
+                k1 = rhs(0.0, x)
+                k2 = rhs(0.0, x + 0.5 * h * k1)
+                k3 = rhs(0.0, x + 0.5 * h * k2)
+                k4 = rhs(0.0, x + h * k3)
+                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                x[3:7] /= np.linalg.norm(x[3:7])
+            out[k] = x
+        return out
+
+    def state(self) -> Array:
+        """(13,) current reference state."""
+        return cv.pinocchio_to_reference_state(self._x[0:7], self._x[7:13])
+
+    def pinocchio_state(self) -> tuple[Array, Array]:
+        """Current ``(q (7,) [m, xyzw], v (6,) [m/s, rad/s] in B)`` in Pinocchio's layout."""
+        return self._x[0:7].copy(), self._x[7:13].copy()
+
+    def _kinematics(self) -> Array:
+        q = self._x[0:7]
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        return q
+
+    def _cable_vectors(self) -> Array:
+        self._kinematics()
+        b = np.array([self.data.oMf[f].translation for f in self._platform_ids])
+        a = np.array([self.data.oMf[f].translation for f in self._frame_ids])
+        return b - a
+
+    def cable_lengths(self) -> Array:
+        """(n,) cable lengths [m] from Pinocchio's frame placements (``oMf``)."""
+        return np.linalg.norm(self._cable_vectors(), axis=1)
+
+    def jacobian(self) -> Array:
+        """(n, 6) Jacobian on ``[v; omega]`` in A, from Pinocchio's frame Jacobians:
+        row i is ``u_i^T J_Bi S`` with ``J_Bi`` the LOCAL_WORLD_ALIGNED linear Jacobian of
+        platform anchor i and ``v_pin = S [v; omega]``."""
+        s = self._cable_vectors()
+        u = s / np.linalg.norm(s, axis=1, keepdims=True)
+        q = self._x[0:7]
+        pin.computeJointJacobians(self.model, self.data, q)
+        rows = []
+        for ui, fid in zip(u, self._platform_ids, strict=True):
+            jf = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+            rows.append(ui @ jf[0:3])
+        jac_pin = np.array(rows)  # acts on Pinocchio's v
+        rot = quat_to_matrix(cv.xyzw_to_wxyz(q[3:7]))
+        return np.hstack([jac_pin[:, 0:3] @ rot.T, jac_pin[:, 3:6] @ rot.T])
+
+    def mass_matrix(self) -> Array:
+        """(6, 6) CRBA mass matrix, converted to ``[a_G; alpha]`` in A [kg, kg m^2]."""
+        q = self._x[0:7]
+        upper = np.triu(np.asarray(pin.crba(self.model, self.data, q)))
+        return cv.pinocchio_to_reference_mass_matrix(q, upper + np.triu(upper, 1).T)
+
+    def nonlinear_effects(self) -> Array:
+        """(6,) bias wrench ``b`` [N; N m] in A with ``M [a_G; alpha] + b = applied wrench``:
+        Pinocchio's ``nonLinearEffects`` minus the part that only reflects its local velocity
+        coordinates, ``b = S^T (nle - M_pin c)`` with ``c = [w_B x v_B; 0]``."""
+        q, v = self._x[0:7], self._x[7:13]
+        upper = np.triu(np.asarray(pin.crba(self.model, self.data, q)))
+        m_pin = upper + np.triu(upper, 1).T
+        nle = np.asarray(pin.nonLinearEffects(self.model, self.data, q, v))
+        c = np.concatenate([np.cross(v[3:6], v[0:3]), np.zeros(3)])
+        return cv.pinocchio_to_reference_wrench(q, nle - m_pin @ c)
+
+    def inverse_dynamics(self, accel: Array, wrench: Array | None = None) -> Array:
+        """Wrench [N; N m] at G in A the cables must apply for the acceleration
+        ``[a_G; alpha]`` in A under a disturbance wrench, by RNEA (like
+        :meth:`cdrpm_ref.Model.inverse_dynamics` at rho = 0)."""
+        q, v = self._x[0:7], self._x[7:13]
+        wd = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
+        f = cv.reference_to_pinocchio_wrench(q, wd)
+        fext = pin.StdVec_Force()
+        fext.append(pin.Force.Zero())
+        fext.append(pin.Force(f[0:3], f[3:6]))
+        dv = cv.reference_to_pinocchio_acceleration(q, v, accel)
+        tau = np.asarray(pin.rnea(self.model, self.data, q, v, dv, fext))
+        return cv.pinocchio_to_reference_wrench(q, tau)
+
+    def accelerations(self, tensions: Array, wrench: Array | None = None) -> Array:
+        """``[a_G [m/s^2]; alpha [rad/s^2]]`` in A by ABA at the current state."""
+        q, v = self._x[0:7].copy(), self._x[7:13]
+        q[3:7] /= np.linalg.norm(q[3:7])
+        wd = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
+        dv = self._ddq(q, v, np.asarray(tensions, dtype=float), wd)
+        return cv.pinocchio_to_reference_acceleration(q, v, dv)

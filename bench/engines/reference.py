@@ -1,0 +1,94 @@
+"""The reference engine: :mod:`cdrpm_ref` (cable mass included), explicit or IDA."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import ClassVar
+
+import numpy as np
+
+from cdrpm_ref import CdrpmError, Model, Robot, simulate
+from cdrpm_ref.rotation import Array, quat_to_matrix
+
+from .base import Choice, Engine, Positive, Setting
+
+
+class ReferenceEngine(Engine):
+    """The reference Newton-Euler model with slender-bar cables of density ``rho``.
+
+    Settings:
+        method: ``"DOP853"`` (default), ``"RK4"`` (fixed step) or ``"IDA"`` (implicit form).
+        rtol: relative tolerance of DOP853 and IDA (1e-10).
+        atol: absolute tolerance of DOP853 and IDA, in state units (1e-12).
+        timestep: RK4 step [s] (1e-4); every output interval must be a whole number of steps.
+        cable_model: ``"stretching"`` (the paper's eq. 8, default) or ``"inextensible"``.
+
+    Args:
+        robot: the robot; its ``cable_density`` is modelled.
+        gravity: (3,) gravitational acceleration in A [m/s^2].
+        settings: the settings above; None for the defaults.
+    """
+
+    name: ClassVar[str] = "reference"
+    SETTINGS: ClassVar[Mapping[str, Setting]] = {
+        "method": Choice("DOP853", ("DOP853", "RK4", "IDA"), "integrator"),
+        "rtol": Positive(1e-10, "", "relative tolerance (DOP853, IDA)"),
+        "atol": Positive(1e-12, "", "absolute tolerance (DOP853, IDA), state units"),
+        "timestep": Positive(1e-4, "s", "RK4 step"),
+        "cable_model": Choice("stretching", ("stretching", "inextensible"), "cable velocity field"),
+    }
+    cable_mass: ClassVar[bool] = True
+
+    def __init__(
+        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+    ) -> None:
+        super().__init__(robot, gravity, settings)
+        self.model = Model(robot, self.gravity, str(self.settings["cable_model"]))  # type: ignore[arg-type]
+        self._y = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)])
+
+    def _reset(self, state: Array) -> None:
+        self._y = state.copy()
+
+    def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
+        s = self.settings
+        if s["method"] == "RK4":
+            dt = float(s["timestep"])
+            intervals = np.diff(np.concatenate([[self._t], t_out])) / dt
+            if np.any(np.abs(intervals - np.rint(intervals)) > 1e-9 * np.maximum(1.0, intervals)):
+                raise CdrpmError(
+                    f"reference.timestep: {dt} s does not divide every output interval"
+                )
+        traj = simulate(
+            self.model,
+            self._y,
+            np.concatenate([[self._t], t_out]),
+            tensions,
+            wrench,
+            method=str(s["method"]),  # type: ignore[arg-type]
+            rtol=float(s["rtol"]),
+            atol=float(s["atol"]),
+            dt=float(s["timestep"]),
+        )
+        self._y = traj.y[-1].copy()
+        return traj.y[1:].copy()
+
+    def state(self) -> Array:
+        """(13,) current reference state."""
+        return self._y.copy()
+
+    def cable_lengths(self) -> Array:
+        """(n,) cable lengths [m] at the current state, eq. (2)."""
+        return self.robot.cable_lengths(self._y[0:3], quat_to_matrix(self._y[3:7]))
+
+    def jacobian(self) -> Array:
+        """(n, 6) Jacobian of eq. (6) at the current state, on ``[v; omega]`` in A."""
+        return self.robot.jacobian(self._y[0:3], quat_to_matrix(self._y[3:7]))
+
+    def mass_matrix(self) -> Array:
+        """(6, 6) mass matrix of ``[a_G; alpha]`` in A with the cables' inertia."""
+        return self.model.mass_matrix(self._y)
+
+    def accelerations(self, tensions: Array, wrench: Array | None = None) -> Array:
+        """``[a_G [m/s^2]; alpha [rad/s^2]]`` in A at the current state, cable inertia
+        included."""
+        return self.model.accelerations(self._y, np.asarray(tensions, dtype=float), wrench)

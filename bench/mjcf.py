@@ -1,0 +1,262 @@
+"""MJCF generator: one MuJoCo model (and a scene around it) for any :class:`cdrpm_ref.Robot`.
+
+The robot file holds the robot only, in the style of mujoco_menagerie:
+
+* sites ``frame_anchor_<i>`` in the world at the frame anchors a_i [m], frame A;
+* a body ``platform`` with a free joint ``platform``, its origin at the centre of mass G
+  (``<inertial pos="0 0 0">``, mass and full inertia exactly the robot's), a box geom for
+  display and sites ``platform_anchor_<i>`` at the platform anchors e_i [m], frame B;
+* one spatial tendon ``cable_<i>`` per cable, from ``frame_anchor_<i>`` to
+  ``platform_anchor_<i>``, with no stiffness, damping, friction loss or limit;
+* one actuator ``cable_<i>`` per cable whose ``ctrl`` is the cable tension [N], clamped by
+  ``ctrlrange`` to ``[tension_min, tension_max]``. MuJoCo counts a tendon force as positive when
+  it lengthens the tendon, so the actuator has gain -1: its ``actuator_force`` is ``-ctrl``
+  and a positive ctrl pulls the platform toward the frame anchor;
+* sensors ``cable_<i>_length`` (tendon length [m]) and ``cable_<i>_force`` (the actuator
+  force [N] in MuJoCo's sign, i.e. minus the tension).
+
+Cables are numbered from 0 in the robot's order. Contacts are disabled; MuJoCo's own joint
+damping, armature and friction loss are left at zero. Cable mass (``Robot.cable_density``)
+cannot be expressed in MJCF: the tendons are massless.
+
+Regenerate the shipped preset with ``python -m bench.mjcf models/kntu_cdrpm``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from cdrpm_ref import CdrpmError, Robot
+from cdrpm_ref.rotation import Array
+
+#: Integrator names accepted in ``<option integrator=...>``.
+INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+
+#: Uniform tension of the ``home`` keyframe [N]: the paper's release scenario (100 N each).
+HOME_TENSION = 100.0
+
+_SMALLEST_BOX = 0.01  # [m] half size of the display box along an axis with no anchor offset
+
+
+def _num(x: float) -> str:
+    """Shortest decimal that parses back to the same double (so MuJoCo reads it exactly)."""
+    value = float(x)
+    if value == 0.0:
+        return "0"
+    text = repr(value)
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _vec(values: Array | tuple[float, ...] | list[float]) -> str:
+    return " ".join(_num(v) for v in np.asarray(values, dtype=float).ravel())
+
+
+def site_names(robot: Robot) -> tuple[list[str], list[str]]:
+    """Names of the frame-anchor and platform-anchor sites, in cable order."""
+    n = robot.n_cables
+    return [f"frame_anchor_{i}" for i in range(n)], [f"platform_anchor_{i}" for i in range(n)]
+
+
+def cable_names(robot: Robot) -> list[str]:
+    """Names of the tendons and of their actuators (the same), in cable order."""
+    return [f"cable_{i}" for i in range(robot.n_cables)]
+
+
+def _check_inertia(robot: Robot) -> None:
+    # MuJoCo rejects an inertia whose principal moments break the triangle inequality
+    # (no physical body has one); say so in the project's terms rather than MuJoCo's.
+    moments = np.linalg.eigvalsh(robot.inertia)
+    a, b, c = moments
+    if a + b < c * (1.0 - 1e-12):
+        raise CdrpmError(
+            f"inertia: principal moments {moments} kg m^2 break the triangle inequality "
+            "(A + B >= C); MuJoCo cannot represent such a body"
+        )
+
+
+def robot_mjcf(
+    robot: Robot,
+    name: str = "kntu_cdrpm",
+    *,
+    gravity: Array | tuple[float, float, float] = (0.0, 0.0, -9.81),
+    timestep: float = 1e-4,
+    integrator: str = "RK4",
+) -> str:
+    """MJCF text of the robot alone (no world, light or keyframe).
+
+    Args:
+        robot: geometry [m], mass [kg], inertia about G in B [kg m^2] and tension limits [N].
+        name: model name, also the file stem the scene includes.
+        gravity: (3,) gravitational acceleration in the world frame A [m/s^2].
+        timestep: default simulation step [s] (validation grade by default).
+        integrator: one of :data:`INTEGRATORS`.
+
+    Returns:
+        The XML text, deterministic for a given robot (so a test can detect drift).
+
+    Raises:
+        CdrpmError: an integrator MuJoCo does not know, a non-positive time step, or an inertia
+            MuJoCo cannot represent.
+    """
+    if integrator not in INTEGRATORS:
+        raise CdrpmError(f"integrator: {integrator!r}, expected one of {list(INTEGRATORS)}")
+    if not timestep > 0:
+        raise CdrpmError(f"timestep: {timestep} s, must be > 0")
+    _check_inertia(robot)
+    inertia = robot.inertia
+    # MJCF fullinertia order: Ixx Iyy Izz Ixy Ixz Iyz
+    full = [inertia[i, j] for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))]
+    frame_sites, platform_sites = site_names(robot)
+    cables = cable_names(robot)
+    half = np.maximum(np.abs(robot.platform_anchors).max(axis=0), _SMALLEST_BOX)
+    tmin, tmax = robot.tension_min, robot.tension_max
+    lines = [
+        f"<!-- {name}: generated by bench.mjcf from cdrpm_ref.Robot {robot.name!r}; do not edit.",
+        "     Regenerate with: python -m bench.mjcf <folder>. SI units, radians.",
+        f"     Cable density {_num(robot.cable_density)} kg/m is not representable in MJCF: the",
+        "     tendons are massless. ctrl = cable tension [N]; see README.md. -->",
+        f'<mujoco model="{name}">',
+        '  <compiler angle="radian" autolimits="true" inertiafromgeom="false" boundmass="0"',
+        '            boundinertia="0" balanceinertia="false"/>',
+        f'  <option timestep="{_num(timestep)}" integrator="{integrator}" '
+        f'gravity="{_vec(np.asarray(gravity, dtype=float))}">',
+        '    <flag contact="disable"/>',
+        "  </option>",
+        "  <default>",
+        '    <site size="0.015" rgba="0.9 0.5 0.1 1"/>',
+        '    <tendon width="0.004" rgba="0.15 0.15 0.15 1"/>',
+        '    <general dyntype="none" gaintype="fixed" biastype="none" gainprm="-1"'
+        f' ctrllimited="true" ctrlrange="{_num(tmin)} {_num(tmax)}"/>',
+        "  </default>",
+        "  <worldbody>",
+    ]
+    for site, a in zip(frame_sites, robot.frame_anchors, strict=True):
+        lines.append(f'    <site name="{site}" pos="{_vec(a)}"/>')
+    lines += [
+        '    <body name="platform" pos="0 0 0">',
+        '      <freejoint name="platform"/>',
+        f'      <inertial pos="0 0 0" mass="{_num(robot.mass)}" fullinertia="{_vec(full)}"/>',
+        f'      <geom name="platform" type="box" size="{_vec(half)}" contype="0" conaffinity="0"'
+        ' rgba="0.3 0.5 0.8 0.6"/>',
+    ]
+    for site, e in zip(platform_sites, robot.platform_anchors, strict=True):
+        lines.append(f'      <site name="{site}" pos="{_vec(e)}"/>')
+    lines += ["    </body>", "  </worldbody>", "  <tendon>"]
+    for cable, fs, ps in zip(cables, frame_sites, platform_sites, strict=True):
+        lines.append(
+            f'    <spatial name="{cable}" limited="false" stiffness="0" damping="0"'
+            f' frictionloss="0"><site site="{fs}"/><site site="{ps}"/></spatial>'
+        )
+    lines += ["  </tendon>", "  <actuator>"]
+    for cable in cables:
+        lines.append(f'    <general name="{cable}" tendon="{cable}"/>')
+    lines += ["  </actuator>", "  <sensor>"]
+    for cable in cables:
+        lines.append(f'    <tendonpos name="{cable}_length" tendon="{cable}"/>')
+        lines.append(f'    <actuatorfrc name="{cable}_force" actuator="{cable}"/>')
+    lines += ["  </sensor>", "</mujoco>", ""]
+    return "\n".join(lines)
+
+
+def _box_edges(lo: Array, hi: Array) -> list[tuple[Array, Array]]:
+    corners = [np.array(c) for c in itertools.product(*zip(lo, hi, strict=True))]
+    edges = []
+    for p, q in itertools.combinations(corners, 2):
+        if int(np.sum(p != q)) == 1:
+            edges.append((p, q))
+    return edges
+
+
+def scene_mjcf(robot: Robot, name: str = "kntu_cdrpm", home_tension: float = HOME_TENSION) -> str:
+    """MJCF text of a scene that includes ``<name>.xml`` and adds the world around it.
+
+    Adds the frame drawn as visual geometry (the edges of the box that bounds the frame
+    anchors; no collision), a light, a camera framing and a ``home`` keyframe: the platform at
+    rest at the centre pose (G at the origin of A, B aligned with A) with every ctrl at
+    ``home_tension`` clipped to the tension limits (the paper's release, Fig. 4).
+
+    Args:
+        robot: the robot the included file was generated from.
+        name: stem of the included robot file.
+        home_tension: tension of every cable in the ``home`` keyframe [N].
+
+    Returns:
+        The XML text.
+    """
+    lo = robot.frame_anchors.min(axis=0)
+    hi = robot.frame_anchors.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    extent = float(np.linalg.norm(hi - lo))
+    light = centre + np.array([0.0, 0.0, hi[2] - centre[2] + 2.0])
+    home_ctrl = np.full(robot.n_cables, np.clip(home_tension, robot.tension_min, robot.tension_max))
+    lines = [
+        f"<!-- {name} scene: generated by bench.mjcf; do not edit. Open with",
+        "     python -m mujoco.viewer --mjcf=scene.xml -->",
+        f'<mujoco model="{name} scene">',
+        f'  <include file="{name}.xml"/>',
+        f'  <statistic center="{_vec(centre)}" extent="{_num(extent)}"/>',
+        "  <visual>",
+        '    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>',
+        '    <global azimuth="135" elevation="-20"/>',
+        "  </visual>",
+        "  <worldbody>",
+        f'    <light name="top" pos="{_vec(light)}" dir="0 0 -1" directional="true"/>',
+    ]
+    for k, (p, q) in enumerate(_box_edges(lo, hi)):
+        lines.append(
+            f'    <geom name="frame_edge_{k}" type="capsule" size="0.02"'
+            f' fromto="{_vec(np.concatenate([p, q]))}" contype="0" conaffinity="0"'
+            ' group="1" rgba="0.6 0.6 0.6 1"/>'
+        )
+    lines += [
+        "  </worldbody>",
+        "  <keyframe>",
+        f'    <key name="home" qpos="0 0 0 1 0 0 0" qvel="0 0 0 0 0 0" ctrl="{_vec(home_ctrl)}"/>',
+        "  </keyframe>",
+        "</mujoco>",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_model(robot: Robot, folder: str | Path, name: str | None = None) -> list[Path]:
+    """Write ``<name>.xml`` (robot only) and ``scene.xml`` into ``folder``.
+
+    Args:
+        robot: the robot to describe.
+        folder: output folder, created if needed.
+        name: model name and file stem; the folder's name by default.
+
+    Returns:
+        The paths written.
+    """
+    folder = Path(folder)
+    stem = folder.name if name is None else name
+    folder.mkdir(parents=True, exist_ok=True)
+    robot_path, scene_path = folder / f"{stem}.xml", folder / "scene.xml"
+    robot_path.write_text(robot_mjcf(robot, stem))
+    scene_path.write_text(scene_mjcf(robot, stem))
+    return [robot_path, scene_path]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: write the preset's model into a folder (``models/kntu_cdrpm``)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.mjcf",
+        description="Write the MJCF model of the KNTU CDRPM preset (crossed pairing).",
+    )
+    parser.add_argument("folder", type=Path, help="output folder, e.g. models/kntu_cdrpm")
+    parser.add_argument("--pairing", default="crossed", help="crossed (the preset) or plain")
+    args = parser.parse_args(argv)
+    for path in write_model(Robot.kntu_cdrpm(pairing=args.pairing), args.folder):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""Results: one engine run as a table (CSV), comparisons between runs, and the scenario summary.
+
+CSV columns (one row per output sample; SI units, frame A): ``t`` [s]; ``x, y, z`` position of
+G [m]; ``qw, qx, qy, qz`` orientation of B in A; ``vx, vy, vz`` [m/s]; ``wx, wy, wz`` angular
+velocity [rad/s]; ``L1..Ln`` cable lengths [m]; ``Ldot1..Ldotn`` cable rates [m/s];
+``tau1..taun`` applied tensions [N].
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cdrpm_ref import Robot
+from cdrpm_ref.rotation import Array, orientation_error, quat_to_matrix
+
+STATE_COLUMNS = ["t", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
+
+
+@dataclass
+class EngineRun:
+    """One engine's run of one scenario.
+
+    Attributes:
+        engine: engine name (``reference_massless`` for the rho = 0 reference run).
+        t: (N,) sample times [s].
+        states: (N, 13) states in the reference layout.
+        tensions: (N, n) applied tensions [N].
+        clips: tension clips counted.
+        wall_time_s: wall-clock time of the simulation [s].
+        settings: the engine's effective settings.
+        extra: further figures (e.g. infeasible feedforwards).
+        error: the failure message when the run failed, else None.
+    """
+
+    engine: str
+    t: Array
+    states: Array
+    tensions: Array
+    clips: int
+    wall_time_s: float
+    settings: dict[str, Any]
+    extra: dict[str, Any] = field(default_factory=dict)
+    error: str | None = None
+
+
+def columns(n: int) -> list[str]:
+    """CSV header for n cables."""
+    return (
+        STATE_COLUMNS
+        + [f"L{i + 1}" for i in range(n)]
+        + [f"Ldot{i + 1}" for i in range(n)]
+        + [f"tau{i + 1}" for i in range(n)]
+    )
+
+
+def cable_table(robot: Robot, states: Array) -> tuple[Array, Array]:
+    """Cable lengths [m] and rates [m/s], (N, n) each, along states."""
+    lengths = np.empty((states.shape[0], robot.n_cables))
+    rates = np.empty_like(lengths)
+    for k, y in enumerate(states):
+        jac = robot.jacobian(y[:3], quat_to_matrix(y[3:7]))
+        lengths[k] = robot.cable_lengths(y[:3], quat_to_matrix(y[3:7]))
+        rates[k] = jac @ y[7:13]
+    return lengths, rates
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write a file so that a reader never sees it half written."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_run(folder: Path, robot: Robot, run: EngineRun) -> None:
+    """``<engine>.csv`` (the samples) and ``<engine>.json`` (the run's metadata)."""
+    lengths, rates = cable_table(robot, run.states)
+    table = np.column_stack([run.t, run.states, lengths, rates, run.tensions])
+    tmp = folder / f"{run.engine}.csv.tmp"
+    with tmp.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(columns(robot.n_cables))
+        writer.writerows([[repr(float(v)) for v in row] for row in table])
+    os.replace(tmp, folder / f"{run.engine}.csv")
+    meta = {
+        "engine": run.engine,
+        "clips": run.clips,
+        "wall_time_s": run.wall_time_s,
+        "settings": run.settings,
+        "extra": run.extra,
+        "error": run.error,
+    }
+    write_atomic(folder / f"{run.engine}.json", json.dumps(meta, indent=2) + "\n")
+
+
+def read_run(folder: Path, engine: str) -> EngineRun:
+    """Load a run written by :func:`write_run`."""
+    meta = json.loads((folder / f"{engine}.json").read_text())
+    data = np.loadtxt(folder / f"{engine}.csv", delimiter=",", skiprows=1, ndmin=2)
+    n = (data.shape[1] - len(STATE_COLUMNS)) // 3
+    return EngineRun(
+        engine=engine,
+        t=data[:, 0],
+        states=data[:, 1:14],
+        tensions=data[:, 14 + 2 * n :],
+        clips=int(meta["clips"]),
+        wall_time_s=float(meta["wall_time_s"]),
+        settings=meta["settings"],
+        extra=meta.get("extra", {}),
+        error=meta.get("error"),
+    )
+
+
+def compare(
+    run: EngineRun,
+    reference: EngineRun,
+    position_tolerance: float,
+    orientation_tolerance: float,
+    until: float,
+) -> dict[str, Any]:
+    """Largest position [m] and orientation [rad] differences over samples t <= until [s]."""
+    if run.error or reference.error:
+        return {"passed": False, "error": run.error or reference.error}
+    keep = reference.t <= until + 1e-12
+    pos = float(np.max(np.linalg.norm(run.states[keep, :3] - reference.states[keep, :3], axis=1)))
+    ang = max(
+        orientation_error(a, b)
+        for a, b in zip(run.states[keep, 3:7], reference.states[keep, 3:7], strict=True)
+    )
+    return {
+        "against": reference.engine,
+        "max_position_error_m": pos,
+        "max_orientation_error_rad": ang,
+        "position_tolerance_m": position_tolerance,
+        "orientation_tolerance_rad": orientation_tolerance,
+        "compared_until_s": float(min(until, reference.t[-1])),
+        "passed": bool(pos <= position_tolerance and ang <= orientation_tolerance),
+    }

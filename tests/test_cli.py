@@ -1,0 +1,144 @@
+"""The cdrpm-bench command: results layout, exit statuses, bad input, resuming, and the PD
+case on every engine (shortened to keep the suite fast)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bench.cli import main
+from bench.scenario import SCENARIO_ROOT
+
+SIX_DOF = SCENARIO_ROOT / "open_loop" / "six_dof.toml"
+
+
+def _shortened(src: Path, dest: Path, duration: float, extra: str = "") -> Path:
+    """A copy of a shipped scenario with a shorter duration (and extra TOML appended)."""
+    text = re.sub(r"(?m)^duration = .*$", f"duration = {duration}", src.read_text())
+    dest.write_text(text + extra)
+    return dest
+
+
+def test_list_names_every_shipped_scenario(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for path in SCENARIO_ROOT.rglob("*.toml"):
+        sid = ".".join(path.relative_to(SCENARIO_ROOT).with_suffix("").parts)
+        assert sid in out
+
+
+def test_run_writes_results_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = _shortened(SIX_DOF, tmp_path / "six.toml", 0.2)
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out)]) == 0
+    folder = out / "results" / "six"
+    summary = json.loads((folder / "summary.json").read_text())
+    for engine in ("reference", "mujoco", "pinocchio"):
+        with (folder / f"{engine}.csv").open() as fh:
+            header = next(csv.reader(fh))
+        assert header[:8] == ["t", "x", "y", "z", "qw", "qx", "qy", "qz"]
+        assert "wall_time_s" in summary["engines"][engine]
+    for engine in ("mujoco", "pinocchio"):
+        cmp = summary["comparisons"][f"{engine}_vs_reference"]
+        # massless engines against the rho = 0 reference, 0.2 s at validation-grade settings
+        assert cmp["against"] == "reference_massless"
+        assert cmp["passed"] and cmp["max_position_error_m"] < cmp["position_tolerance_m"]
+    # the cable-mass effect is reported apart from the verdict, and is not zero
+    assert summary["cable_mass_effect"]["max_position_error_m"] > 1e-7
+    # a second run reuses the stored engine runs: same numbers, no simulation
+    stamp = (folder / "reference.csv").stat().st_mtime_ns
+    assert main(["run", str(scenario), "--out", str(out)]) == 0
+    assert (folder / "reference.csv").stat().st_mtime_ns == stamp
+    assert (
+        json.loads((folder / "summary.json").read_text())["comparisons"] == summary["comparisons"]
+    )
+
+
+def test_failed_comparison_exits_1(tmp_path: Path) -> None:
+    # a tolerance of 1e-30 m cannot be met (the engines differ at roundoff, ~1e-16 m)
+    scenario = _shortened(
+        SIX_DOF,
+        tmp_path / "tight.toml",
+        0.1,
+    )
+    text = scenario.read_text()
+    text = re.sub(r"(?m)^position_tolerance = .*$", "position_tolerance = 1e-30", text)
+    if "position_tolerance" not in text:
+        text += "\n[comparison]\nposition_tolerance = 1e-30\n"
+    scenario.write_text(text)
+    assert (
+        main(
+            [
+                "run",
+                str(scenario),
+                "--engine",
+                "reference",
+                "--engine",
+                "mujoco",
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 1
+    )
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        ("\nbogus = 1\n", "bogus"),
+        ("\n[time]\nduration = -1.0\n", "time"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(tmp_path: Path, edit: str, key: str) -> None:
+    scenario = tmp_path / "bad.toml"
+    text = SIX_DOF.read_text()
+    if "[time]" in edit:
+        text = re.sub(r"(?m)^duration = .*$", "duration = -1.0", text)
+    else:
+        text = edit + text
+    scenario.write_text(text)
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "bench.cli", "run", str(scenario), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "bad.toml" in lines[0] and key in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert not out.exists(), "nothing is written for bad input"
+
+
+def test_missing_file_and_unknown_engine_exit_2(tmp_path: Path) -> None:
+    assert main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(SIX_DOF), "--engine", "bullet"])
+    assert exc.value.code == 2
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_pd_tracks_and_engines_agree(tmp_path: Path) -> None:
+    """The six-DOF PD scenario over its first 2.5 s (the 2 s ramp and beyond): tracking
+    within the paper's 0.1 mm and 0.05 degree on every engine, MuJoCo and Pinocchio
+    agreeing with the massless reference to 1e-8 m / rad, clips counted (none expected:
+    tensions stay near the 100 N pretension)."""
+    scenario = _shortened(SCENARIO_ROOT / "pd" / "six_dof.toml", tmp_path / "pd.toml", 2.5)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "out")]) == 0
+    summary = json.loads((tmp_path / "out" / "results" / "pd" / "summary.json").read_text())
+    for engine, metrics in summary["tracking"].items():
+        assert metrics["max_tracking_position_error_m"] < 1e-4, engine
+        assert metrics["max_tracking_orientation_error_rad"] < 8.73e-4, engine
+        assert summary["engines"][engine]["clips"] == 0
+    for cmp in summary["comparisons"].values():
+        assert cmp["passed"]
+    # Fig. 6: radial inertial force well under 0.1 % of the tension at this acceleration
+    assert summary["cable_inertia"]["max_radial_to_tension_ratio"] < 1e-3
