@@ -31,6 +31,17 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=Path("results"), help="results folder")
     run.add_argument("--fresh", action="store_true", help="ignore stored runs, simulate again")
     run.add_argument("--samples", type=int, help="override a tolerance scenario's sample count")
+    report = sub.add_parser(
+        "report",
+        help="build the HTML and PDF report",
+        description="Build the report from stored results.",
+    )
+    report.add_argument(
+        "results", nargs="+", type=Path, help="results folders (scenario folders or their parents)"
+    )
+    report.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
+    perf = sub.add_parser("perf", help="run the performance benchmark", add_help=False)
+    perf.add_argument("rest", nargs=argparse.REMAINDER)
     everything = sub.add_parser(
         "all", help="run every shipped scenario", description="Run every shipped scenario."
     )
@@ -76,6 +87,15 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "run":
             return _run(args.paths, args.out, args.engine, args.fresh)
+        if args.command == "report":
+            from bench.report.build import build_report
+
+            build_report(args.results, args.out)
+            return 0
+        if args.command == "perf":
+            from bench.perf import main as perf_main
+
+            return perf_main(args.rest)
         if args.command == "all":
             status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
             from cdrpm_ref.demo import main as demo

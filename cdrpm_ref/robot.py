@@ -85,8 +85,14 @@ class Robot:
             raise CdrpmError(f"inertia: shape {inertia.shape}, expected (3,) or (3, 3)")
         if not np.allclose(inertia, inertia.T, rtol=1e-12, atol=1e-15):
             raise CdrpmError("inertia: not symmetric")
-        if np.min(np.linalg.eigvalsh(inertia)) <= 0:
+        principal = np.linalg.eigvalsh(inertia)
+        if principal[0] <= 0:
             raise CdrpmError("inertia: not positive definite")
+        if principal[0] + principal[1] < principal[2] * (1 - 1e-12):
+            raise CdrpmError(
+                "inertia: principal moments break the triangle inequality (no rigid body has "
+                f"them: {principal.tolist()})"
+            )
         rho = float(_array("cable_density", self.cable_density, ()))
         if rho < 0:
             raise CdrpmError(f"cable_density: {rho} kg/m, must be >= 0")

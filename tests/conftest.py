@@ -18,8 +18,12 @@ def random_robot(rng: np.random.Generator, cable_density: float = 0.007) -> Robo
     # push every frame anchor onto the box's surface so the centre is inside
     frame /= np.max(np.abs(frame) / half, axis=1, keepdims=True)
     platform = rng.uniform(-0.25, 0.25, size=(n, 3))
-    a = rng.normal(size=(3, 3))
-    inertia = 0.02 * np.eye(3) + 0.01 * a @ a.T
+    # a solid box of random sides turned by a random rotation: a physical, non-diagonal
+    # inertia (its principal moments obey the triangle inequality)
+    sides = rng.uniform(0.1, 0.4, size=3)
+    box = 5.0 / 12.0 * (np.sum(sides**2) - sides**2)
+    turn = quat_to_matrix(rotvec_to_quat(rng.normal(size=3)))
+    inertia = turn @ np.diag(box) @ turn.T
     return Robot(
         frame_anchors=frame,
         platform_anchors=platform,

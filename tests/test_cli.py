@@ -142,3 +142,23 @@ def test_pd_tracks_and_engines_agree(tmp_path: Path) -> None:
         assert cmp["passed"]
     # Fig. 6: radial inertial force well under 0.1 % of the tension at this acceleration
     assert summary["cable_inertia"]["max_radial_to_tension_ratio"] < 1e-3
+
+
+def test_engine_failure_is_recorded_and_others_kept(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A solver error part-way through one engine's run is recorded in summary.json with its
+    reason; the other engines' results are kept, and the exit status is 1."""
+    from bench.engines import ENGINES
+
+    def broken(self: object, t_out: object, tensions: object, wrench: object) -> None:
+        raise RuntimeError("step size underflow (injected)")
+
+    monkeypatch.setattr(ENGINES["pinocchio"], "_advance", broken)
+    scenario = _shortened(SIX_DOF, tmp_path / "six.toml", 0.1)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "out")]) == 1
+    summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
+    assert "injected" in summary["engines"]["pinocchio"]["error"]
+    assert summary["comparisons"]["pinocchio_vs_reference"]["passed"] is False
+    assert summary["comparisons"]["mujoco_vs_reference"]["passed"] is True
+    assert (tmp_path / "out" / "results" / "six" / "mujoco.csv").exists()

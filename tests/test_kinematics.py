@@ -115,6 +115,7 @@ def test_all_eight_sign_pairings() -> None:
         (dict(inertia=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]), "inertia"),
         (dict(inertia=[1.0, -1.0, 1.0]), "inertia"),
         (dict(inertia=[1.0, 1.0]), "inertia"),
+        (dict(inertia=[1.0, 1.0, 3.0]), "triangle inequality"),
         (dict(cable_density=-0.1), "cable_density"),
         (dict(tension_min=-1.0), "tension_min"),
         (dict(tension_max=0.0), "tension_max"),
