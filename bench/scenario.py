@@ -173,7 +173,7 @@ class Comparison:
             equilibria, where roundoff grows exponentially); the run itself lasts ``duration``.
         massless_reference: when the robot's cable density is > 0, engines that carry no cable
             mass are compared with a reference run of the same scenario with
-            ``robot.cable_density = 0`` (controller model included).
+            ``robot.cable_density = 0`` for the plant (the controller keeps its model).
     """
 
     position_tolerance: float
@@ -284,19 +284,20 @@ class ToleranceStudy:
 
     Attributes:
         mode: ``"assembly"`` (plant anchors displaced, controller nominal), ``"model"``
-            (plant nominal, controller's model displaced) or ``"directions"`` (as assembly,
-            but each displacement along one axis of A, see ``axes``).
+            (plant nominal, controller's model displaced) or ``"directions"`` (the plant's
+            tensions act along the displaced cable directions while its lengths, measured
+            by the controller, stay the nominal geometry's; controller nominal).
         samples: random draws per radius.
         seed: seed of ``np.random.default_rng``.
         radii_fixed: (k,) increasing radii r_ATS of the frame anchors' ball [m].
         radii_moving: (m,) increasing radii s_ATS of the platform anchors' ball [m].
         which: anchor sets studied, from ``"fixed"``, ``"moving"``, ``"both"``.
-        axes: axes of A used by ``mode = "directions"``, from ``"x"``, ``"y"``, ``"z"``.
         target_position_error: precision to retain [m] (paper: 0.015 mm).
         target_orientation_error: precision to retain [rad] (paper: 0.005 degree).
         percentile: statistic over the samples, a percentile in (0, 100].
-        error_reference: ``"desired"`` (error against the desired pose) or ``"nominal"``
-            (against the closed loop with unperturbed anchors).
+        error_reference: which error the ATS search bounds: ``"nominal"`` (the induced
+            error, against the closed loop with unperturbed anchors; the default) or
+            ``"desired"`` (the tracking error, against the desired pose). Both are reported.
         error_window_start: the error is the max over ``t >= error_window_start`` [s].
         paper_ats_fixed: the paper's r_ATS [m] for the report to compare with, or None.
         paper_ats_moving: the paper's s_ATS [m], or None.
@@ -308,7 +309,6 @@ class ToleranceStudy:
     radii_fixed: Array
     radii_moving: Array
     which: tuple[str, ...]
-    axes: tuple[str, ...]
     target_position_error: float
     target_orientation_error: float
     percentile: float
@@ -752,11 +752,6 @@ def _read_tolerance(top: _Table, grid: TimeGrid) -> ToleranceStudy:
     table = top.table("tolerance", required=True)
     table.expect(*(f.name for f in dataclasses.fields(ToleranceStudy)))
     mode = table.string("mode", "assembly", ("assembly", "model", "directions"))
-    if mode == "directions":
-        axes = table.choices("axes", ("x", "y", "z"), ("x", "y", "z"))
-    else:
-        table.forbid("axes", 'only with mode = "directions"')
-        axes = ()
     study = ToleranceStudy(
         mode=mode,
         samples=table.integer("samples", 200, minimum=1),
@@ -764,13 +759,12 @@ def _read_tolerance(top: _Table, grid: TimeGrid) -> ToleranceStudy:
         radii_fixed=_radii(table, "radii_fixed"),
         radii_moving=_radii(table, "radii_moving"),
         which=table.choices("which", ("fixed", "moving", "both"), ("fixed", "moving")),
-        axes=axes,
         target_position_error=table.number("target_position_error", 1.5e-5, positive=True),
         target_orientation_error=table.number(
             "target_orientation_error", PAPER_ORIENTATION_TARGET, positive=True
         ),
         percentile=table.number("percentile", 95.0, positive=True),
-        error_reference=table.string("error_reference", "desired", ("desired", "nominal")),
+        error_reference=table.string("error_reference", "nominal", ("desired", "nominal")),
         error_window_start=table.number("error_window_start", 0.0, minimum=0.0, unit="s"),
         paper_ats_fixed=table.number("paper_ats_fixed", None, positive=True, unit="m"),
         paper_ats_moving=table.number("paper_ats_moving", None, positive=True, unit="m"),

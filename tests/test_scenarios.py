@@ -196,7 +196,7 @@ def test_closed_loop_defaults(tmp_path: Path) -> None:
     assert (tol.mode, tol.samples, tol.seed, tol.percentile) == ("assembly", 200, 0, 95.0)
     np.testing.assert_array_equal(tol.radii_fixed, DEFAULT_RADII)
     assert tol.radii_fixed[0] == 1e-6 and tol.radii_fixed[-1] == pytest.approx(5e-2)
-    assert tol.which == ("fixed", "moving") and tol.axes == ()
+    assert tol.which == ("fixed", "moving")
     assert tol.target_position_error == 1.5e-5
     assert tol.target_orientation_error == pytest.approx(math.radians(0.005), rel=1e-15)
     # the initial state is the trajectory's start, at rest
@@ -412,12 +412,7 @@ def test_trajectory_starts_at_rest_and_derivatives_match_differences(tmp_path: P
         ),
         (PD.replace("[trajectory]", '[trajectory]\nramp = "cubic"'), "trajectory.ramp", "one of"),
         (TOLERANCE.replace("[tolerance]", ""), "tolerance", "missing"),
-        (TOLERANCE + 'axes = ["x"]\n', "tolerance.axes", 'only with mode = "directions"'),
-        (
-            TOLERANCE + 'mode = "directions"\naxes = ["w"]\n',
-            "tolerance.axes[0]",
-            "expected one of",
-        ),
+        (TOLERANCE + 'axes = ["x"]\n', "tolerance.axes", "unknown key"),
         (TOLERANCE + "samples = 2.5\n", "tolerance.samples", "expected an integer"),
         (TOLERANCE + "radii_fixed = [1e-3, 1e-4]\n", "tolerance.radii_fixed", "increasing"),
         (TOLERANCE + "percentile = 120.0\n", "tolerance.percentile", "<= 100"),
