@@ -6,7 +6,12 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup report test lint clean
+.PHONY: setup system-deps report test lint clean
+
+# Debian packages the report and its tests need: chromium prints report.pdf and opens the page
+# in the test; poppler-utils gives pdftotext; libosmesa6 (and libegl-mesa0) let MuJoCo render
+# offscreen without GPU or display; the DejaVu fonts set the page and the figures.
+SYSTEM_DEPS := chromium poppler-utils libosmesa6 libegl-mesa0 fonts-dejavu-core
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,7 +21,21 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-report: $(STAMP)
+# Installs only what is missing (apt-get update only then); silent when all is there.
+system-deps:
+	@command -v dpkg >/dev/null 2>&1 || { echo "system-deps: no dpkg; install $(SYSTEM_DEPS) by hand" >&2; exit 0; }; \
+	missing=""; \
+	for pkg in $(SYSTEM_DEPS); do \
+	    dpkg -s $$pkg 2>/dev/null | grep -q '^Status: install ok installed' || missing="$$missing $$pkg"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	    echo "system-deps: installing$$missing"; \
+	    sudo=""; [ "$$(id -u)" = 0 ] || sudo=sudo; \
+	    $$sudo apt-get update -qq >/dev/null && \
+	    DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq $$missing >/dev/null; \
+	fi
+
+report: $(STAMP) system-deps
 	$(BIN)/cdrpm-bench all --out reports
 
 lint: $(STAMP)
@@ -24,7 +43,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check cdrpm_ref bench tests
 	$(BIN)/mypy
 
-test: lint
+test: lint system-deps
 	$(BIN)/python -m pytest
 
 clean:

@@ -14,8 +14,6 @@ from bench.engines import ENGINES
 from bench.scenario import SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
 from cdrpm_ref import CdrpmError
 
-RUNNABLE = ("open_loop", "pd")
-
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cdrpm-bench", description=__doc__)
@@ -31,6 +29,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=Path("results"), help="results folder")
     run.add_argument("--fresh", action="store_true", help="ignore stored runs, simulate again")
     run.add_argument("--samples", type=int, help="override a tolerance scenario's sample count")
+    run.add_argument(
+        "--scheduler", help="Dask scheduler address tcp://HOST:PORT for tolerance sweeps"
+    )
     report = sub.add_parser(
         "report",
         help="build the HTML and PDF report",
@@ -55,16 +56,24 @@ def _load(paths: list[Path]) -> list[Scenario]:
     return [load_scenario(p) for p in files]
 
 
-def _run(paths: list[Path], out: Path, engines: list[str] | None, fresh: bool) -> int:
+def _run(
+    paths: list[Path],
+    out: Path,
+    engines: list[str] | None,
+    fresh: bool,
+    samples: int | None = None,
+    scheduler: str | None = None,
+) -> int:
+    from bench.cases.tolerance import with_samples
     from bench.run import run_scenario
 
+    if samples is not None and samples < 1:
+        raise CdrpmError(f"--samples: {samples}, expected at least 1")
     scenarios = _load(paths)  # every file is validated before anything runs
+    scenarios = [with_samples(s, samples) if s.kind == "tolerance" else s for s in scenarios]
     failed = False
     for scenario in scenarios:
-        if scenario.kind not in RUNNABLE:
-            print(f"{scenario.id}: kind {scenario.kind!r} not run yet (tolerance studies: issue 5)")
-            continue
-        summary = run_scenario(scenario, out / "results", engines, fresh)
+        summary = run_scenario(scenario, out / "results", engines, fresh, scheduler)
         verdict = "PASS" if summary["passed"] else "FAIL"
         failed |= not summary["passed"]
         parts = [
@@ -72,8 +81,27 @@ def _run(paths: list[Path], out: Path, engines: list[str] | None, fresh: bool) -
             f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"
             for name, c in summary["comparisons"].items()
         ]
+        if scenario.kind == "tolerance":
+            parts.insert(0, _ats_line(summary))
         print(f"{verdict} {scenario.id}  " + "; ".join(parts))
     return 1 if failed else 0
+
+
+def _ats_line(summary: dict[str, object]) -> str:
+    """One line of a tolerance study's radii."""
+    ats = summary.get("ats", {})
+    assert isinstance(ats, dict)
+    bits = []
+    for name, entry in ats.items():
+        if entry["status"] == "found":
+            bits.append(f"ATS {name} {entry['radius_m']:.3g} m")
+        else:
+            side = "<" if entry["status"] == "below_bracket" else ">"
+            bits.append(f"ATS {name} {side} {entry['bound_m']:.3g} m (outside the bracket)")
+    ratio = summary.get("sensitivity_ratio")
+    if isinstance(ratio, float):
+        bits.append(f"ratio {ratio:.3g}")
+    return ", ".join(bits)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,11 +114,12 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{scenario.id:32s} {scenario.kind:10s} {scenario.description}")
             return 0
         if args.command == "run":
-            return _run(args.paths, args.out, args.engine, args.fresh)
+            return _run(args.paths, args.out, args.engine, args.fresh, args.samples, args.scheduler)
         if args.command == "report":
             from bench.report.build import build_report
 
-            build_report(args.results, args.out)
+            html, pdf = build_report(args.results, args.out)
+            print(f"written {html}\nwritten {pdf}")
             return 0
         if args.command == "perf":
             from bench.perf import main as perf_main
@@ -101,6 +130,10 @@ def main(argv: list[str] | None = None) -> int:
             from cdrpm_ref.demo import main as demo
 
             demo(["--out", str(args.out)])
+            from bench.report.build import build_report
+
+            html, pdf = build_report([args.out / "results"], args.out)
+            print(f"written {html}\nwritten {pdf}")
             return status
     except (CdrpmError, FileNotFoundError) as exc:
         print(f"cdrpm-bench: {exc}".splitlines()[0], file=sys.stderr)

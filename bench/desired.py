@@ -38,15 +38,16 @@ def left_jacobian(theta: Array) -> Array:
     return np.eye(3) + a * k + b * (k @ k)
 
 
-def _omega(traj: Trajectory, t: float) -> Array:
-    return left_jacobian(traj.components(t, 0)[3:]) @ traj.components(t, 1)[3:]
+_OFFSETS = np.array([0.0, -2.0, -1.0, 1.0, 2.0]) * _H
 
 
 def desired(traj: Trajectory, t: float) -> tuple[Array, Array]:
     """Desired state (13,) and acceleration ``[a_G; alpha]`` (6,) in A at time t [s]."""
-    x, dx, ddx = (traj.components(t, k) for k in (0, 1, 2))
-    omega = _omega(traj, t)
-    w = [_omega(traj, t + k * _H) for k in (-2, -1, 1, 2)]
-    alpha = (w[0] - 8.0 * w[1] + 8.0 * w[2] - w[3]) / (12.0 * _H)
+    times = t + _OFFSETS
+    xs, dxs = traj.components(times, 0), traj.components(times, 1)
+    ddx = traj.components(t, 2)
+    w = [left_jacobian(xs[k, 3:]) @ dxs[k, 3:] for k in range(5)]
+    x, dx, omega = xs[0], dxs[0], w[0]
+    alpha = (w[1] - 8.0 * w[2] + 8.0 * w[3] - w[4]) / (12.0 * _H)
     y = make_state(x[:3], rotvec_to_quat(x[3:]), dx[:3], omega)
     return y, np.concatenate([ddx[:3], alpha])

@@ -158,16 +158,79 @@ def provenance() -> dict[str, Any]:
     }
 
 
-def run_scenario(
-    scenario: Scenario, out: Path, engines: list[str] | None = None, fresh: bool = False
+def _header(scenario: Scenario, digest: str) -> dict[str, Any]:
+    """The summary's first entries: what was run."""
+    return {
+        "id": scenario.id,
+        "kind": scenario.kind,
+        "description": scenario.description,
+        "path": str(scenario.path),
+        "scenario_sha256": digest,
+        "robot": {"name": scenario.robot.name, "cable_density_kg_m": scenario.robot.cable_density},
+    }
+
+
+def run_tolerance(
+    scenario: Scenario, folder: Path, scheduler: str | None, mujoco_subset: int = 20
 ) -> dict[str, Any]:
-    """Run a scenario on its engines (or the given subset), write and return its summary."""
+    """Run (or resume) a tolerance study and write its summary."""
+    from bench.sweep import run_study
+
+    digest = hashlib.sha256(scenario.path.read_bytes()).hexdigest()
+    study = run_study(scenario, folder, scheduler, mujoco_subset=mujoco_subset)
+    checks = study.get("mujoco_check", {})
+    summary: dict[str, Any] = {
+        **_header(scenario, digest),
+        "engines": {"reference": {"wall_time_s": study["sweep_wall_time_s"], "batched": True}},
+        "comparisons": {
+            f"mujoco_vs_reference_{s}": {
+                "max_position_error_m": max(
+                    c["max_difference_mujoco_vs_batch"]["induced_position"],
+                    c["max_difference_mujoco_vs_batch"]["tracking_position"],
+                ),
+                "max_orientation_error_rad": max(
+                    c["max_difference_mujoco_vs_batch"]["induced_orientation"],
+                    c["max_difference_mujoco_vs_batch"]["tracking_orientation"],
+                ),
+                "position_tolerance_m": c["tolerance"],
+                "orientation_tolerance_rad": c["tolerance"],
+                "what": f"per-draw errors of {c['draws']} draws, MuJoCo against the batch",
+                "passed": c["passed"],
+            }
+            for s, c in checks.items()
+        },
+        **study,
+        "provenance": provenance(),
+    }
+    summary["passed"] = bool(
+        not study["failed_units"] and all(c["passed"] for c in checks.values())
+    )
+    write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def run_scenario(
+    scenario: Scenario,
+    out: Path,
+    engines: list[str] | None = None,
+    fresh: bool = False,
+    scheduler: str | None = None,
+) -> dict[str, Any]:
+    """Run a scenario on its engines (or the given subset), write and return its summary.
+
+    Tolerance scenarios run their sweep (on a Dask cluster when ``scheduler`` is given)."""
     folder = out / scenario.id
     folder.mkdir(parents=True, exist_ok=True)
     digest = hashlib.sha256(scenario.path.read_bytes()).hexdigest()
     stamp = folder / "scenario.sha256"
     reuse = not fresh and stamp.exists() and stamp.read_text().strip() == digest
     write_atomic(stamp, digest + "\n")
+    if scenario.kind == "tolerance":
+        if fresh and (folder / "sweep").exists():
+            import shutil
+
+            shutil.rmtree(folder / "sweep")
+        return run_tolerance(scenario, folder, scheduler)
     names = [e for e in scenario.engines if engines is None or e in engines]
     robot = scenario.robot
     need_massless = (
@@ -191,7 +254,7 @@ def run_scenario(
             runs[name] = EngineRun(
                 name,
                 t,
-                np.zeros((1, 13)),
+                scenario.initial_state()[None],
                 np.zeros((1, robot.n_cables)),
                 0,
                 0.0,
@@ -214,12 +277,7 @@ def run_scenario(
             cmp.compare_until,
         )
     summary: dict[str, Any] = {
-        "id": scenario.id,
-        "kind": scenario.kind,
-        "description": scenario.description,
-        "path": str(scenario.path),
-        "scenario_sha256": digest,
-        "robot": {"name": robot.name, "cable_density_kg_m": robot.cable_density},
+        **_header(scenario, digest),
         "engines": {
             name: {
                 "wall_time_s": r.wall_time_s,
@@ -235,8 +293,13 @@ def run_scenario(
     }
     if MASSLESS in runs and "reference" in runs:
         effect = compare(runs["reference"], runs[MASSLESS], np.inf, np.inf, np.inf)
-        for key in ("passed", "position_tolerance_m", "orientation_tolerance_rad"):
-            effect.pop(key, None)
+        window = compare(runs["reference"], runs[MASSLESS], np.inf, np.inf, cmp.compare_until)
+        for entry in (effect, window):
+            for key in ("passed", "position_tolerance_m", "orientation_tolerance_rad"):
+                entry.pop(key, None)
+        # over the compared window too: on an unstable case the two runs part once roundoff
+        # has grown, and the whole-run figure is then the instability, not the cable mass
+        effect["over_compared_window"] = window
         summary["cable_mass_effect"] = effect
     if scenario.kind == "pd":
         summary["tracking"] = {n: _pd_metrics(scenario, r) for n, r in runs.items() if not r.error}

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import tomllib
 from collections.abc import Iterable
@@ -218,6 +219,13 @@ class PdController:
         return 1.0 / self.control_rate
 
 
+@functools.lru_cache(maxsize=16)
+def _ramp_derivative(ramp: str, order: int) -> np.polynomial.Polynomial:
+    """The ``order``-th derivative of a ramp polynomial in u = t / ramp_time (cached: the
+    controller asks for it at every control instant)."""
+    return _RAMP_POLYNOMIALS[ramp].deriv(order) if order else _RAMP_POLYNOMIALS[ramp]
+
+
 @dataclass(frozen=True)
 class SinusoidTrajectory:
     """Desired pose, per component ``k`` of ``x = [x, y, z, rx, ry, rz]``:
@@ -247,9 +255,9 @@ class SinusoidTrajectory:
     ramp_time: float
 
     def _ramp(self, t: Array, order: int) -> Array:
-        poly = _RAMP_POLYNOMIALS[self.ramp]
+        poly = _ramp_derivative(self.ramp, order)
         u = np.clip(t / self.ramp_time, 0.0, 1.0)
-        inside = poly.deriv(order)(u) / self.ramp_time**order if order else poly(u)
+        inside = poly(u) / self.ramp_time**order
         after = 1.0 if order == 0 else 0.0
         return np.where(t < self.ramp_time, inside, after)
 

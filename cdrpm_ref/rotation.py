@@ -106,3 +106,23 @@ def orientation_error(q_a: Array, q_b: Array) -> float:
     conj = np.concatenate([[qa[0]], -qa[1:]])
     d = quat_multiply(conj, qb)
     return 2.0 * float(np.arctan2(np.linalg.norm(d[1:]), abs(d[0])))
+
+
+def quat_product(p: Array, q: Array) -> Array:
+    """Hamilton product ``p * q`` over the last axis of (..., 4) stacks, scalar first."""
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    w = p[..., :1] * q[..., :1] - np.sum(p[..., 1:] * q[..., 1:], axis=-1, keepdims=True)
+    v = p[..., :1] * q[..., 1:] + q[..., :1] * p[..., 1:] + cross(p[..., 1:], q[..., 1:])
+    return np.concatenate([w, v], axis=-1)
+
+
+def quats_to_rotvecs(q: Array) -> Array:
+    """Rotation vectors [rad] of (..., 4) quaternion stacks, angles in [0, pi]."""
+    q = np.asarray(q, dtype=float)
+    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    s = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., :1])
+    # angle / s -> 2 as s -> 0 (q = [1, 0, 0, 0] + small)
+    scale = np.where(s > 1e-300, angle / np.maximum(s, 1e-300), 2.0)
+    return q[..., 1:] * scale

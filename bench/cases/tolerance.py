@@ -1,0 +1,376 @@
+"""Assembly-tolerance sensitivity: the allowed tolerance sphere (ATS) of the paper's Section IV.
+
+A study draws displacements of the frame anchors (r_i, for ``"fixed"``) and of the platform
+anchors (s_i, for ``"moving"``; both for ``"both"``), uniformly in volume inside balls of a
+radius (eq. 19), runs the PD closed loop for every draw as one batch, and measures per draw
+
+* the tracking error: the motion against the desired trajectory;
+* the induced error: the motion against the nominal closed loop (unperturbed anchors), the
+  error the tolerances add;
+
+each as the maximum over ``t >= error_window_start`` of the position error norm [m], the
+orientation error angle [rad], and per component: x, y, z [m] and the rotation about x, y, z
+of A [rad] (the rotation vector of ``q q_ref^-1``).
+
+Modes (the three readings of the paper's "all the induced errors are caused because of
+calculation errors"):
+
+* ``assembly``: the built robot has the displaced anchors; the controller keeps the nominal
+  geometry (its lengths, Jacobian and feedforward).
+* ``model``: the robot is nominal; the controller's inverse kinematics, Jacobian and
+  feedforward use the displaced anchors.
+* ``directions``: the built robot's tensions act along the displaced cable directions, while
+  the lengths it measures stay the nominal geometry's; the controller is nominal.
+
+Draws use common random numbers: one set of unit-ball draws per anchor set (seeded from the
+study's seed and the set), scaled by each radius, so that the statistics are smooth in the
+radius and the bisection of the ATS search is well posed.
+
+A unit of work is one (anchor set, radius) batch: a pure function of its spec, so that it
+gives the same numbers wherever it runs (in this process, a local process, a Dask worker).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from bench.desired import desired
+from bench.scenario import Scenario
+from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
+from cdrpm_ref.rotation import Array, quat_product, quats_to_rotvecs
+
+SETS = ("fixed", "moving", "both")
+COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
+#: Bisection steps of the ATS search between the last passing and first failing radius: the
+#: radius is then known within (r_hi / r_lo)^(1 / 2^6), 1.5 % for a 1-2-5 grid.
+BISECTIONS = 6
+
+
+def unit_ball(rng: np.random.Generator, shape: tuple[int, ...]) -> Array:
+    """Points uniform in volume inside the unit ball, ``shape + (3,)``: a direction uniform on
+    the sphere times a radius distributed as ``U^(1/3)``."""
+    d = rng.normal(size=(*shape, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    return d * rng.uniform(size=(*shape, 1)) ** (1.0 / 3.0)
+
+
+def draws(scenario: Scenario, samples: int) -> tuple[Array, Array]:
+    """Unit-ball draws (samples, n, 3) for the frame and for the platform anchors, from the
+    study's seed: the same for every radius and every anchor set."""
+    assert scenario.tolerance is not None
+    n = scenario.robot.n_cables
+    seq = np.random.SeedSequence(scenario.tolerance.seed)
+    fixed_seq, moving_seq = seq.spawn(2)
+    return (
+        unit_ball(np.random.default_rng(fixed_seq), (samples, n)),
+        unit_ball(np.random.default_rng(moving_seq), (samples, n)),
+    )
+
+
+@dataclass(frozen=True)
+class UnitSpec:
+    """One batch of a sweep.
+
+    Attributes:
+        scenario: the tolerance scenario (pickled to workers whole).
+        samples: draws in the batch.
+        anchor_set: ``"fixed"``, ``"moving"`` or ``"both"``.
+        radius_fixed: radius of the frame anchors' ball [m] (0 when they stay).
+        radius_moving: radius of the platform anchors' ball [m] (0 when they stay).
+        backend: ``"numba"`` or ``"numpy"`` for :func:`cdrpm_ref.batch.run_batch`.
+        cable_density: the plant's rho [kg/m] (the scenario's, or 0 for massless checks).
+    """
+
+    scenario: Scenario
+    samples: int
+    anchor_set: str
+    radius_fixed: float
+    radius_moving: float
+    backend: str = "numba"
+    cable_density: float | None = None
+
+    @property
+    def key(self) -> str:
+        """File-name key of the unit: set and radii."""
+        return f"{self.anchor_set}_{self.radius_fixed:.6e}_{self.radius_moving:.6e}"
+
+    def digest(self) -> str:
+        """Hash of everything the unit's numbers depend on."""
+        h = hashlib.sha256(self.scenario.path.read_bytes())
+        h.update(repr((self.samples, self.key, self.backend, self.cable_density)).encode())
+        return h.hexdigest()[:16]
+
+
+@dataclass
+class UnitResult:
+    """Per-draw metrics of one unit, each (samples,) or (samples, 6) [m or rad].
+
+    Attributes:
+        key: the unit's key.
+        digest: the unit's spec digest.
+        tracking_position, tracking_orientation: (S,) max tracking errors [m], [rad].
+        induced_position, induced_orientation: (S,) max induced errors [m], [rad].
+        tracking_components, induced_components: (S, 6) max |x|, |y|, |z| [m] and rotation
+            about x, y, z [rad].
+        clips: (S,) tension clips; infeasible: (S,) infeasible feedforwards.
+        failures: index -> reason for draws whose simulation failed (their errors are inf).
+        wall_time_s: time of the unit [s].
+    """
+
+    key: str
+    digest: str
+    tracking_position: Array
+    tracking_orientation: Array
+    induced_position: Array
+    induced_orientation: Array
+    tracking_components: Array
+    induced_components: Array
+    clips: Array
+    infeasible: Array
+    failures: dict[int, str] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+
+# ------------------------------------------------------------------------------ the loop
+_DESIRED: dict[tuple[str, float, float], tuple[Array, Array]] = {}
+
+
+def _desired_table(scenario: Scenario) -> tuple[Array, Array]:
+    """Desired states (K+1, 13) and accelerations (K+1, 6) at the control instants, cached per
+    scenario file content and time grid (a worker computes them once per study)."""
+    assert scenario.pd is not None and scenario.trajectory is not None
+    key = (
+        hashlib.sha256(scenario.path.read_bytes()).hexdigest(),
+        scenario.time.duration,
+        scenario.pd.control_period,
+    )
+    if key not in _DESIRED:
+        steps = int(round(scenario.time.duration / scenario.pd.control_period))
+        t = scenario.pd.control_period * np.arange(steps + 1)
+        pairs = [desired(scenario.trajectory, tk) for tk in t]
+        _DESIRED.clear()
+        _DESIRED[key] = (np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs]))
+    return _DESIRED[key]
+
+
+def _substeps(scenario: Scenario) -> int:
+    """RK4 steps per control period: the reference engine's time step divides it."""
+    assert scenario.pd is not None
+    settings = scenario.engine_settings["reference"]
+    step = float(settings.get("timestep", scenario.pd.control_period))
+    return max(1, int(round(scenario.pd.control_period / step)))
+
+
+def closed_loop(
+    scenario: Scenario,
+    frame: Array,
+    platform: Array,
+    mode: str,
+    backend: str,
+    cable_density: float | None = None,
+) -> tuple[Array, Array, Array, Array]:
+    """Run the batch closed loop for displaced anchor sets (S, n, 3).
+
+    Returns:
+        ``(t (N,) [s], states (S, N, 13), clips (S,), infeasible (S,))``.
+    """
+    assert scenario.pd is not None
+    robot, pd = scenario.robot, scenario.pd
+    nominal = BatchGeometry(
+        np.broadcast_to(robot.frame_anchors, frame.shape).copy(),
+        np.broadcast_to(robot.platform_anchors, platform.shape).copy(),
+    )
+    displaced = BatchGeometry(frame, platform)
+    force, measure, control = {
+        "assembly": (displaced, displaced, nominal),
+        "model": (nominal, nominal, displaced),
+        "directions": (displaced, nominal, nominal),
+    }[mode]
+    rho = robot.cable_density if cable_density is None else cable_density
+    loop = BatchClosedLoop(
+        mass=robot.mass,
+        inertia=np.array(robot.inertia),
+        cable_density=rho,
+        gravity=np.array(scenario.gravity),
+        cable_model=scenario.cable_model,
+        tension_min=robot.tension_min,
+        tension_max=robot.tension_max,
+        force_geometry=force,
+        measure_geometry=measure,
+        control_geometry=control,
+        controller_cable_density=robot.cable_density,
+        kp=pd.kp,
+        kd=pd.kd,
+        control_period=pd.control_period,
+        substeps=_substeps(scenario),
+        feedforward=pd.feedforward,
+        pretension=pd.pretension,
+    )
+    states_d, accels_d = _desired_table(scenario)
+    every = int(round(scenario.time.sample_dt / pd.control_period))
+    result = run_batch(
+        loop, states_d, accels_d, scenario.initial_state(), scenario.disturbance, every, backend
+    )
+    t = scenario.time.times()
+    return t, result.states, result.clips, result.infeasible
+
+
+def errors(t: Array, states: Array, reference: Array, start: float) -> tuple[Array, Array, Array]:
+    """Max errors over ``t >= start`` of states (S, N, 13) against reference (N, 13) or
+    (S, N, 13): position norm [m], orientation angle [rad], and the six components."""
+    keep = t >= start - 1e-12
+    s, ref = states[:, keep], np.broadcast_to(reference, states.shape)[:, keep]
+    dp = s[..., :3] - ref[..., :3]
+    # rotation q q_ref^-1, in A: its rotation vector's components are rotations about x, y, z
+    rotvec = quats_to_rotvecs(quat_product(s[..., 3:7], ref[..., 3:7] * [1.0, -1.0, -1.0, -1.0]))
+    angle = np.linalg.norm(rotvec, axis=-1)
+    comps = np.concatenate([np.abs(dp), np.abs(rotvec)], axis=-1).max(axis=1)
+    return np.linalg.norm(dp, axis=-1).max(axis=1), angle.max(axis=1), comps
+
+
+def run_unit(spec: UnitSpec) -> UnitResult:
+    """Run one batch: the draws scaled by the unit's radii, the closed loop, the metrics."""
+    import time
+
+    start = time.perf_counter()
+    sc = spec.scenario
+    assert sc.tolerance is not None
+    robot = sc.robot
+    unit_fixed, unit_moving = draws(sc, spec.samples)
+    frame = robot.frame_anchors + spec.radius_fixed * unit_fixed
+    platform = robot.platform_anchors + spec.radius_moving * unit_moving
+    mode = sc.tolerance.mode
+    t, states, clips, infeasible = closed_loop(
+        sc, frame, platform, mode, spec.backend, spec.cable_density
+    )
+    _, nominal, _, _ = closed_loop(
+        sc,
+        robot.frame_anchors[None],
+        robot.platform_anchors[None],
+        mode,
+        spec.backend,
+        spec.cable_density,
+    )
+    want, _ = _desired_table(sc)
+    every = int(round(sc.time.sample_dt / sc.pd.control_period))  # type: ignore[union-attr]
+    want = want[::every]
+    window = sc.tolerance.error_window_start
+    failures: dict[int, str] = {}
+    bad = ~np.all(np.isfinite(states.reshape(states.shape[0], -1)), axis=1)
+    for i in np.flatnonzero(bad):
+        first = int(np.argmax(~np.all(np.isfinite(states[i]), axis=1)))
+        failures[int(i)] = f"non-finite state at t = {t[first]:.4f} s"
+    safe = np.where(bad[:, None, None], nominal, states)
+    tp, to, tc = errors(t, safe, want, window)
+    ip, io, ic = errors(t, safe, nominal[0], window)
+    for arr in (tp, to, ip, io):
+        arr[bad] = np.inf
+    tc[bad], ic[bad] = np.inf, np.inf
+    return UnitResult(
+        key=spec.key,
+        digest=spec.digest(),
+        tracking_position=tp,
+        tracking_orientation=to,
+        induced_position=ip,
+        induced_orientation=io,
+        tracking_components=tc,
+        induced_components=ic,
+        clips=np.asarray(clips),
+        infeasible=np.asarray(infeasible),
+        failures=failures,
+        wall_time_s=time.perf_counter() - start,
+    )
+
+
+# ---------------------------------------------------------------------- statistics, ATS
+def statistics(values: Array, percentile: float) -> dict[str, float]:
+    """Mean, percentile and max of per-draw errors (inf for failed draws propagates)."""
+    return {
+        "mean": float(np.mean(values)),
+        "p": float(np.percentile(values, percentile)),
+        "max": float(np.max(values)),
+    }
+
+
+def passes(result: UnitResult, scenario: Scenario) -> bool:
+    """Whether the unit's percentile error stays under both targets."""
+    tol = scenario.tolerance
+    assert tol is not None
+    prefix = "induced" if tol.error_reference == "nominal" else "tracking"
+    pos = np.percentile(getattr(result, f"{prefix}_position"), tol.percentile)
+    ang = np.percentile(getattr(result, f"{prefix}_orientation"), tol.percentile)
+    return bool(pos <= tol.target_position_error and ang <= tol.target_orientation_error)
+
+
+def radii_of(scenario: Scenario, anchor_set: str) -> list[tuple[float, float]]:
+    """The grid of (radius_fixed, radius_moving) pairs [m] of an anchor set."""
+    tol = scenario.tolerance
+    assert tol is not None
+    if anchor_set == "fixed":
+        return [(float(r), 0.0) for r in tol.radii_fixed]
+    if anchor_set == "moving":
+        return [(0.0, float(r)) for r in tol.radii_moving]
+    return [(float(a), float(b)) for a, b in zip(tol.radii_fixed, tol.radii_moving, strict=True)]
+
+
+def spec_for(
+    scenario: Scenario, samples: int, anchor_set: str, scale: tuple[float, float], backend: str
+) -> UnitSpec:
+    """The unit of an anchor set at a pair of radii [m]."""
+    return UnitSpec(scenario, samples, anchor_set, scale[0], scale[1], backend)
+
+
+def bisect_pair(lo: tuple[float, float], hi: tuple[float, float]) -> tuple[float, float]:
+    """The geometric midpoint of two radius pairs [m] (a zero radius stays zero)."""
+    return (
+        math.sqrt(lo[0] * hi[0]) if lo[0] > 0 else 0.0,
+        math.sqrt(lo[1] * hi[1]) if lo[1] > 0 else 0.0,
+    )
+
+
+def with_samples(scenario: Scenario, samples: int | None) -> Scenario:
+    """The scenario with its sample count overridden (``--samples``)."""
+    if samples is None:
+        return scenario
+    assert scenario.tolerance is not None
+    return replace(scenario, tolerance=replace(scenario.tolerance, samples=samples))
+
+
+def summarise(scenario: Scenario, results: dict[str, UnitResult]) -> dict[str, Any]:
+    """Curves per anchor set (statistics against radius) from unit results by key."""
+    tol = scenario.tolerance
+    assert tol is not None
+    curves: dict[str, Any] = {}
+    for anchor_set in tol.which:
+        rows = sorted(
+            (r for r in results.values() if r.key.startswith(anchor_set + "_")),
+            key=lambda r: tuple(float(v) for v in r.key.split("_")[1:]),
+        )
+        pairs = [tuple(float(v) for v in r.key.split("_")[1:]) for r in rows]
+        entry: dict[str, Any] = {
+            "radius_fixed_m": [p[0] for p in pairs],
+            "radius_moving_m": [p[1] for p in pairs],
+            "radius_m": [max(p) for p in pairs],
+            "failed": [len(r.failures) for r in rows],
+            "clips": [int(np.sum(r.clips)) for r in rows],
+        }
+        for kind in ("induced", "tracking"):
+            block: dict[str, Any] = {}
+            for metric, unit in (("position", "m"), ("orientation", "rad")):
+                stats = [statistics(getattr(r, f"{kind}_{metric}"), tol.percentile) for r in rows]
+                block[f"{metric}_{unit}"] = {k: [s[k] for s in stats] for k in ("mean", "p", "max")}
+            comps = np.array(
+                [
+                    np.percentile(getattr(r, f"{kind}_components"), tol.percentile, axis=0)
+                    for r in rows
+                ]
+            ).reshape(len(rows), 6)
+            block["components_p"] = {c: comps[:, i].tolist() for i, c in enumerate(COMPONENTS)}
+            entry[kind] = block
+        curves[anchor_set] = entry
+    return curves

@@ -1,0 +1,521 @@
+"""The report's plots, drawn with matplotlib and returned as SVG data URIs.
+
+Every function takes plain arrays (no file reading) and returns a ``data:image/svg+xml``
+URI, so the page embeds each figure and needs no other file. Axes carry their quantity and
+unit; times are in s, positions in m, angles in rad, forces in N.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
+
+from cdrpm_ref.rotation import Array  # noqa: E402
+
+#: Points per plotted line; longer series are decimated (max envelope for errors).
+MAX_POINTS = 1200
+
+#: Floor of the log-scale error plots [m or rad]: exact agreement (0) is drawn here.
+LOG_FLOOR = 1e-17
+
+ENGINE_STYLE: dict[str, tuple[str, str]] = {
+    "reference": ("#1f4e9c", "-"),
+    "reference_massless": ("#7f7f7f", ":"),
+    "mujoco": ("#d4640f", "--"),
+    "pinocchio": ("#2a9d3f", "-."),
+}
+_EXTRA_COLOURS = ("#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
+COMPONENT_COLOURS = ("#1f77b4", "#d62728", "#2ca02c")
+
+plt.rcParams.update(
+    {
+        "font.size": 9,
+        "axes.titlesize": 9.5,
+        "axes.labelsize": 9,
+        "legend.fontsize": 8,
+        "axes.grid": True,
+        "grid.alpha": 0.3,
+        "axes.spines.top": False,
+        "axes.spines.right": False,
+        "svg.fonttype": "none",
+        "svg.hashsalt": "cdrpm-bench",
+        "lines.linewidth": 1.2,
+    }
+)
+
+
+def engine_style(name: str) -> tuple[str, str]:
+    """(colour, line style) of an engine's lines, the same in every figure."""
+    if name in ENGINE_STYLE:
+        return ENGINE_STYLE[name]
+    return _EXTRA_COLOURS[sum(map(ord, name)) % len(_EXTRA_COLOURS)], "-"
+
+
+def engine_label(name: str) -> str:
+    """Legend label of an engine run."""
+    return "reference, ρ = 0" if name == "reference_massless" else name
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _power_of_ten(value: float, _pos: int | None = None) -> str:
+    """Log-axis tick label ``10⁻⁸`` in plain text (mathtext is slow to lay out in SVG)."""
+    if value <= 0:
+        return ""
+    exp = math.log10(value)
+    if abs(exp - round(exp)) > 1e-6:
+        return ""
+    return "10" + str(round(exp)).translate(_SUPERSCRIPT)
+
+
+_POWER_OF_TEN = FuncFormatter(_power_of_ten)
+
+
+def to_uri(fig: Figure) -> str:
+    """Close a figure and return it as an SVG data URI."""
+    buf = io.BytesIO()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "log":
+                axis.set_major_formatter(_POWER_OF_TEN)
+                axis.set_minor_formatter(NullFormatter())
+    fig.savefig(buf, format="svg", metadata={"Date": None})
+    plt.close(fig)
+    return "data:image/svg+xml;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def png_uri(png: bytes) -> str:
+    """A PNG as a data URI."""
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def decimate(t: Array, y: Array, n: int = MAX_POINTS) -> tuple[Array, Array]:
+    """At most about ``n`` evenly strided samples of a smooth series (first and last kept)."""
+    if t.size <= n:
+        return t, y
+    idx = np.unique(np.r_[np.arange(0, t.size, math.ceil(t.size / n)), t.size - 1])
+    return t[idx], y[idx]
+
+
+def envelope(t: Array, y: Array, n: int = MAX_POINTS) -> tuple[Array, Array]:
+    """The running maximum of ``y`` over about ``n`` bins: an error curve that hides no peak."""
+    if t.size <= n:
+        return t, y
+    step = math.ceil(t.size / n)
+    cut = (t.size // step) * step
+    tt = t[:cut].reshape(-1, step)[:, -1]
+    yy = np.max(y[:cut].reshape(-1, step), axis=1)
+    if cut < t.size:
+        tt, yy = np.r_[tt, t[-1]], np.r_[yy, np.max(y[cut:])]
+    return tt, yy
+
+
+def _floor(y: Array) -> Array:
+    return np.maximum(np.asarray(y, dtype=float), LOG_FLOOR)
+
+
+def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
+    """Every engine's pose against time, overlaid: x, y, z [m] and the rotation vector [rad].
+
+    Args:
+        runs: engine name -> (t (N,) [s], pose (N, 6): G in A [m], rotation vector [rad]).
+        title: the figure's title.
+    """
+    fig, axes = plt.subplots(3, 2, figsize=(7.6, 5.6), sharex=True, layout="constrained")
+    labels = ("x [m]", "y [m]", "z [m]", "r$_x$ [rad]", "r$_y$ [rad]", "r$_z$ [rad]")
+    for k in range(6):
+        ax = axes[k % 3, k // 3]
+        for name, (t, pose) in runs.items():
+            colour, style = engine_style(name)
+            tt, yy = decimate(t, pose[:, k])
+            ax.plot(tt, yy, style, color=colour, label=engine_label(name))
+        ax.set_ylabel(labels[k])
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=max(len(names), 1))
+    fig.suptitle(title)
+    return to_uri(fig)
+
+
+def differences(
+    curves: Sequence[tuple[str, str, Array, Array, Array]],
+    tolerances: tuple[float | None, float | None],
+    compare_until: float | None,
+    title: str,
+) -> str:
+    """Differences between runs on a log scale, against time.
+
+    Args:
+        curves: (label, engine for the style, t [s], |Δg| [m], orientation angle [rad]).
+        tolerances: the comparison's position [m] and orientation [rad] tolerances.
+        compare_until: end of the compared window [s], shaded after; None for all of it.
+        title: the figure's title.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.0), layout="constrained")
+    for label, engine, t, pos, ang in curves:
+        colour, style = engine_style(engine)
+        for ax, y in zip(axes, (pos, ang), strict=True):
+            tt, yy = envelope(t, _floor(y))
+            ax.semilogy(tt, yy, style, color=colour, label=label)
+    units = ("position difference |Δg| [m]", "orientation difference [rad]")
+    for ax, unit, tol in zip(axes, units, tolerances, strict=True):
+        ax.set_ylabel(unit)
+        ax.set_xlabel("time t [s]")
+        if tol is not None and math.isfinite(tol):
+            ax.axhline(tol, color="#b22222", lw=1.0, ls=(0, (6, 3)), label="tolerance")
+        if compare_until is not None and curves:
+            end = max(float(c[2][-1]) for c in curves)
+            if compare_until < end:
+                ax.axvspan(compare_until, end, color="#999999", alpha=0.15, lw=0)
+    handles, names = axes[0].get_legend_handles_labels()
+    if (
+        compare_until is not None
+        and curves
+        and compare_until < max(float(c[2][-1]) for c in curves)
+    ):
+        handles.append(plt.Rectangle((0, 0), 1, 1, color="#999999", alpha=0.3))
+        names.append("not compared (unstable, see text)")
+    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 3))
+    fig.suptitle(title)
+    return to_uri(fig)
+
+
+def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
+    """Cable tensions against time: one colour per cable, one line style per engine.
+
+    Args:
+        runs: engine name -> (t (N,) [s], tensions (N, n) [N]).
+        title: the figure's title.
+    """
+    fig, ax = plt.subplots(figsize=(7.6, 3.0), layout="constrained")
+    cmap = plt.get_cmap("tab10")
+    n = 0
+    for name, (t, tau) in runs.items():
+        _, style = engine_style(name)
+        n = max(n, tau.shape[1])
+        for i in range(tau.shape[1]):
+            tt, yy = decimate(t, tau[:, i])
+            ax.plot(tt, yy, style, color=cmap(i % 10), lw=1.0)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("cable tension τ$_i$ [N]")
+    ax.ticklabel_format(axis="y", useOffset=False)
+    cables = [Line2D([], [], color=cmap(i % 10), label=f"cable {i + 1}") for i in range(n)]
+    styles = [
+        Line2D([], [], color="black", ls=engine_style(e)[1], label=engine_label(e)) for e in runs
+    ]
+    fig.legend(
+        handles=cables + styles, loc="outside right upper", fontsize=7.5, frameon=False, ncol=1
+    )
+    fig.suptitle(title)
+    return to_uri(fig)
+
+
+def free_vibration(panels: Sequence[dict[str, Any]]) -> str:
+    """Fig. 4: the vertical position of G after release, with the predicted period.
+
+    Args:
+        panels: one per pairing, with ``title``; ``runs``: engine -> (t [s], z [m]);
+            optionally ``period_s`` (the predicted period), ``z0_m`` (equilibrium),
+            ``turning_m`` (lower turning point) and ``compare_until_s``.
+    """
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(7.6, 2.5 * len(panels)), squeeze=False, layout="constrained"
+    )
+    for ax, panel in zip(axes[:, 0], panels, strict=True):
+        end = 0.0
+        for name, (t, z) in panel["runs"].items():
+            colour, style = engine_style(name)
+            tt, zz = decimate(t, z)
+            ax.plot(tt, zz, style, color=colour, label=engine_label(name))
+            end = max(end, float(t[-1]))
+        if panel.get("z0_m") is not None:
+            ax.axhline(panel["z0_m"], color="#555555", lw=0.8, ls=":", label="equilibrium z$_0$")
+        if panel.get("turning_m") is not None:
+            ax.axhline(panel["turning_m"], color="#555555", lw=0.8, ls="--", label="turning point")
+        period = panel.get("period_s")
+        if period:
+            for k in range(1, int(end / period) + 1):
+                ax.axvline(k * period, color="#b22222", lw=0.7, alpha=0.6)
+            ax.plot([], [], color="#b22222", lw=0.7, label="multiples of the predicted period")
+        until = panel.get("compare_until_s")
+        if until is not None and until < end:
+            ax.axvspan(until, end, color="#999999", alpha=0.12, lw=0)
+        ax.set_title(panel["title"] + (f"; predicted period {period:.5f} s" if period else ""))
+        ax.set_ylabel("z of G [m]")
+    axes[-1, 0].set_xlabel("time t [s]")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=4)
+    return to_uri(fig)
+
+
+def cable_inertia(t: Array, tension: Array, radial: Array, title: str) -> str:
+    """Fig. 6: each cable's tension and radial inertial force, and their ratio.
+
+    Args:
+        t: (N,) times [s].
+        tension: (N, n) tensions [N].
+        radial: (N, n) magnitudes of the radial (normal to the cable) inertial force [N].
+        title: the figure's title.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.2), layout="constrained")
+    cmap = plt.get_cmap("tab10")
+    for i in range(tension.shape[1]):
+        tt, yy = decimate(t, tension[:, i])
+        axes[0].semilogy(tt, yy, "-", color=cmap(i % 10), lw=1.0)
+        tt, yy = decimate(t, _floor(radial[:, i]))
+        axes[0].semilogy(tt, yy, "--", color=cmap(i % 10), lw=0.9)
+        ratio = 100.0 * radial[:, i] / np.maximum(tension[:, i], 1e-9)
+        tt, yy = decimate(t, _floor(ratio))
+        axes[1].semilogy(tt, yy, color=cmap(i % 10), lw=0.9, label=f"cable {i + 1}")
+    top = float(np.nanmax(radial)) if radial.size else 0.0
+    if top > 0:
+        axes[0].set_ylim(bottom=top * 1e-3)
+        ratio = 100.0 * radial / np.maximum(tension, 1e-9)
+        axes[1].set_ylim(
+            100.0 * top * 1e-3 / max(float(np.nanmax(tension)), 1e-9),
+            max(0.3, 3.0 * float(np.nanmax(ratio))),
+        )
+    axes[0].set_ylabel("force [N]")
+    axes[0].legend(
+        handles=[
+            Line2D([], [], color="black", ls="-", label="tension τ$_i$"),
+            Line2D([], [], color="black", ls="--", label="radial inertial force"),
+        ],
+        loc="center right",
+    )
+    axes[1].axhline(0.1, color="#b22222", ls=(0, (6, 3)), lw=1.0, label="paper: 0.1 %")
+    axes[1].set_ylabel("radial inertial force / tension [%]")
+    axes[1].legend(loc="lower right", ncol=3, fontsize=6.5)
+    for ax in axes:
+        ax.set_xlabel("time t [s]")
+    fig.suptitle(title)
+    return to_uri(fig)
+
+
+def tracking(
+    errors: Mapping[str, tuple[Array, Array, Array]],
+    bounds: tuple[float | None, float | None],
+    title: str,
+) -> str:
+    """Closed-loop tracking errors against time, log scale, with the paper's bounds.
+
+    Args:
+        errors: engine -> (t [s], |g - g_d| [m], orientation error angle [rad]).
+        bounds: position [m] and orientation [rad] bounds (the paper: 1e-4 m, 0.05 degree).
+        title: the figure's title.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.0), layout="constrained")
+    for name, (t, pos, ang) in errors.items():
+        colour, style = engine_style(name)
+        for ax, y in zip(axes, (pos, ang), strict=True):
+            tt, yy = envelope(t, _floor(y))
+            ax.semilogy(tt, yy, style, color=colour, label=engine_label(name))
+    units = ("position error |g − g$_d$| [m]", "orientation error [rad]")
+    for ax, unit, bound in zip(axes, units, bounds, strict=True):
+        if bound is not None:
+            ax.axhline(bound, color="#b22222", ls=(0, (6, 3)), lw=1.0, label="bound")
+        ax.set_ylabel(unit)
+        ax.set_xlabel("time t [s]")
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 5))
+    fig.suptitle(title)
+    return to_uri(fig)
+
+
+def _set_colour(name: str) -> str:
+    if name.startswith("fixed"):
+        return "#1f4e9c"
+    if name.startswith("moving"):
+        return "#d4640f"
+    return "#2a9d3f"
+
+
+def ats(
+    curves: Mapping[str, Mapping[str, Sequence[float]]],
+    targets: tuple[float | None, float | None],
+    radii: Mapping[str, float | None],
+    paper: Mapping[str, float | None],
+    title: str,
+) -> str:
+    """Fig. 9: tracking error against the ATS radius, frame against platform anchors.
+
+    Args:
+        curves: anchor set -> ``radius_m`` [m], ``position`` [m], ``orientation`` [rad].
+        targets: precision to retain: position [m], orientation [rad].
+        radii: anchor set -> the allowed radius found [m] (or None).
+        paper: anchor set -> the paper's radius [m] (or None).
+        title: the figure's title.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.3), layout="constrained")
+    keys = ("position", "orientation")
+    units = ("position error (percentile) [m]", "orientation error (percentile) [rad]")
+    induced = False
+    for name, curve in curves.items():
+        colour = _set_colour(name)
+        r = np.asarray(curve["radius_m"], dtype=float)
+        keep = r > 0
+        for ax, key in zip(axes, keys, strict=True):
+            if key in curve:
+                y = _floor(np.asarray(curve[key], dtype=float))
+                ax.loglog(r[keep], y[keep], "o-", ms=3, color=colour, label=name)
+            if f"{key}_induced" in curve:
+                y = _floor(np.asarray(curve[f"{key}_induced"], dtype=float))
+                ax.loglog(r[keep], y[keep], "x--", ms=3, lw=0.9, color=colour, alpha=0.7)
+                induced = True
+        found = radii.get(name)
+        for ax in axes:
+            if found:
+                ax.axvline(found, color=colour, lw=1.0, ls="--")
+            if paper.get(name):
+                ax.axvline(paper[name], color=colour, lw=1.0, ls=":")
+    for ax, unit, target in zip(axes, units, targets, strict=True):
+        if target is not None:
+            ax.axhline(target, color="#b22222", lw=1.0, ls=(0, (6, 3)))
+        ax.set_xlabel("ATS radius [m]")
+        ax.set_ylabel(unit)
+    handles, names = axes[0].get_legend_handles_labels()
+    if induced:
+        handles.append(
+            Line2D([], [], color="black", ls="--", marker="x", ms=3, label="added by tolerances")
+        )
+    handles += [
+        Line2D([], [], color="#b22222", ls=(0, (6, 3)), label="target"),
+        Line2D([], [], color="black", ls="--", label="allowed radius (ours)"),
+        Line2D([], [], color="black", ls=":", label="paper's radius"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 5))
+    fig.suptitle(title)
+    return to_uri(fig)
+
+
+def ats_components(curves: Mapping[str, Mapping[str, Any]], title: str) -> str:
+    """Fig. 9 by component: each anchor set's error split into x, y, z [m] and r_x, r_y, r_z
+    [rad], against the ATS radius.
+
+    Args:
+        curves: anchor set -> ``radius_m`` [m] and ``components``: ``{"x_m": [...], ...,
+            "rz_rad": [...]}`` (any names ending in ``_m`` or ``_rad``).
+        title: the figure's title.
+    """
+    names = [n for n, c in curves.items() if c.get("components")]
+    fig, axes = plt.subplots(
+        len(names), 2, figsize=(7.6, 2.6 * len(names)), squeeze=False, layout="constrained"
+    )
+    for row, name in zip(axes, names, strict=True):
+        curve = curves[name]
+        r = np.asarray(curve["radius_m"], dtype=float)
+        keep = r > 0
+        counts = [0, 0]
+        for key, values in curve["components"].items():
+            col = 1 if key.endswith("_rad") else 0
+            label = key.rsplit("_", 1)[0]
+            colour = COMPONENT_COLOURS[counts[col] % 3]
+            counts[col] += 1
+            y = _floor(np.asarray(values, dtype=float))
+            row[col].loglog(r[keep], y[keep], "o-", ms=2.5, color=colour, label=label)
+        row[0].set_ylabel(f"{name}: position [m]")
+        row[1].set_ylabel(f"{name}: orientation [rad]")
+        for ax in row:
+            ax.set_xlabel("ATS radius [m]")
+            if ax.lines:
+                ax.legend(loc="upper left", ncol=3)
+    fig.suptitle(title)
+    return to_uri(fig)
+
+
+def integrators(
+    methods: Sequence[str],
+    wall: Sequence[float | None],
+    position: Sequence[float | None],
+    orientation: Sequence[float | None],
+) -> str:
+    """IDA against the explicit integrators: difference from the baseline and wall time.
+
+    Args:
+        methods: integrator names.
+        wall: wall time of each [s].
+        position: largest position difference from the baseline [m] (None: the baseline).
+        orientation: largest orientation difference from the baseline [rad].
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 2.4), layout="constrained")
+    y = np.arange(len(methods))
+    pos = np.array([np.nan if v is None else v for v in position], dtype=float)
+    ang = np.array([np.nan if v is None else v for v in orientation], dtype=float)
+    axes[0].barh(y - 0.2, np.nan_to_num(pos), 0.4, color=COMPONENT_COLOURS[0], label="position [m]")
+    axes[0].barh(
+        y + 0.2, np.nan_to_num(ang), 0.4, color=COMPONENT_COLOURS[1], label="orientation [rad]"
+    )
+    finite = np.r_[pos, ang][np.isfinite(np.r_[pos, ang]) & (np.r_[pos, ang] > 0)]
+    lo, hi = (finite.min() / 10, finite.max() * 10) if finite.size else (1e-12, 1e-5)
+    for k, v in enumerate(pos):
+        if np.isnan(v):
+            axes[0].text(lo, k, " baseline", va="center", fontsize=8)
+    axes[0].set_xscale("log")
+    axes[0].set_xlim(lo, hi)
+    axes[0].set_xlabel("difference from the baseline [m or rad]")
+    walls = np.array([np.nan if v is None else v for v in wall], dtype=float)
+    axes[1].barh(y, np.nan_to_num(walls), 0.6, color="#555555")
+    axes[1].set_xlabel("wall time [s]")
+    for ax in axes:
+        ax.set_yticks(y, methods)
+        ax.invert_yaxis()
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=2)
+    return to_uri(fig)
+
+
+def bars(
+    labels: Sequence[str],
+    series: Mapping[str, Sequence[float]],
+    xlabel: str,
+    title: str,
+    log: bool = True,
+) -> str:
+    """Horizontal bars, one group per label and one bar per series.
+
+    Args:
+        labels: the groups (scenarios, methods).
+        series: series name -> one value per label (NaN: no bar).
+        xlabel: quantity and unit of the values.
+        title: the figure's title.
+        log: a logarithmic value axis.
+    """
+    height = 0.8 / max(len(series), 1)
+    fig, ax = plt.subplots(
+        figsize=(7.6, 0.5 + 0.42 * len(labels) * max(len(series), 1) ** 0.5), layout="constrained"
+    )
+    y = np.arange(len(labels))
+    for k, (name, values) in enumerate(series.items()):
+        vals = np.asarray(values, dtype=float)
+        ax.barh(
+            y + (k - (len(series) - 1) / 2) * height,
+            np.where(np.isnan(vals), 0, vals),
+            height,
+            label=name,
+            color=COMPONENT_COLOURS[k % 3] if k < 3 else None,
+        )
+    ax.set_yticks(y, labels)
+    ax.invert_yaxis()
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlabel(xlabel)
+    if len(series) > 1:
+        ax.legend(loc="lower right")
+    ax.set_title(title)
+    return to_uri(fig)

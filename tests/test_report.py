@@ -1,0 +1,433 @@
+"""The report as a person sees it: built from small stored results, opened in headless
+Chromium (no console error, no request but its own file, every figure loaded, nothing wider
+than a phone's screen), and its PDF read back as text (every scenario's name and verdict).
+
+The results are made here by the runner on shortened copies of shipped scenarios (0.3 s open
+loop, 0.2 s closed loop), plus small synthetic side files (the demo's figures, a tolerance
+study's curves, a performance table) in the layouts the report reads; one scenario is copied
+with a failing comparison so that a FAIL must show. Chromium, pdftotext and the websocket
+client come from ``make test`` (its ``system-deps`` target and the ``test`` extra); without
+them the browser tests skip locally and fail in CI.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from bench.cli import main
+from bench.report.build import build_report, normalise_curves
+from bench.report.chromium import command, find_chromium
+from bench.report.load import ReportError, collect
+from bench.scenario import SCENARIO_ROOT
+
+#: A phone's CSS width [px]: the page must not scroll sideways at it.
+NARROW = 390
+
+
+def _need(ok: bool, what: str) -> None:
+    """Skip locally, fail in CI, when a system tool the test needs is missing."""
+    if ok:
+        return
+    message = f"{what} missing: run `make system-deps` (or `make test`)"
+    if os.environ.get("CI"):
+        pytest.fail(message)
+    pytest.skip(message)
+
+
+def _shortened(src: Path, dest: Path, duration: float) -> Path:
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest.write_text(re.sub(r"(?m)^duration = .*$", f"duration = {duration}", src.read_text()))
+    return dest
+
+
+def _demo() -> dict[str, Any]:
+    """reference_demo.json's layout (cdrpm_ref.demo), with the figures it printed."""
+    pairing = {
+        "jacobian_rank_at_centre": 6,
+        "z0_m": -0.18526648,
+        "kzz_N_per_m": 264.86,
+        "period_exact_s": 0.86326761,
+        "period_linear_s": 0.86329166,
+        "period_measured_s": 0.86326761,
+        "period_rho_0.007_s": 0.86751253,
+        "turning_point_m": -0.37047159,
+        "smallest_eigenvalue_per_s2": -65.05,
+        "stable_under_constant_tensions": False,
+    }
+    plain = dict(pairing, jacobian_rank_at_centre=5, smallest_eigenvalue_per_s2=21.65)
+    plain.update(stable_under_constant_tensions=True, period_exact_s=0.81806849, z0_m=-0.166)
+    return {
+        "crossed": pairing,
+        "plain": plain,
+        "integrators": {
+            "DOP853_wall_time_s": 4.6,
+            "IDA_wall_time_s": 5.3,
+            "IDA_position_error_m": 8.2e-12,
+            "IDA_orientation_error_rad": 8.0e-9,
+            "RK4_wall_time_s": 6.6,
+            "RK4_position_error_m": 2.3e-10,
+            "RK4_orientation_error_rad": 2.7e-7,
+        },
+        "wall_time_s": 17.5,
+    }
+
+
+def _tolerance_summary() -> dict[str, Any]:
+    """A tolerance study's summary in the sweep's layout (``bench.sweep.run_study``): curves
+    per anchor set with ``tracking`` and ``induced`` blocks, the ``ats`` entries."""
+    radii = [1e-6, 1e-5, 3e-5, 1e-4, 1e-3, 1e-2]  # [m], 3e-5 as a bisection point would add
+
+    def block(gain: float, base: float) -> dict[str, Any]:
+        pos = [base + 0.8 * gain * r for r in radii]  # [m]
+        ang = [10 * base + 8.0 * gain * r for r in radii]  # [rad]
+        parts = {"x": pos, "y": [0.5 * p for p in pos], "z": [0.2 * p for p in pos]}
+        parts |= {"rx": ang, "ry": [0.5 * a for a in ang], "rz": ang}
+        return {
+            "position_m": {"mean": pos, "p": pos, "max": pos},
+            "orientation_rad": {"mean": ang, "p": ang, "max": ang},
+            "components_p": parts,
+        }
+
+    def curve(gain: float) -> dict[str, Any]:
+        return {
+            "radius_m": radii,
+            "failed": [0] * len(radii),
+            "tracking": block(gain, 5e-7),
+            "induced": block(gain, 0.0),
+        }
+
+    return {
+        "id": "tolerance.synthetic",
+        "kind": "tolerance",
+        "description": "Synthetic ATS study for the report test.",
+        "percentile": 95.0,
+        "target_position_error_m": 1.5e-5,
+        "target_orientation_error_rad": 8.7266e-5,
+        "ats": {
+            "fixed": {"status": "found", "radius_m": 1.2e-5, "first_failing_radius_m": 1.3e-5},
+            "moving": {"status": "above_bracket", "bound_m": 1e-2},
+        },
+        "ats_radius_fixed_m": 1.2e-5,
+        "ats_radius_moving_m": None,
+        "sensitivity_ratio": None,
+        "paper_ats_fixed_m": 0.012,
+        "paper_ats_moving_m": 0.003,
+        "curves": {"fixed": curve(1.0), "moving": curve(1.2)},
+        "most_sensitive": {
+            "fixed": {
+                "at_radius_m": 1e-5,
+                "position_component": "x",
+                "rotation_component": "rz",
+                "binding": "orientation",
+                "position_over_target": 0.6,
+                "orientation_over_target": 0.9,
+            },
+        },
+        "comparisons": {},
+        "passed": True,
+    }
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``<tmp>/reports/`` as ``cdrpm-bench all`` lays it out: results/, the demo, perf/."""
+    root = tmp_path_factory.mktemp("report")
+    scenarios = root / "scenarios"  # ids come from the path under a folder named scenarios
+    files = [
+        _shortened(
+            SCENARIO_ROOT / "open_loop" / "free_vibration_plain.toml",
+            scenarios / "open_loop" / "free_vibration_plain.toml",
+            0.3,
+        ),
+        _shortened(
+            SCENARIO_ROOT / "pd" / "circle_xy.toml", scenarios / "pd" / "circle_xy.toml", 0.2
+        ),
+    ]
+    reports = root / "reports"
+    assert main(["run", *map(str, files), "--out", str(reports)]) == 0
+    out = reports / "results"
+    # the same open-loop run, stored as a scenario whose comparison failed
+    failing = out / "open_loop.failing"
+    shutil.copytree(out / "open_loop.free_vibration_plain", failing)
+    summary = json.loads((failing / "summary.json").read_text())
+    summary["id"] = "open_loop.failing"
+    for comparison in summary["comparisons"].values():
+        comparison.update(position_tolerance_m=1e-30, passed=False)
+    summary["passed"] = False
+    (failing / "summary.json").write_text(json.dumps(summary))
+    # a scenario folder holding its summary alone (engine tables lost): the summary is shown
+    alone = out / "pd.summary_only"
+    alone.mkdir()
+    summary = json.loads((out / "pd.circle_xy" / "summary.json").read_text())
+    summary["id"] = "pd.summary_only"
+    (alone / "summary.json").write_text(json.dumps(summary))
+    (out / "tolerance.synthetic").mkdir()
+    (out / "tolerance.synthetic" / "summary.json").write_text(json.dumps(_tolerance_summary()))
+    (reports / "reference_demo.json").write_text(json.dumps(_demo()))
+    (reports / "perf").mkdir()
+    perf = {"rows": [{"engine": "mujoco", "scenario": "pd.circle_xy", "wall_time_s": 0.7}]}
+    (reports / "perf" / "perf.json").write_text(json.dumps(perf))
+    return reports
+
+
+@pytest.fixture(scope="module")
+def report(results: Path) -> tuple[Path, Path]:
+    """The report built from those results, as ``cdrpm-bench all`` would (index, pdf)."""
+    _need(find_chromium() is not None, "chromium")
+    index, pdf = build_report([results / "results"], results)
+    return index, pdf
+
+
+def _summaries(results: Path) -> list[dict[str, Any]]:
+    return [json.loads(p.read_text()) for p in sorted(results.rglob("summary.json"))]
+
+
+# ------------------------------------------------------------------------ the files
+def test_html_is_self_contained(report: tuple[Path, Path]) -> None:
+    index, pdf = report
+    html = index.read_text()
+    assert pdf.stat().st_size > 0
+    # no external resource of any kind: every src is a data URI, no link/script/import
+    assert re.findall(r'\bsrc="(?!data:image/(?:svg\+xml|png);base64,)', html) == []
+    assert re.search(r"<link\b|<script\b|@import|url\(\s*['\"]?(?!data:)", html) is None
+    assert re.search(r'href="(?!#)', html) is None, "links go to anchors on the page only"
+    figures = re.findall(r'<img src="data:image/svg\+xml', html)
+    assert len(figures) >= 10, f"{len(figures)} SVG figures"
+    # the robot, rendered by MuJoCo, is in the header; the PD run has snapshots
+    assert re.search(r'<figure class="robot">\s*<img src="data:image/png;base64,', html)
+    assert len(re.findall(r'<figure class="snap">\s*<img src="data:image/png', html)) >= 2
+    for title in (
+        "Fig. 4: free vibration",
+        "Fig. 6: cable inertia against tension",
+        "Closed-loop tracking errors",
+        "Fig. 9: error against the ATS radius",
+        "ATS radii found",
+        "Implicit (IDA) against explicit integration",
+        "Cable-mass effect",
+        "Performance",
+    ):
+        assert title in html, title
+    assert "1.2e−5 m" in html and "&gt; 0.01 m" in html, "ATS radii, found and beyond the radii"
+    assert sorted(p.name for p in index.parent.iterdir() if p.is_file()) == [
+        "index.html",
+        "reference_demo.json",
+        "report.pdf",
+    ]
+
+
+def test_pdf_names_every_scenario_and_its_verdict(results: Path, report: tuple[Path, Path]) -> None:
+    _need(shutil.which("pdftotext") is not None, "pdftotext (poppler-utils)")
+    text = subprocess.run(
+        ["pdftotext", "-layout", str(report[1]), "-"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    summaries = _summaries(results)
+    assert {s["id"] for s in summaries} >= {"open_loop.failing", "pd.summary_only"}
+    for s in summaries:
+        want = "PASS" if s["passed"] else "FAIL"
+        # the scenario table: "<id>   <kind>   <verdict>" on one line
+        line = re.search(rf"^\s*{re.escape(s['id'])}\s+{s['kind']}\s+(PASS|FAIL)\b", text, re.M)
+        assert line is not None, f"{s['id']}: no verdict line in the PDF"
+        assert line.group(1) == want, s["id"]
+    assert "Fig. 9" in text and "Fig. 4" in text
+
+
+# ------------------------------------------------------------------------ the browser
+class _Page:
+    """A Chrome DevTools Protocol session on one page (websocket-client)."""
+
+    def __init__(self, url: str) -> None:
+        try:
+            import websocket
+        except ImportError:
+            _need(False, "websocket-client (the test extra)")
+        self.ws = websocket.create_connection(url, timeout=60, suppress_origin=True)
+        self.events: list[dict[str, Any]] = []
+        self._id = 0
+
+    def call(self, method: str, **params: Any) -> dict[str, Any]:
+        self._id += 1
+        self.ws.send(json.dumps({"id": self._id, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == self._id:
+                assert "error" not in msg, f"{method}: {msg['error']}"
+                return dict(msg.get("result", {}))
+            self.events.append(msg)
+
+    def wait(self, event: str, timeout: float = 60.0) -> None:
+        end = time.monotonic() + timeout
+        while not any(e.get("method") == event for e in self.events):
+            assert time.monotonic() < end, f"no {event} within {timeout} s"
+            self.events.append(json.loads(self.ws.recv()))
+
+    def evaluate(self, js: str) -> Any:
+        out = self.call("Runtime.evaluate", expression=js, returnByValue=True, awaitPromise=True)
+        assert "exceptionDetails" not in out, out
+        return out["result"].get("value")
+
+
+@pytest.fixture
+def browser(report: tuple[Path, Path]) -> Iterator[_Page]:
+    """Headless Chromium with DevTools on a free loopback port, on about:blank."""
+    with tempfile.TemporaryDirectory(prefix="cdrpm-cdp-") as profile:
+        proc = subprocess.Popen(
+            command(Path(profile), "--remote-debugging-port=0", "--window-size=1280,900")
+            + ["about:blank"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        try:
+            port_file = Path(profile) / "DevToolsActivePort"
+            end = time.monotonic() + 60
+            while not (port_file.exists() and port_file.read_text().strip()):
+                assert proc.poll() is None, "chromium exited"
+                assert time.monotonic() < end, "chromium opened no DevTools port"
+                time.sleep(0.1)
+            port = int(port_file.read_text().split()[0])
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=30) as r:
+                targets = json.loads(r.read())
+            url = next(t["webSocketDebuggerUrl"] for t in targets if t["type"] == "page")
+            page = _Page(url)
+            yield page
+            page.ws.close()
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+_IMAGES = """(async () => {
+  const imgs = [...document.images];
+  const failed = await Promise.all(imgs.map(i => i.decode().then(() => null, () => i.alt)));
+  return {
+    count: imgs.length,
+    failed: failed.filter(x => x !== null),
+    empty: imgs.filter(i => !(i.complete && i.naturalWidth > 0 && i.naturalHeight > 0)
+                             || i.getBoundingClientRect().width < 50).map(i => i.alt),
+  };
+})()"""
+
+_OVERFLOW = """(() => {
+  const width = document.documentElement.clientWidth;
+  const wide = [...document.querySelectorAll('table, figure, img, p, h1, h2, h3')]
+    .filter(e => e.getBoundingClientRect().right > width + 1)
+    .map(e => e.tagName + ': ' + (e.textContent || e.alt || '').slice(0, 60));
+  return {width: width, scroll: document.documentElement.scrollWidth, wide: wide};
+})()"""
+
+
+def test_page_renders_without_error_and_every_figure_loads(
+    report: tuple[Path, Path], browser: _Page, tmp_path: Path
+) -> None:
+    index = report[0]
+    for domain in ("Runtime", "Log", "Network", "Page"):
+        browser.call(f"{domain}.enable")
+    browser.call("Page.navigate", url=index.resolve().as_uri())
+    browser.wait("Page.loadEventFired")
+    images = browser.evaluate(_IMAGES)
+    html_images = index.read_text().count("<img ")
+    assert images["count"] == html_images >= 12
+    assert images["failed"] == [] and images["empty"] == [], images
+    # a person reading on a phone: nothing wider than the screen, tables as cards
+    browser.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=NARROW,
+        height=844,
+        deviceScaleFactor=1,
+        mobile=True,
+    )
+    layout = browser.evaluate(_OVERFLOW)
+    assert layout["scroll"] <= layout["width"] + 1 and layout["wide"] == [], layout
+    shot = browser.call("Page.captureScreenshot", format="png")
+    (tmp_path / "narrow.png").write_bytes(__import__("base64").b64decode(shot["data"]))
+    errors = [
+        e
+        for e in browser.events
+        if (
+            e["method"] == "Runtime.consoleAPICalled" and e["params"]["type"] in ("error", "assert")
+        )
+        or e["method"] == "Runtime.exceptionThrown"
+        or (e["method"] == "Log.entryAdded" and e["params"]["entry"]["level"] == "error")
+    ]
+    assert errors == [], errors
+    requests = [
+        e["params"]["request"]["url"][:80]
+        for e in browser.events
+        if e["method"] == "Network.requestWillBeSent"
+    ]
+    outside = [u for u in requests if not u.startswith(("file:", "data:"))]
+    assert requests and outside == [], outside
+
+
+# ------------------------------------------------------------------------ partial input
+def test_single_open_loop_run_makes_a_shorter_report(results: Path, tmp_path: Path) -> None:
+    """One open-loop scenario folder alone: no PD, no tolerance, no demo, no perf."""
+    _need(find_chromium() is not None, "chromium")
+    alone = tmp_path / "alone" / "open_loop.free_vibration_plain"
+    shutil.copytree(results / "results" / "open_loop.free_vibration_plain", alone)
+    index, pdf = build_report([alone], tmp_path / "out")
+    html = index.read_text()
+    assert pdf.stat().st_size > 0
+    assert "open_loop.free_vibration_plain" in html and "Not in these results" in html
+    for absent in ("Closed-loop tracking errors", "Fig. 9: error", "ATS radii found"):
+        assert absent not in html
+    assert "Not measured yet" in html  # the performance table's place
+
+
+def test_collect_reads_folders_at_any_level(results: Path) -> None:
+    out = results / "results"
+    whole = collect([out])
+    assert [s.id for s in whole.scenarios] == [
+        "open_loop.failing",
+        "open_loop.free_vibration_plain",
+        "pd.circle_xy",
+        "pd.summary_only",
+    ]
+    assert [s.id for s in whole.tolerance] == ["tolerance.synthetic"]
+    # the side files are found beside and above the results folder
+    assert whole.demo is not None and whole.perf is not None
+    one = collect([out / "pd.circle_xy"])
+    assert [s.id for s in one.scenarios] == ["pd.circle_xy"] and one.demo is not None
+    assert one.scenarios[0].scenario is not None, "unchanged scenario file is loaded"
+
+
+def test_bad_input_is_one_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(ReportError, match="no such file"):
+        collect([tmp_path / "nope"])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ReportError, match="no results"):
+        collect([tmp_path / "empty"])
+    assert main(["report", str(tmp_path / "empty"), "--out", str(tmp_path / "o")]) == 2
+
+
+def test_fig9_curves_accept_any_percentile_and_drop_bad_sets() -> None:
+    curves = normalise_curves(
+        {
+            "fixed": {
+                "radius_m": [1e-3, 1e-2],
+                "position_p90_m": [1, 2],
+                "orientation_p90_rad": [3, 4],
+            },
+            "moving": {"radius_m": [1e-3], "position_p95_m": [1, 2]},  # wrong length: dropped key
+            "bad": {"position_p95_m": [1]},  # no radii: dropped set
+        }
+    )
+    assert curves["fixed"]["position"] == [1, 2] and curves["fixed"]["orientation"] == [3, 4]
+    assert "position" not in curves["moving"] and "bad" not in curves
