@@ -395,26 +395,7 @@ def rk4_step_numba(
     Returns:
         (13,) the state after the step.
     """
-    work, rot, inertia_a, mm = _scratch()
-    out = y.copy()
-    _rk4_step(
-        fa,
-        pa,
-        mass,
-        inertia,
-        rho,
-        kappa,
-        gravity,
-        out,
-        h,
-        tensions,
-        wrench,
-        work,
-        rot,
-        inertia_a,
-        mm,
-    )
-    return out
+    return rk4_run_numba(fa, pa, mass, inertia, rho, kappa, gravity, y, h, tensions, wrench, 1)
 
 
 @_jit

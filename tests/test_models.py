@@ -185,9 +185,10 @@ def test_generator_rejects_what_mujoco_cannot_hold() -> None:
         mjcf.robot_mjcf(robot, integrator="Verlet")
     with pytest.raises(CdrpmError, match="timestep"):
         mjcf.robot_mjcf(robot, timestep=0.0)
-    flat = Robot.kntu_cdrpm(inertia=np.array([0.01, 0.01, 0.05]))  # 0.01 + 0.01 < 0.05
+    # an inertia no rigid body has (0.01 + 0.01 < 0.05), which MuJoCo would refuse, is
+    # rejected earlier, when the robot is built
     with pytest.raises(CdrpmError, match="triangle"):
-        mjcf.robot_mjcf(flat)
+        Robot.kntu_cdrpm(inertia=np.array([0.01, 0.01, 0.05]))
 
 
 def test_pinocchio_and_mujoco_read_the_shipped_file_alike() -> None:

@@ -27,9 +27,10 @@ from typing import Any
 import pytest
 
 from bench.cli import main
-from bench.report.build import build_report, normalise_curves
+from bench.report.build import build_report
 from bench.report.chromium import command, find_chromium
 from bench.report.load import ReportError, collect
+from bench.report.tolerance import normalise_curves
 from bench.scenario import SCENARIO_ROOT
 
 #: A phone's CSS width [px]: the page must not scroll sideways at it.

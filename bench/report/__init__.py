@@ -1,7 +1,10 @@
 """The report: ``index.html`` and ``report.pdf`` built from stored results alone.
 
-``build.py`` assembles the page, ``load.py`` reads results, ``figures.py`` draws the plots,
-``render.py`` draws the robot with MuJoCo offscreen, ``chromium.py`` prints the PDF.
+``build.py`` assembles the page from ``sections/`` (one module per section), ``load.py`` reads
+results, ``tolerance.py`` reads tolerance summaries, ``figures.py`` draws the plots, ``cells.py``
+formats table cells, ``page.py`` holds the page's pieces, ``paper.py`` the paper's claims,
+``provenance.py`` the report's own commit and tools, ``render.py`` draws the robot with MuJoCo
+offscreen, ``chromium.py`` prints the PDF.
 """
 
 from __future__ import annotations

@@ -1,0 +1,106 @@
+"""The page's pieces: a :class:`Section` of blocks, and the :class:`Pictures` MuJoCo draws.
+
+:class:`Report` is what every section builder reads and adds to: the inputs, the pictures
+queued for drawing and the list of pieces the results lack.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from bench.report import figures as fg
+from bench.report.load import Inputs, ScenarioResults
+from bench.report.render import RenderError, View, render
+
+
+def _blocks() -> list[dict[str, Any]]:
+    """An empty block list (a typed default factory)."""
+    return []
+
+
+@dataclass
+class Section:
+    """A section of the page: a title and a list of blocks (claim, text, figure, table...)."""
+
+    title: str
+    anchor: str
+    blocks: list[dict[str, Any]] = field(default_factory=_blocks)
+    id: str = ""
+    description: str = ""
+    verdict: str = ""
+    verdict_class: str = ""
+    newpage: bool = False
+
+    def claim(self, paper: str, ours: str) -> None:
+        """The paper's claim in one sentence, and what our results say."""
+        block = {"kind": "claim", "paper": paper[0].upper() + paper[1:], "ours": ours}
+        self.blocks.insert(0, block)
+
+    def text(self, text: str) -> None:
+        """A paragraph."""
+        self.blocks.append({"kind": "text", "text": text})
+
+    def missing(self, text: str) -> None:
+        """A note on what the results lack."""
+        self.blocks.append({"kind": "missing", "text": text})
+
+    def heading(self, text: str) -> None:
+        """A sub-heading."""
+        self.blocks.append({"kind": "heading", "text": text})
+
+    def figure(self, uri: str, alt: str, caption: str) -> None:
+        """A figure (an SVG or PNG data URI)."""
+        self.blocks.append({"kind": "figure", "uri": uri, "alt": alt, "caption": caption})
+
+    def table(self, t: dict[str, Any]) -> None:
+        """A table."""
+        if t["rows"]:
+            self.blocks.append({"kind": "table", "table": t})
+
+    def gallery(self, items: list[dict[str, Any]], caption: str) -> None:
+        """Pictures side by side."""
+        self.blocks.append({"kind": "gallery", "pictures": items, "caption": caption})
+
+
+class Pictures:
+    """Views to draw with MuJoCo, batched per model into one child process."""
+
+    def __init__(self) -> None:
+        self._jobs: dict[tuple[str, str, str], list[tuple[View, dict[str, Any]]]] = {}
+        self.failure: str | None = None
+
+    def add(self, model: tuple[str, str, str], view: View, item: dict[str, Any]) -> None:
+        """Queue a view; ``item['uri']`` is filled in by :meth:`draw`."""
+        item.update(width=view.width, height=view.height, uri="")
+        self._jobs.setdefault(model, []).append((view, item))
+
+    def draw(self) -> None:
+        """Draw every queued view; on failure, leave the URIs empty and keep the reason."""
+        for model, jobs in self._jobs.items():
+            try:
+                pngs = render(*model, [view for view, _ in jobs])
+            except (RenderError, OSError) as exc:
+                self.failure = str(exc)
+                continue
+            for (_, item), png in zip(jobs, pngs, strict=True):
+                item["uri"] = fg.png_uri(png)
+
+
+class Report:
+    """What the section builders share while the page is assembled.
+
+    Attributes:
+        inputs: The stored results the page is built from.
+        pictures: Views queued for MuJoCo, drawn once every section is built.
+        absent: The pieces the results lack, named in the page's header.
+    """
+
+    def __init__(self, inputs: Inputs) -> None:
+        self.inputs = inputs
+        self.pictures = Pictures()
+        self.absent: list[str] = []
+
+    def all_results(self) -> list[ScenarioResults]:
+        """Scenario results, then tolerance studies."""
+        return self.inputs.scenarios + self.inputs.tolerance
