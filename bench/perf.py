@@ -39,7 +39,6 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -143,23 +142,7 @@ def provenance() -> dict[str, Any]:
     """Commit, CPU, clock, threads and library versions."""
     from bench.run import provenance as base
 
-    out = base()
-    for pkg in ("numba", "llvmlite"):
-        try:
-            out["versions"][pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out["versions"][pkg] = "absent"
-    try:
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            check=True,
-            cwd=Path(__file__).resolve().parent,
-        ).stdout.strip()
-        out["worktree_modified"] = bool(dirty)
-    except (OSError, subprocess.CalledProcessError):
-        out["worktree_modified"] = None
+    out = base(("numba", "llvmlite"))
     out["cpu_mhz"] = _cpu_mhz()
     out["cpus"] = os.cpu_count()
     out["threads"] = THREADS

@@ -123,20 +123,28 @@ def _cable_inertia(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
     }
 
 
-def provenance() -> dict[str, Any]:
-    """Commit, library versions, CPU and date, for every summary and report."""
+def _git(*args: str) -> str | None:
+    """Output of a git command in this package's checkout, or None outside one."""
     try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
+        return subprocess.run(
+            ["git", *args],
             capture_output=True,
             text=True,
             check=True,
+            timeout=10,
             cwd=Path(__file__).resolve().parent,
         ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
+    except (OSError, subprocess.CalledProcessError, subprocess.TimeoutExpired):
+        return None
+
+
+def provenance(extra_packages: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Commit (and whether tracked files were modified), library versions, CPU and date, for
+    every summary and report; ``extra_packages`` adds versions to the list."""
+    commit = _git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = _git("status", "--porcelain", "--untracked-files=no")
     versions = {}
-    for pkg in ("numpy", "scipy", "mujoco", "pin", "scikit-sundae", "daqp"):
+    for pkg in ("numpy", "scipy", "mujoco", "pin", "scikit-sundae", "daqp", *extra_packages):
         try:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
@@ -151,6 +159,7 @@ def provenance() -> dict[str, Any]:
         pass
     return {
         "commit": commit,
+        "worktree_modified": None if dirty is None else bool(dirty),
         "python": platform.python_version(),
         "versions": versions,
         "cpu": cpu,
