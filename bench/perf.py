@@ -408,24 +408,8 @@ def _batch_loop(
     control: BatchGeometry,
     substeps: int,
 ) -> BatchClosedLoop:
-    return BatchClosedLoop(
-        mass=robot.mass,
-        inertia=robot.inertia,
-        cable_density=robot.cable_density,
-        gravity=gravity,
-        cable_model="stretching",
-        tension_min=robot.tension_min,
-        tension_max=robot.tension_max,
-        force_geometry=plant,
-        measure_geometry=plant,
-        control_geometry=control,
-        controller_cable_density=robot.cable_density,
-        kp=pd.kp,
-        kd=pd.kd,
-        control_period=pd.control_period,
-        substeps=substeps,
-        feedforward="inverse_dynamics",
-        pretension=pd.pretension,
+    return BatchClosedLoop.for_robot(
+        robot, gravity, pd, plant, plant, control, substeps=substeps, feedforward="inverse_dynamics"
     )
 
 

@@ -38,13 +38,45 @@ Control update at ``t_k = k * control_period``, for each sample (as ``PdLaw`` wi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from .dynamics import KAPPA, STATE_SIZE
 from .errors import CdrpmError
 from .force_distribution import DEFAULT_TOL
+from .robot import Robot
 from .rotation import Array, cross
+
+
+class PdGains(Protocol):
+    """What :meth:`BatchClosedLoop.for_robot` reads of a PD controller."""
+
+    @property
+    def kp(self) -> float:
+        """Proportional gain [N/m]."""
+        ...
+
+    @property
+    def kd(self) -> float:
+        """Derivative gain [N s/m]."""
+        ...
+
+    @property
+    def feedforward(self) -> str:
+        """``"inverse_dynamics"`` or ``"none"``."""
+        ...
+
+    @property
+    def pretension(self) -> float:
+        """Pretension of the distribution [N]."""
+        ...
+
+    @property
+    def control_period(self) -> float:
+        """Zero-order-hold period [s]."""
+        ...
+
 
 FEEDFORWARDS = ("inverse_dynamics", "none")
 BACKENDS = ("numpy", "numba")
@@ -179,6 +211,60 @@ class BatchClosedLoop:
                 f"force/measure/control_geometry: shapes {sorted(shapes)} differ, expected one "
                 "(S, n, 3)"
             )
+
+    @classmethod
+    def for_robot(
+        cls,
+        robot: Robot,
+        gravity: Array,
+        gains: PdGains,
+        force: BatchGeometry,
+        measure: BatchGeometry,
+        control: BatchGeometry,
+        *,
+        substeps: int = 1,
+        cable_model: str = "stretching",
+        cable_density: float | None = None,
+        controller_cable_density: float | None = None,
+        feedforward: str | None = None,
+    ) -> BatchClosedLoop:
+        """The loops of a robot (mass, inertia, limits) under a PD controller's gains.
+
+        Args:
+            robot: platform mass [kg], inertia [kg m^2], tension limits [N], rho [kg/m].
+            gravity: (3,) gravitational acceleration in A [m/s^2].
+            gains: ``kp`` [N/m], ``kd`` [N s/m], ``control_period`` [s], ``feedforward``,
+                ``pretension`` [N] (e.g. a scenario's ``PdController``).
+            force, measure, control: the three geometries (see the class).
+            substeps: RK4 steps per control period.
+            cable_model: ``"stretching"`` or ``"inextensible"``.
+            cable_density: the plant's rho [kg/m]; the robot's if None.
+            controller_cable_density: the controller model's rho [kg/m]; the robot's if None.
+            feedforward: overrides ``gains.feedforward`` when given.
+        """
+        return cls(
+            mass=robot.mass,
+            inertia=np.array(robot.inertia),
+            cable_density=robot.cable_density if cable_density is None else cable_density,
+            gravity=np.array(gravity),
+            cable_model=cable_model,
+            tension_min=robot.tension_min,
+            tension_max=robot.tension_max,
+            force_geometry=force,
+            measure_geometry=measure,
+            control_geometry=control,
+            controller_cable_density=(
+                robot.cable_density
+                if controller_cable_density is None
+                else controller_cable_density
+            ),
+            kp=gains.kp,
+            kd=gains.kd,
+            control_period=gains.control_period,
+            substeps=substeps,
+            feedforward=gains.feedforward if feedforward is None else feedforward,
+            pretension=gains.pretension,
+        )
 
     @property
     def n_samples(self) -> int:

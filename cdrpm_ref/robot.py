@@ -5,6 +5,7 @@ Frames and units: see :mod:`cdrpm_ref.kinematics`. Everything is SI.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass, field
 
@@ -162,22 +163,8 @@ class Robot:
         return cls(**args)  # type: ignore[arg-type]
 
     def replace(self, **changes: object) -> Robot:
-        """A copy with some fields changed (validated again)."""
-        args: dict[str, object] = {
-            f: getattr(self, f)
-            for f in (
-                "frame_anchors",
-                "platform_anchors",
-                "mass",
-                "inertia",
-                "cable_density",
-                "tension_min",
-                "tension_max",
-                "name",
-            )
-        }
-        args.update(changes)
-        return Robot(**args)  # type: ignore[arg-type]
+        """A copy with some fields changed (validated again by ``__post_init__``)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
 
     # -------------------------------------------------------------- kinematics
     @property

@@ -76,24 +76,18 @@ def _loop(
     cable_model: str = "stretching",
 ) -> BatchClosedLoop:
     assert PD is not None
-    return BatchClosedLoop(
-        mass=ROBOT.mass,
-        inertia=ROBOT.inertia,
-        cable_density=rho,
-        gravity=GRAVITY,
-        cable_model=cable_model,
-        tension_min=ROBOT.tension_min,
-        tension_max=ROBOT.tension_max,
-        force_geometry=force,
-        measure_geometry=measure,
-        control_geometry=control,
-        controller_cable_density=rho,
-        kp=PD.kp,
-        kd=PD.kd,
-        control_period=PD.control_period,
+    return BatchClosedLoop.for_robot(
+        ROBOT,
+        GRAVITY,
+        PD,
+        force,
+        measure,
+        control,
         substeps=substeps,
+        cable_model=cable_model,
+        cable_density=rho,
+        controller_cable_density=rho,
         feedforward=feedforward,
-        pretension=PD.pretension,
     )
 
 

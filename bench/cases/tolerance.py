@@ -191,25 +191,16 @@ def closed_loop(
         "model": (nominal, nominal, displaced),
         "directions": (displaced, nominal, nominal),
     }[mode]
-    rho = robot.cable_density if cable_density is None else cable_density
-    loop = BatchClosedLoop(
-        mass=robot.mass,
-        inertia=np.array(robot.inertia),
-        cable_density=rho,
-        gravity=np.array(scenario.gravity),
-        cable_model=scenario.cable_model,
-        tension_min=robot.tension_min,
-        tension_max=robot.tension_max,
-        force_geometry=force,
-        measure_geometry=measure,
-        control_geometry=control,
-        controller_cable_density=robot.cable_density,
-        kp=pd.kp,
-        kd=pd.kd,
-        control_period=pd.control_period,
+    loop = BatchClosedLoop.for_robot(
+        robot,
+        scenario.gravity,
+        pd,
+        force,
+        measure,
+        control,
         substeps=_substeps(scenario),
-        feedforward=pd.feedforward,
-        pretension=pd.pretension,
+        cable_model=scenario.cable_model,
+        cable_density=cable_density,
     )
     states_d, accels_d = _desired_table(scenario)
     every = int(round(scenario.time.sample_dt / pd.control_period))
