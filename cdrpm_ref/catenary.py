@@ -39,6 +39,10 @@ MAX_ITERATIONS = 200
 
 _EPS = float(np.finfo(float).eps)
 
+#: Below this ratio of the weight w l to EA the cable is solved as weightless: the weight's
+#: effect on the forces is then below 1e-250 of EA, far under round-off of any tension.
+_NEGLIGIBLE_WEIGHT = 1e-250
+
 
 @dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly
 class CableEnds:
@@ -263,10 +267,11 @@ def _solve_plane(
             # Newton's step is at round-off: the residual is as small as the formulas allow
             if math.hypot(ev.x - h, ev.z - v) <= 1e-10 * scale:
                 return h_t, vb, ev, it + 1
-    raise CdrpmError(
-        "unstretched_length: the elastic catenary did not converge for "
-        f"l = {l0} m, EA = {ea} N, w = {w} N/m, reach (h, v) = ({h}, {v}) m"
-    )
+    raise _NoConvergence
+
+
+class _NoConvergence(Exception):
+    """Newton's method on the catenary stalled."""
 
 
 # ---------------------------------------------------------------------------------- public
@@ -296,9 +301,21 @@ def solve(
     d = pb - pa
     h = math.hypot(d[0], d[1])
     v = float(d[2])
-    if w == 0.0:
+    if w * l0 <= _NEGLIGIBLE_WEIGHT * ea_:
         return _straight(d, l0, ea_)
-    h_t, vb, ev, iterations = _solve_plane(h, v, l0, ea_, w)
+    # forces in units of S, the larger of the weight and the straight cable's tension, so
+    # that no square of a force under- or overflows however small w is
+    scale = max(w * l0, ea_ * max(math.hypot(h, v) - l0, 0.0) / l0)
+    try:
+        h_t, vb, ev, iterations = _solve_plane(h, v, l0, ea_ / scale, w / scale)
+    except _NoConvergence:
+        raise CdrpmError(
+            f"unstretched_length: the elastic catenary did not converge for l = {l0} m, "
+            f"EA = {ea_} N, w = {w} N/m, b - a = {d.tolist()} m"
+        ) from None
+    h_t, vb = h_t * scale, vb * scale
+    ev.va, ev.ta = ev.va * scale, ev.ta * scale
+    ev.f_hh, ev.f_hv, ev.f_vv, ev.f_pp = (f / scale for f in (ev.f_hh, ev.f_hv, ev.f_vv, ev.f_pp))
     e_h = np.array([d[0] / h, d[1] / h, 0.0]) if h > 0.0 else np.array([1.0, 0.0, 0.0])
     e_p = np.array([-e_h[1], e_h[0], 0.0])
     e_z = np.array([0.0, 0.0, 1.0])
