@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.linalg import solveh_banded
 from scipy.optimize import brentq
 
 from cdrpm_ref import CdrpmError, catenary
@@ -51,6 +52,8 @@ CASES: tuple[tuple[str, tuple[float, float, float], float, float, float], ...] =
     ("heavy sag 50 %", (2.0, 0.5, 1.0), 1.5, 1e5, 5.0),
     ("taut, near vertical", (0.2, 0.0, 2.0), 1.0 / (1.0 + 1e-3), 1e5, 5.0),
 )
+
+_BAND = 5  # bandwidth of the chain's Hessian: bead i's 3 coordinates meet bead i + 1's
 
 _G = 9.81  # [m/s^2] gravity used to turn the weight into bead masses; cancels in the forces
 
@@ -254,14 +257,20 @@ def settle(
             None,
         )
         hessian = 0.5 * (hessian_t + hessian_t.T)  # the potential energy's Hessian
+        # the Hessian couples neighbouring beads only: a band of 5 above the diagonal,
+        # solved by banded Cholesky (LAPACK pbsv: O(N), and no threaded BLAS to contend for)
+        band = np.zeros((_BAND + 1, nv))
+        for k in range(_BAND + 1):
+            band[_BAND - k, k:] = np.diagonal(hessian, k)
         shift = 0.0
         while True:  # Newton's step, shifted towards gradient descent where not convex
+            shifted = band.copy()
+            shifted[_BAND] += shift
             try:
-                factor = np.linalg.cholesky(hessian + shift * np.eye(nv))
+                step = -solveh_banded(shifted, r)
                 break
             except np.linalg.LinAlgError:
-                shift = max(2.0 * shift, 1e-8 * float(np.max(np.abs(np.diag(hessian)))))
-        step = -np.linalg.solve(factor.T, np.linalg.solve(factor, r))
+                shift = max(2.0 * shift, 1e-8 * float(np.max(np.abs(band[_BAND]))))
         slope = float(r @ step)
         t = 1.0
         for _ in range(60):

@@ -1,0 +1,56 @@
+"""The elastic catenary against an independent MuJoCo bead chain."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bench.bead_chain import CASES, SEGMENTS, convergence_table, format_table, settle
+
+
+@pytest.fixture(scope="module")
+def table():  # type: ignore[no-untyped-def]
+    return convergence_table()
+
+
+@pytest.mark.slow
+def test_chain_converges_at_second_order(table) -> None:  # type: ignore[no-untyped-def]
+    print("\n" + format_table(table))
+    assert {r.case for r in table} == {c[0] for c in CASES}
+    for r in table:
+        if r.segments == SEGMENTS[0]:
+            continue
+        # halving the segment halves h; a symmetric second-order scheme divides the error by
+        # 4 (order 2) up to its h^4 term, which at N >= 20 moves the order by < 0.05
+        assert abs(r.order - 2.0) < 0.05, (r.case, r.segments, r.order)
+
+
+@pytest.mark.slow
+def test_richardson_agrees_with_end_forces(table) -> None:  # type: ignore[no-untyped-def]
+    last = [r for r in table if r.segments == SEGMENTS[-1]]
+    assert len(last) == len(CASES) >= 5
+    for r in last:
+        # (4 F(80) - F(40)) / 3 leaves the h^4 term, about 1e-8 of the force at N = 80 here;
+        # 1e-6 relative is the agreement asked of the model, with that margin
+        assert r.relative_richardson < 1e-6, (r.case, r.relative_richardson)
+
+
+def test_first_reference_case_errors() -> None:
+    # A separate implementation measured the largest component of the chain's force error
+    # at B as 0.090 N (N = 10) and 0.022 N (N = 20) for l = 1.01 x chord, EA = 1e5 N,
+    # w = 5 N/m; they are discretisation errors, so they must agree to their 2 digits.
+    from cdrpm_ref.catenary import end_forces
+
+    b = np.array([2.0, 0.5, 1.0])
+    length = 1.01 * float(np.linalg.norm(b))
+    exact, _ = end_forces(np.zeros(3), b, length, 1e5, 5.0)
+    for n, want in ((10, 0.090), (20, 0.022)):
+        res = settle(np.zeros(3), b, length, 1e5, 5.0, n)
+        err = float(np.max(np.abs(res.force_b - exact)))
+        assert math.isclose(err, want, rel_tol=0.03), (n, err)
+        # the chain's ends carry its whole weight w l, to the residual left on the beads
+        np.testing.assert_allclose(
+            res.force_a + res.force_b, [0.0, 0.0, -5.0 * length], rtol=0, atol=1e-7
+        )

@@ -1,0 +1,151 @@
+"""Static poses with catenary cables: the weightless limit, round trips, figures, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import root
+
+from cdrpm_ref import CdrpmError, Robot
+from cdrpm_ref.catenary_statics import (
+    distribute_with_sag,
+    forward_statics,
+    string_mode_frequencies,
+)
+from cdrpm_ref.force_distribution import distribute_at_pose
+from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
+
+G = 9.81  # [m/s^2]
+EA = 1e5  # [N]
+
+
+def straight_elastic_statics(robot: Robot, lengths: np.ndarray) -> np.ndarray:
+    """(6,) pose [position m; rotation vector rad] of the platform on weightless elastic
+    cables, each pulling EA / l (L - l) along its chord (zero when slack): written here from
+    the definition, with SciPy's root finder and finite-difference Jacobian, independently of
+    the catenary code."""
+
+    def balance(x: np.ndarray) -> np.ndarray:
+        rot = quat_to_matrix(rotvec_to_quat(x[3:]))
+        arms = robot.platform_anchors @ rot.T
+        s = x[:3] + arms - robot.frame_anchors
+        length = np.linalg.norm(s, axis=1)
+        tension = EA / lengths * np.maximum(length - lengths, 0.0)
+        f = -tension[:, None] * s / length[:, None]
+        force = f.sum(axis=0) + [0.0, 0.0, -robot.mass * G]
+        return np.concatenate([force, np.cross(arms, f).sum(axis=0)])
+
+    sol = root(balance, np.zeros(6), method="hybr", options={"xtol": 1e-13})
+    # forces of ~100 N balanced to round-off of the sums (1e-12 N) with margin
+    assert np.max(np.abs(balance(sol.x))) < 1e-9, sol.message
+    return sol.x
+
+
+def pose_vector(statics) -> np.ndarray:  # type: ignore[no-untyped-def]
+    from scipy.spatial.transform import Rotation
+
+    return np.concatenate([statics.position, Rotation.from_matrix(statics.rotation).as_rotvec()])
+
+
+@pytest.mark.parametrize(
+    ("pairing", "z_expected"),
+    # equilibrium heights from a separate implementation (winches at L / (1 + 100 / EA),
+    # rho = 0), printed to 6 significant digits
+    [("crossed", -6.73768e-4), ("plain", -8.99542e-4)],
+)
+def test_weightless_preset_matches_separate_implementation(pairing: str, z_expected: float) -> None:
+    robot = Robot.kntu_cdrpm(pairing, cable_density=0.0)
+    lengths = robot.cable_lengths(np.zeros(3), np.eye(3)) / (1.0 + 100.0 / EA)
+    s = forward_statics(robot, lengths, EA)
+    # 6 digits printed: half a unit of the last, 5e-10 m
+    assert s.position[2] == pytest.approx(z_expected, abs=6e-10)
+    np.testing.assert_allclose(s.position[:2], 0.0, atol=1e-15)
+    if pairing == "crossed":
+        # 113.1805 and 86.8258 N alternating, 7 digits printed
+        np.testing.assert_allclose(s.tensions_a[::2], 113.1805, atol=6e-5)
+        np.testing.assert_allclose(s.tensions_a[1::2], 86.8258, atol=6e-5)
+
+
+def test_forward_statics_tends_to_straight_elastic_statics(rng: np.random.Generator) -> None:
+    robot = Robot.kntu_cdrpm()
+    # lengths for a tilted, shifted pose, about 100 N of stretch in each cable
+    rot = quat_to_matrix(rotvec_to_quat([0.05, -0.03, 0.02]))
+    lengths = robot.cable_lengths(np.array([0.1, -0.2, 0.05]), rot) / (1.0 + 100.0 / EA)
+    lengths *= 1.0 + rng.uniform(-2e-4, 2e-4, size=lengths.size)
+    straight = straight_elastic_statics(robot, lengths)
+    gaps = []
+    for rho in (1e-3, 1e-5, 1e-7):
+        s = forward_statics(robot.replace(cable_density=rho), lengths, EA)
+        gaps.append(float(np.max(np.abs(pose_vector(s) - straight))))
+    # the sag's effect on the pose is linear in the weight for small rho: each factor of 100
+    # in rho divides the gap by 100 (to 1 %), down to ~1e-10 at rho = 1e-7 [m or rad]
+    assert gaps[0] / gaps[1] == pytest.approx(100.0, rel=0.01), gaps
+    assert gaps[1] / gaps[2] == pytest.approx(100.0, rel=0.01), gaps
+    assert gaps[2] < 1e-9, gaps
+    exact = forward_statics(robot.replace(cable_density=0.0), lengths, EA)
+    # rho = 0 exactly: the same equilibrium to the root finders' tolerances (1e-13 m)
+    np.testing.assert_allclose(pose_vector(exact), straight, rtol=0, atol=1e-12)
+
+
+def test_distribution_with_sag_holds_the_pose() -> None:
+    robot = Robot.kntu_cdrpm(cable_density=0.05)  # a heavy cable, 0.49 N/m
+    position = np.array([0.1, -0.2, 0.05])
+    rot = quat_to_matrix(rotvec_to_quat([0.05, -0.03, 0.02]))
+    d = distribute_with_sag(robot, position, rot, EA, pretension=100.0)
+    assert np.all(d.tensions_a >= robot.tension_min)
+    assert np.all(d.tensions_a <= robot.tension_max)
+    # the winches holding those lengths keep the platform there (round trip through the
+    # forward statics): to the distribution's 1e-6 N wrench tolerance over a stiffness of
+    # about 1e5 N/m, 1e-10 m, with margin
+    back = forward_statics(
+        robot, d.unstretched_lengths, EA, guess_position=position, guess_rotation=rot
+    )
+    np.testing.assert_allclose(back.position, position, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(back.rotation, rot, rtol=0, atol=1e-9)
+    # the platform's weight held: the cables' forces at B sum to (0, 0, M g)
+    np.testing.assert_allclose(d.force_b.sum(axis=0), [0.0, 0.0, robot.mass * G], atol=1e-6)
+
+
+def test_distribution_with_sag_tends_to_straight_distribution() -> None:
+    robot = Robot.kntu_cdrpm(cable_density=1e-9)
+    position, rot = np.array([0.1, 0.1, -0.1]), np.eye(3)
+    d = distribute_with_sag(robot, position, rot, EA, pretension=100.0)
+    straight = distribute_at_pose(
+        robot, position, rot, [0, 0, robot.mass * G, 0, 0, 0], pretension=100.0
+    )
+    # the weight 1e-8 N/m of a 2.4 m cable shifts the tensions by ~1e-8 N
+    np.testing.assert_allclose(d.tensions_a, straight.tensions, rtol=0, atol=1e-6)
+
+
+def test_string_modes_of_the_preset() -> None:
+    robot = Robot.kntu_cdrpm()
+    lengths = robot.cable_lengths(np.zeros(3), np.eye(3)) / (1.0 + 100.0 / EA)
+    s = forward_statics(robot, lengths, EA)
+    f = string_mode_frequencies(robot, s)
+    chord = robot.cable_lengths(s.position, s.rotation)
+    mean = 0.5 * (s.tensions_a + s.tensions_b)
+    np.testing.assert_allclose(f, np.sqrt(mean / 0.007) / (2 * chord), rtol=1e-15)
+    # about 100 N on 7 g/m over 2.37 m: near 25 Hz, inside the platform's 15-65 Hz modes
+    assert np.all((f > 20.0) & (f < 35.0))
+    assert np.all(np.isinf(string_mode_frequencies(robot.replace(cable_density=0.0), s)))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"ea": -1.0}, "ea"),
+        ({"ea": [1e5] * 3}, "ea"),
+        ({"gravity": [0.0, 1.0, -9.81]}, "gravity"),
+        ({"gravity": -9.81}, "gravity"),
+        ({"unstretched_lengths": np.zeros(8)}, "unstretched_lengths"),
+        ({"wrench": [0.0] * 5}, "wrench"),
+    ],
+)
+def test_bad_input_names_the_argument(kwargs: dict[str, object], field: str) -> None:
+    robot = Robot.kntu_cdrpm()
+    args: dict[str, object] = dict(
+        unstretched_lengths=robot.cable_lengths(np.zeros(3), np.eye(3)) * 0.999, ea=EA
+    )
+    args.update(kwargs)
+    with pytest.raises(CdrpmError, match=f"^{field}: "):
+        forward_statics(robot, **args)  # type: ignore[arg-type]
