@@ -161,13 +161,7 @@ def forward_statics(
         norm = float(np.linalg.norm(residual * weights))
         if norm <= tol:
             return _result(position, rotation, lengths, sols, it)
-        jac = np.zeros((6, 6))
-        for e, s in zip(arms, sols, strict=True):
-            k, ex, fx = s.stiffness_b, skew(e), skew(s.force_b)
-            jac[:3, :3] += k
-            jac[:3, 3:] -= k @ ex
-            jac[3:, :3] += ex @ k
-            jac[3:, 3:] += fx @ ex - ex @ k @ ex
+        jac = _balance_jacobian(arms, sols)
         try:
             step = np.linalg.solve(jac, -residual)
         except np.linalg.LinAlgError:
@@ -189,6 +183,59 @@ def forward_statics(
         "unstretched_lengths: no static pose found near the guess (force and moment residual "
         f"{np.linalg.norm(residual * weights):.3g} N)"
     )
+
+
+def _balance_jacobian(arms: Array, sols: list[catenary.CableEnds]) -> Array:
+    """(6, 6) derivative of the cables' wrench at G [N; N m] with respect to the platform's
+    displacement and small rotation in A [m; rad]: cable stiffness and geometric terms."""
+    jac = np.zeros((6, 6))
+    for e, s in zip(arms, sols, strict=True):
+        k, ex, fx = s.stiffness_b, skew(e), skew(s.force_b)
+        jac[:3, :3] += k
+        jac[:3, 3:] -= k @ ex
+        jac[3:, :3] += ex @ k
+        jac[3:, 3:] += fx @ ex - ex @ k @ ex
+    return jac
+
+
+def platform_stiffness(
+    robot: Robot, statics: SagStatics, ea: float | Array, gravity: float | Array = 9.81
+) -> Array:
+    """(6, 6) stiffness of the platform at a static pose, winch lengths held [N/m, N, N m/rad].
+
+    ``K = -d(wrench of the cables at G) / d(displacement; small rotation)``, both in A, with
+    every cable a catenary (the cables' own stiffness and the geometric terms of the moments).
+
+    Args:
+        robot: as for :func:`forward_statics`.
+        statics: the pose and unstretched lengths, e.g. from :func:`forward_statics`.
+        ea: EA [N], one number or (n,).
+        gravity: g [m/s^2] along -z of A, or (0, 0, -g).
+    """
+    ea_ = _per_cable("ea", ea, robot.n_cables, "N")
+    w = robot.cable_density * _gravity(gravity)
+    arms, sols = _cables(
+        robot, statics.position, statics.rotation, statics.unstretched_lengths, ea_, w
+    )
+    return -_balance_jacobian(arms, sols)
+
+
+def platform_frequencies(
+    robot: Robot, statics: SagStatics, ea: float | Array, gravity: float | Array = 9.81
+) -> Array:
+    """(6,) frequencies [Hz] of the platform's small oscillations about a static pose.
+
+    The eigenvalues ``lambda`` of ``M^-1 K`` (M the platform's mass and inertia about G in A,
+    K :func:`platform_stiffness`; the cables' inertia is left out), as
+    ``sign(lambda) sqrt(|lambda|) / (2 pi)``, ascending: a negative value marks an unstable
+    direction.
+    """
+    stiffness = platform_stiffness(robot, statics, ea, gravity)
+    mass = np.zeros((6, 6))
+    mass[:3, :3] = robot.mass * np.eye(3)
+    mass[3:, 3:] = statics.rotation @ robot.inertia @ statics.rotation.T
+    lam = np.linalg.eigvals(np.linalg.solve(mass, stiffness)).real
+    return np.sort(np.sign(lam) * np.sqrt(np.abs(lam)) / (2.0 * np.pi))
 
 
 def _result(

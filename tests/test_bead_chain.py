@@ -1,4 +1,5 @@
-"""The elastic catenary against an independent MuJoCo bead chain."""
+"""The elastic catenary against an independent MuJoCo bead chain (about 2 s of CPU for the
+six cases and four chain sizes: not marked slow)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,6 @@ def table():  # type: ignore[no-untyped-def]
     return convergence_table()
 
 
-@pytest.mark.slow
 def test_chain_converges_at_second_order(table) -> None:  # type: ignore[no-untyped-def]
     print("\n" + format_table(table))
     assert {r.case for r in table} == {c[0] for c in CASES}
@@ -27,7 +27,6 @@ def test_chain_converges_at_second_order(table) -> None:  # type: ignore[no-unty
         assert abs(r.order - 2.0) < 0.05, (r.case, r.segments, r.order)
 
 
-@pytest.mark.slow
 def test_richardson_agrees_with_end_forces(table) -> None:  # type: ignore[no-untyped-def]
     last = [r for r in table if r.segments == SEGMENTS[-1]]
     assert len(last) == len(CASES) >= 5

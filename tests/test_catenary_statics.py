@@ -10,6 +10,7 @@ from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.catenary_statics import (
     distribute_with_sag,
     forward_statics,
+    platform_frequencies,
     string_mode_frequencies,
 )
 from cdrpm_ref.force_distribution import distribute_at_pose
@@ -115,6 +116,16 @@ def test_distribution_with_sag_tends_to_straight_distribution() -> None:
     )
     # the weight 1e-8 N/m of a 2.4 m cable shifts the tensions by ~1e-8 N
     np.testing.assert_allclose(d.tensions_a, straight.tensions, rtol=0, atol=1e-6)
+
+
+def test_platform_frequencies_match_separate_implementation() -> None:
+    robot = Robot.kntu_cdrpm(cable_density=0.0)
+    lengths = robot.cable_lengths(np.zeros(3), np.eye(3)) / (1.0 + 100.0 / EA)
+    s = forward_statics(robot, lengths, EA)
+    # a separate implementation linearised the equations of motion by finite differences
+    # about the same equilibrium; 6 significant digits printed, so 1e-4 Hz
+    expected = [15.7306, 19.2043, 23.1801, 33.1200, 42.8802, 64.5212]
+    np.testing.assert_allclose(platform_frequencies(robot, s, EA), expected, rtol=0, atol=1e-4)
 
 
 def test_string_modes_of_the_preset() -> None:
