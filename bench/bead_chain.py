@@ -287,6 +287,9 @@ def settle(
         qpos, r, e = trial, r_trial, e_trial
     r = residual(qpos)
     worst = float(np.max(np.abs(r)))
+    warnings = [int(data.warning[i].number) for i in range(len(data.warning))]
+    if any(warnings):
+        raise CdrpmError(f"segments: MuJoCo warned while settling the chain ({warnings})")
     if worst > 100.0 * floor:
         raise CdrpmError(
             f"segments: the {segments}-segment chain did not settle (residual {worst:.3g} N)"

@@ -53,3 +53,35 @@ def test_first_reference_case_errors() -> None:
         np.testing.assert_allclose(
             res.force_a + res.force_b, [0.0, 0.0, -5.0 * length], rtol=0, atol=1e-7
         )
+
+
+def test_segments_cannot_push() -> None:
+    # a segment shorter than its rest length l/N is in the spring's dead band: no force
+    import mujoco
+
+    from bench.bead_chain import chain_xml
+
+    b = np.array([1.0, 0.0, 0.0])
+    model = mujoco.MjModel.from_xml_string(chain_xml(np.zeros(3), b, 2.0, 1e5, 1.0, 2))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    # the bead starts on an arc, each segment 1e-4 longer than its 1 m rest length: a pull
+    # of k * 1e-4 m = 2e5 N/m * 1e-4 m = 20 N per segment, along the segments
+    assert np.all(data.ten_length > 1.0)
+    assert np.linalg.norm(data.qfrc_passive) > 1.0
+    # the bead moved to the chord's middle (qpos is its offset from its body's position):
+    # both segments 0.5 m long
+    data.qpos[:] = np.array([0.5, 0.0, 0.0]) - model.body_pos[1]
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.ten_length, [0.5, 0.5], atol=1e-12)
+    # both compressed (0.5 m < 1 m): the springs give nothing, exactly
+    assert np.all(data.qfrc_passive == 0.0)
+
+
+def test_bad_chain_input() -> None:
+    from cdrpm_ref import CdrpmError
+
+    with pytest.raises(CdrpmError, match="^segments: "):
+        settle(np.zeros(3), np.ones(3), 2.0, 1e5, 1.0, 1)
+    with pytest.raises(CdrpmError, match="^weight_per_length: "):
+        settle(np.zeros(3), np.ones(3), 2.0, 1e5, 0.0, 10)

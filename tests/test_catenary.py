@@ -232,3 +232,24 @@ def test_string_mode_frequency() -> None:
         string_mode_frequency(1.0, 0.007, 0.0)
     with pytest.raises(CdrpmError, match="^tension: "):
         string_mode_frequency(-1.0, 0.007, 1.0)
+
+
+def test_random_cables_converge(rng: np.random.Generator) -> None:
+    # 200 seeded cables over the whole range: reach 1 cm to 100 m in any direction (a tenth
+    # of them within 1e-16 to 1e-3 of vertical), l from 1e-4 to 10 chords or within 1e-10 to
+    # 0.1 of the chord, EA from 0.1 N to 1e12 N, w from 1e-12 to 1e3 N/m
+    for k in range(200):
+        b = rng.normal(size=3) * 10 ** rng.uniform(-2, 2)
+        if rng.uniform() < 0.1:
+            b[:2] *= 10 ** rng.uniform(-16, -3)
+        chord = float(np.linalg.norm(b))
+        factor = 10 ** rng.uniform(-4, 1) if rng.uniform() < 0.5 else 1 - 10 ** rng.uniform(-10, -1)
+        length, ea, w = factor * chord, 10 ** rng.uniform(-1, 12), 10 ** rng.uniform(-12, 3)
+        sol = solve(A, b, length, ea, w)
+        # the ends carry the weight, to round-off of the larger force
+        scale = max(sol.tension_a, sol.tension_b)
+        np.testing.assert_allclose(
+            sol.force_a + sol.force_b, [0, 0, -w * length], rtol=0, atol=1e-13 * scale
+        )
+        if k % 10 == 0:  # the shape lands on B, as in test_shape_reaches_b
+            assert np.max(np.abs(reach(b, length, ea, w) - b)) < 1e-12 * (length + chord), k
