@@ -438,6 +438,9 @@ def unstretched_length(
     def root(lo: float, hi: float) -> float:
         return float(brentq(excess, lo, hi, xtol=1e-15 * hi, rtol=4.0 * _EPS, maxiter=200))
 
+    newton = _newton_length(pa, pb, tau, ea_, w, end, straight)
+    if newton is not None:
+        return newton
     f1 = excess(straight)
     if f1 == 0.0:
         return straight
@@ -473,6 +476,37 @@ def unstretched_length(
         values.append(f)
         step *= 2.0
     raise CdrpmError(f"tension: {tau} N, no unstretched length found")
+
+
+def _newton_length(
+    pa: Array, pb: Array, tau: float, ea: float, w: float, end: str, start: float
+) -> float | None:
+    """Newton's method on the tension at an end as a function of the length, from the straight
+    cable's length, with the exact derivative. On the taut side the tension falls and is convex
+    in the length, so the iterates approach the root from the short side without overshoot
+    after at most one step; ``None`` (the caller brackets instead) if an iterate reaches the
+    side where the tension grows with the length, or does not settle."""
+    length = start
+    for _ in range(40):
+        sol = solve(pa, pb, length, ea, w)
+        force, rate_vec = (
+            (sol.force_a, sol.force_a_per_length)
+            if end == "A"
+            else (sol.force_b, sol.force_b_per_length)
+        )
+        tension = float(np.linalg.norm(force))
+        if tension == 0.0:
+            return None
+        rate = float(force @ rate_vec) / tension  # d tension / d l [N/m]
+        if not rate < 0.0:
+            return None
+        step = -(tension - tau) / rate
+        if length + step <= 0.0:
+            return None
+        length += step
+        if abs(step) <= 4.0 * _EPS * length:
+            return length
+    return None
 
 
 def string_mode_frequency(tension: Array | float, density: float, length: Array | float) -> Array:

@@ -310,17 +310,7 @@ def distribute_with_sag(
     lo, hi = robot.tension_min, robot.tension_max
 
     def solve_all(tau: Array) -> tuple[Array, list[catenary.CableEnds]]:
-        lengths = np.array(
-            [
-                catenary.unstretched_length(robot.frame_anchors[i], points[i], tau[i], ea_[i], w)
-                for i in range(n)
-            ]
-        )
-        sols = [
-            catenary.solve(robot.frame_anchors[i], points[i], lengths[i], ea_[i], w)
-            for i in range(n)
-        ]
-        return lengths, sols
+        return _at_tensions(robot, points, tau, ea_, w)
 
     dist = distribute(
         robot.structure_matrix(p, rot), wanted, lo, hi, method, pretension=pretension, tol=tol
@@ -352,6 +342,66 @@ def distribute_with_sag(
         dist.raise_if_infeasible()
         tau = dist.tensions
     raise CdrpmError("tol: the distribution with sag did not converge")
+
+
+def _at_tensions(
+    robot: Robot, points: Array, tau: Array, ea: Array, w: float
+) -> tuple[Array, list[catenary.CableEnds]]:
+    lengths = np.array(
+        [
+            catenary.unstretched_length(robot.frame_anchors[i], points[i], tau[i], ea[i], w)
+            for i in range(robot.n_cables)
+        ]
+    )
+    sols = [
+        catenary.solve(robot.frame_anchors[i], points[i], lengths[i], ea[i], w)
+        for i in range(robot.n_cables)
+    ]
+    return lengths, sols
+
+
+def forces_at_tensions(
+    robot: Robot,
+    position: Array,
+    rotation: Array,
+    tensions: Array,
+    ea: float | Array,
+    gravity: float | Array = 9.81,
+) -> tuple[Array, SagStatics]:
+    """The catenaries' wrench on the platform when the drives hold given tensions at A.
+
+    The quasi-static cable model: each cable takes the static catenary shape that has the
+    drive's tension at its frame anchor (the taut-side length,
+    :func:`cdrpm_ref.catenary.unstretched_length`), its inertia neglected; valid while the
+    cables' first string modes (:func:`string_mode_frequencies`) are well above the
+    platform's motion (``docs/catenary.md``).
+
+    Args:
+        robot: anchors and cable density (rho, per unstretched length).
+        position: (3,) position of G in A [m].
+        rotation: (3, 3) rotation matrix B -> A.
+        tensions: (n,) tension magnitudes at the frame anchors [N], > 0.
+        ea: EA [N], one number or (n,), > 0.
+        gravity: g [m/s^2] along -z of A, or (0, 0, -g).
+
+    Returns:
+        ``(wrench, statics)``: the (6,) wrench of the cables at G in A [N; N m] and a
+        :class:`SagStatics` with the lengths and end forces.
+
+    Raises:
+        CdrpmError: bad input naming the argument, or a tension below the least a cable can
+            have at that pose (naming ``tension``).
+    """
+    n = robot.n_cables
+    tau = _per_cable("tensions", tensions, n, "N")
+    ea_ = _per_cable("ea", ea, n, "N")
+    w = robot.cable_density * _gravity(gravity)
+    p = np.asarray(position, dtype=float)
+    rot = np.asarray(rotation, dtype=float)
+    arms = robot.platform_anchors @ rot.T
+    lengths, sols = _at_tensions(robot, p + arms, tau, ea_, w)
+    statics = _result(p, rot, lengths, sols, 0)
+    return platform_wrench(arms, statics.force_b), statics
 
 
 def string_mode_frequencies(robot: Robot, statics: SagStatics) -> Array:

@@ -9,6 +9,7 @@ from scipy.optimize import root
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.catenary_statics import (
     distribute_with_sag,
+    forces_at_tensions,
     forward_statics,
     platform_frequencies,
     string_mode_frequencies,
@@ -105,6 +106,23 @@ def test_distribution_with_sag_holds_the_pose() -> None:
     np.testing.assert_allclose(back.rotation, rot, rtol=0, atol=1e-9)
     # the platform's weight held: the cables' forces at B sum to (0, 0, M g)
     np.testing.assert_allclose(d.force_b.sum(axis=0), [0.0, 0.0, robot.mass * G], atol=1e-6)
+
+
+def test_forces_at_tensions_tend_to_the_straight_wrench() -> None:
+    robot = Robot.kntu_cdrpm()
+    position, rot = np.array([0.1, 0.1, -0.1]), quat_to_matrix(rotvec_to_quat([0.1, 0, 0]))
+    tensions = np.linspace(50.0, 120.0, robot.n_cables)
+    straight = robot.structure_matrix(position, rot) @ tensions
+    gaps = []
+    for rho in (1e-4, 1e-6):
+        wrench, s = forces_at_tensions(
+            robot.replace(cable_density=rho), position, rot, tensions, EA
+        )
+        # the drives' tensions are met at A, to the inverse's round-off (1e-9 N)
+        np.testing.assert_allclose(s.tensions_a, tensions, rtol=0, atol=1e-9)
+        gaps.append(float(np.max(np.abs(wrench - straight))))
+    # the weight's effect on the wrench is linear in rho: 100 times smaller, to 1 %
+    assert gaps[0] / gaps[1] == pytest.approx(100.0, rel=0.01), gaps
 
 
 def test_distribution_with_sag_tends_to_straight_distribution() -> None:
