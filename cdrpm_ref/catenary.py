@@ -431,20 +431,29 @@ def unstretched_length(
     if w == 0.0:
         return straight
 
+    newton = _newton_length(pa, pb, tau, ea_, w, end, straight)
+    if newton is not None:
+        return newton
+    return _bracketed_length(pa, pb, tau, ea_, w, end, straight)
+
+
+def _bracketed_length(
+    pa: Array, pb: Array, tau: float, ea: float, w: float, end: str, straight: float
+) -> float:
+    """The taut-side length by bracketing from the straight cable's length and Brent's
+    method, locating the least tension first when the bracket passes it."""
+
     def excess(length: float) -> float:
-        sol = solve(pa, pb, length, ea_, w)
+        sol = solve(pa, pb, length, ea, w)
         return (sol.tension_a if end == "A" else sol.tension_b) - tau
 
     def root(lo: float, hi: float) -> float:
         return float(brentq(excess, lo, hi, xtol=1e-15 * hi, rtol=4.0 * _EPS, maxiter=200))
 
-    newton = _newton_length(pa, pb, tau, ea_, w, end, straight)
-    if newton is not None:
-        return newton
     f1 = excess(straight)
     if f1 == 0.0:
         return straight
-    step = max(abs(f1) / ea_, 1e-12)
+    step = max(abs(f1) / ea, 1e-12)
     if f1 < 0.0:  # too slack already: shorten until the tension exceeds the wanted one
         hi = straight
         for _ in range(200):

@@ -7,7 +7,13 @@ import pytest
 from scipy.integrate import quad
 
 from cdrpm_ref import CdrpmError
-from cdrpm_ref.catenary import end_forces, solve, string_mode_frequency, unstretched_length
+from cdrpm_ref.catenary import (
+    _bracketed_length,
+    end_forces,
+    solve,
+    string_mode_frequency,
+    unstretched_length,
+)
 
 A = np.zeros(3)
 B = np.array([2.0, 0.5, 1.0])
@@ -181,6 +187,18 @@ def test_unstretched_length_inverts_end_forces(end: str, tension: float, w: floa
     assert abs(got - tension) < 1e-9 * max(tension, 1e5 * 1e-6)
     # the taut-side root: the tension falls as the cable lengthens there
     assert solve(A, B, length * (1 + 1e-6), 1e5, w).tension_a < sol.tension_a
+
+
+@pytest.mark.parametrize(
+    ("tension", "w", "end"), [(100.0, 5.0, "A"), (30.0, 5.0, "B"), (3000.0, 1e3, "A")]
+)
+def test_newton_and_bracketing_find_the_same_length(tension: float, w: float, end: str) -> None:
+    # the inverse's two paths: Newton from the straight length (the usual one) and the
+    # bracketing fallback; both stop at a few eps of the length
+    newton = unstretched_length(A, B, tension, 1e5, w, end=end)  # type: ignore[arg-type]
+    straight = CHORD / (1.0 + tension / 1e5)
+    bracketed = _bracketed_length(A, B, tension, 1e5, w, end, straight)
+    assert bracketed == pytest.approx(newton, rel=1e-13)
 
 
 def test_unstretched_length_rejects_a_tension_below_the_least() -> None:
