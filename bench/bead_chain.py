@@ -10,11 +10,12 @@ point it is added when the force at B is read.
 
 Settling: MuJoCo's own inverse dynamics at rest (``mj_inverse`` with zero velocity and
 acceleration) gives the static residual, the generalised force the beads lack to be in
-equilibrium; Newton's method on that residual, with MuJoCo's finite-difference Jacobian
-(``mjd_inverseFD``) and a backtracking line search, drives it to round-off. This is exact
-(no damping left to bias it) and a few milliseconds per chain, where settling by damped
-time stepping would need thousands of steps to reach the same digits. The starting shape is a
-parabola through A and B, independent of the catenary code it checks.
+equilibrium, and the gradient of the chain's potential energy. Newton's method on it, with
+MuJoCo's finite-difference Jacobian (``mjd_inverseFD``), banded Cholesky and an Armijo line
+search on the energy, drives it to round-off in 3 to 25 iterations. This is exact (no damping
+left to bias it) and takes 3 to 600 ms per chain, where settling by damped time stepping would
+need thousands of steps to reach the same digits. The starting shape is a circular arc through
+A and B, independent of the catenary code it checks.
 
 The force of the cable on B is the last segment's spring force (read from MuJoCo's tendon
 length) plus half a bead's weight. The lumped chain is a symmetric, second-order
@@ -122,8 +123,13 @@ def chain_xml(
     """
     if segments < 2:
         raise CdrpmError(f"segments: {segments}, a chain needs at least 2")
-    if not weight_per_length > 0:
-        raise CdrpmError(f"weight_per_length: {weight_per_length} N/m, the chain needs > 0")
+    for name, value, unit in (
+        ("unstretched_length", unstretched_length, "m"),
+        ("ea", ea, "N"),
+        ("weight_per_length", weight_per_length, "N/m"),
+    ):
+        if not (math.isfinite(value) and value > 0):
+            raise CdrpmError(f"{name}: {value} {unit}, the chain needs a finite value > 0")
     l0, n = float(unstretched_length), int(segments)
     mass = weight_per_length * l0 / (n * _G)
     pts = initial_shape(a, b, l0, n)
