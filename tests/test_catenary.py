@@ -68,11 +68,11 @@ def test_matches_separate_implementation(
     length: float, ea: float, w: float, on_b: list[float], on_a: list[float]
 ) -> None:
     fb, fa = end_forces(A, B, length, ea, w)
-    # 1e-6 relative: the reference values carry 8 significant digits (rounding up to 5e-7 N
-    # on forces of 4-90 N).
+    # the reference values are rounded to 1e-6 N (up to 5e-7 N off) on forces of 19-98 N,
+    # so up to 2.6e-8 relative: 1e-7 relative, inside the 1e-6 agreement asked of the model
     for got, want in ((fb, on_b), (fa, on_a)):
         err = np.max(np.abs(got - want)) / np.linalg.norm(want)
-        assert err < 1e-6, f"got {got}, want {want}: relative {err:.2e}"
+        assert err < 1e-7, f"got {got}, want {want}: relative {err:.2e}"
 
 
 def test_ends_balance_the_weight() -> None:
