@@ -1,22 +1,43 @@
-"""Desired motion from a trajectory: pose, twist and acceleration of the platform in A.
+"""Desired motion: the trajectories a scenario names, and the platform's desired state.
 
-A trajectory gives the rotation as a rotation vector theta(t) (B relative to A). The angular
-velocity in A is ``omega = J_l(theta) dtheta/dt``, with ``J_l`` the left Jacobian of SO(3);
-the angular acceleration is its time derivative, taken by a fourth-order central difference
-of ``omega(t)`` (h = 1e-4 s: truncation ~h^4 |omega^(5)| ~ 1e-14 rad/s^2 for these slow
-trajectories, roundoff ~1e-16 / h = 1e-12 rad/s^2).
+A trajectory gives ``x(t) = [x, y, z, rx, ry, rz]``: the position of G in A [m] and the
+rotation vector theta(t) of B relative to A [rad], with its time derivatives
+(:class:`Trajectory`). The shipped one is :class:`SinusoidTrajectory`: sinusoids blended in
+from rest by a smoothstep ramp (:data:`RAMPS`).
+
+:func:`desired` turns a trajectory into the state and acceleration the controller tracks. The
+angular velocity in A is ``omega = J_l(theta) dtheta/dt``, with ``J_l`` the left Jacobian of
+SO(3); the angular acceleration is its time derivative, taken by a fourth-order central
+difference of ``omega(t)`` (h = 1e-4 s: truncation ~h^4 |omega^(5)| ~ 1e-14 rad/s^2 for these
+slow trajectories, roundoff ~1e-16 / h = 1e-12 rad/s^2).
 """
 
 from __future__ import annotations
 
+import functools
+import math
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rotation import Array, rotvec_to_quat, skew
 
+#: Trajectory types a scenario may name.
+TRAJECTORY_TYPES: tuple[str, ...] = ("sinusoid",)
+
+#: Smoothstep polynomials on u in [0, 1], coefficients lowest power first.
+RAMPS: dict[str, np.polynomial.Polynomial] = {
+    # 35u^4 - 84u^5 + 70u^6 - 20u^7: first three derivatives vanish at both ends (C3)
+    "septic": np.polynomial.Polynomial([0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0]),
+    # 10u^3 - 15u^4 + 6u^5: first two derivatives vanish at both ends (C2)
+    "quintic": np.polynomial.Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0]),
+}
+
 _H = 1e-4
+_OFFSETS = np.array([0.0, -2.0, -1.0, 1.0, 2.0]) * _H
 
 
 class Trajectory(Protocol):
@@ -25,6 +46,73 @@ class Trajectory(Protocol):
     def components(self, t: float | Array, order: int = 0) -> Array:
         """The ``order``-th derivative of x at t [m, rad / s^order]."""
         ...
+
+
+@functools.lru_cache(maxsize=16)
+def _ramp_derivative(ramp: str, order: int) -> np.polynomial.Polynomial:
+    """The ``order``-th derivative of a ramp polynomial in u = t / ramp_time (cached: the
+    controller asks for it at every control instant)."""
+    return RAMPS[ramp].deriv(order) if order else RAMPS[ramp]
+
+
+@dataclass(frozen=True)
+class SinusoidTrajectory:
+    """Desired pose, per component ``k`` of ``x = [x, y, z, rx, ry, rz]``:
+
+    ``x_k(t) = centre_k + r(t) * amplitude_k * sin(2 pi frequency_k t + phase_k)``,
+
+    with ``r(t) = S(t / ramp_time)`` for ``t < ramp_time`` and 1 after, ``S`` the septic
+    (C3) or quintic (C2) smoothstep. Position components are of G in A [m]; rotation components
+    form the rotation vector [rad] of B relative to A (``R_d = exp(skew(x[3:6]))``).
+
+    Attributes:
+        type: ``"sinusoid"``.
+        centre: (6,) ``[m, m, m, rad, rad, rad]``, the pose at ``t = 0``.
+        amplitude: (6,) ``[m, m, m, rad, rad, rad]``.
+        frequency: (6,) [Hz], >= 0.
+        phase: (6,) [rad].
+        ramp: ``"septic"`` or ``"quintic"``.
+        ramp_time: length of the blend [s], > 0.
+    """
+
+    type: str
+    centre: Array
+    amplitude: Array
+    frequency: Array
+    phase: Array
+    ramp: str
+    ramp_time: float
+
+    def _ramp(self, t: Array, order: int) -> Array:
+        poly = _ramp_derivative(self.ramp, order)
+        u = np.clip(t / self.ramp_time, 0.0, 1.0)
+        inside = poly(u) / self.ramp_time**order
+        after = 1.0 if order == 0 else 0.0
+        return np.where(t < self.ramp_time, inside, after)
+
+    def components(self, t: float | Array, order: int = 0) -> Array:
+        """The ``order``-th time derivative (0 to 3) of ``x(t)``.
+
+        Args:
+            t: time [s], a scalar or an (N,) array.
+            order: 0 pose, 1 velocity, 2 acceleration, 3 jerk.
+
+        Returns:
+            (6,) or (N, 6) array, ``[m, m, m, rad, rad, rad] / s^order``. The rotation part is
+            the derivative of the rotation vector, not the angular velocity.
+        """
+        if order not in (0, 1, 2, 3):
+            raise CdrpmError(f"order: {order}, expected 0, 1, 2 or 3")
+        tt = np.asarray(t, dtype=float)[..., None]
+        w = 2.0 * np.pi * self.frequency
+        out = np.zeros(np.broadcast_shapes(tt.shape, (6,)))
+        for j in range(order + 1):
+            m = order - j
+            wave = self.amplitude * w**m * np.sin(w * tt + self.phase + m * np.pi / 2.0)
+            out += math.comb(order, j) * self._ramp(tt, j) * wave
+        if order == 0:
+            out += self.centre
+        return out
 
 
 def left_jacobian(theta: Array) -> Array:
@@ -36,9 +124,6 @@ def left_jacobian(theta: Array) -> Array:
     else:
         a, b = (1.0 - np.cos(phi)) / phi**2, (phi - np.sin(phi)) / phi**3
     return np.eye(3) + a * k + b * (k @ k)
-
-
-_OFFSETS = np.array([0.0, -2.0, -1.0, 1.0, 2.0]) * _H
 
 
 def desired(traj: Trajectory, t: float) -> tuple[Array, Array]:

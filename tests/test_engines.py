@@ -278,3 +278,32 @@ def test_mujoco_clamps_ctrl_to_the_tension_limits(tmin: float, tmax: float) -> N
     np.testing.assert_array_equal(qacc, _mj_qacc(engine, clamped))
     want = Model(robot, GRAVITY).accelerations(engine.state(), clamped)
     np.testing.assert_allclose(engine.accelerations(clamped), want, rtol=1e-12, atol=1e-10)
+
+
+# ------------------------------------------------------------------ settings owned by engines
+def test_registry_names_match_the_classes() -> None:
+    for name in ENGINES:
+        assert ENGINES[name].name == name
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_resolve_fills_the_defaults_and_names_a_bad_key(name: str) -> None:
+    cls = ENGINES[name]
+    assert cls.resolve() == {k: spec.default for k, spec in cls.SETTINGS.items()}
+    assert cls.resolve({"timestep": 5e-4})["timestep"] == 5e-4
+    with pytest.raises(CdrpmError, match=rf"^{name}\.substeps: unknown setting"):
+        cls.resolve({"substeps": 2})
+    with pytest.raises(CdrpmError, match=rf"^{name}\.timestep: -1 s, must be finite and > 0"):
+        cls.resolve({"timestep": -1.0})
+
+
+def test_fixed_step_is_the_engines_answer() -> None:
+    reference, mujoco_engine, pinocchio = (ENGINES[n] for n in ("reference", "mujoco", "pinocchio"))
+    assert mujoco_engine.fixed_step() == 1e-4
+    assert mujoco_engine.fixed_step({"integrator": "implicitfast", "timestep": 2e-4}) == 2e-4
+    for cls in (reference, pinocchio):
+        assert cls.fixed_step() is None  # DOP853 adapts its step
+        assert cls.fixed_step({"method": "RK4", "timestep": 5e-4}) == 5e-4
+    assert reference.fixed_step({"method": "IDA"}) is None
+    with pytest.raises(CdrpmError, match="method"):
+        pinocchio.fixed_step({"method": "IDA"})

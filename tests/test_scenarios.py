@@ -1,4 +1,4 @@
-"""The scenario schema (bench/scenario.py) and every shipped scenario file."""
+"""The scenario schema (bench/scenario/) and every shipped scenario file."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ import pytest
 
 from bench.scenario import (
     DEFAULT_RADII,
-    ENGINE_DEFAULTS,
     ENGINES,
     SCENARIO_ROOT,
     Scenario,
@@ -25,6 +24,20 @@ from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.rotation import quat_to_rotvec
 
 SHIPPED = find_scenarios(SCENARIO_ROOT)
+
+#: Every engine's settings when a scenario sets none, as docs/scenarios.md documents them
+#: (the engines own them: bench/engines/*.py ``SETTINGS``).
+ENGINE_DEFAULTS = {
+    "reference": {
+        "method": "DOP853",
+        "rtol": 1e-10,
+        "atol": 1e-12,
+        "timestep": 1e-4,
+        "cable_model": "stretching",
+    },
+    "mujoco": {"integrator": "RK4", "timestep": 1e-4},
+    "pinocchio": {"method": "DOP853", "rtol": 1e-10, "atol": 1e-12, "timestep": 1e-4},
+}
 
 EIGHT = "[100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]"
 
@@ -437,7 +450,7 @@ def test_bad_input_names_file_and_key(tmp_path: Path, text: str, key: str, probl
     assert isinstance(err, CdrpmError) and isinstance(err, ValueError)
 
 
-def test_the_message_format_of_the_issue(tmp_path: Path) -> None:
+def test_the_documented_message_format(tmp_path: Path) -> None:
     path = write(
         tmp_path,
         OPEN_LOOP.replace(EIGHT, "[100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0]"),

@@ -45,10 +45,10 @@ class Choice:
     choices: tuple[str, ...]
     doc: str = ""
 
-    def check(self, key: str, value: object) -> str:
-        """The value if it is one of the choices, else :class:`CdrpmError` naming ``key``."""
+    def check(self, value: object) -> str:
+        """The value if it is one of the choices, else :class:`CdrpmError` saying why."""
         if not isinstance(value, str) or value not in self.choices:
-            raise CdrpmError(f"{key}: {value!r}, expected one of {list(self.choices)}")
+            raise CdrpmError(f"{value!r}, expected one of {', '.join(self.choices)}")
         return value
 
 
@@ -66,17 +66,37 @@ class Positive:
     unit: str = ""
     doc: str = ""
 
-    def check(self, key: str, value: object) -> float:
-        """The value as a float if finite and > 0, else :class:`CdrpmError` naming ``key``."""
+    def check(self, value: object) -> float:
+        """The value as a float if finite and > 0, else :class:`CdrpmError` saying why."""
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise CdrpmError(f"{key}: {value!r}, expected a number")
+            raise CdrpmError(f"{value!r}, expected a number")
         number = float(value)
         if not (math.isfinite(number) and number > 0):
-            raise CdrpmError(f"{key}: {number} {self.unit}, must be finite and > 0".rstrip())
+            unit = f" {self.unit}" if self.unit else ""
+            raise CdrpmError(f"{number:g}{unit}, must be finite and > 0")
         return number
 
 
 Setting = Choice | Positive
+
+
+class SettingError(CdrpmError):
+    """An unknown or bad engine setting.
+
+    Attributes:
+        engine: the engine's name.
+        key: the setting at fault.
+        problem: what is wrong with it.
+    """
+
+    def __init__(self, engine: str, key: str, problem: str) -> None:
+        self.engine = engine
+        self.key = key
+        self.problem = problem
+        super().__init__(f"{engine}.{key}: {problem}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.engine, self.key, self.problem))
 
 
 def resolve_settings(
@@ -93,24 +113,26 @@ def resolve_settings(
         Every key of the schema with its effective value.
 
     Raises:
-        CdrpmError: an unknown key or a bad value; the message names the key.
+        SettingError: an unknown key or a bad value; the message names the engine and the key.
     """
     given = {} if given is None else dict(given)
-    unknown = sorted(set(given) - set(schema))
-    if unknown:
-        raise CdrpmError(
-            f"{engine} settings: unknown key {unknown[0]!r}, expected some of {sorted(schema)}"
-        )
+    for key in given:
+        if key not in schema:
+            raise SettingError(engine, key, f"unknown setting, expected some of {sorted(schema)}")
     out: dict[str, SettingValue] = {}
     for key, spec in schema.items():
-        out[key] = spec.check(f"{engine}.{key}", given.get(key, spec.default))
+        try:
+            out[key] = spec.check(given.get(key, spec.default))
+        except CdrpmError as exc:
+            raise SettingError(engine, key, str(exc)) from None
     return out
 
 
 class Engine(ABC):
     """A simulator of the platform under cable tensions, behind one small interface.
 
-    Subclasses set :attr:`name`, :attr:`SETTINGS` and :attr:`cable_mass`, and implement the
+    Subclasses set :attr:`name`, :attr:`SETTINGS` and :attr:`cable_mass`, override
+    :meth:`fixed_step` when some settings make them step at a fixed rate, and implement the
     abstract methods; the public methods here check shapes and times once for all engines.
 
     Args:
@@ -137,10 +159,32 @@ class Engine(ABC):
             raise CdrpmError(f"gravity: expected 3 finite numbers, got {gravity!r}")
         self.robot = robot
         self.gravity = g
-        self.settings: dict[str, SettingValue] = resolve_settings(
-            self.name, self.SETTINGS, settings
-        )
+        self.settings: dict[str, SettingValue] = self.resolve(settings)
         self._t = 0.0
+
+    # --------------------------------------------------------------- settings
+    @classmethod
+    def resolve(cls, settings: Mapping[str, object] | None = None) -> dict[str, SettingValue]:
+        """This engine's settings: :attr:`SETTINGS`' defaults overridden by ``settings``.
+
+        Raises:
+            SettingError: an unknown key or a bad value.
+        """
+        return resolve_settings(cls.name, cls.SETTINGS, settings)
+
+    @classmethod
+    def fixed_step(cls, settings: Mapping[str, object] | None = None) -> float | None:
+        """The fixed step [s] (the ``timestep`` setting) this engine advances by under these
+        settings, or None when it adapts its step (then any output interval is reachable).
+
+        Every output interval of :meth:`advance` must then be a whole number of steps; the
+        scenario loader checks its grids against it. This default is for adaptive engines.
+
+        Raises:
+            SettingError: an unknown key or a bad value.
+        """
+        cls.resolve(settings)
+        return None
 
     # ----------------------------------------------------------------- public
     @property

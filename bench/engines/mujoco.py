@@ -73,6 +73,11 @@ class MujocoEngine(Engine):
     }
     cable_mass: ClassVar[bool] = False
 
+    @classmethod
+    def fixed_step(cls, settings: Mapping[str, object] | None = None) -> float | None:
+        """``timestep`` [s]: every MuJoCo integrator steps at a fixed rate."""
+        return float(cls.resolve(settings)["timestep"])
+
     def __init__(
         self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
     ) -> None:

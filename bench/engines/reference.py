@@ -39,6 +39,12 @@ class ReferenceEngine(Engine):
     }
     cable_mass: ClassVar[bool] = True
 
+    @classmethod
+    def fixed_step(cls, settings: Mapping[str, object] | None = None) -> float | None:
+        """``timestep`` [s] under ``method = "RK4"``; None for the adaptive methods."""
+        resolved = cls.resolve(settings)
+        return float(resolved["timestep"]) if resolved["method"] == "RK4" else None
+
     def __init__(
         self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
     ) -> None:

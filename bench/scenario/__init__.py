@@ -1,0 +1,241 @@
+"""Scenario files: one TOML file under ``bench/scenarios/`` drives every engine.
+
+:func:`load_scenario` reads a file, checks every key (unknown keys are errors, at any level),
+applies the defaults and returns a frozen :class:`Scenario` with the robot already built. The
+keys, their units and their defaults are documented once, in ``docs/scenarios.md``.
+
+The package holds one idea per module: :mod:`~bench.scenario.schema` (what a scenario is: the
+dataclasses and constants), :mod:`~bench.scenario.table` (reading a TOML table with messages),
+:mod:`~bench.scenario.sections` (one reader per section) and this module (finding and loading
+files). Every public name is importable from ``bench.scenario``. The trajectories live in
+:mod:`bench.desired`, each engine's settings in the engine (:mod:`bench.engines`).
+
+A scenario's id comes from its path relative to :data:`SCENARIO_ROOT`: ``pd/figure8.toml`` ->
+``pd.figure8``. Every problem is raised as a :class:`ScenarioError` whose one-line message
+names the file and the dotted key, e.g.
+``bench/scenarios/pd/x.toml: open_loop.tensions: 7 values, expected 8``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from bench.desired import SinusoidTrajectory
+from cdrpm_ref.rotation import Array
+
+from .schema import (
+    DEFAULT_RADII,
+    ENGINES,
+    KINDS,
+    PAPER_ORIENTATION_TARGET,
+    SCENARIO_ROOT,
+    Comparison,
+    PdController,
+    Scenario,
+    TimeGrid,
+    ToleranceStudy,
+)
+from .sections import (
+    check_steps,
+    read_comparison,
+    read_disturbance,
+    read_engines,
+    read_initial,
+    read_open_loop,
+    read_pd,
+    read_robot,
+    read_time,
+    read_tolerance,
+    read_trajectory,
+)
+from .table import ScenarioError, Table, readonly
+
+__all__ = [
+    "DEFAULT_RADII",
+    "ENGINES",
+    "KINDS",
+    "PAPER_ORIENTATION_TARGET",
+    "SCENARIO_ROOT",
+    "Comparison",
+    "PdController",
+    "Scenario",
+    "ScenarioError",
+    "SinusoidTrajectory",
+    "TimeGrid",
+    "ToleranceStudy",
+    "find_scenarios",
+    "load_scenario",
+    "load_scenarios",
+    "scenario_id",
+]
+
+_TOP_KEYS = (
+    "kind",
+    "description",
+    "engines",
+    "gravity",
+    "robot",
+    "initial",
+    "disturbance",
+    "open_loop",
+    "time",
+    "comparison",
+    "pd",
+    "trajectory",
+    "tolerance",
+)
+#: Kinds with a controller and a desired trajectory (``[pd]``, ``[trajectory]``).
+_CLOSED_LOOP = ("pd", "tolerance")
+#: Kinds with a ``[tolerance]`` study.
+_STUDIES = ("tolerance",)
+
+
+def scenario_id(path: str | Path) -> str:
+    """Dotted id of a scenario file: its path relative to :data:`SCENARIO_ROOT` (or to the
+    nearest folder named ``scenarios``) without the suffix, ``/`` replaced by ``.``; the bare
+    file stem for a file elsewhere."""
+    p = Path(path).resolve()
+    try:
+        rel = p.relative_to(SCENARIO_ROOT)
+    except ValueError:
+        parents = [q for q in p.parents if q.name == "scenarios"]
+        rel = p.relative_to(parents[0]) if parents else Path(p.name)
+    return ".".join(rel.with_suffix("").parts)
+
+
+def _display(path: Path) -> str:
+    """The path as shown in messages: relative to the working folder when inside it."""
+    if path.is_absolute():
+        try:
+            return str(path.relative_to(Path.cwd()))
+        except ValueError:
+            return str(path)
+    return str(path)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read, validate and build one scenario file.
+
+    Args:
+        path: a ``.toml`` file following ``docs/scenarios.md``.
+
+    Returns:
+        The frozen scenario, with the robot built and every default applied.
+
+    Raises:
+        ScenarioError: the file is missing, is not TOML, or breaks the schema; the message
+            names the file and the dotted key.
+    """
+    p = Path(path)
+    file = _display(p)
+    try:
+        with p.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ScenarioError(file, None, "no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(file, None, "a folder, expected a .toml file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(file, None, f"not valid TOML: {exc}") from None
+    top = Table(file, "", data)
+    top.expect(*_TOP_KEYS)
+
+    kind = top.string("kind", choices=KINDS)
+    description = top.string("description")
+    if not description.strip():
+        raise top.error("description", "empty")
+    engines, engine_settings = read_engines(top)
+    gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
+    robot = read_robot(top)
+    grid = read_time(top)
+    check_steps(
+        top, engines, engine_settings, grid.sample_dt, f"time.sample_dt = {grid.sample_dt:g} s"
+    )
+
+    pd: PdController | None = None
+    trajectory: SinusoidTrajectory | None = None
+    tolerance: ToleranceStudy | None = None
+    tensions: Array | None = None
+    if kind in _CLOSED_LOOP:
+        top.forbid("open_loop", f'only for kind = "open_loop", not "{kind}"')
+        trajectory = read_trajectory(top)
+        pd = read_pd(top, robot, grid)
+        check_steps(
+            top,
+            engines,
+            engine_settings,
+            pd.control_period,
+            f"the control period {pd.control_period:g} s (pd.control_rate)",
+        )
+    else:
+        for k in ("pd", "trajectory"):
+            top.forbid(k, 'only for kind = "pd" or "tolerance"')
+        tensions = read_open_loop(top, robot)
+    if kind in _STUDIES:
+        tolerance = read_tolerance(top, grid)
+    else:
+        top.forbid("tolerance", 'only for kind = "tolerance"')
+
+    start = np.zeros(6) if trajectory is None else trajectory.components(0.0)
+    position, rotation_vector, velocity, angular_velocity = read_initial(top, start)
+    disturbance = read_disturbance(top)
+    comparison = read_comparison(top, grid)
+    top.finish()
+
+    readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
+    return Scenario(
+        id=scenario_id(p),
+        path=p,
+        kind=kind,
+        description=" ".join(description.split()),
+        engines=engines,
+        gravity=gravity,
+        robot=robot,
+        position=position,
+        rotation_vector=rotation_vector,
+        velocity=velocity,
+        angular_velocity=angular_velocity,
+        disturbance=disturbance,
+        tensions=tensions,
+        time=grid,
+        engine_settings=engine_settings,
+        comparison=comparison,
+        pd=pd,
+        trajectory=trajectory,
+        tolerance=tolerance,
+    )
+
+
+def find_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) -> list[Path]:
+    """Scenario files named by ``paths``: a file is taken as is, a folder gives its ``*.toml``
+    files at any depth, sorted. Duplicates are dropped, first occurrence kept.
+
+    Raises:
+        ScenarioError: a path does not exist.
+    """
+    items = [paths] if isinstance(paths, str | Path) else list(paths)
+    found: list[Path] = []
+    seen: set[Path] = set()
+    for item in items:
+        p = Path(item)
+        if p.is_dir():
+            files = sorted(p.rglob("*.toml"))
+        elif p.is_file():
+            files = [p]
+        else:
+            raise ScenarioError(_display(p), None, "no such file or folder")
+        for f in files:
+            key = f.resolve()
+            if key not in seen:
+                seen.add(key)
+                found.append(f)
+    return found
+
+
+def load_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) -> list[Scenario]:
+    """:func:`load_scenario` on every file of :func:`find_scenarios`."""
+    return [load_scenario(p) for p in find_scenarios(paths)]

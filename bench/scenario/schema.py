@@ -1,0 +1,222 @@
+"""What a scenario is: the frozen dataclasses a scenario file becomes, and the constants of
+the schema.
+
+Frames and units follow :mod:`cdrpm_ref`: A is the fixed frame, B the platform frame at the
+centre of mass G; SI units and radians throughout. The keys, their units and their defaults are
+documented once, in ``docs/scenarios.md``; the field docstrings below repeat the units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.desired import SinusoidTrajectory
+from bench.engines import ENGINES as _ENGINE_CLASSES
+from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.robot import Robot
+from cdrpm_ref.rotation import Array, rotvec_to_quat
+
+#: The folder of the shipped scenarios; ids are paths relative to it.
+SCENARIO_ROOT: Path = Path(__file__).resolve().parents[1] / "scenarios"
+
+#: Scenario kinds (each is run by its case module in ``bench/cases/``).
+KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance")
+
+#: Engines a scenario may name, in the default order (the engine registry's).
+ENGINES: tuple[str, ...] = tuple(_ENGINE_CLASSES)
+
+#: The 1-2-5 series from 1e-6 m to 5e-2 m: the default tolerance-sphere radii [m].
+DEFAULT_RADII: tuple[float, ...] = tuple(
+    m * 10.0**e for e in range(-6, -1) for m in (1.0, 2.0, 5.0)
+)
+
+#: 0.005 degree [rad], the paper's orientation precision target.
+PAPER_ORIENTATION_TARGET = math.radians(0.005)
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    """The output grid ``t = 0, sample_dt, ..., duration`` (inclusive).
+
+    Attributes:
+        duration: length of the run [s], a whole number of ``sample_dt``.
+        sample_dt: spacing of the output samples [s].
+    """
+
+    duration: float
+    sample_dt: float
+
+    @property
+    def n_samples(self) -> int:
+        """Number of output samples, both ends included."""
+        return int(round(self.duration / self.sample_dt)) + 1
+
+    def times(self) -> Array:
+        """(n_samples,) sample times [s], exactly ``k * sample_dt``, the last one ``duration``."""
+        t = np.arange(self.n_samples, dtype=float) * self.sample_dt
+        t[-1] = self.duration
+        return t
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """How an engine's trajectory is compared with the reference's.
+
+    Attributes:
+        position_tolerance: largest allowed ``|g_engine - g_reference|`` [m] over the compared
+            samples.
+        orientation_tolerance: largest allowed rotation angle between the two orientations
+            [rad] over the compared samples.
+        compare_until: only samples with ``t <= compare_until`` [s] are compared (for unstable
+            equilibria, where roundoff grows exponentially); the run itself lasts ``duration``.
+        massless_reference: when the robot's cable density is > 0, engines that carry no cable
+            mass are compared with a reference run of the same scenario with
+            ``robot.cable_density = 0`` for the plant (the controller keeps its model).
+    """
+
+    position_tolerance: float
+    orientation_tolerance: float
+    compare_until: float
+    massless_reference: bool
+
+
+@dataclass(frozen=True)
+class PdController:
+    """The paper's joint-space decentralized PD, one loop per cable, zero-order hold.
+
+    ``tau = clip(tau_ff + kp (L - L_d) + kd (dL/dt - dL_d/dt), tension_min, tension_max)``,
+    with ``L, dL/dt`` the plant's cable lengths [m] and rates [m/s] at the control instant and
+    ``L_d, dL_d/dt`` those of the desired pose from the controller's robot model.
+
+    Attributes:
+        kp: proportional gain [N/m], the same for every cable.
+        kd: derivative gain [N s/m].
+        control_rate: rate of the zero-order hold [Hz]; tensions are constant in between.
+        feedforward: ``"inverse_dynamics"`` (tau_ff distributes, at the desired pose, the
+            wrench the cables must give for the desired motion: inertia and gravity, not the
+            disturbance) or ``"none"`` (tau_ff = ``pretension`` in every cable).
+        force_distribution: ``"qp"``, ``"closed_form"`` or ``"improved_closed_form"``.
+        pretension: tension the distribution stays nearest to [N] (tau_m of the closed form).
+        position_error_bound: largest allowed tracking error ``|g - g_d|`` [m], or None.
+        orientation_error_bound: largest allowed orientation tracking error [rad], or None.
+    """
+
+    kp: float
+    kd: float
+    control_rate: float
+    feedforward: str
+    force_distribution: str
+    pretension: float
+    position_error_bound: float | None
+    orientation_error_bound: float | None
+
+    @property
+    def control_period(self) -> float:
+        """Zero-order-hold period ``1 / control_rate`` [s]."""
+        return 1.0 / self.control_rate
+
+
+@dataclass(frozen=True)
+class ToleranceStudy:
+    """The assembly-tolerance study of the paper's section IV (allowed tolerance sphere).
+
+    Attributes:
+        mode: ``"assembly"`` (plant anchors displaced, controller nominal), ``"model"``
+            (plant nominal, controller's model displaced) or ``"directions"`` (the plant's
+            tensions act along the displaced cable directions while its lengths, measured
+            by the controller, stay the nominal geometry's; controller nominal).
+        samples: random draws per radius.
+        seed: seed of ``np.random.default_rng``.
+        radii_fixed: (k,) increasing radii r_ATS of the frame anchors' ball [m].
+        radii_moving: (m,) increasing radii s_ATS of the platform anchors' ball [m].
+        which: anchor sets studied, from ``"fixed"``, ``"moving"``, ``"both"``.
+        target_position_error: precision to retain [m] (paper: 0.015 mm).
+        target_orientation_error: precision to retain [rad] (paper: 0.005 degree).
+        percentile: statistic over the samples, a percentile in (0, 100].
+        error_reference: which error the ATS search bounds: ``"nominal"`` (the induced
+            error, against the closed loop with unperturbed anchors; the default) or
+            ``"desired"`` (the tracking error, against the desired pose). Both are reported.
+        error_window_start: the error is the max over ``t >= error_window_start`` [s].
+        paper_ats_fixed: the paper's r_ATS [m] for the report to compare with, or None.
+        paper_ats_moving: the paper's s_ATS [m], or None.
+    """
+
+    mode: str
+    samples: int
+    seed: int
+    radii_fixed: Array
+    radii_moving: Array
+    which: tuple[str, ...]
+    target_position_error: float
+    target_orientation_error: float
+    percentile: float
+    error_reference: str
+    error_window_start: float
+    paper_ats_fixed: float | None
+    paper_ats_moving: float | None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One validated scenario file.
+
+    Attributes:
+        id: dotted id from the path (``pd/circle_xy.toml`` -> ``"pd.circle_xy"``).
+        path: the file.
+        kind: ``"open_loop"``, ``"pd"`` or ``"tolerance"``.
+        description: one or two sentences for the report.
+        engines: engines that run it, in order.
+        gravity: (3,) gravitational acceleration in A [m/s^2].
+        robot: the robot, built and validated (nominal geometry for tolerance studies).
+        position: (3,) initial position of G in A [m].
+        rotation_vector: (3,) initial orientation, axis times angle [rad], B relative to A.
+        velocity: (3,) initial velocity of G in A [m/s].
+        angular_velocity: (3,) initial angular velocity in A [rad/s].
+        disturbance: (6,) constant disturbance wrench ``[F_D; tau_D]`` at G in A [N; N m].
+        tensions: (n,) constant open-loop tensions [N], or None unless kind is open_loop.
+        time: the output grid.
+        engine_settings: settings of every known engine (defaults filled in), by name.
+        comparison: tolerances of the engine-versus-reference comparison.
+        pd: the controller (pd and tolerance kinds), else None.
+        trajectory: the desired trajectory (pd and tolerance kinds), else None.
+        tolerance: the tolerance study (tolerance kind), else None.
+    """
+
+    id: str
+    path: Path
+    kind: str
+    description: str
+    engines: tuple[str, ...]
+    gravity: Array
+    robot: Robot
+    position: Array
+    rotation_vector: Array
+    velocity: Array
+    angular_velocity: Array
+    disturbance: Array
+    tensions: Array | None
+    time: TimeGrid
+    engine_settings: dict[str, dict[str, Any]]
+    comparison: Comparison
+    pd: PdController | None = None
+    trajectory: SinusoidTrajectory | None = None
+    tolerance: ToleranceStudy | None = None
+
+    def initial_state(self) -> Array:
+        """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""
+        return make_state(
+            self.position,
+            rotvec_to_quat(self.rotation_vector),
+            self.velocity,
+            self.angular_velocity,
+        )
+
+    @property
+    def cable_model(self) -> str:
+        """The reference engine's cable model, ``"stretching"`` or ``"inextensible"``."""
+        return str(self.engine_settings["reference"]["cable_model"])

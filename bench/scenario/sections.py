@@ -1,0 +1,337 @@
+"""Readers of a scenario file's sections: one function per table, each checking its keys
+against the schema (:mod:`bench.scenario.schema`) through :class:`Table`.
+
+Each reader takes the top-level table and returns the section's dataclass (or arrays), or
+raises :class:`ScenarioError` naming the file and the dotted key. Engine settings are the
+engines' own: :func:`read_engines` asks each engine class (:data:`bench.engines.ENGINES`) to
+resolve its table, and :func:`check_steps` asks it for its fixed step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from bench.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
+from bench.engines import ENGINES as ENGINE_CLASSES
+from bench.engines.base import SettingError
+from cdrpm_ref.errors import CdrpmError
+from cdrpm_ref.robot import PAIRINGS, Robot
+from cdrpm_ref.rotation import Array
+
+from .schema import (
+    DEFAULT_RADII,
+    ENGINES,
+    PAPER_ORIENTATION_TARGET,
+    Comparison,
+    PdController,
+    TimeGrid,
+    ToleranceStudy,
+)
+from .table import ScenarioError, Table, kind_of, readonly, whole_multiple
+
+_ROBOT_KEYS = (
+    "preset",
+    "pairing",
+    "frame_anchors",
+    "platform_anchors",
+    "mass",
+    "inertia",
+    "cable_density",
+    "tension_min",
+    "tension_max",
+    "name",
+)
+
+
+def read_engines(top: Table) -> tuple[tuple[str, ...], dict[str, dict[str, Any]]]:
+    """``engines``: a list of names, or a table of ``name -> settings table``.
+
+    Returns:
+        The engines that run the scenario, in the file's order, and the settings of every
+        known engine (each engine's defaults overridden by its table).
+    """
+    value = top.get("engines", list(ENGINES))
+    given: dict[str, dict[str, Any]] = {}
+    if isinstance(value, list):
+        names = top.choices("engines", ENGINES, ENGINES)
+        given = {name: {} for name in names}
+    elif isinstance(value, dict):
+        if not value:
+            raise top.error("engines", "an empty table, expected at least one engine")
+        for name, settings in value.items():
+            if name not in ENGINES:
+                raise top.error(f"engines.{name}", f"unknown engine, expected one of {ENGINES}")
+            if not isinstance(settings, dict):
+                raise top.error(f"engines.{name}", f"{kind_of(settings)}, expected a table")
+            given[name] = settings
+        names = tuple(value)
+    else:
+        raise top.error("engines", f"{kind_of(value)}, expected a list of engine names")
+    settings_out: dict[str, dict[str, Any]] = {}
+    for name in ENGINES:
+        engine = ENGINE_CLASSES[name]
+        table = Table(top.file, f"engines.{name}", given.get(name, {}))
+        table.expect(*engine.SETTINGS)
+        try:
+            settings_out[name] = engine.resolve(table.data)
+        except SettingError as exc:
+            raise table.error(exc.key, exc.problem) from None
+        table.used.update(engine.SETTINGS)
+        table.finish()
+    return names, settings_out
+
+
+def check_steps(
+    top: Table,
+    engines: tuple[str, ...],
+    settings: dict[str, dict[str, Any]],
+    interval: float,
+    what: str,
+) -> None:
+    """Every fixed-step engine that runs must reach ``interval`` [s] in whole steps.
+
+    Args:
+        top: the top-level table, for messages.
+        engines: the engines that run the scenario.
+        settings: their resolved settings, by name.
+        interval: the interval to reach [s] (the output spacing, the control period).
+        what: how the interval reads in a message, e.g. ``"time.sample_dt = 0.001 s"``.
+    """
+    for name in engines:
+        step = ENGINE_CLASSES[name].fixed_step(settings[name])
+        if step is not None and not whole_multiple(interval, step):
+            raise top.error(
+                f"engines.{name}.timestep", f"{step:g} s: {what} is not a whole number of steps"
+            )
+
+
+def read_robot(top: Table) -> Robot:
+    """``[robot]``: a preset with overrides, or every field given; built and validated."""
+    table = top.table("robot", required=True)
+    table.expect(*_ROBOT_KEYS)
+    preset = table.string("preset", choices=("kntu_cdrpm",)) if table.has("preset") else None
+    args: dict[str, Any] = {}
+    pairing: str | tuple[float, float, float] = "crossed"
+    if preset is None:
+        table.forbid("pairing", 'only with preset = "kntu_cdrpm"')
+    elif table.has("pairing"):
+        raw = table.data["pairing"]
+        if isinstance(raw, list):
+            signs = table.vector("pairing", 3)
+            pairing = (float(signs[0]), float(signs[1]), float(signs[2]))
+        else:
+            pairing = table.string("pairing", choices=tuple(PAIRINGS))
+    required = preset is None
+    for k in ("frame_anchors", "platform_anchors"):
+        if required or table.has(k):
+            args[k] = table.rows(k, 3)
+    if required or table.has("mass"):
+        args["mass"] = table.number("mass", unit="kg")
+    if required or table.has("inertia"):
+        raw = table.data.get("inertia")
+        if isinstance(raw, list) and raw and isinstance(raw[0], list):
+            args["inertia"] = table.rows("inertia", 3)
+        else:
+            args["inertia"] = table.vector("inertia", 3)
+    for k, unit in (("cable_density", "kg/m"), ("tension_min", "N"), ("tension_max", "N")):
+        if table.has(k):
+            args[k] = table.number(k, unit=unit)
+    table.used.update({"cable_density", "tension_min", "tension_max"})
+    if table.has("name"):
+        args["name"] = table.string("name")
+    table.used.add("name")
+    table.finish()
+    try:
+        if preset == "kntu_cdrpm":
+            return Robot.kntu_cdrpm(pairing, **args)
+        return Robot(**args)
+    except CdrpmError as exc:
+        field, _, problem = str(exc).partition(": ")
+        raise ScenarioError(top.file, f"robot.{field}", problem or str(exc)) from None
+
+
+def read_time(top: Table) -> TimeGrid:
+    """``[time]``: the output grid [s]."""
+    table = top.table("time", required=True)
+    table.expect("duration", "sample_dt")
+    duration = table.number("duration", positive=True, unit="s")
+    sample_dt = table.number("sample_dt", 1e-3, positive=True, unit="s")
+    table.finish()
+    if not whole_multiple(duration, sample_dt):
+        raise table.error(
+            "duration", f"{duration:g} s is not a whole number of sample_dt = {sample_dt:g} s"
+        )
+    return TimeGrid(duration, sample_dt)
+
+
+def read_comparison(top: Table, grid: TimeGrid) -> Comparison:
+    """``[comparison]``: the engine-versus-reference tolerances [m, rad] and window [s]."""
+    table = top.table("comparison")
+    table.expect(*(f.name for f in dataclasses.fields(Comparison)))
+    comparison = Comparison(
+        position_tolerance=table.number("position_tolerance", 1e-8, positive=True, unit="m"),
+        orientation_tolerance=table.number(
+            "orientation_tolerance", 1e-8, positive=True, unit="rad"
+        ),
+        compare_until=table.number("compare_until", grid.duration, positive=True, unit="s"),
+        massless_reference=table.boolean("massless_reference", True),
+    )
+    table.finish()
+    if comparison.compare_until > grid.duration * (1 + 1e-12):
+        raise table.error(
+            "compare_until",
+            f"{comparison.compare_until:g} s, beyond time.duration = {grid.duration:g} s",
+        )
+    return comparison
+
+
+def read_pd(top: Table, robot: Robot, grid: TimeGrid) -> PdController:
+    """``[pd]``: the controller, its gains [N/m, N s/m] and rate [Hz]."""
+    table = top.table("pd", required=True)
+    table.expect(*(f.name for f in dataclasses.fields(PdController)))
+    pd = PdController(
+        kp=table.number("kp", 3.5e4, positive=True, unit="N/m"),
+        kd=table.number("kd", 300.0, minimum=0.0, unit="N s/m"),
+        control_rate=table.number("control_rate", 1000.0, positive=True, unit="Hz"),
+        feedforward=table.string("feedforward", "inverse_dynamics", ("inverse_dynamics", "none")),
+        force_distribution=table.string(
+            "force_distribution", "closed_form", ("qp", "closed_form", "improved_closed_form")
+        ),
+        pretension=table.number("pretension", 100.0, positive=True, unit="N"),
+        position_error_bound=table.number("position_error_bound", None, positive=True, unit="m"),
+        orientation_error_bound=table.number(
+            "orientation_error_bound", None, positive=True, unit="rad"
+        ),
+    )
+    table.finish()
+    if not robot.tension_min < pd.pretension < robot.tension_max:
+        raise table.error(
+            "pretension",
+            f"{pd.pretension:g} N, must lie strictly between robot.tension_min "
+            f"{robot.tension_min:g} N and robot.tension_max {robot.tension_max:g} N",
+        )
+    if not whole_multiple(grid.sample_dt, pd.control_period):
+        raise table.error(
+            "control_rate",
+            f"{pd.control_rate:g} Hz: time.sample_dt = {grid.sample_dt:g} s is not a whole "
+            f"number of control periods ({pd.control_period:g} s)",
+        )
+    return pd
+
+
+def read_trajectory(top: Table) -> SinusoidTrajectory:
+    """``[trajectory]``: the desired motion [m, rad, Hz, s]."""
+    table = top.table("trajectory", required=True)
+    table.expect(*(f.name for f in dataclasses.fields(SinusoidTrajectory)))
+    traj = SinusoidTrajectory(
+        type=table.string("type", "sinusoid", TRAJECTORY_TYPES),
+        centre=table.vector("centre", 6, np.zeros(6)),
+        amplitude=table.vector("amplitude", 6, np.zeros(6)),
+        frequency=table.vector("frequency", 6, np.zeros(6)),
+        phase=table.vector("phase", 6, np.zeros(6)),
+        ramp=table.string("ramp", "septic", tuple(RAMPS)),
+        ramp_time=table.number("ramp_time", 2.0, positive=True, unit="s"),
+    )
+    table.finish()
+    negative = np.flatnonzero(traj.frequency < 0)
+    if negative.size:
+        i = int(negative[0])
+        raise table.error(f"frequency[{i}]", f"{traj.frequency[i]:g} Hz, must be >= 0")
+    readonly(traj.centre, traj.amplitude, traj.frequency, traj.phase)
+    return traj
+
+
+def _radii(table: Table, k: str) -> Array:
+    """A strictly increasing, non-empty list of radii > 0 [m]."""
+    radii = table.vector(k, None, np.array(DEFAULT_RADII))
+    if radii.size == 0:
+        raise table.error(k, "empty, expected at least one radius")
+    if np.any(radii <= 0):
+        raise table.error(k, "radii must be > 0 m")
+    if np.any(np.diff(radii) <= 0):
+        raise table.error(k, "radii must be strictly increasing")
+    return radii
+
+
+def read_tolerance(top: Table, grid: TimeGrid) -> ToleranceStudy:
+    """``[tolerance]``: the assembly-tolerance study."""
+    table = top.table("tolerance", required=True)
+    table.expect(*(f.name for f in dataclasses.fields(ToleranceStudy)))
+    mode = table.string("mode", "assembly", ("assembly", "model", "directions"))
+    study = ToleranceStudy(
+        mode=mode,
+        samples=table.integer("samples", 200, minimum=1),
+        seed=table.integer("seed", 0, minimum=0),
+        radii_fixed=_radii(table, "radii_fixed"),
+        radii_moving=_radii(table, "radii_moving"),
+        which=table.choices("which", ("fixed", "moving", "both"), ("fixed", "moving")),
+        target_position_error=table.number("target_position_error", 1.5e-5, positive=True),
+        target_orientation_error=table.number(
+            "target_orientation_error", PAPER_ORIENTATION_TARGET, positive=True
+        ),
+        percentile=table.number("percentile", 95.0, positive=True),
+        error_reference=table.string("error_reference", "nominal", ("desired", "nominal")),
+        error_window_start=table.number("error_window_start", 0.0, minimum=0.0, unit="s"),
+        paper_ats_fixed=table.number("paper_ats_fixed", None, positive=True, unit="m"),
+        paper_ats_moving=table.number("paper_ats_moving", None, positive=True, unit="m"),
+    )
+    table.finish()
+    if study.percentile > 100:
+        raise table.error("percentile", f"{study.percentile:g}, must be <= 100")
+    if study.error_window_start >= grid.duration:
+        raise table.error(
+            "error_window_start",
+            f"{study.error_window_start:g} s, must be < time.duration = {grid.duration:g} s",
+        )
+    if "both" in study.which and study.radii_fixed.size != study.radii_moving.size:
+        raise table.error(
+            "radii_moving",
+            f"{study.radii_moving.size} values, expected {study.radii_fixed.size} like "
+            'tolerance.radii_fixed (which includes "both": the radii go in pairs)',
+        )
+    readonly(study.radii_fixed, study.radii_moving)
+    return study
+
+
+def read_open_loop(top: Table, robot: Robot) -> Array:
+    """``[open_loop]``: the constant tensions (n,) [N], each within the robot's limits."""
+    table = top.table("open_loop", required=True)
+    table.expect("tensions")
+    tensions = table.vector("tensions", robot.n_cables)
+    table.finish()
+    for i, tau in enumerate(tensions):
+        if not robot.tension_min <= tau <= robot.tension_max:
+            raise table.error(
+                f"tensions[{i}]",
+                f"{tau:g} N, outside [robot.tension_min, robot.tension_max] = "
+                f"[{robot.tension_min:g}, {robot.tension_max:g}] N",
+            )
+    readonly(tensions)
+    return tensions
+
+
+def read_initial(top: Table, start: Array) -> tuple[Array, Array, Array, Array]:
+    """``[initial]``: position [m], rotation vector [rad], velocity [m/s] and angular velocity
+    [rad/s] in A; the pose defaults to ``start`` (6,), the twist to rest."""
+    initial = top.table("initial")
+    initial.expect("position", "rotation_vector", "velocity", "angular_velocity")
+    position = initial.vector("position", 3, start[:3])
+    rotation_vector = initial.vector("rotation_vector", 3, start[3:])
+    velocity = initial.vector("velocity", 3, np.zeros(3))
+    angular_velocity = initial.vector("angular_velocity", 3, np.zeros(3))
+    initial.finish()
+    return position, rotation_vector, velocity, angular_velocity
+
+
+def read_disturbance(top: Table) -> Array:
+    """``[disturbance]``: the constant wrench ``[force [N]; torque [N m]]`` (6,) at G in A."""
+    dist = top.table("disturbance")
+    dist.expect("force", "torque")
+    disturbance = np.concatenate(
+        [dist.vector("force", 3, np.zeros(3)), dist.vector("torque", 3, np.zeros(3))]
+    )
+    dist.finish()
+    return disturbance
