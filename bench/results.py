@@ -4,6 +4,10 @@ CSV columns (one row per output sample; SI units, frame A): ``t`` [s]; ``x, y, z
 G [m]; ``qw, qx, qy, qz`` orientation of B in A; ``vx, vy, vz`` [m/s]; ``wx, wy, wz`` angular
 velocity [rad/s]; ``L1..Ln`` cable lengths [m]; ``Ldot1..Ldotn`` cable rates [m/s];
 ``tau1..taun`` applied tensions [N].
+
+With cable mass, ``cable_inertia.csv`` holds the reference run's cable forces per sample (see
+:class:`CableInertia`): ``t`` [s]; ``tau1..taun`` tensions [N]; ``radial1..radialn`` radial
+inertial forces (normal to the cable) [N]; ``axial1..axialn`` axial inertial forces [N].
 """
 
 from __future__ import annotations
@@ -114,6 +118,63 @@ def read_run(folder: Path, engine: str) -> EngineRun:
         settings=meta["settings"],
         extra=meta.get("extra", {}),
         error=meta.get("error"),
+    )
+
+
+CABLE_INERTIA_FILE = "cable_inertia.csv"
+
+
+@dataclass
+class CableInertia:
+    """The cables' inertial forces along a run, per sample and cable (the data of Fig. 6).
+
+    Attributes:
+        t: (N,) sample times [s].
+        tension: (N, n) tension of each cable at its platform anchor [N].
+        radial: (N, n) magnitude of the part of each cable's inertial force normal to it [N].
+        axial: (N, n) signed part of each cable's inertial force along it [N].
+    """
+
+    t: Array
+    tension: Array
+    radial: Array
+    axial: Array
+
+
+def write_cable_inertia(folder: Path, series: CableInertia) -> None:
+    """``cable_inertia.csv`` in a scenario's results folder."""
+    n = series.tension.shape[1]
+    header = (
+        ["t"]
+        + [f"tau{i + 1}" for i in range(n)]
+        + [f"radial{i + 1}" for i in range(n)]
+        + [f"axial{i + 1}" for i in range(n)]
+    )
+    table = np.column_stack([series.t, series.tension, series.radial, series.axial])
+    tmp = folder / (CABLE_INERTIA_FILE + ".tmp")
+    with tmp.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        writer.writerows([[repr(float(v)) for v in row] for row in table])
+    os.replace(tmp, folder / CABLE_INERTIA_FILE)
+
+
+def read_cable_inertia(folder: Path) -> CableInertia:
+    """Load the series written by :func:`write_cable_inertia`.
+
+    Raises:
+        OSError: the file is missing or unreadable.
+        ValueError: it is not a table of 1 + 3n numbers per row.
+    """
+    data = np.loadtxt(folder / CABLE_INERTIA_FILE, delimiter=",", skiprows=1, ndmin=2)
+    n, rest = divmod(data.shape[1] - 1, 3)
+    if rest or n < 1:
+        raise ValueError(f"{folder / CABLE_INERTIA_FILE}: {data.shape[1]} columns, expected 1 + 3n")
+    return CableInertia(
+        t=data[:, 0],
+        tension=data[:, 1 : 1 + n],
+        radial=data[:, 1 + n : 1 + 2 * n],
+        axial=data[:, 1 + 2 * n :],
     )
 
 

@@ -24,13 +24,17 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from bench.cli import main
 from bench.report.build import build_report
 from bench.report.chromium import command, find_chromium
 from bench.report.load import ReportError, collect
+from bench.report.page import Report
+from bench.report.sections.fig6 import fig6
 from bench.report.tolerance import normalise_curves
+from bench.results import read_cable_inertia, read_run
 from bench.scenario import SCENARIO_ROOT
 
 #: A phone's CSS width [px]: the page must not scroll sideways at it.
@@ -221,6 +225,9 @@ def test_html_is_self_contained(report: tuple[Path, Path]) -> None:
     ):
         assert title in html, title
     assert "1.2e−5 m" in html and "&gt; 0.01 m" in html, "ATS radii, found and beyond the radii"
+    assert "Tension and radial inertial force of each cable against time" in html, (
+        "Fig. 6 draws the stored cable forces"
+    )
     assert sorted(p.name for p in index.parent.iterdir() if p.is_file()) == [
         "index.html",
         "reference_demo.json",
@@ -245,6 +252,33 @@ def test_pdf_names_every_scenario_and_its_verdict(results: Path, report: tuple[P
         assert line is not None, f"{s['id']}: no verdict line in the PDF"
         assert line.group(1) == want, s["id"]
     assert "Fig. 9" in text and "Fig. 4" in text
+
+
+def test_fig6_reads_the_cable_forces_the_run_stored(results: Path) -> None:
+    """The run stores the reference run's cable forces per sample; Fig. 6 draws them as
+    stored, with no scenario file to evaluate them from."""
+    folder = results / "results" / "pd.circle_xy"
+    series = read_cable_inertia(folder)
+    reference = read_run(folder, "reference")
+    summary = json.loads((folder / "summary.json").read_text())["cable_inertia"]
+    np.testing.assert_array_equal(series.t, reference.t)  # every sample
+    np.testing.assert_array_equal(series.tension, reference.tensions)  # the applied tensions
+    assert series.radial.shape == series.axial.shape == reference.tensions.shape
+    # the summary's maxima are over the same numbers (both written by the run, bit for bit)
+    assert float(series.radial.max()) == summary["max_radial_inertial_N"]
+    assert float(np.abs(series.axial).max()) == summary["max_axial_inertial_N"]
+    # the figure comes from the stored file alone: no scenario file is needed
+    alone = results.parent / "fig6_only" / "pd.circle_xy"
+    alone.mkdir(parents=True)
+    for name in ("summary.json", "cable_inertia.csv"):
+        shutil.copy(folder / name, alone / name)
+    data = json.loads((alone / "summary.json").read_text())
+    data["path"] = str(results.parent / "no_such_scenario.toml")
+    (alone / "summary.json").write_text(json.dumps(data))
+    section = fig6(Report(collect([alone.parent])))
+    assert section is not None
+    kinds = [block["kind"] for block in section.blocks]
+    assert "figure" in kinds and "missing" not in kinds, kinds
 
 
 # ------------------------------------------------------------------------ the browser

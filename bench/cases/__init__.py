@@ -1,1 +1,21 @@
-"""Runners: they own the time loop, the controller and the seeds, and drive any engine."""
+"""Runners: they own the time loop, the controller and the seeds, and drive any engine.
+
+Every scenario kind has one case module here with one entry point (:data:`CaseEntry`), and
+:data:`CASES` maps each kind to it; :mod:`bench.run` dispatches through it and never on the
+kind's name. A new kind adds a module and a line here (and its sections to the schema,
+:mod:`bench.scenario`).
+"""
+
+from __future__ import annotations
+
+from bench.cases import open_loop, pd, tolerance
+from bench.cases.options import CaseEntry, RunOptions
+
+#: Entry point of each scenario kind.
+CASES: dict[str, CaseEntry] = {
+    "open_loop": open_loop.run,
+    "pd": pd.run,
+    "tolerance": tolerance.run,
+}
+
+__all__ = ["CASES", "CaseEntry", "RunOptions"]

@@ -12,14 +12,19 @@ tension limits and every infeasible feedforward is counted.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from bench.cases.comparison import Progress, Simulated, run_engines
+from bench.cases.options import RunOptions
 from bench.desired import Trajectory, desired
 from bench.engines.base import Engine
+from bench.results import EngineRun
+from bench.scenario import Scenario
 from cdrpm_ref import Model, Robot
 from cdrpm_ref.force_distribution import distribute
-from cdrpm_ref.rotation import Array, quat_to_matrix
+from cdrpm_ref.rotation import Array, orientation_error, quat_to_matrix
 
 
 @dataclass
@@ -136,3 +141,48 @@ def run_closed_loop(
         if progress is not None:
             progress.update(control_period)  # type: ignore[attr-defined]
     return ClosedLoopRun(t_samples.copy(), states, tensions, law.clips, law.infeasible)
+
+
+# ------------------------------------------------------------------- the pd kind's entry
+def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulated:
+    """One engine in the PD loop of the scenario, the controller holding the scenario's robot
+    model (cable model of the reference engine's settings)."""
+    assert scenario.pd is not None and scenario.trajectory is not None
+    pd = scenario.pd
+    controller = Model(scenario.robot, scenario.gravity, scenario.cable_model)  # type: ignore[arg-type]
+    law = PdLaw(controller, pd.kp, pd.kd, pd.feedforward, pd.force_distribution, pd.pretension)
+    engine.reset(0.0, scenario.initial_state())
+    t = scenario.time.times()
+    run = run_closed_loop(
+        engine, law, scenario.trajectory, t, pd.control_period, scenario.disturbance, progress
+    )
+    extra = {"infeasible_feedforward": run.infeasible}
+    return Simulated(run.states, run.tensions, run.clips, extra)
+
+
+def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
+    """Tracking error of a stored run against the desired trajectory (largest position [m] and
+    orientation [rad] errors over every sample), the peak tension [N], and the verdict against
+    the scenario's error bounds when it sets both."""
+    assert scenario.trajectory is not None and scenario.pd is not None
+    want = np.array([desired(scenario.trajectory, tk)[0] for tk in run.t])
+    pos = float(np.max(np.linalg.norm(run.states[:, :3] - want[:, :3], axis=1)))
+    ang = max(
+        orientation_error(a, b) for a, b in zip(run.states[:, 3:7], want[:, 3:7], strict=True)
+    )
+    out: dict[str, Any] = {
+        "max_tracking_position_error_m": pos,
+        "max_tracking_orientation_error_rad": ang,
+        "peak_tension_N": float(np.max(run.tensions)),
+    }
+    bounds = scenario.pd.position_error_bound, scenario.pd.orientation_error_bound
+    if bounds[0] is not None and bounds[1] is not None:
+        out["position_error_bound_m"], out["orientation_error_bound_rad"] = bounds
+        out["passed"] = bool(pos <= bounds[0] and ang <= bounds[1])
+    return out
+
+
+def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
+    """The ``pd`` kind's entry point (:data:`bench.cases.CASES`): every engine in the loop,
+    compared with the reference, and each run's tracking error."""
+    return run_engines(scenario, options, simulate, {"tracking": tracking})

@@ -34,11 +34,13 @@ from __future__ import annotations
 
 import hashlib
 import math
+import shutil
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from bench.cases.options import RunOptions
 from bench.desired import desired
 from bench.scenario import Scenario
 from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
@@ -365,3 +367,46 @@ def summarise(scenario: Scenario, results: dict[str, UnitResult]) -> dict[str, A
             entry[kind] = block
         curves[anchor_set] = entry
     return curves
+
+
+# -------------------------------------------------------------- the tolerance kind's entry
+def run(scenario: Scenario, options: RunOptions, mujoco_subset: int = 20) -> dict[str, Any]:
+    """The ``tolerance`` kind's entry point (:data:`bench.cases.CASES`): run (or resume) the
+    study's sweep, stored under ``<folder>/sweep/``, and check a subset of draws on MuJoCo.
+
+    Args:
+        scenario: the tolerance scenario, sample count already overridden if asked.
+        options: the results folder, ``fresh`` (drop the stored sweep first) and the Dask
+            scheduler.
+        mujoco_subset: draws rerun on MuJoCo against the batch (0 to skip).
+    """
+    # bench.sweep runs this module's units of work, so it is imported here, not at the top
+    from bench.sweep import run_study
+
+    sweep = options.folder / "sweep"
+    if options.fresh and sweep.exists():
+        shutil.rmtree(sweep)
+    study = run_study(scenario, options.folder, options.scheduler, mujoco_subset=mujoco_subset)
+    checks = study.get("mujoco_check", {})
+    return {
+        "engines": {"reference": {"wall_time_s": study["sweep_wall_time_s"], "batched": True}},
+        "comparisons": {
+            f"mujoco_vs_reference_{s}": {
+                "max_position_error_m": max(
+                    c["max_difference_mujoco_vs_batch"]["induced_position"],
+                    c["max_difference_mujoco_vs_batch"]["tracking_position"],
+                ),
+                "max_orientation_error_rad": max(
+                    c["max_difference_mujoco_vs_batch"]["induced_orientation"],
+                    c["max_difference_mujoco_vs_batch"]["tracking_orientation"],
+                ),
+                "position_tolerance_m": c["tolerance"],
+                "orientation_tolerance_rad": c["tolerance"],
+                "what": f"per-draw errors of {c['draws']} draws, MuJoCo against the batch",
+                "passed": c["passed"],
+            }
+            for s, c in checks.items()
+        },
+        **study,
+        "passed": bool(not study["failed_units"] and all(c["passed"] for c in checks.values())),
+    }

@@ -1,8 +1,9 @@
 """Reading stored results for the report: scenario folders, the demo, perf and tolerance files.
 
-Nothing here simulates. A scenario's ``summary.json`` is the only file a scenario folder must
-have; engine tables (``<engine>.csv``) are read when present. Where a figure needs the
-scenario itself (the desired trajectory of a PD run, the robot for the cable forces), the
+Nothing here simulates or evaluates the dynamics. A scenario's ``summary.json`` is the only
+file a scenario folder must have; engine tables (``<engine>.csv``) and the cable forces
+(``cable_inertia.csv``) are read when present. Where a figure needs the scenario itself (the
+desired trajectory of a PD run, the robot's geometry for a picture), the
 scenario file named in the summary is loaded only if its SHA-256 still matches the one stored,
 so a report never mixes results with a scenario that has since changed.
 """
@@ -18,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.results import EngineRun, read_run
+from bench.results import CableInertia, EngineRun, read_cable_inertia, read_run
 from bench.scenario import Scenario, load_scenario
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import Array, quat_product
@@ -83,6 +84,15 @@ class ScenarioResults:
                 run = None
             self._runs[engine] = run
         return self._runs[engine]
+
+    @cached_property
+    def cable_inertia(self) -> CableInertia | None:
+        """The reference run's cable forces per sample (``cable_inertia.csv``), or None if
+        absent or unreadable."""
+        try:
+            return read_cable_inertia(self.folder)
+        except (OSError, ValueError):
+            return None
 
     def runs(self) -> dict[str, EngineRun]:
         """Every readable engine run, in the summary's order."""

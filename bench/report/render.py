@@ -2,10 +2,10 @@
 
 MuJoCo picks its OpenGL backend once, when it is first imported, from ``MUJOCO_GL``; in
 ``cdrpm-bench all`` the engines have imported it long before the report is built. So the
-pictures are drawn in a child process (``python -m bench.report.render``) started with
-``MUJOCO_GL=osmesa`` (Mesa's software renderer, Debian's ``libosmesa6``: no GPU, no display),
-falling back to ``egl`` (``libegl-mesa0``). A crash of the GL stack then costs a picture, not
-the report.
+pictures are drawn in a child process (``python -m bench.draw``, the only module that draws)
+started with ``MUJOCO_GL=osmesa`` (Mesa's software renderer, Debian's ``libosmesa6``: no GPU,
+no display), falling back to ``egl`` (``libegl-mesa0``). A crash of the GL stack then costs a
+picture, not the report, and the report itself never imports MuJoCo.
 
 Run ``python -m bench.report.render docs/robot.png`` to redraw the picture of the shipped
 model that the README shows.
@@ -22,7 +22,6 @@ import sys
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
 
 from cdrpm_ref import CdrpmError
 
@@ -31,12 +30,6 @@ MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "kntu_cdrpm"
 
 #: OpenGL backends tried in turn when ``MUJOCO_GL`` is not set: software first.
 BACKENDS = ("osmesa", "egl")
-
-# A light sky behind the robot, so that the dark cables read on a page.
-_SKY = (
-    '  <asset><texture name="report_sky" type="skybox" builtin="gradient"'
-    ' rgb1="1 1 1" rgb2="0.86 0.89 0.93" width="64" height="64"/></asset>\n'
-)
 
 
 class RenderError(CdrpmError):
@@ -126,7 +119,7 @@ def render(name: str, robot_xml: str, scene_xml: str, views: list[View]) -> list
             env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
             try:
                 proc = subprocess.run(
-                    [sys.executable, "-m", "bench.report.render", "--request", tmp],
+                    [sys.executable, "-m", "bench.draw", "--request", tmp],
                     capture_output=True,
                     text=True,
                     env=env,
@@ -144,102 +137,13 @@ def render(name: str, robot_xml: str, scene_xml: str, views: list[View]) -> list
     raise RenderError("MuJoCo offscreen rendering failed (" + "; ".join(failures) + ")")
 
 
-def _draw(request: dict[str, Any]) -> None:
-    """In the child process: compile the scene and write ``view_<k>.png`` for each view."""
-    import matplotlib.image
-    import mujoco
-    import numpy as np
-
-    name = request["name"]
-    scene_xml = request["scene_xml"].replace("</mujoco>", _SKY + "</mujoco>")
-    assets = {f"{name}.xml": request["robot_xml"].encode()}
-    model = mujoco.MjModel.from_xml_string(scene_xml, assets)
-    views = [View(**v) for v in request["views"]]
-    model.vis.global_.offwidth = max(model.vis.global_.offwidth, *(v.width for v in views))
-    model.vis.global_.offheight = max(model.vis.global_.offheight, *(v.height for v in views))
-    model.vis.quality.offsamples = 8
-    model.tendon_width[:] = 0.006  # [m] drawn cable radius, for a page rather than the viewer
-    model.tendon_rgba[:] = (0.1, 0.1, 0.12, 1.0)
-    data = mujoco.MjData(model)
-    out = Path(request["out"])
-    renderer = mujoco.Renderer(model, max(v.height for v in views), max(v.width for v in views))
-    try:
-        for k, view in enumerate(views):
-            if (view.width, view.height) != (renderer.width, renderer.height):
-                renderer.close()
-                renderer = mujoco.Renderer(model, view.height, view.width)
-            data.qpos[:7] = view.qpos
-            data.qvel[:] = 0.0
-            mujoco.mj_forward(model, data)
-            camera = mujoco.MjvCamera()
-            mujoco.mjv_defaultFreeCamera(model, camera)
-            if view.lookat is not None:
-                camera.lookat[:] = view.lookat
-            if view.distance is not None:
-                camera.distance = view.distance
-            else:
-                camera.distance *= 0.95  # the default framing leaves the frame small
-            camera.azimuth, camera.elevation = view.azimuth, view.elevation
-            renderer.update_scene(data, camera)
-            scene = renderer.scene
-            if view.ghost is not None:
-                _add_ghost(scene, np.asarray(view.ghost), np.asarray(view.ghost_half))
-            _add_trail(scene, np.asarray(view.trail, dtype=float).reshape(-1, 3))
-            matplotlib.image.imsave(out / f"view_{k}.png", renderer.render(), format="png")
-    finally:
-        renderer.close()
-
-
-def _add_ghost(scene: Any, qpos: Any, half: Any) -> None:
-    import mujoco
-    import numpy as np
-
-    if scene.ngeom >= scene.maxgeom:
-        return
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, np.asarray(qpos[3:7], dtype=float))
-    mujoco.mjv_initGeom(
-        scene.geoms[scene.ngeom],
-        mujoco.mjtGeom.mjGEOM_BOX,
-        np.asarray(half, dtype=float),
-        np.asarray(qpos[:3], dtype=float),
-        rot,
-        np.array([0.85, 0.35, 0.1, 0.25], dtype=np.float32),
-    )
-    scene.ngeom += 1
-
-
-def _add_trail(scene: Any, points: Any) -> None:
-    import mujoco
-    import numpy as np
-
-    for a, b in zip(points[:-1], points[1:], strict=True):
-        if scene.ngeom >= scene.maxgeom:
-            return
-        geom = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(
-            geom,
-            mujoco.mjtGeom.mjGEOM_CAPSULE,
-            np.zeros(3),
-            np.zeros(3),
-            np.eye(3).ravel(),
-            np.array([0.85, 0.35, 0.1, 1.0], dtype=np.float32),
-        )
-        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.0025, a, b)
-        scene.ngeom += 1
-
-
 def main(argv: list[str] | None = None) -> int:
-    """Command line: draw the shipped model to a PNG, or serve a request (child process)."""
+    """Command line: draw the shipped model to a PNG."""
     parser = argparse.ArgumentParser(prog="python -m bench.report.render", description=__doc__)
     parser.add_argument("png", nargs="?", type=Path, help="PNG of the shipped model to write")
-    parser.add_argument("--request", type=Path, help=argparse.SUPPRESS)
     parser.add_argument("--width", type=int, default=960, help="picture width [px]")
     parser.add_argument("--height", type=int, default=600, help="picture height [px]")
     args = parser.parse_args(argv)
-    if args.request is not None:
-        _draw(json.loads((args.request / "request.json").read_text()))
-        return 0
     if args.png is None:
         parser.error("give the PNG to write")
     view = View([0, 0, 0, 1, 0, 0, 0], args.width, args.height)

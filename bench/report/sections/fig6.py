@@ -85,13 +85,13 @@ def fig6(report: Report) -> Section | None:
             "Tension and radial inertial force of each cable against time",
             "Left: tension (solid) and radial inertial force (dashed, the part of the "
             "cable's inertial force normal to it) of each cable [N], log scale. Right: their "
-            "ratio [%], with the paper's 0.1 %. Evaluated by the reference model on the "
-            "stored states and tensions (no simulation).",
+            "ratio [%], with the paper's 0.1 %. Evaluated by the reference model when the "
+            "scenario was run, on its states and tensions; read here from the stored series.",
         )
     else:
         sec.missing(
-            f"{best.id}: the scenario file is missing or has changed since the run, so the "
-            "forces per sample are not evaluated; the stored maxima are below."
+            f"{best.id}: the run stored no cable forces per sample (cable_inertia.csv), so "
+            "only the stored maxima are shown below."
         )
     sec.table(
         table(
@@ -112,20 +112,10 @@ def fig6(report: Report) -> Section | None:
 
 def _cable_series(s: ScenarioResults) -> tuple[Array, Array, Array] | None:
     """Time [s], tension [N] and radial inertial force [N] per cable of the reference run,
-    evaluated on at most about 1500 stored samples; ``None`` without the run or the scenario."""
-    scenario, run = s.scenario, s.run("reference")
-    if scenario is None or run is None:
+    as stored by the run (``cable_inertia.csv``), at most about 1500 samples; ``None``
+    without the file."""
+    series = s.cable_inertia
+    if series is None:
         return None
-    from cdrpm_ref import Model
-    from cdrpm_ref.integrate import Trajectory
-    from cdrpm_ref.outputs import sample_outputs
-
-    stride = max(1, run.t.size // 1500)
-    model = Model(scenario.robot, scenario.gravity, scenario.cable_model)  # type: ignore[arg-type]
-    out = sample_outputs(
-        model,
-        Trajectory(run.t[::stride], run.states[::stride], "stored"),
-        run.tensions[::stride],
-        scenario.disturbance,
-    )
-    return out["t"], out["tension"], out["radial_inertial"]
+    stride = max(1, series.t.size // 1500)
+    return series.t[::stride], series.tension[::stride], series.radial[::stride]
