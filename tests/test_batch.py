@@ -46,8 +46,9 @@ TRAJ = SCENARIO.trajectory
 BACKEND_POSITION_TOL = 1e-12
 #: ... and on tensions [N]: kp times the position roundoff, 3.5e4 N/m x 1e-15 m ~ 4e-11 N.
 BACKEND_TENSION_TOL = 1e-8
-#: A batch sample agrees with the per-sample engine run to this [m] (the brief's bound; both
-#: are the same RK4 on the same equations, so the difference is roundoff, ~1e-16 m).
+#: A batch sample agrees with the per-sample engine run to this [m], far above what it
+#: measures: both are the same RK4 on the same equations, so the difference is roundoff,
+#: ~1e-16 m.
 ENGINE_POSITION_TOL = 1e-9
 
 

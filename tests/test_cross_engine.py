@@ -1,4 +1,4 @@
-"""Open-loop trajectories on all three engines (issue items 3 and 5), and the cable-mass effect.
+"""Open-loop trajectories on all three engines (agreement, energy), and the cable-mass effect.
 
 Every engine runs at its validation-grade defaults unless a test says otherwise: the
 reference and Pinocchio under DOP853 at rtol 1e-10 / atol 1e-12, MuJoCo under RK4 at
@@ -7,7 +7,7 @@ cable mass) except the one that measures the cable-mass effect.
 
 Tolerances, and what sets them (measured figures in the comments are from this machine):
 
-* position 1e-8 m, orientation 1e-8 rad, velocity 1e-7 m/s (the issue's validation grade).
+* position 1e-8 m, orientation 1e-8 rad, velocity 1e-7 m/s (the validation grade).
   The largest term is DOP853's global error at rtol 1e-10 (~2e-10 m, ~1e-9 m/s on the free
   vibration); MuJoCo's RK4 at 1e-4 s is ~1e-13 m (fourth order: 4e-11 m at 1e-3 s, shown by
   :func:`test_convergence_order`). Pinocchio and the reference, both DOP853 on the same ODE,
@@ -121,7 +121,7 @@ def _report(title: str, rows: dict[str, dict[str, float]]) -> None:
         print(f"  {name:28s} " + "  ".join(f"{k} {v:.2e}" for k, v in errs.items()))
 
 
-# ------------------------------------------------------------------------------- item 3
+# ---------------------------------------------------------------- engines agree in open loop
 @pytest.mark.parametrize("case_name", list(CASES))
 def test_open_loop_engines_agree(case_name: str) -> None:
     case = CASES[case_name]
@@ -219,7 +219,7 @@ def test_roundoff_growth_sets_the_horizon() -> None:
     assert at[1.5] < ORIENTATION_TOL < at[3.0]
 
 
-# ------------------------------------------------------------------------------- item 5
+# ------------------------------------------------------------------- energy and convergence
 @pytest.mark.slow
 def test_energy_drift_over_10_s() -> None:
     """Energy (kinetic + gravity + sum tau_i L_i, conserved at rho = 0 under constant

@@ -1,12 +1,12 @@
-"""The engine interface, and the issue's items 1, 2 and 4:
+"""The engine interface, and what each engine must equal:
 
 1. MuJoCo's tendon lengths and Jacobian equal the reference IK and Jacobian (1e-10);
 2. Pinocchio's CRBA mass matrix, nonlinear effects, RNEA and ABA equal the reference platform
    dynamics at rho = 0 (1e-10), with a non-diagonal inertia;
-4. a MuJoCo ctrl of +T pulls, and a ctrl outside the tension limits is clamped to them.
+3. a MuJoCo ctrl of +T pulls, and a ctrl outside the tension limits is clamped to them.
 
-Random cases are seeded. The 1e-10 bound is the issue's; the values agree to roundoff (~1e-13
-relative), so it has a margin of about 1000.
+Random cases are seeded. The 1e-10 bound is the validation grade; the values agree to
+roundoff (~1e-13 relative), so it has a margin of about 1000.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from bench.engines import ENGINES, Engine, MujocoEngine, PinocchioEngine, make_e
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.rotation import quat_to_matrix
 
-TOL = 1e-10  # [m] lengths, [1] Jacobian entries (issue's bound; see module docstring)
+TOL = 1e-10  # [m] lengths, [1] Jacobian entries (validation grade; see module docstring)
 NAMES = sorted(ENGINES)
 
 
@@ -144,7 +144,7 @@ def test_mujoco_advance_in_pieces_equals_one_call() -> None:
     np.testing.assert_array_equal(pieces, whole)
 
 
-# -------------------------------------------------------------------------------- item 1
+# ------------------------------------------------------- 1. MuJoCo's lengths and Jacobian
 @pytest.mark.parametrize(("label", "robot"), ROBOTS, ids=ROBOT_IDS)
 def test_mujoco_lengths_and_jacobian_equal_the_reference(label: str, robot: Robot) -> None:
     """``ten_length`` and ``ten_J`` (after the velocity conversion) are the reference IK and
@@ -177,7 +177,7 @@ def test_pinocchio_lengths_and_jacobian_equal_the_reference(label: str, robot: R
         np.testing.assert_allclose(engine.jacobian(), robot.jacobian(y[0:3], rot), rtol=0, atol=TOL)
 
 
-# -------------------------------------------------------------------------------- item 2
+# ----------------------------------------------------------- 2. Pinocchio's rigid dynamics
 def _scaled_error(got: np.ndarray, want: np.ndarray) -> float:
     """Largest difference relative to the largest entry (at least 1 in SI units)."""
     return float(np.abs(got - want).max() / max(1.0, float(np.abs(want).max())))
@@ -234,7 +234,7 @@ def test_every_engine_has_the_reference_dynamics(name: str) -> None:
         assert _scaled_error(got, want) < TOL, max_error_message("accelerations", got, want)
 
 
-# -------------------------------------------------------------------------------- item 4
+# ------------------------------------------------------------- 3. MuJoCo's tension sign
 def _mj_qacc(engine: MujocoEngine, ctrl: np.ndarray) -> np.ndarray:
     engine.data.ctrl[:] = ctrl
     mujoco.mj_forward(engine.model, engine.data)

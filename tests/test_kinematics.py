@@ -79,8 +79,7 @@ def test_all_eight_sign_pairings() -> None:
     """Of the 8 vertex pairings frame (sx, sy, sz) -> platform (fx sx, fy sy, fz sz), four
     crossed ones pass rank 6 + static balance + z-only motion; all four are unstable under
     constant equal tensions, the vertically crossed one least so (tied with its mirror
-    image): about -73 s^-2 at the centre against about -2900 s^-2 for two others, as the
-    issue measured."""
+    image): about -73 s^-2 at the centre against about -2900 s^-2 for two others."""
     tau = np.full(8, 100.0)
     passing: dict[tuple[float, ...], float] = {}
     for signs in itertools.product((1.0, -1.0), repeat=3):

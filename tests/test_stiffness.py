@@ -47,7 +47,7 @@ def test_stiffness_matches_finite_differences(rng: np.random.Generator) -> None:
 @pytest.mark.parametrize(
     ("pairing", "z0", "kzz", "period", "linear_period", "smallest"),
     [
-        # ../shared/FIGURES.md, measured with a separate implementation
+        # figures of an independent implementation (not this package's code)
         ("crossed", -0.185266, 264.86, 0.863268, 0.863292, -65.1),
         ("plain", -0.166012, 295.10, 0.8180685, 0.817862, 21.65),
     ],
