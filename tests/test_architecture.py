@@ -131,3 +131,34 @@ def test_the_import_reader_sees_every_form() -> None:
     # a package's own relative import resolves against the package itself
     found = {t for t, _ in imports(ROOT / "bench" / "engines" / "__init__.py")}
     assert "bench.engines.base" in found
+
+
+# ---------------------------------------------------------------- registries, not branches
+def _kind_comparisons(path: Path) -> list[int]:
+    """Lines comparing something's ``.kind`` (``scenario.kind == "pd"``, ``kind in (...)``)."""
+    lines = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            if any(isinstance(s, ast.Attribute) and s.attr == "kind" for s in sides):
+                lines.append(node.lineno)
+    return lines
+
+
+def test_every_scenario_kind_has_a_case_and_runners_do_not_branch_on_it() -> None:
+    from bench.cases import CASES
+    from bench.scenario import KINDS
+
+    assert set(CASES) == set(KINDS)
+    runners = [ROOT / "bench" / "run.py", *sorted((ROOT / "bench" / "cases").glob("*.py"))]
+    found = {str(p.relative_to(ROOT)): _kind_comparisons(p) for p in runners}
+    assert not any(found.values()), found
+
+
+def test_the_scenario_schema_names_no_simulator() -> None:
+    """Engine settings come from the engines: the schema spells no engine's name but the
+    reference's (whose ``cable_model`` the controller's model takes)."""
+    for path in sorted((ROOT / "bench" / "scenario").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                assert node.value not in ("mujoco", "pinocchio"), f"{path}:{node.lineno}"
