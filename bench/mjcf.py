@@ -15,6 +15,25 @@ The robot file holds the robot only, in the style of mujoco_menagerie:
 * sensors ``cable_<i>_length`` (tendon length [m]) and ``cable_<i>_force`` (the actuator
   force [N] in MuJoCo's sign, i.e. minus the tension).
 
+Elastic cables (:class:`cdrpm_ref.elastic.ElasticCables`, with the winch lengths l_i held) are
+optional; without them the output is the rigid model above, byte for byte. With them:
+
+* no damping: each tendon gets a spring with a dead band, ``stiffness = EA_i / l_i`` and
+  ``springlength = "0 l_i"``. MuJoCo's spring pulls by ``EA_i / l_i (L_i - l_i)`` above the
+  band and is zero inside it (``0 <= L_i <= l_i``): the law exactly, the tension_max clip
+  excepted (a passive spring has no force range);
+* with damping: an actuator ``cable_<i>_elastic`` per cable with no control input and an
+  affine bias ``EA_i + c_i dl_i/dt - (EA_i / l_i) L_i - c_i dL_i/dt`` (minus the tension, in
+  MuJoCo's sign), and a one-sided ``forcerange = [-tension_max, 0]``: a cable neither pushes
+  nor exceeds tension_max. This is the law exactly while the cable is taut. While it is slack
+  (L_i < l_i) the bias still acts, so MuJoCo pulls whenever the cable shortens its slack fast
+  enough, ``c_i (dL_i/dt - dl_i/dt) > EA_i (l_i - L_i) / l_i``, where the law gives zero;
+  a sensor ``cable_<i>_elastic_force`` reads the actuator force.
+
+The force actuators ``cable_<i>`` stay (their ctrl adds a drive tension; zero for winches
+held). Winches that move change ``tendon_lengthspring``, ``tendon_stiffness`` or
+``actuator_biasprm`` of the compiled model: :func:`set_unstretched_lengths`.
+
 Cables are numbered from 0 in the robot's order. Contacts are disabled; MuJoCo's own joint
 damping, armature and friction loss are left at zero. Cable mass (``Robot.cable_density``)
 cannot be expressed in MJCF: the tendons are massless.
@@ -27,12 +46,18 @@ from __future__ import annotations
 import argparse
 import itertools
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdrpm_ref import CdrpmError, Robot
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.rotation import Array
+
+if TYPE_CHECKING:
+    import mujoco
 
 #: Integrator names accepted in ``<option integrator=...>``.
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
@@ -79,6 +104,120 @@ def _check_inertia(robot: Robot) -> None:
         )
 
 
+@dataclass(frozen=True)
+class _Elements:
+    """MJCF pieces that carry the elastic law (all empty or rigid for rigid cables)."""
+
+    header: list[str]
+    tendon: dict[str, str]
+    actuators: list[str]
+    sensors: list[str]
+
+
+def _winch_lengths(robot: Robot, lengths: Array | None) -> Array:
+    if lengths is None:
+        raise CdrpmError("unstretched_lengths: required with elastic cables")
+    l0 = np.asarray(lengths, dtype=float)
+    if l0.shape != (robot.n_cables,):
+        raise CdrpmError(
+            f"unstretched_lengths: {l0.size} values, expected {robot.n_cables} (one per cable)"
+        )
+    if not np.all(np.isfinite(l0)) or np.any(l0 <= 0):
+        raise CdrpmError("unstretched_lengths: every length must be finite and > 0 m")
+    return l0
+
+
+def elastic_bias(stiffness: Array, damping: Array, lengths: Array, rates: Array) -> Array:
+    """(n, 3) affine bias ``[b0, b1, b2]`` of the elastic actuators, MuJoCo's force being
+    ``b0 + b1 L + b2 dL/dt`` [N] = minus the taut cable's tension.
+
+    Args:
+        stiffness: (n,) EA_i [N].
+        damping: (n,) c_i [N s/m].
+        lengths: (n,) winch lengths l_i [m].
+        rates: (n,) dl_i/dt [m/s].
+    """
+    return np.stack([stiffness + damping * rates, -stiffness / lengths, -damping], axis=1)
+
+
+def _elastic_elements(
+    robot: Robot, elastic: ElasticCables | None, lengths: Array | None
+) -> _Elements:
+    cables = cable_names(robot)
+    if elastic is None:
+        if lengths is not None:
+            raise CdrpmError("unstretched_lengths: given without elastic cables")
+        return _Elements([], {c: 'stiffness="0"' for c in cables}, [], [])
+    l0 = _winch_lengths(robot, lengths)
+    ea, damping = elastic.per_cable(robot.n_cables)
+    if elastic.undamped:
+        header = [
+            "<!-- Elastic cables: tendon springs with a dead band, stiffness EA/l and",
+            "     springlength [0, l] (l the winch length): exact while tension < tension_max. -->",
+        ]
+        tendon = {
+            c: f'stiffness="{_num(e / w)}" springlength="0 {_num(w)}"'
+            for c, e, w in zip(cables, ea, l0, strict=True)
+        }
+        return _Elements(header, tendon, [], [])
+    header = [
+        "<!-- Elastic cables: actuators cable_<i>_elastic with an affine bias (the tension law",
+        "     with damping) and forcerange [-tension_max, 0]; exact while taut, not while slack",
+        "     and shortening fast (the bias keeps its damping part). -->",
+    ]
+    bias = elastic_bias(ea, damping, l0, np.zeros(robot.n_cables))
+    actuators = [
+        f'    <general name="{c}_elastic" tendon="{c}" gainprm="0" biastype="affine"'
+        f' biasprm="{_vec(b)}" ctrllimited="false" forcelimited="true"'
+        f' forcerange="{_num(-robot.tension_max)} 0"/>'
+        for c, b in zip(cables, bias, strict=True)
+    ]
+    sensors = [
+        f'    <actuatorfrc name="{c}_elastic_force" actuator="{c}_elastic"/>' for c in cables
+    ]
+    return _Elements(header, {c: 'stiffness="0"' for c in cables}, actuators, sensors)
+
+
+def set_unstretched_lengths(
+    model: mujoco.MjModel,
+    robot: Robot,
+    elastic: ElasticCables,
+    lengths: Array,
+    rates: Array | None = None,
+) -> None:
+    """Move the winches of a compiled elastic model: new l_i [m] and dl_i/dt [m/s].
+
+    Writes ``tendon_lengthspring`` and ``tendon_stiffness`` (no damping; the rates play no
+    part) or the elastic actuators' ``actuator_biasprm`` (with damping), in place. MuJoCo holds
+    them over a step: call it at every step for lengths that move within a control period.
+
+    Args:
+        model: compiled from :func:`robot_mjcf` with ``elastic``.
+        robot: the robot the model was written for.
+        elastic: the same EA [N] and c [N s/m].
+        lengths: (n,) winch lengths l_i [m].
+        rates: (n,) dl_i/dt [m/s]; zero if None.
+    """
+    import mujoco
+
+    l0 = _winch_lengths(robot, lengths)
+    ea, damping = elastic.per_cable(robot.n_cables)
+    rate = np.zeros(robot.n_cables) if rates is None else np.asarray(rates, dtype=float)
+    obj = mujoco.mjtObj
+    for i, cable in enumerate(cable_names(robot)):
+        if elastic.undamped:
+            k = mujoco.mj_name2id(model, obj.mjOBJ_TENDON, cable)
+            model.tendon_lengthspring[k] = (0.0, l0[i])
+            model.tendon_stiffness[k] = ea[i] / l0[i]
+        else:
+            a = mujoco.mj_name2id(model, obj.mjOBJ_ACTUATOR, f"{cable}_elastic")
+            if a < 0:
+                raise CdrpmError(f"mujoco: the model has no actuator {cable}_elastic")
+            model.actuator_biasprm[a, :3] = elastic_bias(
+                ea[i : i + 1], damping[i : i + 1], l0[i : i + 1], rate[i : i + 1]
+            )[0]
+
+
 def robot_mjcf(
     robot: Robot,
     name: str = "kntu_cdrpm",
@@ -86,6 +225,8 @@ def robot_mjcf(
     gravity: Array | tuple[float, float, float] = (0.0, 0.0, -9.81),
     timestep: float = 1e-4,
     integrator: str = "RK4",
+    elastic: ElasticCables | None = None,
+    unstretched_lengths: Array | None = None,
 ) -> str:
     """MJCF text of the robot alone (no world, light or keyframe).
 
@@ -95,13 +236,15 @@ def robot_mjcf(
         gravity: (3,) gravitational acceleration in the world frame A [m/s^2].
         timestep: default simulation step [s] (validation grade by default).
         integrator: one of :data:`INTEGRATORS`.
+        elastic: EA [N] and c [N s/m] of the cables; None for rigid cables (ctrl = tension).
+        unstretched_lengths: (n,) winch lengths l_i [m], required with ``elastic``.
 
     Returns:
         The XML text, deterministic for a given robot (so a test can detect drift).
 
     Raises:
-        CdrpmError: an integrator MuJoCo does not know, a non-positive time step, or an inertia
-            MuJoCo cannot represent.
+        CdrpmError: an integrator MuJoCo does not know, a non-positive time step, an inertia
+            MuJoCo cannot represent, or elastic cables without valid winch lengths.
     """
     if integrator not in INTEGRATORS:
         raise CdrpmError(f"integrator: {integrator!r}, expected one of {list(INTEGRATORS)}")
@@ -115,11 +258,13 @@ def robot_mjcf(
     cables = cable_names(robot)
     half = np.maximum(np.abs(robot.platform_anchors).max(axis=0), _SMALLEST_BOX)
     tmin, tmax = robot.tension_min, robot.tension_max
+    springs = _elastic_elements(robot, elastic, unstretched_lengths)
     lines = [
         f"<!-- {name}: generated by bench.mjcf from cdrpm_ref.Robot {robot.name!r}; do not edit.",
         "     Regenerate with: python -m bench.mjcf <folder>. SI units, radians.",
         f"     Cable density {_num(robot.cable_density)} kg/m is not representable in MJCF: the",
         "     tendons are massless. ctrl = cable tension [N]; see README.md. -->",
+        *springs.header,
         f'<mujoco model="{name}">',
         '  <compiler angle="radian" autolimits="true" inertiafromgeom="false" boundmass="0"',
         '            boundinertia="0" balanceinertia="false"/>',
@@ -149,16 +294,18 @@ def robot_mjcf(
     lines += ["    </body>", "  </worldbody>", "  <tendon>"]
     for cable, fs, ps in zip(cables, frame_sites, platform_sites, strict=True):
         lines.append(
-            f'    <spatial name="{cable}" limited="false" stiffness="0" damping="0"'
+            f'    <spatial name="{cable}" limited="false" {springs.tendon[cable]} damping="0"'
             f' frictionloss="0"><site site="{fs}"/><site site="{ps}"/></spatial>'
         )
     lines += ["  </tendon>", "  <actuator>"]
     for cable in cables:
         lines.append(f'    <general name="{cable}" tendon="{cable}"/>')
+    lines += springs.actuators
     lines += ["  </actuator>", "  <sensor>"]
     for cable in cables:
         lines.append(f'    <tendonpos name="{cable}_length" tendon="{cable}"/>')
         lines.append(f'    <actuatorfrc name="{cable}_force" actuator="{cable}"/>')
+    lines += springs.sensors
     lines += ["  </sensor>", "</mujoco>", ""]
     return "\n".join(lines)
 
