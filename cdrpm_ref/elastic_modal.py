@@ -264,3 +264,36 @@ def pose_deviation(y: Array, reference: Equilibrium) -> Array:
     conj = np.concatenate([[reference.quat[0]], -reference.quat[1:]])
     rot = np.array([quat_to_rotvec(quat_multiply(q, conj)) for q in y[:, 3:7]])
     return np.hstack([y[:, 0:3] - reference.position, rot])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: the preset's equilibrium and frequencies on elastic cables whose winches
+    carry a uniform pretension at the centre."""
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m cdrpm_ref.elastic_modal",
+        description="Equilibrium and natural frequencies of the KNTU preset on elastic cables.",
+    )
+    parser.add_argument("--pairing", default="crossed", help="crossed (the preset) or plain")
+    parser.add_argument("--stiffness", type=float, default=1e5, help="EA [N]")
+    parser.add_argument("--pretension", type=float, default=100.0, help="tension at centre [N]")
+    parser.add_argument("--rho", type=float, default=0.0, help="cable density [kg/m]")
+    args = parser.parse_args(argv)
+    from .elastic import unstretched_lengths
+
+    robot = Robot.kntu_cdrpm(pairing=args.pairing, cable_density=args.rho)
+    lengths = robot.cable_lengths(np.zeros(3), np.eye(3))
+    l0 = unstretched_lengths(lengths, args.pretension, args.stiffness)
+    modes = modal_analysis(Model(robot), ElasticCables(args.stiffness), l0)
+    eq = modes.equilibrium
+    print(f"L_i at the centre [m]: {np.array2string(lengths, precision=8)}")
+    print(f"equilibrium position [m]: {np.array2string(eq.position, precision=9)}")
+    print(f"equilibrium rotation vector [rad]: {np.array2string(eq.rotvec, precision=3)}")
+    print(f"tensions [N]: {np.array2string(eq.tensions, precision=6)}")
+    print(f"frequencies [Hz]: {np.array2string(modes.frequencies_hz, precision=7)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

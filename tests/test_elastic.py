@@ -10,6 +10,7 @@ trajectories; RK4's stability limit; position-controlled winches as EA grows.
 from __future__ import annotations
 
 from functools import cache
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -209,23 +210,25 @@ INDEPENDENT = {
     "crossed": dict(
         length=2.3727621,
         z=-6.73768e-4,
+        z_printed="-6.73768e-4",
         tensions=(113.1805, 86.8258),
         frequencies=(15.7306, 19.2043, 23.1801, 33.1200, 42.8802, 64.5212),
     ),
     "plain": dict(
         length=2.2869193,
         z=-8.99542e-4,
+        z_printed="-8.99542e-4",
         tensions=None,
         frequencies=(7.3286, 16.6205, 16.6205, 24.3714, 24.3714, 35.0003),
     ),
 }
 
 
-def _half_unit(value: float, printed: str) -> float:
-    """Half a unit in the last printed digit of ``printed``."""
+def _half_unit(printed: str) -> float:
+    """Half a unit in the last printed digit of a number as printed, e.g. 5e-10 for
+    ``"-6.73768e-4"``."""
     decimals = len(printed.split("e")[0].split(".")[1]) if "." in printed else 0
     exponent = int(printed.split("e")[1]) if "e" in printed else 0
-    del value
     return 0.5 * 10.0 ** (exponent - decimals)
 
 
@@ -240,7 +243,7 @@ def test_equilibrium_and_frequencies_match_independent_figures(pairing: str) -> 
     # the platform sinks straight down, level (the preset's symmetry): x, y, rotation ~ 0
     np.testing.assert_allclose(eq.position[:2], 0.0, atol=1e-15)  # [m]
     np.testing.assert_allclose(eq.rotvec, 0.0, atol=1e-15)  # [rad]
-    assert abs(eq.position[2] - want["z"]) <= _half_unit(want["z"], "-6.73768e-4")
+    assert abs(eq.position[2] - want["z"]) <= _half_unit(str(want["z_printed"]))
     if want["tensions"] is not None:
         high, low = want["tensions"]
         alternating = np.where(np.arange(8) % 2 == 0, high, low)
@@ -676,15 +679,36 @@ def _follow(ea: float, dynamic: bool, command_dt: float = 2e-3) -> tuple[float, 
 def test_position_controlled_winches_converge_to_the_rigid_kinematics() -> None:
     """Winch lengths from the static feedforward: the pose error against the rigid kinematics
     is first order in 1/EA (the inertial wrench M a is met by a stretch ~ M a / K, K ~ EA):
-    log-log slope -1 within 0.1 over EA = 1e4 ... 1e6 N (the second-order remainder is ~10 %
-    of the error at 1e4 N). With the full inverse dynamics in the feedforward the desired
+    log-log slope -1 within 0.1 over EA = 1e5 ... 1e6 N. Below, the lowest mode (5 Hz at
+    1e4 N) nears the motion's 2 and 4 Hz harmonics and the error grows faster than 1/EA
+    (dynamic amplification: 20x from 1e5 to 1e4 N). With the full inverse dynamics in the
+    feedforward the desired
     motion solves the elastic equations exactly, and what is left is the linear interpolation
-    of l between 2 ms commands (~h^2/8 |l''| ~ 1e-6 m), the same at every EA."""
-    eas = np.array([1e4, 1e5, 1e6])
+    of l between 2 ms commands, h^2/8 |L_d''| <= 3.1e-6 m (|a| <= 6.2 m/s^2 here), the same
+    at every EA (within 10 %)."""
+    eas = np.array([1e5, 3e5, 1e6])
     static = np.array([_follow(ea, dynamic=False) for ea in eas])
     for column, what in [(0, "position"), (1, "orientation")]:
         slope = np.polyfit(np.log(eas), np.log(static[:, column]), 1)[0]
         assert -1.1 < slope < -0.9, f"{what} error {static[:, column]}: slope {slope:.3f}"
     dynamic = np.array([_follow(ea, dynamic=True) for ea in eas[:2]])
-    assert np.all(dynamic[:, 0] < 2e-6), f"dynamic feedforward position error {dynamic[:, 0]}"
+    assert np.all(dynamic[:, 0] < 4e-6), f"dynamic feedforward position error {dynamic[:, 0]}"
+    assert np.all(dynamic[:, 0] < static[:2, 0] / 25)
     assert abs(dynamic[1, 0] / dynamic[0, 0] - 1.0) < 0.1
+
+
+@pytest.mark.parametrize("damping", [0.0, 20.0], ids=["spring", "actuator"])
+def test_elastic_scene_compiles_and_hangs_without_warning(tmp_path: Path, damping: float) -> None:
+    """The written elastic model and its scene compile; from ``home`` (the centre, every ctrl
+    0) the platform settles towards the equilibrium with no MuJoCo warning: after 0.1 s it is
+    within the 2.4 mm stretch of it (the free vibration has not died out)."""
+    model, l0 = preset()
+    cables = ElasticCables(EA, damping)
+    mjcf.write_model(model.robot, tmp_path / "elastic", elastic=cables, unstretched_lengths=l0)
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "elastic" / "scene.xml"))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco.mj_step(m, d, 1000)  # 0.1 s at 1e-4 s
+    assert not any(w.number for w in d.warning)
+    z_eq = modal_analysis(model, cables, l0).equilibrium.position[2]
+    assert abs(d.qpos[2] - z_eq) < 2.4e-3
