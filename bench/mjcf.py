@@ -189,7 +189,9 @@ def set_unstretched_lengths(
 
     Writes ``tendon_lengthspring`` and ``tendon_stiffness`` (no damping; the rates play no
     part) or the elastic actuators' ``actuator_biasprm`` (with damping), in place. MuJoCo holds
-    them over a step: call it at every step for lengths that move within a control period.
+    them over a step: for lengths that move within a control period, call it before every
+    step with the lengths at the step's middle (second order in the step; the step's start
+    lags by half a step, an error of first order).
 
     Args:
         model: compiled from :func:`robot_mjcf` with ``elastic``.

@@ -647,12 +647,15 @@ class _Motion:
         return y, k * np.concatenate([self.position * s2, self.rotation * s2])
 
 
-def _follow(ea: float, dynamic: bool, command_dt: float = 2e-3) -> tuple[float, float]:
-    """Position-controlled winches commanded every ``command_dt`` to l = L_d / (1 + tau_ff /
-    EA), tau_ff the force distribution (QP, 100 N pretension) of the static wrench (gravity
-    only) or of the full inverse dynamics; integrated period by period (DOP853, rtol 1e-10)
-    so that the kinks of l(t) fall on step ends. Returns the largest position [m] and
-    orientation [rad] error against the rigid kinematics (the desired pose)."""
+@cache
+def _position_run(
+    ea: float, dynamic: bool, command_dt: float = 2e-3
+) -> tuple[WinchLengths, Array, Array]:
+    """Position-controlled winches commanded every ``command_dt`` [s] to l = L_d / (1 + tau_ff
+    / EA), tau_ff the force distribution (QP, 100 N pretension) of the static wrench (gravity
+    only) or of the full inverse dynamics; integrated period by period (DOP853, rtol 1e-11)
+    so that the kinks of l(t) fall on step ends. Returns the winch schedule, the states
+    (N, 13) at the command times and the desired states there (the rigid kinematics)."""
     robot = Robot.kntu_cdrpm(cable_density=0.0)
     model = Model(robot, GRAVITY)
     motion = _Motion()
@@ -664,15 +667,22 @@ def _follow(ea: float, dynamic: bool, command_dt: float = 2e-3) -> tuple[float, 
         wrench = model.inverse_dynamics(y, accel)
         tau = distribute_at_pose(robot, pos, rot, wrench, pretension=PRETENSION)
         commands.append(unstretched_lengths(robot.cable_lengths(pos, rot), tau.tensions, ea))
-    law = ElasticTensions(robot, ElasticCables(ea), WinchLengths(times, np.array(commands)))
+    winch = WinchLengths(times, np.array(commands))
+    law = ElasticTensions(robot, ElasticCables(ea), winch)
     y = motion.state(0.0)[0]
     out = [y]
     for k in range(times.size - 1):
-        y = simulate(model, y, times[k : k + 2], law, rtol=1e-10, atol=1e-13).y[-1]
+        y = simulate(model, y, times[k : k + 2], law, rtol=1e-11, atol=1e-14).y[-1]
         out.append(y)
-    desired = np.array([motion.state(t)[0] for t in times])
     assert not law.slack.any()
-    return pose_errors(np.array(out), desired)
+    return winch, np.array(out), np.array([motion.state(t)[0] for t in times])
+
+
+def _follow(ea: float, dynamic: bool) -> tuple[float, float]:
+    """Largest position [m] and orientation [rad] error of :func:`_position_run` against the
+    rigid kinematics (the desired pose)."""
+    _, states, desired = _position_run(ea, dynamic)
+    return pose_errors(states, desired)
 
 
 @pytest.mark.slow
@@ -712,3 +722,42 @@ def test_elastic_scene_compiles_and_hangs_without_warning(tmp_path: Path, dampin
     assert not any(w.number for w in d.warning)
     z_eq = modal_analysis(model, cables, l0).equilibrium.position[2]
     assert abs(d.qpos[2] - z_eq) < 2.4e-3
+
+
+def _mujoco_follow(timestep: float, midstep: bool) -> Array:
+    """MuJoCo RK4 on the spring model with the winch lengths of ``_position_run(1e5, static)``
+    written before every step, taken at the step's start or at its middle."""
+    winch, ref, _ = _position_run(1e5, False)
+    robot = Robot.kntu_cdrpm(cable_density=0.0)
+    cables = ElasticCables(1e5)
+    xml = mjcf.robot_mjcf(
+        robot, "e", timestep=timestep, elastic=cables, unstretched_lengths=winch.lengths[0]
+    )
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = cv.reference_to_mujoco_state(ref[0])
+    times = winch.times
+    per = int(round((times[1] - times[0]) / timestep))
+    out = [ref[0]]
+    for k in range(times.size - 1):
+        for j in range(per):
+            lengths, rates = winch(times[k] + (j + (0.5 if midstep else 0.0)) * timestep)
+            mjcf.set_unstretched_lengths(m, robot, cables, lengths, rates)
+            mujoco.mj_step(m, d)
+        out.append(cv.mujoco_to_reference_state(np.array(d.qpos), np.array(d.qvel)))
+    assert not any(w.number for w in d.warning)
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_mujoco_follows_moving_winches() -> None:
+    """Position-controlled winches in MuJoCo, lengths rewritten every step (MuJoCo holds them
+    over the step, the reference moves them linearly). Written at the step's middle they agree
+    with the reference to 1e-8 m and rad at 1e-4 s, at second order (3.5x smaller at half the
+    step); written at its start they lag by half a step, an error of first order (2e-5 m)."""
+    _, ref, _ = _position_run(1e5, False)
+    mid = [pose_errors(_mujoco_follow(dt, True), ref) for dt in (1e-4, 5e-5)]
+    assert max(mid[0]) < 1e-8, f"mid-step lengths: {mid}"
+    assert max(mid[1]) < max(mid[0]) / 3.5, f"not second order: {mid}"
+    start = pose_errors(_mujoco_follow(1e-4, False), ref)
+    assert max(start) > 100 * max(mid[0]), f"start-of-step lengths {start}, mid-step {mid[0]}"
