@@ -761,3 +761,23 @@ def test_mujoco_follows_moving_winches() -> None:
     assert max(mid[1]) < max(mid[0]) / 3.5, f"not second order: {mid}"
     start = pose_errors(_mujoco_follow(1e-4, False), ref)
     assert max(start) > 100 * max(mid[0]), f"start-of-step lengths {start}, mid-step {mid[0]}"
+
+
+@pytest.mark.slow
+def test_rk4_with_the_law_at_every_stage_is_fourth_order() -> None:
+    """``rk4_staged`` (the law at every stage) against DOP853 over 0.2 s of the 1 mm free
+    vibration: 1e-10 m and rad at 1e-4 s (omega_max dt = 0.04; measured 1.2e-11 m), and at
+    least 8x smaller at half the step (fourth order gives 16x)."""
+    model, l0 = preset()
+    cables = ElasticCables(EA)
+    eq = modal_analysis(model, cables, l0).equilibrium
+    y0 = disturbed(eq.state(), 1e-3)
+    t = np.arange(201) * SAMPLE_DT
+    law = ElasticTensions(model.robot, cables, l0)
+    ref = simulate(model, y0, t, law, rtol=1e-12, atol=1e-14).y
+    errors = []
+    for dt in (1e-4, 5e-5):
+        per = int(round(SAMPLE_DT / dt))
+        y = rk4_staged(model, law, y0, 0.0, dt, per * (t.size - 1))[::per]
+        errors.append(max(pose_errors(y, ref)))
+    assert errors[0] < 1e-10 and errors[1] < errors[0] / 8, f"errors {errors}"
