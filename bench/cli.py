@@ -7,7 +7,9 @@ stderr naming the file and the key; nothing is written).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+import time
 from pathlib import Path
 
 from bench.engines import ENGINES
@@ -44,7 +46,10 @@ def _parser() -> argparse.ArgumentParser:
     perf = sub.add_parser("perf", help="run the performance benchmark", add_help=False)
     perf.add_argument("rest", nargs=argparse.REMAINDER)
     everything = sub.add_parser(
-        "all", help="run every shipped scenario", description="Run every shipped scenario."
+        "all",
+        help="run every shipped scenario, the demo and the report",
+        description="Run every shipped scenario and the reference demo, build the report, "
+        "print the wall time and record it (with each phase's) in OUT/main_job.json.",
     )
     everything.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     everything.add_argument("--fresh", action="store_true", help="simulate again")
@@ -104,6 +109,40 @@ def _ats_line(summary: dict[str, object]) -> str:
     return ", ".join(bits)
 
 
+def write_main_job(
+    out: Path, wall: float, phases: dict[str, float], status: int, fresh: bool
+) -> Path:
+    """Record the main job (``cdrpm-bench all``) in ``<out>/main_job.json``.
+
+    Args:
+        out: the output folder of the run.
+        wall: the whole run's wall time [s].
+        phases: wall time of each phase [s], in order (scenarios, demo, report).
+        status: the run's exit status (0: every comparison passed).
+        fresh: whether stored runs were ignored (``--fresh``).
+
+    Returns:
+        The record's path. The record holds the command, these figures and the provenance
+        (commit, work-tree state, libraries, CPU, date) of the run.
+    """
+    from bench.report.sections.header import MAIN_JOB_FILE
+    from bench.results import write_atomic
+    from bench.run import provenance
+
+    record = {
+        "command": "cdrpm-bench all" + (" --fresh" if fresh else ""),
+        "out": str(out),
+        "exit_status": status,
+        "wall_time_s": wall,
+        "phases_s": phases,
+        "provenance": provenance(("numba", "matplotlib", "jinja2")),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / MAIN_JOB_FILE
+    write_atomic(path, json.dumps(record, indent=2) + "\n")
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = _parser().parse_args(argv)
@@ -126,14 +165,21 @@ def main(argv: list[str] | None = None) -> int:
 
             return perf_main(args.rest)
         if args.command == "all":
-            status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
+            from bench.report.build import build_report
             from cdrpm_ref.demo import main as demo
 
+            start = time.perf_counter()
+            status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
+            phases = {"scenarios": time.perf_counter() - start}
             demo(["--out", str(args.out)])
-            from bench.report.build import build_report
-
+            phases["demo"] = time.perf_counter() - start - sum(phases.values())
             html, pdf = build_report([args.out / "results"], args.out)
+            phases["report"] = time.perf_counter() - start - sum(phases.values())
             print(f"written {html}\nwritten {pdf}")
+            wall = time.perf_counter() - start
+            record = write_main_job(args.out, wall, phases, status, args.fresh)
+            shown = ", ".join(f"{name} {t:.1f} s" for name, t in phases.items())
+            print(f"main job: {wall:.1f} s wall ({shown}); recorded in {record}")
             return status
     except (CdrpmError, FileNotFoundError) as exc:
         print(f"cdrpm-bench: {exc}".splitlines()[0], file=sys.stderr)

@@ -519,3 +519,66 @@ def bars(
         ax.legend(loc="lower right")
     ax.set_title(title)
     return to_uri(fig)
+
+
+def ratios(
+    names: Sequence[str],
+    values: Sequence[float | None],
+    targets: Sequence[tuple[str, float] | None],
+    title: str,
+) -> str:
+    """Performance ratios against their targets: one bar per ratio on a log axis, the target
+    as a black mark, the bar green where the target is met, red where it is not, grey where
+    the ratio has no target.
+
+    Args:
+        names: the ratios' names.
+        values: each ratio (dimensionless; None or NaN: not measured, no bar).
+        targets: each ratio's target as (comparison, bound), e.g. ``("<=", 0.5)``, or None.
+        title: the figure's title.
+    """
+    vals = np.array([np.nan if v is None else float(v) for v in values], dtype=float)
+    fig, ax = plt.subplots(figsize=(7.6, 0.9 + 0.3 * len(names)), layout="constrained")
+    y = np.arange(len(names))
+    colours = []
+    for v, target in zip(vals, targets, strict=True):
+        if target is None or not np.isfinite(v):
+            colours.append("#9aa3ad")
+        else:
+            op, bound = target
+            met = v <= bound if op.startswith("<") else v >= bound
+            colours.append("#2a9d3f" if met else "#c0392b")
+    shown = np.where(np.isfinite(vals) & (vals > 0), vals, np.nan)
+    ax.barh(y, np.nan_to_num(shown, nan=0.0), 0.6, color=colours, left=0)
+    bounds = [t[1] for t in targets if t is not None and t[1] > 0]
+    finite = np.r_[shown[np.isfinite(shown)], bounds, 1.0]
+    lo, hi = finite.min() / 3, finite.max() * 3
+    for k, target in enumerate(targets):
+        if target is not None and target[1] > 0:
+            op, bound = target
+            ax.plot([bound, bound], [k - 0.42, k + 0.42], color="black", lw=2.2)
+            ax.annotate(
+                f"{'≤' if op.startswith('<') else '≥'} {bound:g}",
+                (bound, k - 0.42),
+                xytext=(3, 0),
+                textcoords="offset points",
+                fontsize=7,
+                va="bottom",
+            )
+        if not np.isfinite(shown[k]):
+            ax.text(lo * 1.1, k, " not measured", va="center", fontsize=7)
+    ax.axvline(1.0, color="#555555", lw=0.8, ls=":")
+    ax.set_xscale("log")
+    ax.set_xlim(lo, hi)
+    ax.set_yticks(y, names, fontsize=7.5, family="monospace")
+    ax.invert_yaxis()
+    ax.set_xlabel("ratio (dimensionless; dotted: 1)")
+    handles = [
+        Line2D([], [], color="#2a9d3f", lw=6, label="target met"),
+        Line2D([], [], color="#c0392b", lw=6, label="target not met"),
+        Line2D([], [], color="#9aa3ad", lw=6, label="no target"),
+        Line2D([], [], color="black", lw=2.2, label="target"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncol=4)
+    ax.set_title(title)
+    return to_uri(fig)
