@@ -1,6 +1,9 @@
 """The report as a person sees it: built from small stored results, opened in headless
 Chromium (no console error, no request but its own file, every figure loaded, nothing wider
 than a phone's screen), and its PDF read back as text (every scenario's name and verdict).
+The repository's committed results (``reports/results``, ``reports/perf``) are also built into
+a report in a temporary folder, whose PDF text must hold no printed container and must show
+every performance ratio, target and median of ``perf.json``.
 
 The results are made here by the runner on shortened copies of shipped scenarios (0.3 s open
 loop, 0.2 s closed loop), plus small synthetic side files (the demo's figures, a tolerance
@@ -17,6 +20,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 import urllib.request
@@ -26,12 +30,30 @@ from typing import Any
 
 import pytest
 
-from bench.cli import main
+from bench.cli import main, write_main_job
 from bench.report.build import build_report
+from bench.report.cells import cell, check_text, commit_text, seconds, table, value_text
 from bench.report.chromium import command, find_chromium
-from bench.report.load import ReportError, collect
+from bench.report.load import Inputs, ReportError, collect
+from bench.report.page import Report
+from bench.report.sections.header import MAIN_JOB_FILE, main_job_text, result_commits
+from bench.report.sections.perf import parse_target, perf
 from bench.report.tolerance import normalise_curves
 from bench.scenario import SCENARIO_ROOT
+
+#: The repository's committed results (``make report``), read by the report tests only.
+COMMITTED = Path(__file__).resolve().parents[1] / "reports"
+
+#: The installed console script.
+CONSOLE = Path(sys.executable).parent / "cdrpm-bench"
+
+#: Printed containers in PDF text: a brace or bracket opening a quoted key or a nested
+#: container, or a quoted key and its colon (``'median_s': ``) where a line broke the brace
+#: off. (A vector in prose, ``force [3, -4, 2] N`` in a scenario's description, is not one.)
+SERIALISED = re.compile(r"[\[{(]\s*['\"\[{]|['\"]\w+['\"]:\s")
+
+#: Time units of the report's durations, in s.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "µs": 1e-6, "ns": 1e-9}
 
 #: A phone's CSS width [px]: the page must not scroll sideways at it.
 NARROW = 390
@@ -432,3 +454,219 @@ def test_fig9_curves_accept_any_percentile_and_drop_bad_sets() -> None:
     )
     assert curves["fixed"]["position"] == [1, 2] and curves["fixed"]["orientation"] == [3, 4]
     assert "position" not in curves["moving"] and "bad" not in curves
+
+
+# ------------------------------------------------------------------------ cells and perf
+def _pdf_text(pdf: Path) -> str:
+    _need(shutil.which("pdftotext") is not None, "pdftotext (poppler-utils)")
+    return subprocess.run(
+        ["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True, check=True
+    ).stdout
+
+
+def _measurements(node: dict[str, Any], path: str = "") -> Iterator[tuple[str, float]]:
+    """(path, median [s]) of every measurement under perf.json's ``timings``."""
+    for key, value in node.items():
+        where = f"{path}.{key}" if path else key
+        if isinstance(value, dict):
+            if "median_s" in value:
+                yield where, float(value["median_s"])
+            yield from _measurements(value, where)
+
+
+def _number(text: str) -> float:
+    """A number as the report prints it (U+2212 minus, ``1.5e−9``)."""
+    return float(text.replace("−", "-"))
+
+
+def test_cells_refuse_containers_and_their_printed_text() -> None:
+    for bad in ({"median_s": 1.0}, [1.0, 2.0], ("a", 1)):
+        with pytest.raises(ReportError, match="not text"):
+            cell(bad)  # type: ignore[arg-type]
+    for printed in ("{'median_s': 0.1, 'repeats_s': [0.1]}", "[0.1, 0.2]", '["x"]', "{}"):
+        with pytest.raises(ReportError, match="serialised container"):
+            cell(printed)
+    with pytest.raises(ReportError, match="timings: median: not a cell"):
+        table(["path", "median"], [[cell("a"), {"median_s": 1.0}]], "timings")
+    with pytest.raises(ReportError, match="given as a scalar"):
+        value_text({"median_s": 1.0}, "dop853")
+    # what a cell may hold: units in brackets, words in parentheses, lists joined
+    for text in ("error [m]", "nominal (shared feedforward)", "1e−4, 3e−5"):
+        assert check_text(text) == text
+    assert value_text([0.001, 0.002], "radii_m") == "0.001 m, 0.002 m"
+    assert value_text([[1000, 10.0], [500, 10.0]], "memory_points") == "1000, 10; 500, 10"
+    assert value_text(2**31, "limit_bytes") == "2048 MiB"
+
+
+def test_durations_take_the_unit_that_suits_them() -> None:
+    # 3 significant digits in s, ms, µs or ns: the unit is the largest below the value
+    assert seconds(1.9041) == "1.9 s"
+    assert seconds(120.67) == "121 s"
+    assert seconds(0.0218458) == "21.8 ms"
+    assert seconds(3.387649e-4) == "339 µs"
+    assert seconds(2.775e-7) == "278 ns"
+    assert seconds(None) == "—"
+
+
+def test_work_tree_is_clean_only_when_recorded_clean() -> None:
+    assert commit_text("abc1234", False) == "abc1234 (clean work tree)"
+    for modified in (True, None, "yes"):
+        assert "clean" not in commit_text("abc1234", modified)
+    assert "modified" in commit_text("abc1234", True)
+    assert "not recorded" in commit_text("abc1234", None)
+    prov = [{"commit": "abc1234", "worktree_modified": False}] * 2
+    assert result_commits(prov) == "abc1234 (clean work tree)"
+    mixed = result_commits([*prov, {"commit": "abc1234", "worktree_modified": True}])
+    assert "clean work tree): 2 summaries" in mixed and "modified work tree" in mixed
+
+
+def _section_cells(doc: Any) -> tuple[list[dict[str, Any]], list[str]]:
+    """The performance section of a perf document: its blocks and every cell's text."""
+    inputs = Inputs([], [], None, doc, [], perf_path=Path("perf.json"))
+    blocks = perf(Report(inputs)).blocks
+    texts = [
+        c["text"]
+        for b in blocks
+        if b["kind"] == "table"
+        for row in b["table"]["rows"]
+        if not isinstance(row, dict)
+        for c in row
+    ]
+    return blocks, texts
+
+
+def test_perf_section_lays_out_keys_it_has_never_seen() -> None:
+    """A perf document with a ratio, a target, a measurement and a section this module does
+    not name: each shows, as tables, with no container printed."""
+    doc = {
+        "mode": "quick",
+        "provenance": {"commit": "abc1234", "worktree_modified": False, "versions": {"x": "1"}},
+        "ratios": {"a_vs_b": 0.5, "new_ratio_vs_old": 4.0},
+        "targets": {
+            "new_ratio_vs_old": {"target": "<= 1.2", "value": 4.0, "met": False},
+            "a_vs_b": {"target": ">= 0.1", "value": 0.5, "met": True, "basis": "8 lanes"},
+        },
+        "timings": {
+            "group": {
+                "new_case": {"median_s": 2.5e-5, "repeats_s": [2.4e-5, 2.5e-5, 3e-5], "n": 3},
+                "calibration": [{"rtol": 1e-6, "wall_s": 0.5}, {"rtol": 1e-7, "wall_s": 0.9}],
+                "samples": 10,
+            }
+        },
+        "law_share": {"pd.six_dof": {"law_s": 1.6e-3, "share": 0.97}},
+        "vector_peak": {"flops_per_cycle": 2.7, "fraction_of_peak": 0.084, "notes": ["x y"]},
+        "notes": ["A note long enough to be a paragraph of its own rather than a cell text."],
+    }
+    blocks, texts = _section_cells(doc)
+    for text in texts:
+        assert SERIALISED.search(text) is None, text
+    # the ratios: targeted first, in the target's order, each with its verdict
+    tables = [b["table"] for b in blocks if b["kind"] == "table"]
+    ratio_table = next(t for t in tables if "ratio" in t["headers"])
+    rows = [[c["text"] for c in r] for r in ratio_table["rows"]]
+    assert ratio_table["headers"] == ["ratio", "value", "target", "met", "basis"]
+    assert rows[0][:4] == ["new_ratio_vs_old", "4", "≤ 1.2", "FAIL"]
+    assert rows[1] == ["a_vs_b", "0.5", "≥ 0.1", "PASS", "8 lanes"]
+    assert any(b["kind"] == "figure" and b["uri"].startswith("data:image/svg+xml") for b in blocks)
+    # the new measurement, its calibration records and the unnamed sections
+    assert ["group.new_case", "25 µs", "3: 24 µs to 30 µs", "n 3"] in [
+        [c["text"] for c in r] for t in tables for r in t["rows"] if not isinstance(r, dict)
+    ]
+    assert {"500 ms", "900 ms", "group.samples", "pd.six_dof", "1.6 ms", "2.7", "0.084"} <= set(
+        texts
+    )
+    assert "abc1234 (clean work tree)" in texts and "x 1" in texts
+    headings = [b["text"] for b in blocks if b["kind"] == "heading"]
+    assert {"Law share", "Vector peak", "Notes"} <= set(headings)
+    assert any(b["kind"] == "list" for b in blocks)
+    assert parse_target(">= 20") == (">=", 20.0) and parse_target("fast") is None
+
+
+def test_all_takes_its_flags_and_records_the_main_job(tmp_path: Path) -> None:
+    """``cdrpm-bench all`` (minutes long) through the console script: its flags are accepted
+    and documented; the record it writes at the end is written and read back by the header."""
+    shown = subprocess.run([CONSOLE, "all", "--help"], capture_output=True, text=True)
+    assert shown.returncode == 0, shown.stderr
+    assert "--out" in shown.stdout and "--fresh" in shown.stdout and MAIN_JOB_FILE in shown.stdout
+    bad = subprocess.run([CONSOLE, "all", "--samples", "3"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "unrecognized arguments" in bad.stderr
+    phases = {"scenarios": 100.0, "demo": 17.5, "report": 6.0}  # [s]
+    path = write_main_job(tmp_path / "reports", 123.5, phases, 1, True)
+    assert path == tmp_path / "reports" / MAIN_JOB_FILE
+    record = json.loads(path.read_text())
+    assert record["wall_time_s"] == 123.5 and record["phases_s"] == phases
+    assert record["exit_status"] == 1 and record["command"] == "cdrpm-bench all --fresh"
+    for key in ("commit", "worktree_modified", "versions", "cpu", "date"):
+        assert key in record["provenance"], key
+    text = main_job_text([tmp_path / "reports" / "results"])
+    assert text.startswith("124 s (2.1 min) wall (scenarios 100 s, demo 17.5 s, report 6 s)")
+    assert record["provenance"]["commit"] in text
+    assert "not recorded" in main_job_text([tmp_path / "elsewhere"])
+
+
+def _git_clean() -> bool | None:
+    """Whether the checkout's tracked files are unchanged (None: git cannot tell)."""
+    try:
+        out = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=COMMITTED.parent,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return not out.strip()
+
+
+@pytest.mark.slow
+def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Path) -> None:
+    """The report of the committed results, built in a temporary folder: its PDF text holds
+    no printed dict or list, shows every ratio with its target and verdict, every median in
+    its unit, the commits with their work-tree states and the recorded main job."""
+    _need(find_chromium() is not None, "chromium")
+    reports = tmp_path / "reports"
+    for part in ("results", "perf"):
+        if not (COMMITTED / part).is_dir():
+            pytest.fail(f"{COMMITTED / part}: committed results missing")
+        shutil.copytree(COMMITTED / part, reports / part)
+    if (COMMITTED / "reference_demo.json").is_file():
+        shutil.copy(COMMITTED / "reference_demo.json", reports)
+    phases = {"scenarios": 300.0, "demo": 17.5, "report": 60.0}  # [s]
+    write_main_job(reports, 377.5, phases, 0, False)
+    _, pdf = build_report([reports / "results"], tmp_path / "out")
+    text = _pdf_text(pdf)
+    found = SERIALISED.findall(text)
+    assert found == [], f"printed containers in the PDF: {found[:5]}"
+    assert "median_s" not in text and "repeats_s" not in text
+    doc = json.loads((reports / "perf" / "perf.json").read_text())
+    # every ratio on one line with its value (4 significant digits: relative 5e-4)
+    for name, value in doc["ratios"].items():
+        line = re.search(rf"^\s*{re.escape(name)}\s+([−\d.e]+)\s+(.*)$", text, re.M)
+        assert line is not None, f"{name}: no line in the PDF"
+        assert _number(line.group(1)) == pytest.approx(value, rel=5e-4), name
+        target = doc.get("targets", {}).get(name)
+        if target is not None:
+            op, bound = parse_target(target["target"]) or ("", 0.0)
+            sign = "≤" if op == "<=" else "≥"
+            want = "PASS" if target["met"] else "FAIL"
+            assert re.match(rf"{sign}\s*{bound:g}\s+{want}\b", line.group(2)), line.group(0)
+    # every median in a time unit (3 significant digits: relative 5e-3)
+    for path, median in _measurements(doc["timings"]):
+        line = re.search(rf"^\s*{re.escape(path)}\s+([\d.]+) (s|ms|µs|ns)\b", text, re.M)
+        assert line is not None, f"{path}: no median in the PDF"
+        shown = float(line.group(1)) * TIME_UNITS[line.group(2)]
+        assert shown == pytest.approx(median, rel=5e-3), path
+    # the commits and their states: clean only when recorded so
+    flat = re.sub(r"\s+", " ", text)
+    prov = [json.loads(p.read_text()).get("provenance", {}) for p in reports.rglob("summary.json")]
+    row = re.search(r"results: git commit (.*?) results: date", flat)
+    assert row is not None and row.group(1) == result_commits([p for p in prov if p])
+    if not any(p.get("worktree_modified") is False for p in prov):
+        assert "clean" not in row.group(1)
+    made = doc["provenance"]
+    assert commit_text(made["commit"], made.get("worktree_modified")) in flat
+    own = re.search(r"report: git commit\s+(\S+) \((\w+)", text)
+    assert own is not None
+    assert (own.group(2) == "clean") == (_git_clean() is True), own.group(0)
+    assert re.search(r"main job: last recorded\s+378 s \(6\.3 min\) wall \(scenarios 300 s", text)
