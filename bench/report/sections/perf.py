@@ -37,9 +37,6 @@ from bench.report.cells import (
 )
 from bench.report.page import Report, Section
 
-#: Keys laid out by their own rule, in this order; every other key follows, generically.
-_KNOWN = ("mode", "provenance", "ratios", "targets", "timings", "notes")
-
 #: A string longer than this [characters] is a paragraph, not a table cell.
 _LONG = 120
 
@@ -70,9 +67,12 @@ def perf(report: Report) -> Section:
     ratio_blocks(sec, doc.get("ratios"), doc.get("targets"))
     if isinstance(doc.get("timings"), dict):
         timing_blocks(sec, doc["timings"])
+    # a named key of another shape than expected is laid out generically, not dropped
+    laid_out = {"mode", "ratios", "targets", "notes"}
+    laid_out |= {k for k in ("provenance", "timings") if isinstance(doc.get(k), dict)}
     loose = []
     for key, value in doc.items():
-        if key in _KNOWN:
+        if key in laid_out:
             continue
         if _is_flat(value) and not (isinstance(value, str) and len(value) > _LONG):
             loose.append([cell(key, "code"), _field(value, key, False)])
