@@ -7,8 +7,8 @@ every performance ratio, target and median of ``perf.json``.
 
 The results are made here by the runner on shortened copies of shipped scenarios (0.3 s open
 loop, 0.2 s closed loop), plus small synthetic side files (the demo's figures, a tolerance
-study's curves, a performance table) in the layouts the report reads; one scenario is copied
-with a failing comparison so that a FAIL must show. Chromium, pdftotext and the websocket
+study's curves) in the layouts the report reads and the committed ``perf.json``; one scenario
+is copied with a failing comparison so that a FAIL must show. Chromium, pdftotext and the websocket
 client come from ``make test`` (its ``system-deps`` target and the ``test`` extra); without
 them the browser tests skip locally and fail in CI.
 """
@@ -199,9 +199,9 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (out / "tolerance.synthetic").mkdir()
     (out / "tolerance.synthetic" / "summary.json").write_text(json.dumps(_tolerance_summary()))
     (reports / "reference_demo.json").write_text(json.dumps(_demo()))
+    # the committed benchmark document, so that the page checks cover its tables and figure
     (reports / "perf").mkdir()
-    perf = {"rows": [{"engine": "mujoco", "scenario": "pd.circle_xy", "wall_time_s": 0.7}]}
-    (reports / "perf" / "perf.json").write_text(json.dumps(perf))
+    shutil.copy(COMMITTED / "perf" / "perf.json", reports / "perf" / "perf.json")
     return reports
 
 
@@ -502,6 +502,7 @@ def test_durations_take_the_unit_that_suits_them() -> None:
     # 3 significant digits in s, ms, µs or ns: the unit is the largest below the value
     assert seconds(1.9041) == "1.9 s"
     assert seconds(120.67) == "121 s"
+    assert seconds(1440.85) == "1441 s"
     assert seconds(0.0218458) == "21.8 ms"
     assert seconds(3.387649e-4) == "339 µs"
     assert seconds(2.775e-7) == "278 ns"
@@ -516,8 +517,9 @@ def test_work_tree_is_clean_only_when_recorded_clean() -> None:
     assert "not recorded" in commit_text("abc1234", None)
     prov = [{"commit": "abc1234", "worktree_modified": False}] * 2
     assert result_commits(prov) == "abc1234 (clean work tree)"
-    mixed = result_commits([*prov, {"commit": "abc1234", "worktree_modified": True}])
-    assert "clean work tree): 2 summaries" in mixed and "modified work tree" in mixed
+    mixed = result_commits([*prov, {"commit": "def5678", "worktree_modified": True}])
+    assert mixed.startswith("abc1234 (clean work tree): 2 summaries; def5678 (modified")
+    assert mixed.endswith("tracked files): 1 summary")
 
 
 def _section_cells(doc: Any) -> tuple[list[dict[str, Any]], list[str]]:

@@ -68,14 +68,17 @@ def fmt(x: Any, unit: str = "", sig: int = 2) -> str:
 
 
 def seconds(x: Any, sig: int = 3) -> str:
-    """A duration [s] in the unit that suits its size: ``1.9 s``, ``339 µs``, ``21.8 ms``."""
+    """A duration [s] in the unit that suits its size, to ``sig`` digits or to the unit when
+    larger: ``1.9 s``, ``339 µs``, ``21.8 ms``, ``1441 s``."""
     if x is None or isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
         return fmt(x, "s")
     size = abs(float(x))
     scale, unit = next(((s, u) for s, u in _TIME_UNITS if size >= s), _TIME_UNITS[-1])
     if size == 0:
         scale, unit = 1.0, "s"
-    return f"{float(x) / scale:.{sig}g} {unit}".replace("-", "−")
+    value = float(x) / scale
+    text = f"{value:.0f}" if abs(value) >= 10 ** (sig - 1) else f"{value:.{sig}g}"
+    return f"{text} {unit}".replace("-", "−")
 
 
 def mebibytes(x: Any) -> str:

@@ -82,7 +82,9 @@ def result_commits(prov: list[dict[str, Any]]) -> str:
         groups[text] = groups.get(text, 0) + 1
     if len(groups) <= 1:
         return next(iter(groups), "—")
-    return "; ".join(f"{text}: {n} summaries" for text, n in sorted(groups.items()))
+    return "; ".join(
+        f"{text}: {n} {'summary' if n == 1 else 'summaries'}" for text, n in sorted(groups.items())
+    )
 
 
 def find_main_job(sources: list[Path]) -> Path | None:
