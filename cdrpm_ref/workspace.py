@@ -85,6 +85,9 @@ BOX_BAND = 1e-6
 #: resolving them at ratios of ~1e8: measured on random robots, it refuses closure poses up to
 #: a margin of 3.5e-8 tension_max and none beyond. 1e-6 tension_max leaves thirty times that.
 CLOSURE_BAND_RTOL = 1e-6
+#: Chunks of fewer poses run on one thread (starting the pool costs ~0.1-30 ms, the
+#: work ~20 us per pose).
+SERIAL_BELOW = 256
 #: Default number of poses per chunk of the geometric method (about 2 s at 3e4 poses/s).
 CHUNK_SIZE = 1 << 16
 
@@ -507,7 +510,7 @@ def margins_chunk(
     Returns:
         criterion -> (m,) margin [N], and (m,) rank ratios.
     """
-    from .workspace_kernel import margins_kernel
+    from .workspace_kernel import margins_kernel, margins_kernel_serial
 
     inputs = _kernel_inputs(problem)
     boxes = inputs.pop("boxes")
@@ -515,7 +518,8 @@ def margins_chunk(
     out_sets = np.empty((m, len(boxes)))
     out_closure = np.empty(m)
     out_rank = np.empty(m)
-    margins_kernel(
+    kernel = margins_kernel if m >= SERIAL_BELOW else margins_kernel_serial
+    kernel(
         inputs["frame_anchors"],
         inputs["platform_anchors"],
         np.ascontiguousarray(positions, dtype=float),

@@ -347,6 +347,74 @@ def pose_margins(
     return closure
 
 
+@_jit
+def _one_pose(
+    p: int,
+    frame_anchors: Array,
+    platform_anchors: Array,
+    positions: Array,
+    rotations: Array,
+    rotation_index: Array,
+    mid: Array,
+    half: Array,
+    tension_max: Array,
+    inv_moment_length: float,
+    set_centre: Array,
+    set_half: Array,
+    want_closure: bool,
+    rank_rtol: float,
+    combo_rtol: float,
+    out_sets: Array,
+    out_closure: Array,
+    out_rank: Array,
+) -> None:
+    """Pose ``p`` of :func:`margins_kernel` (same arguments, plus mid tensions and half
+    ranges [N])."""
+    n = frame_anchors.shape[0]
+    cols = np.empty((6, n))
+    work_n = np.empty((6, n))
+    vs6 = np.empty((6, 6))
+    betas6 = np.empty(6)
+    vs = np.empty((4, 6))
+    betas = np.empty(4)
+    rs = np.empty(4)
+    x = np.empty(6)
+    q5 = np.empty(6)
+    q6 = np.empty(6)
+    scaled_columns(
+        frame_anchors,
+        platform_anchors,
+        positions[p],
+        rotations[rotation_index[p]],
+        inv_moment_length,
+        cols,
+    )
+    ratio = rank_ratio(cols, work_n, vs6, betas6)
+    out_rank[p] = ratio
+    closure = pose_margins(
+        cols,
+        mid,
+        half,
+        tension_max,
+        set_centre,
+        set_half,
+        want_closure,
+        combo_rtol,
+        out_sets[p],
+        vs,
+        betas,
+        rs,
+        x,
+        q5,
+        q6,
+    )
+    if not ratio >= rank_rtol:
+        for s in range(set_centre.shape[0]):
+            out_sets[p, s] = min(out_sets[p, s], 0.0)
+        closure = min(closure, 0.0)
+    out_closure[p] = closure
+
+
 @_jit_parallel
 def margins_kernel(
     frame_anchors: Array,
@@ -400,78 +468,136 @@ def margins_kernel(
         out_closure: (N,) output, closure margins [N] (+inf when not wanted).
         out_rank: (N,) output, rank ratios (dimensionless).
     """
-    n = frame_anchors.shape[0]
     n_poses = positions.shape[0]
     mid = 0.5 * (tension_min + tension_max)
     half = 0.5 * (tension_max - tension_min)
     for p in prange(n_poses):
-        cols = np.empty((6, n))
-        work_n = np.empty((6, n))
-        vs6 = np.empty((6, 6))
-        betas6 = np.empty(6)
-        vs = np.empty((4, 6))
-        betas = np.empty(4)
-        rs = np.empty(4)
-        x = np.empty(6)
-        q5 = np.empty(6)
-        q6 = np.empty(6)
-        scaled_columns(
+        _one_pose(
+            p,
             frame_anchors,
             platform_anchors,
-            positions[p],
-            rotations[rotation_index[p]],
-            inv_moment_length,
-            cols,
-        )
-        ratio = rank_ratio(cols, work_n, vs6, betas6)
-        out_rank[p] = ratio
-        closure = pose_margins(
-            cols,
+            positions,
+            rotations,
+            rotation_index,
             mid,
             half,
             tension_max,
+            inv_moment_length,
             set_centre,
             set_half,
             want_closure,
+            rank_rtol,
             combo_rtol,
-            out_sets[p],
-            vs,
-            betas,
-            rs,
-            x,
-            q5,
-            q6,
+            out_sets,
+            out_closure,
+            out_rank,
         )
-        if not ratio >= rank_rtol:
-            for s in range(set_centre.shape[0]):
-                out_sets[p, s] = min(out_sets[p, s], 0.0)
-            closure = min(closure, 0.0)
-        out_closure[p] = closure
+
+
+@_jit
+def margins_kernel_serial(
+    frame_anchors: Array,
+    platform_anchors: Array,
+    positions: Array,
+    rotations: Array,
+    rotation_index: Array,
+    tension_min: Array,
+    tension_max: Array,
+    inv_moment_length: float,
+    set_centre: Array,
+    set_half: Array,
+    want_closure: bool,
+    rank_rtol: float,
+    combo_rtol: float,
+    out_sets: Array,
+    out_closure: Array,
+    out_rank: Array,
+) -> None:
+    """Hyperplane-shifting margins at many poses, one thread: :func:`margins_kernel` for
+    a few poses, where starting the thread pool costs more than the work.
+
+    For every 5-column set spanning a hyperplane with unit normal ``d`` (scaled wrench
+    space), with ``a_j = d . w~_j``, ``c = W~ mid`` and a required box of centre ``b`` and
+    half widths ``r``:
+
+    * capacity margin ``min_d  sum_j half_j |a_j| - |d . (b - c)| - sum_i |d_i| r_i`` [N]:
+      the distance from the box's worst vertex to the nearer of the two parallel facets of
+      the available wrench zonotope with that normal;
+    * closure margin ``min_d  min(max_j a_j top_j, max_j -a_j top_j)`` over the columns j not
+      in the set [N]: how far the columns reach, at tension_max, across the hyperplane on its
+      weaker side.
+
+    A pose whose rank ratio is below ``rank_rtol`` has rank < 6: both margins are then
+    clipped to at most 0 (infeasible by convention).
+
+    Args:
+        frame_anchors: (n, 3) a_j in A [m].
+        platform_anchors: (n, 3) e_j in B, relative to G [m].
+        positions: (N, 3) positions of G in A [m].
+        rotations: (K, 3, 3) rotations B -> A.
+        rotation_index: (N,) int, the rotation of each pose.
+        tension_min: (n,) lowest tensions [N].
+        tension_max: (n,) highest tensions [N].
+        inv_moment_length: 1 / moment_length [1/m].
+        set_centre: (S, 6) required cable wrench box centres, scaled [N].
+        set_half: (S, 6) their half widths, scaled [N].
+        want_closure: compute the closure margin.
+        rank_rtol: rank threshold on the rank ratio.
+        combo_rtol: threshold on ``|r_55| / |r_11|`` for 5 columns to span a hyperplane.
+        out_sets: (N, S) output, capacity margins [N].
+        out_closure: (N,) output, closure margins [N] (+inf when not wanted).
+        out_rank: (N,) output, rank ratios (dimensionless).
+    """
+    n_poses = positions.shape[0]
+    mid = 0.5 * (tension_min + tension_max)
+    half = 0.5 * (tension_max - tension_min)
+    for p in range(n_poses):
+        _one_pose(
+            p,
+            frame_anchors,
+            platform_anchors,
+            positions,
+            rotations,
+            rotation_index,
+            mid,
+            half,
+            tension_max,
+            inv_moment_length,
+            set_centre,
+            set_half,
+            want_closure,
+            rank_rtol,
+            combo_rtol,
+            out_sets,
+            out_closure,
+            out_rank,
+        )
 
 
 def warm_up() -> float:
-    """Compile (or load from the cache) the kernel on a tiny problem; returns the time [s]."""
+    """Compile (or load from the cache) both kernels on a tiny problem; returns the time [s]."""
     start = time.perf_counter()
     signs = np.array([[sx, sy, sz] for sx in (1.0, -1.0) for sy in (1.0, -1.0) for sz in (1, -1)])
     fa = signs * np.array([1.0, 2.0, 1.0])
     pa = signs * np.array([1.0, 1.0, -1.0]) * 0.1
     out = np.empty((1, 1))
-    margins_kernel(
-        fa,
-        pa,
-        np.zeros((1, 3)),
-        np.eye(3)[None],
-        np.zeros(1, dtype=np.int64),
-        np.zeros(8),
-        np.full(8, 1.0),
-        10.0,
-        np.zeros((1, 6)),
-        np.zeros((1, 6)),
-        True,
-        1e-9,
-        1e-9,
-        out,
-        np.empty(1),
-        np.empty(1),
-    )
+    for kernel in (margins_kernel, margins_kernel_serial):
+        kernel(
+            fa,
+            pa,
+            np.zeros((1, 3)),
+            np.eye(3)[None],
+            np.zeros(1, dtype=np.int64),
+            np.zeros(8),
+            np.full(8, 1.0),
+            10.0,
+            np.zeros((1, 6)),
+            np.zeros((1, 6)),
+            True,
+            1e-9,
+            1e-9,
+            out,
+            np.empty(1),
+            np.empty(1),
+        )
     return time.perf_counter() - start
