@@ -85,6 +85,9 @@ BOX_BAND = 1e-6
 #: resolving them at ratios of ~1e8: measured on random robots, it refuses closure poses up to
 #: a margin of 3.5e-8 tension_max and none beyond. 1e-6 tension_max leaves thirty times that.
 CLOSURE_BAND_RTOL = 1e-6
+#: Largest grid computed without an explicit ``allow_large`` (about an hour at 3e4 poses/s,
+#: and 0.8 GB per margin column).
+MAX_POSES = 10**8
 #: Chunks of fewer poses run on one thread (starting the pool costs ~0.1-30 ms, the
 #: work ~20 us per pose).
 SERIAL_BELOW = 256
@@ -342,12 +345,14 @@ class PoseGrid:
         y: the same for y [m].
         z: the same for z [m].
         orientations: (K, 3) rotation vectors [rad] (axis times angle, B -> A).
+        allow_large: allow more than :data:`MAX_POSES` poses.
     """
 
     x: tuple[float, float, int]
     y: tuple[float, float, int]
     z: tuple[float, float, int]
     orientations: Array = field(default_factory=lambda: np.zeros((1, 3)))
+    allow_large: bool = False
 
     def __post_init__(self) -> None:
         for name in ("x", "y", "z"):
@@ -361,6 +366,12 @@ class PoseGrid:
                 f"orientations: shape {rv.shape}, expected a non-empty list of rotation vectors"
             )
         object.__setattr__(self, "orientations", rv)
+        total = len(rv) * self.x[2] * self.y[2] * self.z[2]
+        if total > MAX_POSES and not self.allow_large:
+            raise CdrpmError(
+                f"allow_large: the grid has {total:.3g} poses, more than {MAX_POSES:.0e}; "
+                "set allow_large = true to compute it"
+            )
         object.__setattr__(
             self,
             "_rotations",

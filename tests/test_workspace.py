@@ -484,6 +484,14 @@ def test_bad_grid(axis: tuple, field: str) -> None:
     assert str(info.value).startswith(field + ":")
 
 
+def test_large_grid_needs_allow_large() -> None:
+    """More than 1e8 poses need an explicit allow_large; nothing is allocated either way."""
+    axis = (0.0, 1.0, 1000)
+    with pytest.raises(CdrpmError, match=r"^allow_large: the grid has 1e\+09 poses"):
+        PoseGrid(axis, axis, axis)
+    assert len(PoseGrid(axis, axis, axis, allow_large=True)) == 10**9
+
+
 def test_bands_are_stated() -> None:
     """The band of each criterion, as documented [N]."""
     problem = WorkspaceProblem(CROSSED)
