@@ -436,6 +436,20 @@ def test_resume_from_a_stored_partial_table(tmp_path) -> None:
     assert MarginTable.load(path, other.digest() + grid.digest()) is None
 
 
+def test_chunk_function_survives_pickling() -> None:
+    """margins_chunk's arguments pickle (as they must to reach a Dask worker) and give the
+    same margins after the round trip."""
+    import pickle
+
+    problem = WorkspaceProblem(CROSSED, wrench_min=-BOX, wrench_max=BOX)
+    grid = PoseGrid((-0.5, 0.5, 3), (-1.0, 1.0, 3), (-0.5, 0.5, 3), [[0.0, 0.1, 0.0]])
+    args = (problem, *grid.chunk(0, len(grid)))
+    here, _ = margins_chunk(*args)
+    there, _ = margins_chunk(*pickle.loads(pickle.dumps(args)))
+    for c in CRITERIA:
+        np.testing.assert_array_equal(here[c], there[c])
+
+
 def test_grid_order_and_orientations() -> None:
     """Pose k of a grid is (orientation, x, y, z) = unravel_index(k), z fastest."""
     grid = PoseGrid((0.0, 0.2, 3), (-0.1, 0.1, 2), (0.5, 0.5, 1), [[0, 0, 0], [0.1, 0, 0]])
