@@ -56,8 +56,9 @@ class LpPose:
 
     Attributes:
         trouble: criterion -> LPs that DAQP ended with another exit flag (cycling, iteration
-            limit), or whose "optimal" tensions fail the check (:data:`VERIFY_RTOL`),
-            counted as infeasible.
+            limit), or whose "optimal" tensions fail the check (:data:`VERIFY_RTOL`), and
+            poses whose equality rows DAQP refuses as dependent (a rank ratio just above
+            :data:`~cdrpm_ref.workspace.RANK_RTOL`); all counted as infeasible.
     """
 
     def __init__(self, problem: WorkspaceProblem) -> None:
@@ -74,13 +75,17 @@ class LpPose:
         self.trouble: Counter[str] = Counter()
         self._work = (np.empty((6, n)), np.empty((6, 6)), np.empty(6))
 
-    def _model(self, W: Array, lo: Array, hi: Array, ref: Array, rhs: Array) -> object:
+    def _model(self, W: Array, lo: Array, hi: Array, ref: Array, rhs: Array) -> object | None:
+        """A DAQP model of the pose, or None when DAQP refuses the equality rows as
+        dependent (exit flag -6: ``W~`` is rank 6 by the convention but singular to it)."""
         import daqp
 
         model = daqp.Model()
-        model.setup(np.eye(self.n), -ref, W, np.r_[hi, rhs], np.r_[lo, rhs], self.sense.copy())
         model.settings = {"primal_tol": LP_PRIMAL_TOL, "sing_tol": LP_SING_TOL}
-        return model
+        flag, _ = model.setup(
+            np.eye(self.n), -ref, W, np.r_[hi, rhs], np.r_[lo, rhs], self.sense.copy()
+        )
+        return model if flag >= 0 else None
 
     def _feasible(
         self, model: object, criterion: str, W: Array, lo: Array, hi: Array, rhs: Array
@@ -123,6 +128,9 @@ class LpPose:
             first = self.vertices[boxes[0]][0]
             model = self._model(Ws, self.lo, self.hi, self.mid, first)
             for c in boxes:
+                if model is None:
+                    self.trouble[c] += 1
+                    continue
                 answer[c] = all(
                     self._feasible(model, c, Ws, self.lo, self.hi, v) for v in self.vertices[c]
                 )
@@ -131,5 +139,8 @@ class LpPose:
             top = np.full(self.n, _INF)
             zero = np.zeros(6)
             model = self._model(Ws, ones, top, np.zeros(self.n), zero)
+            if model is None:
+                self.trouble["wrench_closure"] += 1
+                return answer, ratio
             answer["wrench_closure"] = self._feasible(model, "wrench_closure", Ws, ones, top, zero)
         return answer, ratio

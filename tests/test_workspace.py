@@ -181,6 +181,25 @@ def test_rank_deficient_centre_is_outside_for_both_methods() -> None:
     assert off["rank_ratio"] < RANK_RTOL
 
 
+@pytest.mark.parametrize("angle", [1e-10, 1e-9, 1e-8, 1e-6, 1e-4, 1e-2])
+def test_near_rank_deficient_poses(angle: float) -> None:
+    """The plain pairing turned by ``angle`` [rad] about random axes: rank ratios from below
+    to far above the threshold, structure matrices DAQP may refuse as singular. Neither
+    method fails, and they agree outside the band."""
+    rng = np.random.default_rng(29)
+    problem = WorkspaceProblem(PLAIN, wrench_min=-BOX, wrench_max=BOX)
+    axes = rng.normal(size=(100, 3))
+    axes *= angle / np.linalg.norm(axes, axis=1, keepdims=True)
+    poses = PoseArrays(
+        rng.uniform(-0.7, 0.7, (100, 3)) * np.array([1.0, 2.0, 1.0]),
+        np.array([quat_to_matrix(rotvec_to_quat(a)) for a in axes]),
+    )
+    table = compute_margins(problem, poses, progress=False)
+    lp = lp_workspace(problem, poses, progress=False)
+    for c, a in compare(problem, table, lp).items():
+        assert a.disagree == 0 and a.rank_mismatch == 0, (c, a)
+
+
 def test_just_outside_the_feasible_region() -> None:
     """The wrench_feasible boundary along +x, found by bisection with the LP alone, is where
     the margin changes sign: 1e-7 m either side, both methods agree."""
