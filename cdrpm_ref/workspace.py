@@ -59,7 +59,8 @@ BOX_CRITERIA: tuple[str, ...] = ("wrench_feasible", "static")
 #: pairing's centre); 1e-9 is far above that and far below any real pose, where a 6th
 #: direction with a billionth of the authority of the first is no authority at all.
 RANK_RTOL = 1e-9
-#: 5 columns span a hyperplane when ``|r_55| / |r_11|`` of their pivoted QR is at least this
+#: 5 columns span a hyperplane when ``min_k |r_kk|`` of their QR is at least this times the
+#: largest column norm of ``W~``
 #: (same reasoning as :data:`RANK_RTOL`: exactly dependent columns give ~1e-16).
 COMBO_RTOL = 1e-9
 #: DAQP's primal feasibility tolerance [N] on the tension bounds of the LP method: five

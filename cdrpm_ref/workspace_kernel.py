@@ -463,7 +463,8 @@ def margins_kernel(
         set_half: (S, 6) their half widths, scaled [N].
         want_closure: compute the closure margin.
         rank_rtol: rank threshold on the rank ratio.
-        combo_rtol: threshold on ``|r_55| / |r_11|`` for 5 columns to span a hyperplane.
+        combo_rtol: 5 columns span no hyperplane when ``min_k |r_kk|`` of their QR is below
+            this times the largest column norm (see :func:`pose_margins`).
         out_sets: (N, S) output, capacity margins [N].
         out_closure: (N,) output, closure margins [N] (+inf when not wanted).
         out_rank: (N,) output, rank ratios (dimensionless).
@@ -543,7 +544,8 @@ def margins_kernel_serial(
         set_half: (S, 6) their half widths, scaled [N].
         want_closure: compute the closure margin.
         rank_rtol: rank threshold on the rank ratio.
-        combo_rtol: threshold on ``|r_55| / |r_11|`` for 5 columns to span a hyperplane.
+        combo_rtol: 5 columns span no hyperplane when ``min_k |r_kk|`` of their QR is below
+            this times the largest column norm (see :func:`pose_margins`).
         out_sets: (N, S) output, capacity margins [N].
         out_closure: (N,) output, closure margins [N] (+inf when not wanted).
         out_rank: (N,) output, rank ratios (dimensionless).

@@ -42,7 +42,10 @@ class Facet:
 
 
 def _normals(Ws: Array) -> list[tuple[tuple[int, ...], Array]]:
-    """Unit normals of the hyperplanes spanned by 5 columns of ``Ws`` (singular vectors)."""
+    """Unit normals of the hyperplanes spanned by 5 columns of ``Ws`` (singular vectors).
+
+    A set is skipped when ``sigma_5 / sigma_1 < COMBO_RTOL``: the kernel's QR test bounds the
+    same quantity, and both skip exactly the dependent sets (~1e-16) of symmetric poses."""
     out = []
     combos, _ = combos_of(Ws.shape[1])
     for combo in combos.tolist():
