@@ -396,6 +396,50 @@ def test_margin_is_the_lp_shift_to_failure() -> None:
     assert checked["inside"] >= 5 and checked["outside"] >= 5, checked
 
 
+def _lp_feasible_inflated(
+    problem: WorkspaceProblem, criterion: str, p: np.ndarray, R: np.ndarray, delta: float
+) -> bool:
+    """LP feasibility of the required box grown by ``delta`` [N] on every side (scaled)."""
+    centre, half = problem.required_box(criterion)
+    grown = half + delta / problem.scale
+    inflated = WorkspaceProblem(
+        problem.robot,
+        gravity=np.zeros(3),
+        wrench_min=-centre - grown,
+        wrench_max=-centre + grown,
+        criteria=("wrench_feasible",),
+        moment_length=problem.length,
+    )
+    return LpPose(inflated).solve(p, R)[0]["wrench_feasible"]
+
+
+def test_margin_bounds_the_lp_uniform_inflation() -> None:
+    """Growing the box by delta on every side (a cube of half delta, in the metric) keeps it
+    feasible up to delta* = min over facets of m_k / |n_k|_1, found by bisection on the LP
+    alone; since 1 <= |n|_1 <= sqrt(6) for a unit normal, margin / sqrt(6) <= delta* <= margin."""
+    rng = np.random.default_rng(31)
+    checked = 0
+    for _ in range(12):
+        problem = _random_problem(rng)
+        ext = np.max(np.abs(problem.robot.frame_anchors), axis=0)
+        p = rng.uniform(-0.5, 0.5, 3) * ext
+        R = _rotation(rng, 0.4)
+        m = _margin(problem, p, R)["wrench_feasible"]
+        if m < 1e-3:
+            continue
+        lo, hi = 0.0, 2.0 * m
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if _lp_feasible_inflated(problem, "wrench_feasible", p, R, mid):
+                lo = mid
+            else:
+                hi = mid
+        # band: the LP's acceptance of 1e-9 N bound violations, as in the shift test
+        assert m / np.sqrt(6.0) - BOX_BAND <= lo <= m + BOX_BAND, (lo, m)
+        checked += 1
+    assert checked >= 5
+
+
 def test_closure_margin_scales_with_tension_max() -> None:
     """The closure margin is defined at tension_max: doubling it doubles the margin and
     keeps the LP's answer (closure ignores the limits)."""
