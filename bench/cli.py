@@ -41,8 +41,15 @@ def _parser() -> argparse.ArgumentParser:
         "results", nargs="+", type=Path, help="results folders (scenario folders or their parents)"
     )
     report.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
-    perf = sub.add_parser("perf", help="run the performance benchmark", add_help=False)
-    perf.add_argument("rest", nargs=argparse.REMAINDER)
+    perf = sub.add_parser(
+        "perf",
+        help="run the performance benchmark",
+        description="Time the engines, the closed loop and the sweep against their baselines; "
+        "write perf.json and perf.md.",
+    )
+    from bench.perf import add_arguments as perf_arguments
+
+    perf_arguments(perf)
     everything = sub.add_parser(
         "all", help="run every shipped scenario", description="Run every shipped scenario."
     )
@@ -122,9 +129,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"written {html}\nwritten {pdf}")
             return 0
         if args.command == "perf":
-            from bench.perf import main as perf_main
+            from bench.perf import execute as perf_execute
 
-            return perf_main(args.rest)
+            return perf_execute(args)
         if args.command == "all":
             status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
             from cdrpm_ref.demo import main as demo

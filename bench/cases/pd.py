@@ -7,10 +7,21 @@ the plant's measured cable lengths [m] and rates [m/s] (read from the engine), `
 for the desired motion (the controller's model, cable inertia included, no disturbance).
 Tensions are held constant over each control period (zero-order hold); every clip to the
 tension limits and every infeasible feedforward is counted.
+
+Everything the law needs that depends on time only (``L_d``, ``dL_d/dt``, ``tau_ff`` and the
+feedforward's feasibility at each control instant) is computed once per control grid, before
+the loop, by the same functions the per-call law uses, so the tensions are the same to the
+bit. The tables are kept in a small cache keyed by the controller's inputs (its model, the
+feedforward options, the trajectory and the grid), so that the engines of one scenario share
+them.
 """
 
 from __future__ import annotations
 
+import hashlib
+import pickle
+import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +31,32 @@ from bench.engines.base import Engine
 from cdrpm_ref import Model, Robot
 from cdrpm_ref.force_distribution import distribute
 from cdrpm_ref.rotation import Array, quat_to_matrix
+
+
+@dataclass(frozen=True)
+class LawTable:
+    """The time-only part of the law on a control grid.
+
+    Attributes:
+        t: (K + 1,) control instants [s].
+        lengths: (K + 1, n) desired cable lengths ``L_d`` [m].
+        rates: (K + 1, n) desired cable rates ``dL_d/dt`` [m/s].
+        feedforward: (K + 1, n) feedforward tensions ``tau_ff`` [N].
+        feasible: (K + 1,) whether each feedforward wrench was feasible.
+        build_s: wall time the table took to compute [s].
+    """
+
+    t: Array
+    lengths: Array
+    rates: Array
+    feedforward: Array
+    feasible: Array
+    build_s: float
+
+
+#: Law tables kept for reuse (the engines of one scenario, a few scenarios).
+TABLE_CACHE_SIZE = 8
+_TABLES: OrderedDict[str, LawTable] = OrderedDict()
 
 
 @dataclass
@@ -44,14 +81,16 @@ class PdLaw:
     clips: int = field(default=0, init=False)
     infeasible: int = field(default=0, init=False)
 
-    def __call__(self, t: float, traj: Trajectory, lengths: Array, rates: Array) -> Array:
-        """Tensions [N] for measured lengths [m] and rates [m/s] at time t [s], clipped."""
+    def reference_terms(self, t: float, traj: Trajectory) -> tuple[Array, Array, Array, bool]:
+        """The time-only terms at t [s]: ``L_d`` [m], ``dL_d/dt`` [m/s], ``tau_ff`` [N]
+        (before clipping) and whether the feedforward wrench was feasible."""
         robot: Robot = self.model.robot
         y_d, a_d = desired(traj, t)
         rot_d = quat_to_matrix(y_d[3:7])
         geo_d = robot.geometry(y_d[:3], rot_d)
         jac_d = np.hstack([geo_d.u, np.cross(geo_d.E, geo_d.u)])
         rates_d = jac_d @ y_d[7:13]
+        feasible = True
         if self.feedforward == "inverse_dynamics":
             wrench = self.model.inverse_dynamics(y_d, a_d)
             dist = distribute(
@@ -62,14 +101,76 @@ class PdLaw:
                 method=self.distribution,  # type: ignore[arg-type]
                 pretension=self.pretension,
             )
-            self.infeasible += int(not dist.feasible)
+            feasible = bool(dist.feasible)
             tau_ff = dist.tensions
         else:
             tau_ff = np.full(robot.n_cables, self.pretension)
-        tau = tau_ff + self.kp * (lengths - geo_d.length) + self.kd * (rates - rates_d)
-        clipped, count = robot.clip_tensions(tau)
+        return geo_d.length, rates_d, tau_ff, feasible
+
+    def feedback(
+        self,
+        tau_ff: Array,
+        lengths_d: Array,
+        rates_d: Array,
+        lengths: Array,
+        rates: Array,
+        feasible: bool,
+    ) -> Array:
+        """Tensions [N], clipped, from the time-only terms and the measured lengths [m] and
+        rates [m/s]; counts the clip and an infeasible feedforward."""
+        self.infeasible += int(not feasible)
+        tau = tau_ff + self.kp * (lengths - lengths_d) + self.kd * (rates - rates_d)
+        clipped, count = self.model.robot.clip_tensions(tau)
         self.clips += count
         return clipped
+
+    def __call__(self, t: float, traj: Trajectory, lengths: Array, rates: Array) -> Array:
+        """Tensions [N] for measured lengths [m] and rates [m/s] at time t [s], clipped."""
+        lengths_d, rates_d, tau_ff, feasible = self.reference_terms(t, traj)
+        return self.feedback(tau_ff, lengths_d, rates_d, lengths, rates, feasible)
+
+    def _key(self, traj: Trajectory, grid: Array) -> str:
+        model = self.model
+        parts = (
+            model.robot,
+            np.asarray(model.gravity).tobytes(),
+            model.cable_model,
+            self.feedforward,
+            self.distribution,
+            float(self.pretension),
+            traj,
+            np.asarray(grid, dtype=float).tobytes(),
+        )
+        try:
+            blob = pickle.dumps(parts, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            return ""  # not picklable: no caching
+        return hashlib.sha256(blob).hexdigest()
+
+    def table(self, traj: Trajectory, grid: Array) -> LawTable:
+        """The time-only terms at every instant of a control grid [s], from the cache when
+        the same controller inputs were tabled before (:data:`TABLE_CACHE_SIZE` kept)."""
+        key = self._key(traj, grid)
+        if key and key in _TABLES:
+            _TABLES.move_to_end(key)
+            return _TABLES[key]
+        start = time.perf_counter()
+        n = self.model.robot.n_cables
+        lengths, rates, tau_ff = (np.empty((grid.size, n)) for _ in range(3))
+        feasible = np.empty(grid.size, dtype=bool)
+        for k, t_k in enumerate(grid):
+            lengths[k], rates[k], tau_ff[k], feasible[k] = self.reference_terms(float(t_k), traj)
+        for a in (lengths, rates, tau_ff, feasible):
+            a.setflags(write=False)
+        out = LawTable(
+            np.array(grid, dtype=float), lengths, rates, tau_ff, feasible,
+            time.perf_counter() - start,
+        )  # fmt: skip
+        if key:
+            _TABLES[key] = out
+            while len(_TABLES) > TABLE_CACHE_SIZE:
+                _TABLES.popitem(last=False)
+        return out
 
 
 @dataclass
@@ -83,6 +184,10 @@ class ClosedLoopRun:
             each sample [N].
         clips: tension clips counted over the run (one per cable per control update).
         infeasible: control updates whose feedforward wrench was infeasible.
+        law_table_s: wall time to obtain the law's time-only table [s] (its build, or a
+            cache look-up when another run tabled the same controller inputs).
+        law_feedback_s: wall time in the feedback part of the law over the run [s].
+        wall_s: wall time of the whole run, table included [s].
     """
 
     t: Array
@@ -90,6 +195,9 @@ class ClosedLoopRun:
     tensions: Array
     clips: int
     infeasible: int
+    law_table_s: float = 0.0
+    law_feedback_s: float = 0.0
+    wall_s: float = 0.0
 
 
 def run_closed_loop(
@@ -112,6 +220,7 @@ def run_closed_loop(
         wrench: (6,) constant disturbance at G in A [N; N m].
         progress: an object with ``update(seconds)`` (a tqdm bar), or None.
     """
+    start = time.perf_counter()
     t0, t_end = float(t_samples[0]), float(t_samples[-1])
     steps = int(round((t_end - t0) / control_period))
     grid = t0 + control_period * np.arange(steps + 1)
@@ -122,17 +231,29 @@ def run_closed_loop(
     n = engine.robot.n_cables
     states = np.empty((t_samples.size, 13))
     tensions = np.empty((t_samples.size, n))
+    table = law.table(traj, grid)
+    table_s = time.perf_counter() - start
+    feedback_s = 0.0
+    clock = time.perf_counter
     y = engine.state()
     for k in range(steps + 1):
         lengths = engine.cable_lengths()
         rates = engine.jacobian() @ y[7:13]
-        tau = law(grid[k], traj, lengths, rates)
+        tick = clock()
+        tau = law.feedback(
+            table.feedforward[k], table.lengths[k], table.rates[k], lengths, rates,
+            bool(table.feasible[k]),
+        )  # fmt: skip
+        feedback_s += clock() - tick
         if k in sample_at:
             states[sample_at[k]] = y
             tensions[sample_at[k]] = tau
         if k == steps:
             break
-        y = engine.advance(np.array([grid[k + 1]]), tau, wrench)[0]
+        y = engine.advance(grid[k + 1 : k + 2], tau, wrench)[0]
         if progress is not None:
             progress.update(control_period)  # type: ignore[attr-defined]
-    return ClosedLoopRun(t_samples.copy(), states, tensions, law.clips, law.infeasible)
+    return ClosedLoopRun(
+        t_samples.copy(), states, tensions, law.clips, law.infeasible, table_s, feedback_s,
+        time.perf_counter() - start,
+    )  # fmt: skip

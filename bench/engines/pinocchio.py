@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import ClassVar
 
 import numpy as np
@@ -18,6 +18,7 @@ from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .. import mjcf
 from . import conventions as cv
+from . import pinocchio_stages as st
 from .base import Choice, Engine, Positive, Setting
 
 
@@ -58,7 +59,9 @@ class PinocchioEngine(Engine):
     The state is integrated in Pinocchio's own coordinates ``x = [q (7, xyzw), v (6, local)]``;
     each right-hand side evaluation computes the cable wrench from the anchors of the Pinocchio
     model, passes it (and the disturbance) to ``pin.aba`` as an external force in the joint's
-    local frame, and returns ``[dq/dt, dv/dt]``. The cables carry no mass.
+    local frame, and returns ``[dq/dt, dv/dt]``. The cables carry no mass. The arithmetic
+    around ``pin.aba`` (cable wrench, quaternion rate, RK4 stages) is compiled
+    (:mod:`bench.engines.pinocchio_stages`); the dynamics are Pinocchio's.
 
     Settings:
         method: ``"DOP853"`` (scipy, adaptive; default) or ``"RK4"`` (fixed step).
@@ -128,22 +131,48 @@ class PinocchioEngine(Engine):
         self._fext[1] = pin.Force(f[0:3], f[3:6])
         return np.asarray(pin.aba(self.model, self.data, q, v, self._zero_tau, self._fext))
 
-    def _rhs(self, x: Array, tensions: Array, wrench: Array) -> Array:
-        q = x[0:7].copy()
-        q[3:7] /= np.linalg.norm(q[3:7])  # Pinocchio assumes a unit quaternion
-        v = x[7:13]
-        rot = quat_to_matrix(cv.xyzw_to_wxyz(q[3:7]))
-        qx, qy, qz, qw = x[3:7]
-        wx, wy, wz = v[3:6]
+    def _stage_setup(self, tensions: Array, wrench: Array) -> None:
+        """Work arrays of the compiled stages (:mod:`bench.engines.pinocchio_stages`) for
+        held tensions [N] and disturbance ``[F; torque]`` at G in A [N; N m]."""
+        if getattr(self, "_work", None) is None:
+            self._work = np.zeros((st.ROWS, 13))
+            self._anchors = np.ascontiguousarray(np.vstack([self._a, self._e]), dtype=float)
+            self._inputs = np.zeros(self.robot.n_cables + 6)
+            self._stage_q = self._work[st.STAGE, 0:7]
+            self._stage_v = self._work[st.STAGE, 7:13]
+            self._stage_force = self._work[st.FORCE, 0:6]
+            self._platform_force = self._fext[1]  # a reference into the vector, set in place
+        self._inputs[: self.robot.n_cables] = tensions
+        self._inputs[self.robot.n_cables :] = wrench
+
+    def _stage_aba(self) -> Array:
+        """``pin.aba`` at the prepared stage, the stage's wrench as the free flyer's external
+        force in its local frame."""
+        self._platform_force.vector = self._stage_force
+        return pin.aba(self.model, self.data, self._stage_q, self._stage_v, self._zero_tau,
+                       self._fext)  # fmt: skip
+
+    def _rhs(self, x: Array) -> Array:
+        """``[dq/dt, dv/dt]`` (13,) at Pinocchio's state x under the inputs of
+        :meth:`_stage_setup`; the quaternion is normalised for ``pin.aba``."""
+        w = self._work
+        w[st.X] = x
+        st.prepare(w, self._anchors, self._inputs)
         dx = np.empty(13)
-        dx[0:3] = rot @ v[0:3]
-        # dq/dt = 1/2 q * [0, w_B] (Hamilton product), written out in xyzw order
-        dx[3] = 0.5 * (qw * wx + qy * wz - qz * wy)
-        dx[4] = 0.5 * (qw * wy + qz * wx - qx * wz)
-        dx[5] = 0.5 * (qw * wz + qx * wy - qy * wx)
-        dx[6] = -0.5 * (qx * wx + qy * wy + qz * wz)
-        dx[7:13] = self._ddq(q, v, tensions, wrench)
+        st.derivative(w, self._stage_aba(), dx)
         return dx
+
+    def _rk4_steps(self, count: int, h: float) -> None:
+        """``count`` RK4 steps of h [s] from ``self._work[X]``, in place."""
+        w, anchors, inputs = self._work, self._anchors, self._inputs
+        prepare, next_stage, finish, aba = st.prepare, st.next_stage, st.finish, self._stage_aba
+        half = 0.5 * h
+        for _ in range(count):
+            prepare(w, anchors, inputs)
+            next_stage(w, aba(), 1.0, half, anchors, inputs)
+            next_stage(w, aba(), 2.0, half, anchors, inputs)
+            next_stage(w, aba(), 2.0, h, anchors, inputs)
+            finish(w, aba(), h)
 
     # ------------------------------------------------------------ interface
     def _reset(self, state: Array) -> None:
@@ -151,22 +180,20 @@ class PinocchioEngine(Engine):
         self._x = np.concatenate([q, v])
 
     def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
-        def rhs(t: float, x: Array) -> Array:
-            return self._rhs(x, tensions, wrench)
-
+        self._stage_setup(tensions, wrench)
         if self.settings["method"] == "DOP853":
-            xs = self._dop853(rhs, t_out)
+            xs = self._dop853(t_out)
         else:
-            xs = self._rk4(rhs, t_out)
+            xs = self._rk4(t_out)
         if not np.all(np.isfinite(xs)):
             raise IntegrationError(f"pinocchio {self.settings['method']}: non-finite state")
         xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
         self._x = xs[-1].copy()
         return np.array([cv.pinocchio_to_reference_state(x[0:7], x[7:13]) for x in xs])
 
-    def _dop853(self, rhs: Callable[[float, Array], Array], t_out: Array) -> Array:
+    def _dop853(self, t_out: Array) -> Array:
         sol = solve_ivp(
-            rhs,
+            lambda t, x: self._rhs(x),
             (self._t, float(t_out[-1])),
             self._x,
             method="DOP853",
@@ -178,25 +205,18 @@ class PinocchioEngine(Engine):
             raise IntegrationError(f"pinocchio DOP853: {sol.message}")
         return np.array(sol.y.T)
 
-    def _rk4(self, rhs: Callable[[float, Array], Array], t_out: Array) -> Array:
+    def _rk4(self, t_out: Array) -> Array:
         dt = float(self.settings["timestep"])
         edges = np.concatenate([[self._t], t_out])
         intervals = np.diff(edges) / dt
         counts = np.rint(intervals).astype(int)
         if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
             raise CdrpmError(f"pinocchio.timestep: {dt} s does not divide every output interval")
-        x = self._x.copy()
+        self._work[st.X] = self._x
         out = np.empty((t_out.size, 13))
         for k, count in enumerate(counts):
-            h = (edges[k + 1] - edges[k]) / count
-            for _ in range(count):
-                k1 = rhs(0.0, x)
-                k2 = rhs(0.0, x + 0.5 * h * k1)
-                k3 = rhs(0.0, x + 0.5 * h * k2)
-                k4 = rhs(0.0, x + h * k3)
-                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                x[3:7] /= np.linalg.norm(x[3:7])
-            out[k] = x
+            self._rk4_steps(int(count), (edges[k + 1] - edges[k]) / count)
+            out[k] = self._work[st.X]
         return out
 
     def state(self) -> Array:

@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from cdrpm_ref import CdrpmError, Model, Robot, simulate
+from cdrpm_ref import CdrpmError, IntegrationError, Model, Robot, simulate
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .base import Choice, Engine, Positive, Setting
@@ -21,6 +21,8 @@ class ReferenceEngine(Engine):
         rtol: relative tolerance of DOP853 and IDA (1e-10).
         atol: absolute tolerance of DOP853 and IDA, in state units (1e-12).
         timestep: RK4 step [s] (1e-4); every output interval must be a whole number of steps.
+            RK4 runs in the compiled kernel of :mod:`cdrpm_ref.batch_numba` (the same
+            equations as :class:`cdrpm_ref.Model`, to roundoff), a call per output interval.
         cable_model: ``"stretching"`` (the paper's eq. 8, default) or ``"inextensible"``.
 
     Args:
@@ -52,12 +54,7 @@ class ReferenceEngine(Engine):
     def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
         s = self.settings
         if s["method"] == "RK4":
-            dt = float(s["timestep"])
-            intervals = np.diff(np.concatenate([[self._t], t_out])) / dt
-            if np.any(np.abs(intervals - np.rint(intervals)) > 1e-9 * np.maximum(1.0, intervals)):
-                raise CdrpmError(
-                    f"reference.timestep: {dt} s does not divide every output interval"
-                )
+            return self._advance_rk4(t_out, tensions, wrench)
         traj = simulate(
             self.model,
             self._y,
@@ -67,10 +64,58 @@ class ReferenceEngine(Engine):
             method=str(s["method"]),  # type: ignore[arg-type]
             rtol=float(s["rtol"]),
             atol=float(s["atol"]),
-            dt=float(s["timestep"]),
         )
         self._y = traj.y[-1].copy()
         return traj.y[1:].copy()
+
+    def _advance_rk4(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
+        """Fixed-step RK4 by the compiled single-sample kernel
+        (:func:`cdrpm_ref.batch_numba.rk4_run_numba`, cable inertia included): the steps of
+        one output interval run in one call, with the step ``interval / count`` and the
+        quaternion renormalised after every step, as ``simulate(method="RK4")`` does in numpy.
+        """
+        from cdrpm_ref.batch_numba import rk4_run_numba
+
+        dt = float(self.settings["timestep"])
+        edges = np.concatenate([[self._t], t_out])
+        intervals = np.diff(edges) / dt
+        counts = np.rint(intervals).astype(int)
+        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)) or np.any(
+            counts < 1
+        ):
+            raise CdrpmError(f"reference.timestep: {dt} s does not divide every output interval")
+        fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
+        tau = np.ascontiguousarray(tensions, dtype=float)
+        wr = np.ascontiguousarray(wrench, dtype=float)
+        out = np.empty((t_out.size, 13))
+        y = np.ascontiguousarray(self._y, dtype=float)
+        for k in range(t_out.size):
+            h = (edges[k + 1] - edges[k]) / counts[k]
+            y = rk4_run_numba(
+                fa, pa, mass, inertia, rho, kappa, gravity, y, h, tau, wr, int(counts[k])
+            )
+            out[k] = y
+        if not np.all(np.isfinite(y)):
+            raise IntegrationError("reference RK4: non-finite state")
+        self._y = y.copy()
+        return out
+
+    def _kernel_inputs(self) -> tuple[Array, Array, float, Array, float, float, Array]:
+        """The robot and model as the compiled kernel takes them (contiguous float copies)."""
+        cached = getattr(self, "_kernel_cache", None)
+        if cached is None:
+            robot = self.model.robot
+            cached = (
+                np.array(robot.frame_anchors, dtype=float, order="C"),
+                np.array(robot.platform_anchors, dtype=float, order="C"),
+                float(robot.mass),
+                np.array(robot.inertia, dtype=float, order="C"),
+                float(robot.cable_density),
+                float(self.model.kappa),
+                np.array(self.gravity, dtype=float, order="C"),
+            )
+            self._kernel_cache = cached
+        return cached
 
     def state(self) -> Array:
         """(13,) current reference state."""

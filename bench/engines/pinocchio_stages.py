@@ -1,0 +1,132 @@
+"""Compiled arithmetic of the Pinocchio engine around ``pin.aba``: the cable wrench, the
+quaternion rate and the RK4 stage combinations.
+
+Pinocchio computes the platform's acceleration (``pin.aba``, called from Python by
+:class:`bench.engines.pinocchio.PinocchioEngine`); everything else of a right-hand side is
+plain arithmetic on Pinocchio's state ``x = [q (7: position [m], quaternion xyzw), v (6:
+linear [m/s] and angular [rad/s] velocity in the joint frame B)]``, done here so that a stage
+costs one compiled call and one ``pin.aba``.
+
+Every function works in place on one work array ``w`` (:data:`ROWS` x 13) so that a call
+unpacks few arguments:
+
+* ``w[X]``: the state at the start of the step;
+* ``w[STAGE]``: the state of the current stage, its quaternion normalised (``q`` is
+  ``w[STAGE, 0:7]``, ``v`` is ``w[STAGE, 7:13]``, what ``pin.aba`` takes);
+* ``w[FORCE, 0:6]``: the cable and disturbance wrench ``[f [N]; n [N m]]`` on the platform
+  in B about G at that stage (Pinocchio's external force on the free flyer, local frame);
+* ``w[RATE, 0:7]``: ``dq/dt`` at that stage (``R v`` [m/s] and the quaternion rate [1/s]);
+* ``w[SUM]``: the weighted sum of the stage derivatives ``k1 + 2 k2 + 2 k3`` so far;
+* ``w[RAW]``: the stage state before the quaternion's normalisation.
+
+The anchors come as ``anchors`` (2n, 3): the frame anchors a_i in A [m], then the platform
+anchors e_i in B about G [m], as the Pinocchio model holds them. ``inputs`` (n + 6,) holds the
+held tensions [N] and the disturbance ``[F [N]; torque [N m]]`` at G in A.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from cdrpm_ref.rotation import Array
+
+#: Rows of the work array.
+X, STAGE, FORCE, RATE, SUM, RAW = 0, 1, 2, 3, 4, 5
+ROWS = 6
+
+_jit = njit(cache=True, error_model="numpy", boundscheck=False)
+
+
+@_jit
+def _stage_terms(w: Array, anchors: Array, inputs: Array) -> None:
+    """From ``w[RAW]``: the normalised stage state, its wrench and its ``dq/dt``."""
+    raw = w[RAW]
+    n = anchors.shape[0] // 2
+    qx, qy, qz, qw = raw[3], raw[4], raw[5], raw[6]
+    norm = np.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    for j in range(13):
+        w[STAGE, j] = raw[j]
+    x, y, z, s = qx / norm, qy / norm, qz / norm, qw / norm
+    w[STAGE, 3], w[STAGE, 4], w[STAGE, 5], w[STAGE, 6] = x, y, z, s
+    # rotation B -> A of the normalised quaternion (as cdrpm_ref.rotation.quat_to_matrix)
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - s * z), 2 * (x * z + s * y)
+    r10, r11, r12 = 2 * (x * y + s * z), 1 - 2 * (x * x + z * z), 2 * (y * z - s * x)
+    r20, r21, r22 = 2 * (x * z - s * y), 2 * (y * z + s * x), 1 - 2 * (x * x + y * y)
+    gx, gy, gz = raw[0], raw[1], raw[2]
+    fx = fy = fz = nx = ny = nz = 0.0
+    for i in range(n):
+        dx, dy, dz = anchors[i, 0] - gx, anchors[i, 1] - gy, anchors[i, 2] - gz
+        ex, ey, ez = anchors[n + i, 0], anchors[n + i, 1], anchors[n + i, 2]
+        # cable vector A_i -> B_i in B: e_i - R^T (a_i - g)
+        sx = ex - (r00 * dx + r10 * dy + r20 * dz)
+        sy = ey - (r01 * dx + r11 * dy + r21 * dz)
+        sz = ez - (r02 * dx + r12 * dy + r22 * dz)
+        scale = -inputs[i] / np.sqrt(sx * sx + sy * sy + sz * sz)
+        px, py, pz = scale * sx, scale * sy, scale * sz  # pull on the platform, in B
+        fx += px
+        fy += py
+        fz += pz
+        nx += ey * pz - ez * py
+        ny += ez * px - ex * pz
+        nz += ex * py - ey * px
+    d = inputs[n:]
+    # disturbance to B: R^T F, R^T torque
+    w[FORCE, 0] = fx + r00 * d[0] + r10 * d[1] + r20 * d[2]
+    w[FORCE, 1] = fy + r01 * d[0] + r11 * d[1] + r21 * d[2]
+    w[FORCE, 2] = fz + r02 * d[0] + r12 * d[1] + r22 * d[2]
+    w[FORCE, 3] = nx + r00 * d[3] + r10 * d[4] + r20 * d[5]
+    w[FORCE, 4] = ny + r01 * d[3] + r11 * d[4] + r21 * d[5]
+    w[FORCE, 5] = nz + r02 * d[3] + r12 * d[4] + r22 * d[5]
+    vx, vy, vz, wx, wy, wz = raw[7], raw[8], raw[9], raw[10], raw[11], raw[12]
+    w[RATE, 0] = r00 * vx + r01 * vy + r02 * vz
+    w[RATE, 1] = r10 * vx + r11 * vy + r12 * vz
+    w[RATE, 2] = r20 * vx + r21 * vy + r22 * vz
+    # dq/dt = 1/2 q * [0, w_B] (Hamilton product, xyzw order), on the raw quaternion
+    w[RATE, 3] = 0.5 * (qw * wx + qy * wz - qz * wy)
+    w[RATE, 4] = 0.5 * (qw * wy + qz * wx - qx * wz)
+    w[RATE, 5] = 0.5 * (qw * wz + qx * wy - qy * wx)
+    w[RATE, 6] = -0.5 * (qx * wx + qy * wy + qz * wz)
+
+
+@_jit
+def prepare(w: Array, anchors: Array, inputs: Array) -> None:
+    """The first stage (and a right-hand side) at the state ``w[X]``; clears ``w[SUM]``."""
+    for j in range(13):
+        w[RAW, j] = w[X, j]
+        w[SUM, j] = 0.0
+    _stage_terms(w, anchors, inputs)
+
+
+@_jit
+def derivative(w: Array, ddq: Array, out: Array) -> None:
+    """``out = [dq/dt, dv/dt]`` (13,) of the prepared stage, with ``ddq = pin.aba(...)``."""
+    for j in range(7):
+        out[j] = w[RATE, j]
+    for j in range(6):
+        out[7 + j] = ddq[j]
+
+
+@_jit
+def next_stage(
+    w: Array, ddq: Array, weight: float, offset: float, anchors: Array, inputs: Array
+) -> None:
+    """Add ``weight`` times the current stage's derivative to ``w[SUM]`` and prepare the stage
+    at ``w[X] + offset * k`` (``offset`` [s]: h/2 or h)."""
+    for j in range(13):
+        k = w[RATE, j] if j < 7 else ddq[j - 7]
+        w[SUM, j] += weight * k
+        w[RAW, j] = w[X, j] + offset * k
+    _stage_terms(w, anchors, inputs)
+
+
+@_jit
+def finish(w: Array, ddq: Array, h: float) -> None:
+    """End the step of length h [s]: ``x += h/6 (k1 + 2 k2 + 2 k3 + k4)``, quaternion
+    renormalised, in ``w[X]``."""
+    for j in range(13):
+        k = w[RATE, j] if j < 7 else ddq[j - 7]
+        w[X, j] = w[X, j] + (h / 6.0) * (w[SUM, j] + k)
+    norm = np.sqrt(w[X, 3] ** 2 + w[X, 4] ** 2 + w[X, 5] ** 2 + w[X, 6] ** 2)
+    for j in range(3, 7):
+        w[X, j] /= norm

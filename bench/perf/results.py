@@ -1,0 +1,112 @@
+"""The benchmark's figures: ratios to baselines measured in the same run, their targets, and
+the distance of the compiled kernel from this CPU's floating-point peak."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from . import flops as fl
+from .workload import THREADS
+
+#: Targets, as ``ratio name -> (comparison, bound)``; recorded with the figures, never
+#: asserted (a shared machine's timings are not a test).
+TARGETS: dict[str, tuple[str, float]] = {
+    "rk4_step_time_vs_mujoco": ("<=", 0.5),
+    "sweep_speedup_vs_mujoco_rollout": (">=", 20.0),
+    "sweep_own_controller_speedup_vs_mujoco_rollout": (">=", 12.0),
+    "ida_time_vs_dop853": ("<=", 2.0),
+    "reference_pd_time_vs_mujoco_pd": ("<=", 1.2),
+    "rk4_engine_pinocchio_vs_mujoco": ("<=", 8.0),
+}
+
+
+def ratio_values(timings: dict[str, Any]) -> dict[str, float]:
+    """Every ratio of the benchmark, by name, from the measured medians."""
+    ol, sw, mi, cl = (
+        timings["open_loop"],
+        timings["sweep"],
+        timings["micro"],
+        timings["closed_loop"],
+    )
+    rollout = sw["mujoco_rollout"]["median_s"]
+    return {
+        "rk4_step_time_vs_mujoco": ol["rk4_numba"]["step_s"] / ol["rk4_mujoco"]["step_s"],
+        "sweep_speedup_vs_mujoco_rollout": rollout / sw["batch_numba"]["median_s"],
+        "sweep_own_controller_speedup_vs_mujoco_rollout": rollout
+        / sw["batch_numba_own_controller"]["median_s"],
+        "ida_time_vs_dop853": ol["ida"]["median_s"] / ol["dop853"]["median_s"],
+        "reference_pd_time_vs_mujoco_pd": cl["reference"]["median_s"] / cl["mujoco"]["median_s"],
+        "pinocchio_pd_time_vs_mujoco_pd": cl["pinocchio"]["median_s"] / cl["mujoco"]["median_s"],
+        "rk4_engine_pinocchio_vs_mujoco": ol["rk4_engine_pinocchio"]["median_s"]
+        / ol["rk4_engine_mujoco"]["median_s"],
+        "rk4_numpy_run_vs_mujoco_run": ol["rk4_reference_numpy"]["median_s"]
+        / ol["rk4_mujoco"]["median_s"],
+        "rk4_numpy_run_vs_mujoco_engine": ol["rk4_reference_numpy"]["median_s"]
+        / ol["rk4_engine_mujoco"]["median_s"],
+        "residual_time_vs_rhs": mi["reference_residual"]["median_s"]
+        / mi["reference_rhs"]["median_s"],
+    }
+
+
+def verdict(name: str, value: float) -> dict[str, Any]:
+    """A ratio with its target (None when it has none) and whether the target is met."""
+    if name not in TARGETS:
+        return {"value": value, "target": None, "met": None}
+    op, bound = TARGETS[name]
+    met = value <= bound if op == "<=" else value >= bound
+    return {"value": value, "target": f"{op} {bound:g}", "met": bool(met)}
+
+
+def ratios(timings: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Every ratio by name: its value, its target and whether it is met."""
+    return {name: verdict(name, value) for name, value in ratio_values(timings).items()}
+
+
+def limits(
+    timings: dict[str, Any], counts: dict[str, Any], mhz: float | None, flags: set[str]
+) -> dict[str, Any]:
+    """How far the compiled kernel is from the floating-point bound of this CPU.
+
+    Args:
+        timings: the measurements.
+        counts: :func:`bench.perf.flops.flop_estimate` of the sweep's robot.
+        mhz: the core clock [MHz] (``/proc/cpuinfo``), or None.
+        flags: the CPU's feature flags.
+
+    Returns:
+        The vector peak and its basis; the flops per cycle the sweep and the single-sample
+        kernel achieve and their fraction of that peak; the scalar bounds of one step.
+        Only the peak without a clock.
+    """
+    peak = fl.vector_peak(flags)
+    out: dict[str, Any] = {"vector_peak": peak, "clock_mhz": mhz}
+    ol, sw, mi = timings["open_loop"], timings["sweep"], timings["micro"]
+    batch = sw["batch_numba"]
+    sweep_items = sw["samples"] * round(sw["duration_s"] / sw["control_period_s"])
+    out["sweep_achieved"] = fl.achieved(
+        counts["sweep_sample_step_flops"], sweep_items, batch["median_s"], THREADS, mhz, peak
+    )
+    out["rk4_numba_achieved"] = fl.achieved(
+        counts["rk4_step_flops"], ol["rk4_numba"]["steps"], ol["rk4_numba"]["median_s"], 1, mhz,
+        peak,
+    )  # fmt: skip
+    step = fl.flop_bound_s(counts["rk4_step_flops"], counts["rk4_step_sqrt_div"], mhz)
+    sample = fl.flop_bound_s(counts["sweep_sample_step_flops"], counts["rk4_step_sqrt_div"], mhz)
+    rhs = fl.flop_bound_s(counts["rhs_flops"], counts["rhs_sqrt_div"], mhz)
+    if step is None or sample is None or rhs is None:
+        return out
+    per_core = batch["sample_step_s"] * THREADS
+    out.update(
+        {
+            "rk4_step_bound_s": step,
+            "sweep_sample_step_bound_s": sample,
+            "rhs_bound_s": rhs,
+            "rk4_numba_step_over_scalar_bound": ol["rk4_numba"]["step_s"]
+            / step["scalar_2_per_cycle_s"],
+            "sweep_sample_step_per_core_over_scalar_bound": per_core
+            / sample["scalar_2_per_cycle_s"],
+            "numpy_rhs_over_scalar_bound": mi["reference_rhs"]["median_s"]
+            / rhs["scalar_2_per_cycle_s"],
+        }
+    )
+    return out

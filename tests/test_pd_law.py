@@ -1,0 +1,93 @@
+"""The PD law's time-only table (:meth:`bench.cases.pd.PdLaw.table`) and the closed loop that
+uses it: the same tensions, to the bit, as the law evaluated at every control instant (it is
+the same computation, done before the loop), and one table shared by the engines of a
+scenario."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from bench.cases.pd import PdLaw, run_closed_loop
+from bench.engines import make_engine
+from bench.scenario import SCENARIO_ROOT, Scenario, load_scenario
+from cdrpm_ref import Model
+
+
+def _scenario() -> Scenario:
+    return load_scenario(SCENARIO_ROOT / "pd" / "six_dof.toml")
+
+
+def _law(scenario: Scenario, **change: object) -> PdLaw:
+    assert scenario.pd is not None
+    pd = scenario.pd
+    law = PdLaw(
+        Model(scenario.robot, scenario.gravity, scenario.cable_model),  # type: ignore[arg-type]
+        pd.kp,
+        pd.kd,
+        pd.feedforward,
+        pd.force_distribution,
+        pd.pretension,
+    )
+    return replace(law, **change) if change else law  # type: ignore[arg-type]
+
+
+def test_table_equals_the_law_at_every_instant() -> None:
+    scenario = _scenario()
+    assert scenario.trajectory is not None
+    grid = 1e-3 * np.arange(301)  # through the ramp's first 0.3 s
+    tabled, direct = _law(scenario), _law(scenario)
+    table = tabled.table(scenario.trajectory, grid)
+    rng = np.random.default_rng(7)
+    n = scenario.robot.n_cables
+    for k in range(0, grid.size, 20):
+        lengths = table.lengths[k] + rng.normal(scale=1e-4, size=n)  # m, a tracking error
+        rates = table.rates[k] + rng.normal(scale=1e-3, size=n)  # m/s
+        want = direct(float(grid[k]), scenario.trajectory, lengths, rates)
+        got = tabled.feedback(
+            table.feedforward[k], table.lengths[k], table.rates[k], lengths, rates,
+            bool(table.feasible[k]),
+        )  # fmt: skip
+        assert np.array_equal(got, want), k
+    assert (tabled.clips, tabled.infeasible) == (direct.clips, direct.infeasible)
+
+
+def test_one_table_per_controller_input() -> None:
+    scenario = _scenario()
+    assert scenario.trajectory is not None
+    grid = 1e-3 * np.arange(11)
+    first = _law(scenario).table(scenario.trajectory, grid)
+    assert _law(scenario, kp=1.0).table(scenario.trajectory, grid) is first  # gains: feedback
+    assert _law(scenario, pretension=120.0).table(scenario.trajectory, grid) is not first
+    assert _law(scenario).table(scenario.trajectory, grid[:-1]) is not first
+    heavier = replace(scenario.robot, mass=scenario.robot.mass + 1.0)
+    other = _law(scenario, model=Model(heavier, scenario.gravity))
+    table = other.table(scenario.trajectory, grid)
+    assert table is not first and not np.array_equal(table.feedforward, first.feedforward)
+
+
+def test_closed_loop_equals_the_law_called_every_period() -> None:
+    scenario = _scenario()
+    assert scenario.pd is not None and scenario.trajectory is not None
+    pd, traj = scenario.pd, scenario.trajectory
+    t = 1e-3 * np.arange(51)
+    settings = scenario.engine_settings["mujoco"]
+    engine = make_engine("mujoco", scenario.robot, scenario.gravity, settings)
+    engine.reset(0.0, scenario.initial_state())
+    run = run_closed_loop(engine, _law(scenario), traj, t, pd.control_period, scenario.disturbance)
+    # the loop written out with the law evaluated at each instant
+    law = _law(scenario)
+    engine.reset(0.0, scenario.initial_state())
+    y = engine.state()
+    states, tensions = [y], []
+    for k in range(t.size):
+        tau = law(float(t[k]), traj, engine.cable_lengths(), engine.jacobian() @ y[7:13])
+        tensions.append(tau)
+        if k + 1 < t.size:
+            y = engine.advance(t[k + 1 : k + 2], tau, scenario.disturbance)[0]
+            states.append(y)
+    assert np.array_equal(run.states, np.array(states))
+    assert np.array_equal(run.tensions, np.array(tensions))
+    assert (run.clips, run.infeasible) == (law.clips, law.infeasible)
+    assert 0.0 < run.law_feedback_s < run.wall_s
