@@ -16,6 +16,14 @@ def _fmt_s(x: float) -> str:
     return f"{x * 1e6:.2f} us"
 
 
+def _settings_text(settings: dict[str, Any]) -> str:
+    """An engine's integrator settings, without those its method does not use."""
+    fixed = settings.get("method", "RK4") == "RK4"
+    unused = {"cable_model"} | ({"rtol", "atol"} if fixed else {"timestep"})
+    return ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                     for k, v in settings.items() if k not in unused)  # fmt: skip
+
+
 def _row(*cells: str) -> str:
     """A markdown table row."""
     return "| " + " | ".join(cells) + " |"
@@ -83,7 +91,7 @@ def markdown(doc: dict[str, Any]) -> str:
     span_cl = f"{cl['duration_s']:g} s closed loop `{cl['scenario']}`"
     for name in ("reference", "mujoco", "pinocchio"):
         e = cl[name]
-        detail = ", ".join(f"{k} {v}" for k, v in e["settings"].items() if k != "cable_model")
+        detail = _settings_text(e["settings"])
         lines.append(_row(f"{span_cl}, engine interface, {name}", _fmt_s(e["median_s"]), detail))
     lines.append(
         _row(
