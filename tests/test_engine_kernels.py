@@ -26,11 +26,12 @@ from cdrpm_ref import Model, simulate
 
 #: The compiled kernel and numpy differ in the order of their sums (module docstring of
 #: cdrpm_ref.batch_numba): ~1e-16 relative per evaluation, grown over 160 steps of a state
-#: of size ~1 (m, m/s, rad/s): 1e-12 in state units leaves a margin of about 100.
+#: that reaches ~30 (m, m/s, rad/s) here; measured ~5e-15, so 1e-12 in state units leaves a
+#: margin of about 200.
 RK4_ROUNDOFF = 1e-12
-#: ABA and the cable wrench in compiled and numpy arithmetic on accelerations of ~10 m/s^2
-#: (rad/s^2): a few ulps, 1e-10 leaves several orders of margin.
-ACCEL_ROUNDOFF = 1e-10
+#: ABA and the cable wrench in compiled and numpy arithmetic: a few ulps of the largest
+#: acceleration (measured ~2e-16 relative), 1e-13 relative leaves a margin of about 500.
+ACCEL_ROUNDOFF = 1e-13
 #: What the shipped PD scenarios ask of the reference's fixed step against DOP853 [m].
 PD_STEP_ERROR = 1e-9
 

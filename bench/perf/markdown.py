@@ -84,7 +84,7 @@ def markdown(doc: dict[str, Any]) -> str:
             f"{_fmt_s(mj['step_s'])} a step",
         ),
     ]
-    for name in ("mujoco", "pinocchio"):
+    for name in ("reference", "mujoco", "pinocchio"):
         e = ol[f"rk4_engine_{name}"]
         detail = f"samples every {OPEN_LOOP_DT} s"
         lines.append(_row(f"same, engine interface, {name}", _fmt_s(e["median_s"]), detail))

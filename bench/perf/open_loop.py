@@ -161,19 +161,30 @@ def measure_open_loop(work: Workload, log: Callable[[str], None]) -> dict[str, A
     med, times = timed["mujoco"]
     out["rk4_mujoco"] = entry(med, times, steps=steps, step_s=med / steps, cable_inertia=False)
 
-    # the same RK4 run through the engine interface (samples every 10 ms), MuJoCo and
-    # Pinocchio (the reference's is the numpy run above: simulate() is what its engine calls)
-    for name, settings in (
-        ("mujoco", {"integrator": "RK4", "timestep": STEP}),
-        ("pinocchio", {"method": "RK4", "timestep": STEP}),
-    ):
-        eng = make_engine(name, robot, gravity, settings)
+    # the same RK4 run through the engine interface (samples every 10 ms): the reference
+    # (its compiled kernel, cable inertia), MuJoCo and Pinocchio, taking turns
+    engines = {
+        name: make_engine(name, robot, gravity, settings)
+        for name, settings in (
+            ("reference", {"method": "RK4", "timestep": STEP}),
+            ("mujoco", {"integrator": "RK4", "timestep": STEP}),
+            ("pinocchio", {"method": "RK4", "timestep": STEP}),
+        )
+    }
 
-        def engine_run(eng: Any = eng) -> None:
-            eng.reset(0.0, y0)
-            eng.advance(t[1:], tau)
+    def engine_run(name: str) -> Callable[[], object]:
+        def go() -> None:
+            engines[name].reset(0.0, y0)
+            engines[name].advance(t[1:], tau)
 
-        med, times = median_time(engine_run, work.repeats)
+        return go
+
+    for eng in engines.values():  # warm-up: compiled kernels load (or compile) untimed
+        eng.reset(0.0, y0)
+        eng.advance(t[1:2], tau)
+    timed = interleaved({name: engine_run(name) for name in engines}, work.repeats)
+    for name, (med, times) in timed.items():
+        eng = engines[name]
         out[f"rk4_engine_{name}"] = entry(med, times, steps=steps, cable_inertia=eng.cable_mass)
         log(f"engine {name} RK4 {med:.3f} s")
     return out

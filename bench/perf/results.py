@@ -39,6 +39,8 @@ def ratio_values(timings: dict[str, Any]) -> dict[str, float]:
         "pinocchio_pd_time_vs_mujoco_pd": cl["pinocchio"]["median_s"] / cl["mujoco"]["median_s"],
         "rk4_engine_pinocchio_vs_mujoco": ol["rk4_engine_pinocchio"]["median_s"]
         / ol["rk4_engine_mujoco"]["median_s"],
+        "rk4_engine_reference_vs_mujoco": ol["rk4_engine_reference"]["median_s"]
+        / ol["rk4_engine_mujoco"]["median_s"],
         "rk4_numpy_run_vs_mujoco_run": ol["rk4_reference_numpy"]["median_s"]
         / ol["rk4_mujoco"]["median_s"],
         "rk4_numpy_run_vs_mujoco_engine": ol["rk4_reference_numpy"]["median_s"]
