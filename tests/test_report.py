@@ -676,7 +676,8 @@ def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Pat
     assert "median_s" not in text and "repeats_s" not in text
     doc = json.loads((reports / "perf" / "perf.json").read_text())
     # every ratio on one line with its value (4 significant digits: relative 5e-4)
-    for name, value in doc["ratios"].items():
+    for name, entry in doc["ratios"].items():
+        value = entry["value"] if isinstance(entry, dict) else entry
         line = re.search(rf"^\s*{re.escape(name)}\s+([−\d.e]+)\s+(.*)$", text, re.M)
         assert line is not None, f"{name}: no line in the PDF"
         assert _number(line.group(1)) == pytest.approx(value, rel=5e-4), name

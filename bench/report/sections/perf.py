@@ -114,6 +114,9 @@ def ratio_rows(ratios: Any, targets: Any) -> list[dict[str, Any]]:
         entry = targets.get(name)
         entry = entry if isinstance(entry, dict) else {}
         value = ratios.get(name, entry.get("value"))
+        if isinstance(value, dict):  # a ratio given as ``{value, target, met}``
+            entry = {**value, **entry}
+            value = value.get("value")
         met = entry.get("met")
         extra = {k: v for k, v in entry.items() if k not in ("target", "value", "met")}
         out.append(
