@@ -408,8 +408,17 @@ def _batch_loop(
     control: BatchGeometry,
     substeps: int,
 ) -> BatchClosedLoop:
+    from bench.cases.tolerance import batch_plant
+
     return BatchClosedLoop.for_robot(
-        robot, gravity, pd, plant, plant, control, substeps=substeps, feedforward="inverse_dynamics"
+        batch_plant(robot),
+        gravity,
+        pd,
+        plant,
+        plant,
+        control,
+        substeps=substeps,
+        feedforward="inverse_dynamics",
     )
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import CdrpmError
 from .kinematics import CableGeometry, cable_geometry, forward_kinematics, jacobian_from_geometry
-from .rotation import Array
+from .rotation import Array, quat_to_matrix, rotvec_to_quat
 
 #: Vertex order of the frame and platform cubes: signs (sx, sy, sz), cable i uses vertex i.
 VERTEX_SIGNS: Array = np.array(list(itertools.product((1.0, -1.0), repeat=3)))
@@ -39,9 +39,29 @@ def _array(name: str, value: object, shape: tuple[int, ...] | None = None) -> Ar
     return arr
 
 
+#: Smallest relative singular value of the Jacobian counted as rank (six-cable robots).
+RANK_TOL = 1e-9
+
+
+def _limits(name: str, value: object, n: int) -> Array:
+    """One number or (n,) numbers [N] as a read-only (n,) array."""
+    arr = _array(name, value)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise CdrpmError(f"{name}: shape {arr.shape}, expected a number or ({n},)")
+    return arr
+
+
 @dataclass(frozen=True)
 class Robot:
-    """A cable-driven parallel robot with n >= 7 cables and a rigid platform.
+    """A cable-driven parallel robot with n >= 6 cables and a rigid platform.
+
+    Robots with n >= 7 cables (fully and over-constrained) are accepted as they are; a robot
+    with n = 6 (suspended under gravity, e.g. a crane) is accepted when its Jacobian has rank 6
+    at the home pose. Whether tensions within the limits hold the platform there is a separate
+    question, answered by :func:`cdrpm_ref.force_distribution.feasibility_margin` (the
+    importer reports it), never a reason to refuse the robot.
 
     Args:
         frame_anchors: (n, 3) a_i, the cable exits on the frame, in the fixed frame A [m].
@@ -51,8 +71,14 @@ class Robot:
         inertia: platform inertia about G in B [kg m^2], a (3, 3) symmetric positive definite
             matrix or its (3,) diagonal.
         cable_density: rho, mass per unit length of every cable [kg/m].
-        tension_min: lowest tension a drive gives [N], >= 0.
-        tension_max: highest tension a drive gives [N].
+        tension_min: lowest tension each drive gives [N], >= 0: one number for every cable or
+            (n,) per cable; stored as a read-only (n,) array.
+        tension_max: highest tension each drive gives [N], one number or (n,), each above its
+            ``tension_min``; stored as a read-only (n,) array.
+        home_position: (3,) position of G in A at the home pose [m] (the origin by default).
+        home_rotation_vector: (3,) orientation of B relative to A at the home pose, axis times
+            angle [rad] (aligned with A by default).
+        name: a label for messages and files.
     """
 
     frame_anchors: Array
@@ -60,8 +86,10 @@ class Robot:
     mass: float
     inertia: Array
     cable_density: float = 0.0
-    tension_min: float = 0.0
-    tension_max: float = 5000.0
+    tension_min: Array = 0.0  # type: ignore[assignment]  # a number is broadcast to (n,)
+    tension_max: Array = 5000.0  # type: ignore[assignment]
+    home_position: Array = field(default_factory=lambda: np.zeros(3))
+    home_rotation_vector: Array = field(default_factory=lambda: np.zeros(3))
     name: str = field(default="custom", compare=False)
 
     def __post_init__(self) -> None:
@@ -69,8 +97,8 @@ class Robot:
         if fa.ndim != 2 or fa.shape[1] != 3:
             raise CdrpmError(f"frame_anchors: shape {fa.shape}, expected (n, 3)")
         n = fa.shape[0]
-        if n < 7:
-            raise CdrpmError(f"frame_anchors: {n} cables, a 6-DOF platform needs at least 7")
+        if n < 6:
+            raise CdrpmError(f"frame_anchors: {n} cables, a 6-DOF platform needs at least 6")
         pa = _array("platform_anchors", self.platform_anchors)
         if pa.shape != fa.shape:
             raise CdrpmError(
@@ -97,33 +125,50 @@ class Robot:
         rho = float(_array("cable_density", self.cable_density, ()))
         if rho < 0:
             raise CdrpmError(f"cable_density: {rho} kg/m, must be >= 0")
-        tmin = float(_array("tension_min", self.tension_min, ()))
-        tmax = float(_array("tension_max", self.tension_max, ()))
-        if tmin < 0:
-            raise CdrpmError(f"tension_min: {tmin} N, a cable cannot push")
-        if tmax <= tmin:
-            raise CdrpmError(f"tension_max: {tmax} N, must exceed tension_min {tmin} N")
+        tmin = _limits("tension_min", self.tension_min, n)
+        tmax = _limits("tension_max", self.tension_max, n)
+        if np.any(tmin < 0):
+            i = int(np.argmax(tmin < 0))
+            raise CdrpmError(f"tension_min: {tmin[i]:g} N for cable {i}, a cable cannot push")
+        if np.any(tmax <= tmin):
+            i = int(np.argmax(tmax <= tmin))
+            raise CdrpmError(
+                f"tension_max: {tmax[i]:g} N for cable {i}, must exceed tension_min {tmin[i]:g} N"
+            )
+        home_p = _array("home_position", self.home_position, (3,))
+        home_r = _array("home_rotation_vector", self.home_rotation_vector, (3,))
+        home_rot = quat_to_matrix(rotvec_to_quat(home_r))
         pairs = np.hstack([fa, pa])
         for i, j in itertools.combinations(range(n), 2):
             if np.allclose(pairs[i], pairs[j], atol=1e-9, rtol=0):
                 raise CdrpmError(f"frame_anchors/platform_anchors: cables {i} and {j} coincide")
-        zero = np.linalg.norm(pa - fa, axis=1) < 1e-9
+        geo = cable_geometry(fa, pa, home_p, home_rot)
+        zero = geo.length < 1e-9
         if np.any(zero):
             raise CdrpmError(
                 f"frame_anchors/platform_anchors: cable {int(np.argmax(zero))} has its anchors "
-                "coincident at the centre pose (zero length)"
+                "coincident at the home pose (zero length)"
             )
+        if n == 6:
+            sv = np.linalg.svd(jacobian_from_geometry(geo), compute_uv=False)
+            if sv[-1] <= RANK_TOL * sv[0]:
+                raise CdrpmError(
+                    "frame_anchors/platform_anchors: six cables whose Jacobian has rank < 6 at "
+                    f"the home pose (singular values {sv.tolist()}): the platform is not held"
+                )
         for name, value in [
             ("frame_anchors", fa),
             ("platform_anchors", pa),
             ("inertia", inertia),
+            ("tension_min", tmin),
+            ("tension_max", tmax),
+            ("home_position", home_p),
+            ("home_rotation_vector", home_r),
         ]:
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "mass", mass)
         object.__setattr__(self, "cable_density", rho)
-        object.__setattr__(self, "tension_min", tmin)
-        object.__setattr__(self, "tension_max", tmax)
 
     # ----------------------------------------------------------------- presets
     @classmethod
@@ -188,8 +233,37 @@ class Robot:
         """(6, n) matrix W = -J^T mapping tensions [N] to the wrench at G in A [N; N m]."""
         return -self.jacobian(position, rotation).T
 
+    @property
+    def home_rotation(self) -> Array:
+        """(3, 3) rotation B -> A at the home pose."""
+        return quat_to_matrix(rotvec_to_quat(self.home_rotation_vector))
+
+    @property
+    def uniform_limits(self) -> bool:
+        """True when every cable has the same tension_min and the same tension_max."""
+        lo, hi = self.tension_min, self.tension_max
+        return bool(np.all(lo == lo[0]) and np.all(hi == hi[0]))
+
+    def scalar_limits(self, key: str = "tension_min") -> tuple[float, float]:
+        """``(tension_min, tension_max)`` [N] as two numbers, for code that takes one limit
+        for every cable (the batched closed loops).
+
+        Args:
+            key: the name of the limits in the caller's input, for the message.
+
+        Raises:
+            CdrpmError: the limits differ between cables.
+        """
+        if not self.uniform_limits:
+            raise CdrpmError(
+                f"{key}: per-cable tension limits, but this computation takes one tension_min "
+                "and one tension_max for every cable"
+            )
+        return float(self.tension_min[0]), float(self.tension_max[0])
+
     def clip_tensions(self, tensions: Array) -> tuple[Array, int]:
-        """Tensions [N] clipped to [tension_min, tension_max], and how many were clipped."""
+        """Tensions [N] clipped to [tension_min, tension_max] cable by cable, and how many
+        were clipped."""
         tau = np.asarray(tensions, dtype=float)
         clipped = np.clip(tau, self.tension_min, self.tension_max)
         return clipped, int(np.count_nonzero(clipped != tau))
@@ -201,7 +275,7 @@ class Robot:
         guess_rotation: Array | None = None,
     ) -> tuple[Array, Array]:
         """Pose (position [m], rotation B -> A) from cable lengths [m], from a guess
-        (the centre pose by default)."""
-        gp = np.zeros(3) if guess_position is None else guess_position
-        gr = np.eye(3) if guess_rotation is None else guess_rotation
+        (the home pose by default)."""
+        gp = self.home_position if guess_position is None else guess_position
+        gr = self.home_rotation if guess_rotation is None else guess_rotation
         return forward_kinematics(self.frame_anchors, self.platform_anchors, lengths, gp, gr)

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from bench.cases.pd import PdLaw, run_closed_loop
+from bench.cases.tolerance import batch_plant
 from bench.desired import desired
 from bench.engines import make_engine
 from bench.scenario import load_scenario
@@ -78,7 +79,7 @@ def _loop(
 ) -> BatchClosedLoop:
     assert PD is not None
     return BatchClosedLoop.for_robot(
-        ROBOT,
+        batch_plant(ROBOT),
         GRAVITY,
         PD,
         force,
@@ -151,7 +152,7 @@ def test_rank_deficient_feedforward_falls_back_to_the_pseudo_inverse() -> None:
     got = np.empty((1, n)), np.empty((1, n)), np.empty((1, n)), np.zeros(1, dtype=np.int64)
     bn._reference_tables(
         plain.frame_anchors, plain.platform_anchors, plain.mass, plain.inertia,
-        plain.cable_density, 0.5, GRAVITY, 1, 100.0, plain.tension_min, plain.tension_max,
+        plain.cable_density, 0.5, GRAVITY, 1, 100.0, *plain.scalar_limits(),
         ys, ad, *got,
     )  # fmt: skip
     for g, w in zip(got[:3], want[:3], strict=True):

@@ -25,7 +25,7 @@ from cdrpm_ref.force_distribution import (
 from cdrpm_ref.rotation import Array, quat_to_matrix, rotvec_to_quat
 
 ROBOT = Robot.kntu_cdrpm()
-TMIN, TMAX = ROBOT.tension_min, ROBOT.tension_max  # 0 N, 5000 N
+TMIN, TMAX = ROBOT.scalar_limits()  # 0 N, 5000 N, the same for every cable
 WEIGHT = np.array([0.0, 0.0, ROBOT.mass * 9.81, 0.0, 0.0, 0.0])  # cables hold the platform [N]
 #: Tight limits [N] (a light controller range) where the closed form often leaves the box.
 TIGHT = (5.0, 60.0)

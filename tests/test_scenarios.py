@@ -193,7 +193,8 @@ def test_defaults_are_applied(tmp_path: Path) -> None:
     preset = Robot.kntu_cdrpm("crossed")  # the preset's default pairing
     np.testing.assert_array_equal(s.robot.platform_anchors, preset.platform_anchors)
     assert s.robot.name == "kntu_cdrpm_crossed"
-    assert (s.robot.tension_min, s.robot.tension_max) == (0.0, 5000.0)
+    np.testing.assert_array_equal(s.robot.tension_min, np.zeros(8))
+    np.testing.assert_array_equal(s.robot.tension_max, np.full(8, 5000.0))
     assert s.robot.cable_density == 0.007
 
 
@@ -228,7 +229,8 @@ def test_preset_keys_are_overridden(tmp_path: Path) -> None:
     )
     s = load_scenario(write(tmp_path, text))
     assert s.robot.cable_density == 0.0
-    assert s.robot.mass == 6.0 and s.robot.tension_max == 1000.0
+    assert s.robot.mass == 6.0
+    np.testing.assert_array_equal(s.robot.tension_max, np.full(8, 1000.0))
     assert s.robot.inertia[0, 1] == 0.001
     assert s.robot.name == "kntu_cdrpm_plain"
     np.testing.assert_array_equal(

@@ -150,7 +150,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise top.error("description", "empty")
     engines, engine_settings = read_engines(top)
     gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
-    robot = read_robot(top)
+    robot = read_robot(top, p.parent)
     grid = read_time(top)
     check_steps(
         top, engines, engine_settings, grid.sample_dt, f"time.sample_dt = {grid.sample_dt:g} s"
@@ -177,10 +177,20 @@ def load_scenario(path: str | Path) -> Scenario:
         tensions = read_open_loop(top, robot)
     if kind in _STUDIES:
         tolerance = read_tolerance(top, grid)
+        if not robot.uniform_limits:
+            raise top.error(
+                "robot.tension_min",
+                "per-cable tension limits: the batched tolerance study takes one tension_min "
+                "and one tension_max for every cable",
+            )
     else:
         top.forbid("tolerance", 'only for kind = "tolerance"')
 
-    start = np.zeros(6) if trajectory is None else trajectory.components(0.0)
+    start = (
+        np.concatenate([robot.home_position, robot.home_rotation_vector])
+        if trajectory is None
+        else trajectory.components(0.0)
+    )
     position, rotation_vector, velocity, angular_velocity = read_initial(top, start)
     disturbance = read_disturbance(top)
     comparison = read_comparison(top, grid)

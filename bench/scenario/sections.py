@@ -10,6 +10,8 @@ resolve its table, and :func:`check_steps` asks it for its fixed step.
 from __future__ import annotations
 
 import dataclasses
+import tomllib
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -42,6 +44,8 @@ _ROBOT_KEYS = (
     "cable_density",
     "tension_min",
     "tension_max",
+    "home_position",
+    "home_rotation_vector",
     "name",
 )
 
@@ -108,9 +112,42 @@ def check_steps(
             )
 
 
-def read_robot(top: Table) -> Robot:
-    """``[robot]``: a preset with overrides, or every field given; built and validated."""
+def read_robot(top: Table, folder: Path | None = None) -> Robot:
+    """``[robot]``: a preset with overrides, every field given, or ``file`` (a robot file's
+    ``[robot]`` table, relative to ``folder``, the scenario's folder) with overrides beside it;
+    built and validated."""
     table = top.table("robot", required=True)
+    if table.has("file"):
+        base_file, base = _robot_file(table, folder)
+        _build_robot(Table(base_file, "robot", dict(base)))  # the file alone must be valid
+        merged = {**base, **{k: v for k, v in table.data.items() if k != "file"}}
+        table = Table(top.file, "robot", merged)
+    return _build_robot(table)
+
+
+def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]:
+    """The file named by ``robot.file`` and its ``[robot]`` table."""
+    name = table.string("file")
+    path = Path(name)
+    if not path.is_absolute() and folder is not None:
+        path = folder / path
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
+        raise table.error("file", f"{name!r}: no such robot file ({path})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(path), None, f"not valid TOML: {exc}") from None
+    base = data.get("robot")
+    if not isinstance(base, dict):
+        raise ScenarioError(str(path), "robot", "missing, expected a [robot] table")
+    if "file" in base:
+        raise ScenarioError(str(path), "robot.file", "a robot file cannot name another one")
+    return str(path), base
+
+
+def _build_robot(table: Table) -> Robot:
+    """The robot of a ``[robot]`` table (no ``file`` key), built and validated."""
     table.expect(*_ROBOT_KEYS)
     preset = table.string("preset", choices=("kntu_cdrpm",)) if table.has("preset") else None
     args: dict[str, Any] = {}
@@ -136,10 +173,17 @@ def read_robot(top: Table) -> Robot:
             args["inertia"] = table.rows("inertia", 3)
         else:
             args["inertia"] = table.vector("inertia", 3)
-    for k, unit in (("cable_density", "kg/m"), ("tension_min", "N"), ("tension_max", "N")):
+    if table.has("cable_density"):
+        args["cable_density"] = table.number("cable_density", unit="kg/m")
+    for k in ("tension_min", "tension_max"):
         if table.has(k):
-            args[k] = table.number(k, unit=unit)
+            raw = table.data[k]
+            args[k] = table.vector(k) if isinstance(raw, list) else table.number(k, unit="N")
+    for k in ("home_position", "home_rotation_vector"):
+        if table.has(k):
+            args[k] = table.vector(k, 3)
     table.used.update({"cable_density", "tension_min", "tension_max"})
+    table.used.update({"home_position", "home_rotation_vector"})
     if table.has("name"):
         args["name"] = table.string("name")
     table.used.add("name")
@@ -150,7 +194,7 @@ def read_robot(top: Table) -> Robot:
         return Robot(**args)
     except CdrpmError as exc:
         field, _, problem = str(exc).partition(": ")
-        raise ScenarioError(top.file, f"robot.{field}", problem or str(exc)) from None
+        raise ScenarioError(table.file, f"robot.{field}", problem or str(exc)) from None
 
 
 def read_time(top: Table) -> TimeGrid:
@@ -207,11 +251,16 @@ def read_pd(top: Table, robot: Robot, grid: TimeGrid) -> PdController:
         ),
     )
     table.finish()
-    if not robot.tension_min < pd.pretension < robot.tension_max:
+    outside = np.flatnonzero(
+        ~((robot.tension_min < pd.pretension) & (pd.pretension < robot.tension_max))
+    )
+    if outside.size:
+        i = int(outside[0])
         raise table.error(
             "pretension",
             f"{pd.pretension:g} N, must lie strictly between robot.tension_min "
-            f"{robot.tension_min:g} N and robot.tension_max {robot.tension_max:g} N",
+            f"{robot.tension_min[i]:g} N and robot.tension_max {robot.tension_max[i]:g} N"
+            + (f" (cable {i})" if not robot.uniform_limits else ""),
         )
     if not whole_multiple(grid.sample_dt, pd.control_period):
         raise table.error(
@@ -303,11 +352,11 @@ def read_open_loop(top: Table, robot: Robot) -> Array:
     tensions = table.vector("tensions", robot.n_cables)
     table.finish()
     for i, tau in enumerate(tensions):
-        if not robot.tension_min <= tau <= robot.tension_max:
+        lo, hi = robot.tension_min[i], robot.tension_max[i]
+        if not lo <= tau <= hi:
             raise table.error(
                 f"tensions[{i}]",
-                f"{tau:g} N, outside [robot.tension_min, robot.tension_max] = "
-                f"[{robot.tension_min:g}, {robot.tension_max:g}] N",
+                f"{tau:g} N, outside [robot.tension_min, robot.tension_max] = [{lo:g}, {hi:g}] N",
             )
     readonly(tensions)
     return tensions
