@@ -1,4 +1,4 @@
-"""The ``cdrpm-bench`` command: list, run, all.
+"""The ``cdrpm-bench`` command: list, run, all, import-caspr, mjcf.
 
 Exit status: 0 when every comparison passes, 1 when one fails, 2 for bad input (one line on
 stderr naming the file and the key; nothing is written).
@@ -48,6 +48,22 @@ def _parser() -> argparse.ArgumentParser:
     )
     everything.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     everything.add_argument("--fresh", action="store_true", help="simulate again")
+    caspr = sub.add_parser(
+        "import-caspr",
+        help="import a CASPR robot model into a model folder",
+        description="Read a CASPR model folder (one *_bodies.xml, one *_cables.xml) and write "
+        "robot.toml, the robot MJCF, scene.xml, README.md and LICENSE into --out.",
+    )
+    caspr.add_argument("model_dir", type=Path, help="the CASPR model folder")
+    caspr.add_argument("--out", type=Path, required=True, help="the model folder to write")
+    caspr.add_argument("--cable-set", help="cable set id (default: the file's default)")
+    model = sub.add_parser(
+        "mjcf",
+        help="write the MJCF of a scenario's robot",
+        description="Write <name>.xml (the robot) and scene.xml of a scenario's robot.",
+    )
+    model.add_argument("scenario", type=Path, help="a scenario file")
+    model.add_argument("--out", type=Path, help="output folder (default: mjcf/<robot name>)")
     return parser
 
 
@@ -135,6 +151,24 @@ def main(argv: list[str] | None = None) -> int:
             html, pdf = build_report([args.out / "results"], args.out)
             print(f"written {html}\nwritten {pdf}")
             return status
+        if args.command == "import-caspr":
+            from bench.caspr import import_caspr
+
+            paths, warnings = import_caspr(args.model_dir, args.out, args.cable_set)
+            for line in warnings:
+                print(f"cdrpm-bench: warning: {line}", file=sys.stderr)
+            for path in paths:
+                print(f"written {path}")
+            return 0
+        if args.command == "mjcf":
+            from bench import mjcf
+
+            scenario = load_scenario(args.scenario)
+            robot = scenario.robot
+            out = args.out if args.out is not None else Path("mjcf") / robot.name
+            for path in mjcf.write_model(robot, out, mjcf.model_name(robot.name)):
+                print(f"written {path}")
+            return 0
     except (CdrpmError, FileNotFoundError) as exc:
         print(f"cdrpm-bench: {exc}".splitlines()[0], file=sys.stderr)
         return 2

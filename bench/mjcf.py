@@ -68,6 +68,12 @@ def cable_names(robot: Robot) -> list[str]:
     return [f"cable_{i}" for i in range(robot.n_cables)]
 
 
+def model_name(label: str) -> str:
+    """A file-safe model name (letters, digits, ``_``) from a robot's label."""
+    name = "".join(c if c.isalnum() or c == "_" else "_" for c in label).strip("_")
+    return name or "robot"
+
+
 def _check_inertia(robot: Robot) -> None:
     # MuJoCo rejects an inertia whose principal moments break the triangle inequality
     # (no physical body has one); say so in the project's terms rather than MuJoCo's.

@@ -18,7 +18,8 @@ from cdrpm_ref.dynamics import make_state
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
-SHIPPED = sorted(MODELS.rglob("*.xml"))
+#: The generated MJCF files (a model's ``caspr/`` folder holds its CASPR sources, not MJCF).
+SHIPPED = sorted(MODELS.glob("*/*.xml"))
 PRESET = MODELS / "kntu_cdrpm"
 
 

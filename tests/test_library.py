@@ -1,0 +1,110 @@
+"""The robot library: every model imported from CASPR (``models/<robot>/caspr/``) is what the
+importer makes of its sources, loads in MuJoCo and Pinocchio, and gives the same cable lengths
+and Jacobian on the three engines at home and at ten seeded random poses in its workspace box.
+
+Tolerances: lengths and Jacobians are a few floating-point operations on coordinates up to
+15 m (the largest frames), so the bound is roundoff, 1e-12 m (and 1e-12 for the unitless and
+metre entries of the Jacobian): a few hundred ulps of 15.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from bench.caspr import build
+from bench.engines import MujocoEngine, PinocchioEngine
+from bench.engines.mujoco import warning_counts
+from bench.engines.pinocchio import build_model
+from bench.scenario.sections import read_robot
+from bench.scenario.table import Table
+from cdrpm_ref import Robot, make_state
+from cdrpm_ref.rotation import matrix_to_quat
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "models"
+IMPORTED = sorted(p.parent for p in MODELS.glob("*/caspr"))
+GRAVITY = np.array([0.0, 0.0, -9.81])
+ROUNDOFF = 1e-12  # [m] see the module docstring
+POSES = 10
+ZERO = np.zeros(3)  # at rest
+
+
+def _robot(folder: Path) -> tuple[Robot, dict[str, list[float]]]:
+    path = folder / "robot.toml"
+    data = tomllib.loads(path.read_text())
+    robot = read_robot(Table(str(path), "", data), folder)
+    return robot, data["workspace"]
+
+
+def test_the_six_caspr_models_are_in_the_library() -> None:
+    names = {p.name for p in IMPORTED}
+    assert {"acrobot", "caroca", "cogiro", "ipanema_1", "ipanema_2", "segesta"} <= names
+    for folder in IMPORTED:
+        assert (folder / "LICENSE").is_file() and (folder / "caspr" / "LICENSE").is_file()
+
+
+@pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
+def test_model_folder_is_the_importers_output(folder: Path) -> None:
+    imported = build(folder / "caspr")
+    for name, text in imported.files.items():
+        assert (folder / name).read_text() == text, (
+            f"models/{folder.name}/{name} drifted from the importer; regenerate with "
+            f"`cdrpm-bench import-caspr models/{folder.name}/caspr --out models/{folder.name}`"
+        )
+
+
+@pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
+def test_model_loads_in_mujoco_and_pinocchio(folder: Path) -> None:
+    robot, _ = _robot(folder)
+    xml = folder / f"{folder.name}.xml"
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        model = mujoco.MjModel.from_xml_path(str(folder / "scene.xml"))
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        mujoco.mj_step(model, data, 1000)  # 0.1 s at the file's 1e-4 s step
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    assert not np.any(warning_counts(data)) and messages == []
+    assert np.all(np.isfinite(data.qpos))
+    pmodel = build_model(xml.read_text())
+    assert pmodel.nq == 7 and pmodel.nv == 6
+    assert pmodel.inertias[1].mass == robot.mass
+    np.testing.assert_array_equal(pmodel.inertias[1].inertia, robot.inertia)
+
+
+def _poses(robot: Robot, workspace: dict[str, list[float]], seed: int) -> list[np.ndarray]:
+    """Home and ten seeded poses uniform in the workspace box (positions of G, XYZ Euler)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.array(workspace["position_min"]), np.array(workspace["position_max"])
+    elo, ehi = np.array(workspace["euler_min"]), np.array(workspace["euler_max"])
+    states = [make_state(robot.home_position, matrix_to_quat(robot.home_rotation), ZERO, ZERO)]
+    for _ in range(POSES):
+        rot = Rotation.from_euler("XYZ", rng.uniform(elo, ehi)).as_matrix()
+        states.append(make_state(rng.uniform(lo, hi), matrix_to_quat(rot), ZERO, ZERO))
+    return states
+
+
+@pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
+def test_three_engines_agree_on_lengths_and_jacobian(folder: Path) -> None:
+    robot, workspace = _robot(folder)
+    mj, pn = MujocoEngine(robot, GRAVITY), PinocchioEngine(robot, GRAVITY)
+    for k, y in enumerate(_poses(robot, workspace, seed=len(folder.name))):
+        rot = Rotation.from_quat(np.r_[y[4:7], y[3]]).as_matrix()
+        want_l, want_j = robot.cable_lengths(y[:3], rot), robot.jacobian(y[:3], rot)
+        for engine in (mj, pn):
+            engine.reset(0.0, y)
+            np.testing.assert_allclose(
+                engine.cable_lengths(), want_l, rtol=0, atol=ROUNDOFF, err_msg=f"pose {k}"
+            )
+            np.testing.assert_allclose(
+                engine.jacobian(), want_j, rtol=0, atol=ROUNDOFF, err_msg=f"pose {k}"
+            )
