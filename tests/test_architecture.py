@@ -53,6 +53,7 @@ RULES = (
     Rule("bench.results", (*RUNNERS, *ENGINES, "bench.report"), "results are plain files"),
     Rule("bench.desired", (*RUNNERS, *ENGINES, "bench.report"), "trajectories are maths"),
     Rule("bench.caspr", (*RUNNERS, *ENGINES, "bench.report"), "the importer writes files only"),
+    Rule("bench.library", (*RUNNERS, *ENGINES, "bench.report"), "templates write files only"),
     *(
         Rule(runner, ("bench.report", "bench.cli"), "runners store results, the report reads them")
         for runner in ("bench.run", "bench.cases", "bench.sweep", "bench.perf")

@@ -108,3 +108,15 @@ def test_three_engines_agree_on_lengths_and_jacobian(folder: Path) -> None:
             np.testing.assert_allclose(
                 engine.jacobian(), want_j, rtol=0, atol=ROUNDOFF, err_msg=f"pose {k}"
             )
+
+
+def test_library_scenarios_are_the_generators_output() -> None:
+    """Every model folder with a robot.toml has its generated scenarios, unchanged."""
+    from bench.library import LIBRARY_ROOT, library_folders, scenarios
+
+    folders = library_folders()
+    assert {p.name for p in IMPORTED} <= {p.name for p in folders}
+    for folder in folders:
+        for name, text in scenarios(folder).items():
+            path = LIBRARY_ROOT / folder.name / name
+            assert path.read_text() == text, f"{path} drifted; run `python -m bench.library`"

@@ -1,0 +1,182 @@
+"""Scenarios for every robot of the library, generated from templates.
+
+For each model folder ``models/<robot>/`` with a ``robot.toml``, two open-loop scenarios under
+``bench/scenarios/library/<robot>/``:
+
+* ``static_balance``: the platform at rest at the home pose under gravity, held by the
+  tensions the QP force distribution finds within that robot's limits (nearest to a pretension
+  of about the platform's weight): it should not move;
+* ``free_vibration``: the same tensions, released from the home pose lowered by 0.1 % of the
+  frame's size: it oscillates about the equilibrium; the description gives the eigenvalues of
+  ``M^-1 K`` there and the stability verdict under constant tensions.
+
+Every default that depended on the KNTU CDRPM's size is relative to the robot: the comparison
+tolerances scale with the frame's size, the compared window with the growth rate of an
+unstable equilibrium, MuJoCo's step with the fastest mode. Regenerate with
+``python -m bench.library``; ``tests/test_library.py`` fails if the shipped files drift.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from cdrpm_ref.dynamics import Model
+from cdrpm_ref.force_distribution import distribute
+from cdrpm_ref.robot import Robot
+from cdrpm_ref.rotation import matrix_to_quat
+from cdrpm_ref.stiffness import modes
+
+from .scenario.schema import SCENARIO_ROOT
+from .scenario.sections import read_robot
+from .scenario.table import Table
+
+#: The library of model folders.
+MODELS_ROOT: Path = Path(__file__).resolve().parents[1] / "models"
+#: Where the generated scenarios go.
+LIBRARY_ROOT: Path = SCENARIO_ROOT / "library"
+GRAVITY = 9.81  # [m/s^2] along -z of A
+DURATION = 1.0  # [s] of every generated run
+#: Comparison tolerance per metre of frame size [m/m]: 1e-9 m for the KNTU's ~2.4 m, i.e. the
+#: shipped static balance's tolerance, scaled.
+TOLERANCE_PER_METRE = 5e-10
+#: Roundoff (1e-14) may grow by this factor before comparisons stop (to ~1e-10, 1 % of the
+#: smallest tolerance): at rate s the window is acosh(GROWTH) / s.
+GROWTH = 1e4
+#: MuJoCo RK4 steps per radian of the fastest mode (omega dt <= 0.02: RK4's phase error
+#: ~(omega dt)^4 / 120 per step, far below the tolerances over a run).
+STEPS_PER_RADIAN = 50.0
+_STEPS = (1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6)  # [s] divide 1e-3 s exactly
+
+
+def _num(x: float) -> str:
+    text = repr(float(x))
+    return text if ("." in text or "e" in text) else text + ".0"
+
+
+def _list(values: object) -> str:
+    return "[" + ", ".join(_num(v) for v in np.asarray(values, dtype=float).ravel()) + "]"
+
+
+def load_robot(folder: Path) -> Robot:
+    """The robot of ``folder/robot.toml``."""
+    path = folder / "robot.toml"
+    data = tomllib.loads(path.read_text())
+    return read_robot(Table(str(path), "", data), folder)
+
+
+def home_tensions(robot: Robot) -> np.ndarray:
+    """(n,) QP tensions [N] holding the platform at home, nearest to about its weight."""
+    lo, hi = robot.tension_min, robot.tension_max
+    span = float(np.min(hi - lo))
+    pretension = float(
+        np.clip(robot.mass * GRAVITY, lo.max() + 0.01 * span, hi.min() - 0.01 * span)
+    )
+    W = robot.structure_matrix(robot.home_position, robot.home_rotation)
+    wrench = np.array([0.0, 0.0, robot.mass * GRAVITY, 0.0, 0.0, 0.0])
+    return distribute(W, wrench, lo, hi, method="qp", pretension=pretension).tensions
+
+
+def scenarios(folder: Path) -> dict[str, str]:
+    """File name -> text of the generated scenarios of one model folder."""
+    robot = load_robot(folder)
+    name = folder.name
+    tau = home_tensions(robot)
+    model = Model(robot.replace(cable_density=0.0), np.array([0.0, 0.0, -GRAVITY]))
+    m = modes(model, robot.home_position, matrix_to_quat(robot.home_rotation), tau)
+    vals = np.asarray(m.eigenvalues)
+    size = float(np.linalg.norm(np.ptp(robot.frame_anchors, axis=0)))
+    tol = TOLERANCE_PER_METRE * size
+    growth = math.sqrt(max(0.0, -float(np.min(vals.real))))
+    window = DURATION if growth == 0.0 else min(DURATION, math.acosh(GROWTH) / growth)
+    window = max(round(window, 3), 0.001)
+    fastest = math.sqrt(float(np.max(np.abs(vals))))
+    step = next((s for s in _STEPS if fastest * s <= 1.0 / STEPS_PER_RADIAN), _STEPS[-1])
+    verdict = "stable" if m.stable else "unstable"
+    eig = ", ".join(f"{v.real:.4g}" for v in vals)
+    rel = f"../../../../models/{name}/robot.toml"
+    common = [
+        "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+        "",
+        "[engines.reference]                        # every engine, the defaults but MuJoCo's step",
+        "[engines.pinocchio]",
+        "[engines.mujoco]",
+        f"timestep = {_num(step)}                     # s: {STEPS_PER_RADIAN:g} steps per radian"
+        " of the fastest mode",
+        "",
+        "[robot]",
+        f'file = "{rel}"',
+        "",
+        "[open_loop]",
+        f"tensions = {_list(tau)}   # N: QP force distribution at home",
+        "",
+        "[time]",
+        f"duration = {_num(DURATION)}                           # s",
+        "sample_dt = 0.001                          # s",
+        "",
+        "[comparison]",
+        f"# {TOLERANCE_PER_METRE:g} m per metre of frame ({size:.3g} m); the window stops where",
+        f"# roundoff has grown {GROWTH:g} times (rate {growth:.3g} 1/s) or at the end.",
+        f"position_tolerance = {tol:.3g}            # m",
+        f"orientation_tolerance = {TOLERANCE_PER_METRE * 2:.3g}        # rad",
+        f"compare_until = {_num(window)}                     # s",
+        "",
+    ]
+    dz = 1e-3 * size
+    start = robot.home_position - np.array([0.0, 0.0, dz])
+    texts = {}
+    texts["static_balance.toml"] = "\n".join(
+        [
+            f"# {name}: generated by bench.library; do not edit (python -m bench.library).",
+            'kind = "open_loop"',
+            'description = """',
+            f"Static balance of {name} at its home pose under gravity, held by the QP force",
+            "distribution's tensions within its limits: the platform should not move. Under these",
+            f"constant tensions the equilibrium is {verdict} (eigenvalues of M^-1 K: {eig} s^-2).",
+            '"""',
+            *common,
+        ]
+    )
+    texts["free_vibration.toml"] = "\n".join(
+        [
+            f"# {name}: generated by bench.library; do not edit (python -m bench.library).",
+            'kind = "open_loop"',
+            'description = """',
+            f"Free vibration of {name}: the static-balance tensions held constant, released",
+            f"at rest {dz:.3g} m below home. The equilibrium is {verdict}",
+            f'(eigenvalues of M^-1 K: {eig} s^-2)."""',
+            *common,
+            "[initial]",
+            f"position = {_list(start)}   # m",
+            f"rotation_vector = {_list(robot.home_rotation_vector)}   # rad",
+            "",
+        ]
+    )
+    return texts
+
+
+def library_folders(root: Path = MODELS_ROOT) -> list[Path]:
+    """Model folders with a ``robot.toml``, sorted."""
+    return sorted(p.parent for p in root.glob("*/robot.toml"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write every library scenario under :data:`LIBRARY_ROOT`."""
+    parser = argparse.ArgumentParser(prog="python -m bench.library", description=__doc__)
+    parser.parse_args(argv)
+    for folder in library_folders():
+        out = LIBRARY_ROOT / folder.name
+        out.mkdir(parents=True, exist_ok=True)
+        for fname, text in scenarios(folder).items():
+            (out / fname).write_text(text)
+            print(out / fname)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
