@@ -1,19 +1,24 @@
 """Scenarios for every robot of the library, generated from templates.
 
-For each model folder ``models/<robot>/`` with a ``robot.toml``, two open-loop scenarios under
+For each model folder ``models/<robot>/`` with a ``robot.toml``, three scenarios under
 ``bench/scenarios/library/<robot>/``:
 
-* ``static_balance``: the platform at rest at the home pose under gravity, held by the
-  tensions the QP force distribution finds within that robot's limits (nearest to a pretension
-  of about the platform's weight): it should not move;
-* ``free_vibration``: the same tensions, released from the home pose lowered by 0.1 % of the
-  frame's size: it oscillates about the equilibrium; the description gives the eigenvalues of
-  ``M^-1 K`` there and the stability verdict under constant tensions.
+* ``static_balance`` (open loop): the platform at rest at the home pose under gravity, held by
+  the tensions the QP force distribution finds within that robot's limits (nearest to a
+  pretension of about the platform's weight): it should not move;
+* ``free_vibration`` (open loop): the same tensions, released from the home pose lowered by
+  0.1 % of the frame's size: it oscillates about the equilibrium; the description gives the
+  eigenvalues of ``M^-1 K`` there and the stability verdict under constant tensions;
+* ``pd_circle`` (pd): the joint-space PD tracks, over its 0.5 s ramp, a horizontal circle
+  about home whose radius is 1 % of the frame's size and whose peak acceleration is
+  0.5 m/s^2 (the KNTU's ``pd.circle_xy``: 0.05 m at 0.5 Hz), with gains from the robot's own
+  ``M^-1 J^T J`` at home (see :func:`pd_gains`).
 
 Every default that depended on the KNTU CDRPM's size is relative to the robot: the comparison
 tolerances scale with the frame's size, the compared window with the growth rate of an
-unstable equilibrium, MuJoCo's step with the fastest mode. Regenerate with
-``python -m bench.library``; ``tests/test_library.py`` fails if the shipped files drift.
+unstable equilibrium, MuJoCo's step with the fastest mode, the PD gains with the robot's
+inertia and geometry. Regenerate with ``python -m bench.library``; ``tests/test_library.py``
+fails if the shipped files drift.
 """
 
 from __future__ import annotations
@@ -51,6 +56,21 @@ GROWTH = 1e4
 #: MuJoCo RK4 steps per radian of the fastest mode (omega dt <= 0.02: RK4's phase error
 #: ~(omega dt)^4 / 120 per step, far below the tolerances over a run).
 STEPS_PER_RADIAN = 50.0
+#: PD gains relative to the robot, from the KNTU preset's (kd = 300 N s/m, kp = 3.5e4 N/m at
+#: 1 kHz): with lambda the eigenvalues of M^-1 J^T J at home [1/kg, 1/(kg m^2)], the fastest
+#: mode's kd lambda_max dt is 1.1205 (< 2: the zero-order hold stays stable) and the slowest
+#: mode's damping ratio kd lambda_min / (2 sqrt(kp lambda_min)) is 0.38287.
+KD_STEP = 1.1205
+ZETA = 0.38287
+CONTROL_RATE = 1000.0  # [Hz]
+CIRCLE_RADIUS = 0.01  # [m per m of frame size]
+CIRCLE_ACCELERATION = 0.5  # [m/s^2] peak
+PD_RAMP = 0.5  # [s] of the septic ramp
+#: [s] the ramp to the full circle: kept short, a closed loop on three engines costs about
+#: 7 s of CPU per simulated second.
+PD_DURATION = 0.5
+#: PD comparison tolerance per metre of frame [m/m]: the KNTU's 1e-8 m for its ~4.9 m diagonal.
+PD_TOLERANCE_PER_METRE = 2e-9
 _STEPS = (1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6)  # [s] divide 1e-3 s exactly
 
 
@@ -80,6 +100,23 @@ def home_tensions(robot: Robot) -> np.ndarray:
     W = robot.structure_matrix(robot.home_position, robot.home_rotation)
     wrench = np.array([0.0, 0.0, robot.mass * GRAVITY, 0.0, 0.0, 0.0])
     return distribute(W, wrench, lo, hi, method="qp", pretension=pretension).tensions
+
+
+def _sig(x: float, digits: int = 3) -> float:
+    return float(f"{x:.{digits}g}")
+
+
+def pd_gains(robot: Robot) -> tuple[float, float]:
+    """``(kp [N/m], kd [N s/m])`` for the robot at home: ``kd = KD_STEP / (lambda_max dt)``,
+    ``kp = lambda_min (kd / (2 ZETA))^2``, lambda the eigenvalues of ``M^-1 J^T J`` (M with
+    the cables' inertia at rest), dt the control period; 3 significant digits."""
+    model = Model(robot, np.array([0.0, 0.0, -GRAVITY]))
+    y = np.concatenate([robot.home_position, matrix_to_quat(robot.home_rotation), np.zeros(6)])
+    jac = robot.jacobian(robot.home_position, robot.home_rotation)
+    lam = np.sort(np.linalg.eigvals(np.linalg.solve(model.mass_matrix(y), jac.T @ jac)).real)
+    kd = KD_STEP * CONTROL_RATE / float(lam[-1])
+    kp = float(lam[0]) * (kd / (2.0 * ZETA)) ** 2
+    return _sig(kp), _sig(kd)
 
 
 def scenarios(folder: Path) -> dict[str, str]:
@@ -154,6 +191,63 @@ def scenarios(folder: Path) -> dict[str, str]:
             "[initial]",
             f"position = {_list(start)}   # m",
             f"rotation_vector = {_list(robot.home_rotation_vector)}   # rad",
+            "",
+        ]
+    )
+    kp, kd = pd_gains(robot)
+    radius = CIRCLE_RADIUS * size
+    freq = math.sqrt(CIRCLE_ACCELERATION / radius) / (2.0 * math.pi)
+    lo, hi = robot.tension_min, robot.tension_max
+    span = float(np.min(hi - lo))
+    pretension = float(
+        np.clip(robot.mass * GRAVITY, lo.max() + 0.01 * span, hi.min() - 0.01 * span)
+    )
+    centre = np.concatenate([robot.home_position, robot.home_rotation_vector])
+    pd_tol = PD_TOLERANCE_PER_METRE * size
+    texts["pd_circle.toml"] = "\n".join(
+        [
+            f"# {name}: generated by bench.library; do not edit (python -m bench.library).",
+            'kind = "pd"',
+            'description = """',
+            f"Closed loop on {name}: G tracks a horizontal circle of radius {radius:.3g} m about",
+            f"home at {freq:.3g} Hz (peak acceleration {CIRCLE_ACCELERATION:g} m/s^2), PD at",
+            f"{CONTROL_RATE:g} Hz with inverse-dynamics feedforward; gains kp = {kp:g} N/m,",
+            f'kd = {kd:g} N s/m from the robot\'s M^-1 J^T J at home."""',
+            "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+            "",
+            "[engines.reference]                        # the defaults but MuJoCo's step",
+            "[engines.pinocchio]",
+            "[engines.mujoco]",
+            f"timestep = {_num(step)}                     # s",
+            "",
+            "[robot]",
+            f'file = "{rel}"',
+            "",
+            "[trajectory]",
+            'type = "sinusoid"',
+            'ramp = "septic"',
+            f"ramp_time = {_num(PD_RAMP)}                            # s",
+            f"centre = {_list(centre)}   # m, rad: home",
+            f"amplitude = {_list([radius, radius, 0, 0, 0, 0])}   # m",
+            f"frequency = {_list([freq, freq, 0, 0, 0, 0])}   # Hz",
+            f"phase = {_list([math.pi / 2, 0, 0, 0, 0, 0])}   # rad",
+            "",
+            "[pd]",
+            f"kp = {_num(kp)}                             # N/m",
+            f"kd = {_num(kd)}                             # N s/m",
+            f"control_rate = {_num(CONTROL_RATE)}                   # Hz",
+            'feedforward = "inverse_dynamics"',
+            'force_distribution = "closed_form"',
+            f"pretension = {_num(pretension)}   # N",
+            "",
+            "[time]",
+            f"duration = {_num(PD_DURATION)}                           # s",
+            "sample_dt = 0.001                          # s",
+            "",
+            "[comparison]",
+            f"# {PD_TOLERANCE_PER_METRE:g} m per metre of frame ({size:.3g} m)",
+            f"position_tolerance = {pd_tol:.3g}            # m",
+            f"orientation_tolerance = {PD_TOLERANCE_PER_METRE * 2:.3g}        # rad",
             "",
         ]
     )

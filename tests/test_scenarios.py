@@ -84,7 +84,8 @@ def test_every_shipped_file_loads(path: Path) -> None:
     s = load_scenario(path)
     assert isinstance(s.robot, Robot)
     assert s.id == ".".join(path.relative_to(SCENARIO_ROOT).with_suffix("").parts)
-    assert s.kind == path.parent.name  # open_loop/, pd/, tolerance/ hold their own kind
+    if path.relative_to(SCENARIO_ROOT).parts[0] != "library":  # library/<robot>/ holds any
+        assert s.kind == path.parent.name  # open_loop/, pd/, tolerance/ hold their own kind
     assert s.description
     assert set(s.engines) <= set(ENGINES)
     assert s.initial_state().shape == (13,)
