@@ -97,14 +97,11 @@ def model_dir(tmp_path: Path, bodies: str, cables: str, prefix: str = "Test_Bot"
 
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
-    """The command line as installed: ``python -m bench.cli`` from the repository root."""
-    return subprocess.run(
-        [sys.executable, "-m", "bench.cli", *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        check=False,
-    )
+    """The installed console script ``cdrpm-bench`` (``python -m bench.cli`` from the
+    repository root where the environment has no script), run as a user runs it."""
+    script = Path(sys.executable).parent / "cdrpm-bench"
+    command = [str(script)] if script.is_file() else [sys.executable, "-m", "bench.cli"]
+    return subprocess.run([*command, *args], capture_output=True, text=True, cwd=ROOT, check=False)
 
 
 # ---------------------------------------------------------------------------- conversions
