@@ -133,3 +133,21 @@ def test_pd_gain_rule_gives_the_papers_gains_on_the_kntu() -> None:
     kp1, kd1 = pd_gains(Robot.kntu_cdrpm(cable_density=0.0))
     kp2, kd2 = pd_gains(Robot.kntu_cdrpm(mass=10.0, inertia=[0.066] * 3, cable_density=0.0))
     assert kp2 == pytest.approx(2 * kp1, rel=5e-3) and kd2 == pytest.approx(2 * kd1, rel=5e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
+def test_library_scenarios_pass_on_three_engines(folder: Path, tmp_path: Path) -> None:
+    """Static balance, free vibration and the PD circle of each robot pass their comparisons
+    (about 5 s of CPU per robot)."""
+    from bench.library import LIBRARY_ROOT
+    from bench.run import run_scenario
+    from bench.scenario import load_scenario
+
+    paths = sorted((LIBRARY_ROOT / folder.name).glob("*.toml"))
+    assert len(paths) == 3
+    for path in paths:
+        scenario = load_scenario(path)
+        assert scenario.engines == ("reference", "mujoco", "pinocchio")
+        summary = run_scenario(scenario, tmp_path)
+        assert summary["passed"], (scenario.id, summary["comparisons"])

@@ -478,3 +478,41 @@ def test_scenario_error_pickles() -> None:
     back = pickle.loads(pickle.dumps(err))
     assert str(back) == str(err) == "a.toml: time.duration: -1 s, must be > 0"
     assert (back.file, back.key, back.problem) == (err.file, err.key, err.problem)
+
+
+# ------------------------------------------------------------------ per-cable limits
+def test_per_cable_limits_are_read_and_checked(tmp_path: Path) -> None:
+    limits = "[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]"
+    text = OPEN_LOOP.replace(
+        'preset = "kntu_cdrpm"', f'preset = "kntu_cdrpm"\ntension_min = {limits}'
+    )
+    s = load_scenario(write(tmp_path, text))
+    np.testing.assert_array_equal(s.robot.tension_min, np.arange(8.0))
+    # a tension under its own cable's minimum names the cable
+    low = text.replace(
+        f"tensions = {EIGHT}", "tensions = [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 6.5]"
+    )
+    with pytest.raises(ScenarioError, match=r"open_loop.tensions\[7\]: 6.5 N"):
+        load_scenario(write(tmp_path, low))
+    wrong = OPEN_LOOP.replace(
+        'preset = "kntu_cdrpm"', 'preset = "kntu_cdrpm"\ntension_max = [1.0, 2.0]'
+    )
+    with pytest.raises(ScenarioError, match="robot.tension_max: shape"):
+        load_scenario(write(tmp_path, wrong))
+
+
+def test_tolerance_study_refuses_per_cable_limits(tmp_path: Path) -> None:
+    """The batched closed loops take one limit pair: non-uniform limits are refused at load,
+    naming the key, and by the batch's plant builder."""
+    from bench.cases.tolerance import batch_plant
+
+    text = TOLERANCE.replace(
+        'preset = "kntu_cdrpm"',
+        'preset = "kntu_cdrpm"\ntension_max = [' + "5000.0, " * 7 + "4000.0]",
+    )
+    with pytest.raises(ScenarioError, match="robot.tension_min: per-cable tension limits"):
+        load_scenario(write(tmp_path, text))
+    robot = Robot.kntu_cdrpm(tension_max=np.r_[np.full(7, 5000.0), 4000.0])
+    with pytest.raises(CdrpmError, match="robot.tension_min: per-cable"):
+        batch_plant(robot)
+    assert batch_plant(Robot.kntu_cdrpm()).tension_max == 5000.0
