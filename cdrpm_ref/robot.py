@@ -154,7 +154,8 @@ class Robot:
             if sv[-1] <= RANK_TOL * sv[0]:
                 raise CdrpmError(
                     "frame_anchors/platform_anchors: six cables whose Jacobian has rank < 6 at "
-                    f"the home pose (singular values {sv.tolist()}): the platform is not held"
+                    f"the home pose (singular values {sv.tolist()}): they do not constrain all six "
+                    "degrees of freedom"
                 )
         for name, value in [
             ("frame_anchors", fa),

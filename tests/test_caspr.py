@@ -386,3 +386,35 @@ def test_mjcf_command_writes_a_scenarios_robot(tmp_path: Path) -> None:
     assert xml.is_file()
     bad = cli("mjcf", str(tmp_path / "none.toml"))
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_a_suspended_six_cable_model_imports_with_its_balance(tmp_path: Path) -> None:
+    """Six cables from above (a crane): rank 6 at home, imported; the balance under gravity
+    is computed, and with these limits the platform hangs held."""
+    angles = np.arange(6) * np.pi / 3
+    turned = angles + np.pi / 6 * np.array([1, -1, 1, -1, 1, -1])
+    top = np.column_stack([2 * np.cos(angles), 2 * np.sin(angles), np.full(6, 3.0)])
+    plat = np.column_stack([0.3 * np.cos(turned), 0.3 * np.sin(turned), np.zeros(6)])
+    cables = ""
+    for i in range(6):
+        a, e = (" ".join(map(repr, v.tolist())) for v in (top[i], plat[i]))
+        cables += f"""
+    <cable_ideal name="{i}" attachment_reference="com">
+      <properties><force_min>1</force_min><force_max>500</force_max></properties>
+      <attachments>
+        <attachment><link>0</link><location>{a}</location></attachment>
+        <attachment><link>1</link><location>{e}</location></attachment>
+      </attachments>
+    </cable_ideal>"""
+    folder = model_dir(
+        tmp_path, bodies_xml(q_initial="0 0 1.5 0 0 0"), cables_xml({"s": cables}, "s")
+    )
+    conv = convert(read_model(folder))
+    assert conv.robot.n_cables == 6
+    assert conv.balance.held and conv.balance.margin > 0
+    tau = conv.balance.tensions
+    W = conv.robot.structure_matrix(conv.robot.home_position, conv.robot.home_rotation)
+    # six cables, rank 6: the tensions are the unique solution of W tau = [0, 0, m g, 0, 0, 0]
+    # (98.1 N of weight; roundoff of the solve, 1e-9 N)
+    np.testing.assert_allclose(W @ tau, [0, 0, 10 * 9.81, 0, 0, 0], atol=1e-9)
+    assert "Held" in build(folder).files["README.md"]
