@@ -151,3 +151,16 @@ def test_library_scenarios_pass_on_three_engines(folder: Path, tmp_path: Path) -
         assert scenario.engines == ("reference", "mujoco", "pinocchio")
         summary = run_scenario(scenario, tmp_path)
         assert summary["passed"], (scenario.id, summary["comparisons"])
+
+
+def test_carocas_pulley_set_is_refused_and_its_other_sets_import() -> None:
+    """CAROCA ships three cable sets: the pulleys of ``with_rotating_pulleys`` are refused by
+    name; ``gazebo_sim`` (two cables per frame anchor) imports."""
+    from bench.caspr import CasprError, read_model
+
+    source = MODELS / "caroca" / "caspr"
+    with pytest.raises(CasprError, match=r"CAROCA_cables.xml: .*<base_rotating_pulley>"):
+        read_model(source, "with_rotating_pulleys")
+    gazebo = build(source, "gazebo_sim")
+    assert gazebo.warnings == ()
+    assert mujoco.MjModel.from_xml_string(gazebo.files["caroca.xml"]).ntendon == 8
