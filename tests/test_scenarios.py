@@ -516,3 +516,18 @@ def test_tolerance_study_refuses_per_cable_limits(tmp_path: Path) -> None:
     with pytest.raises(CdrpmError, match="robot.tension_min: per-cable"):
         batch_plant(robot)
     assert batch_plant(Robot.kntu_cdrpm()).tension_max == 5000.0
+
+
+def test_robot_file_errors_name_the_robot_file(tmp_path: Path) -> None:
+    (tmp_path / "robots").mkdir()
+    robot_file = tmp_path / "robots" / "robot.toml"
+    robot_file.write_text('[robot]\npreset = "kntu_cdrpm"\nmass = -1.0\n')
+    text = OPEN_LOOP.replace('preset = "kntu_cdrpm"', 'file = "robots/robot.toml"')
+    with pytest.raises(ScenarioError, match=r"robots/robot.toml: robot.mass: -1.0 kg, must be > 0"):
+        load_scenario(write(tmp_path, text))
+    robot_file.write_text('[robot]\nfile = "other.toml"\n')
+    with pytest.raises(ScenarioError, match="robot.file: a robot file cannot name another"):
+        load_scenario(write(tmp_path, text))
+    robot_file.write_text('[robot]\npreset = "kntu_cdrpm"\nmass = 7.0\n')
+    s = load_scenario(write(tmp_path, text.replace('file = "robots', 'mass = 8.0\nfile = "robots')))
+    assert s.robot.mass == 8.0  # the scenario's key beside file wins

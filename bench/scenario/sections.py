@@ -10,6 +10,7 @@ resolve its table, and :func:`check_steps` asks it for its fixed step.
 from __future__ import annotations
 
 import dataclasses
+import os
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -130,7 +131,7 @@ def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]
     name = table.string("file")
     path = Path(name)
     if not path.is_absolute() and folder is not None:
-        path = folder / path
+        path = Path(os.path.normpath(folder / path))  # shown in messages: no "a/../"
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)
