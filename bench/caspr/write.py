@@ -52,6 +52,11 @@ def _list(values: Array) -> str:
     return "[" + ", ".join(_num(v) for v in np.asarray(values, dtype=float).ravel()) + "]"
 
 
+def _shown(values: Array) -> str:
+    """A vector for a reader: 6 significant digits (the exact values are in robot.toml)."""
+    return "(" + ", ".join(f"{float(v):.6g}" for v in np.asarray(values).ravel()) + ")"
+
+
 def _rows(values: Array) -> str:
     inner = ",\n".join(f"    {_list(row)}" for row in np.asarray(values, dtype=float))
     return "[\n" + inner + ",\n]"
@@ -176,9 +181,9 @@ def readme(conv: Converted, model: CasprModel, has_license: bool) -> str:
         f"- Joint `{JOINT_TYPE}`: `q_initial` is x y z of the joint origin [m], then XYZ Euler "
         "angles [rad] with `R = Rx(alpha) Ry(beta) Rz(gamma)` (intrinsic x, then the new y, "
         "then the new z; B -> A). The home pose is G at "
-        f"`parent_location + q[0:3] + R com_location` = {_list(r.home_position)} m, "
-        f"orientation (rotation vector) {_list(r.home_rotation_vector)} rad.",
-        f"- {com_note} `com_location` = {_list(link.com)} m.",
+        f"`parent_location + q[0:3] + R com_location` = {_shown(r.home_position)} m, "
+        f"orientation (rotation vector) {_shown(r.home_rotation_vector)} rad.",
+        f"- {com_note} `com_location` = {_shown(link.com)} m.",
         "- Inertia: CASPR's `Ixx ... Iyz` are the entries of the inertia tensor about the "
         "centre of mass (`Ixy` is the tensor entry, minus the product of inertia), kept as "
         "they are"
