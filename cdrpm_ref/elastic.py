@@ -158,7 +158,7 @@ def cable_law(
     unstretched_rates: Array,
     stiffness: Array,
     damping: Array,
-    tension_max: float,
+    tension_max: float | Array,
 ) -> LawResult:
     """The unilateral law of the module docstring, for every cable at once.
 
@@ -169,7 +169,7 @@ def cable_law(
         unstretched_rates: (n,) dl_i/dt [m/s].
         stiffness: (n,) EA_i [N].
         damping: (n,) c_i [N s/m].
-        tension_max: highest tension [N].
+        tension_max: highest tension [N], one for every cable or (n,).
 
     Returns:
         The tensions and the slack and clip masks.

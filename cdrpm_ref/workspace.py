@@ -250,7 +250,7 @@ class WorkspaceProblem:
             "frame": r.frame_anchors.tolist(),
             "platform": r.platform_anchors.tolist(),
             "mass": r.mass,
-            "limits": [r.tension_min, r.tension_max],
+            "limits": [r.tension_min.tolist(), r.tension_max.tolist()],
             "gravity": self.gravity.tolist(),
             "box": None
             if self.wrench_min is None or self.wrench_max is None
@@ -561,7 +561,7 @@ def tolerance_band(problem: WorkspaceProblem, criterion: str) -> float:
     :data:`BOX_BAND` for the box criteria, :data:`CLOSURE_BAND_RTOL` * tension_max for
     closure."""
     if criterion == "wrench_closure":
-        return CLOSURE_BAND_RTOL * problem.robot.tension_max
+        return CLOSURE_BAND_RTOL * float(np.max(problem.robot.tension_max))
     return BOX_BAND
 
 

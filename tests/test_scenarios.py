@@ -84,7 +84,8 @@ def test_every_shipped_file_loads(path: Path) -> None:
     s = load_scenario(path)
     assert isinstance(s.robot, Robot)
     assert s.id == ".".join(path.relative_to(SCENARIO_ROOT).with_suffix("").parts)
-    assert s.kind == path.parent.name  # open_loop/, pd/, tolerance/ hold their own kind
+    if path.relative_to(SCENARIO_ROOT).parts[0] != "library":  # library/<robot>/ holds any
+        assert s.kind == path.parent.name  # open_loop/, pd/, tolerance/ hold their own kind
     assert s.description
     assert set(s.engines) <= set(ENGINES)
     assert s.initial_state().shape == (13,)
@@ -193,7 +194,8 @@ def test_defaults_are_applied(tmp_path: Path) -> None:
     preset = Robot.kntu_cdrpm("crossed")  # the preset's default pairing
     np.testing.assert_array_equal(s.robot.platform_anchors, preset.platform_anchors)
     assert s.robot.name == "kntu_cdrpm_crossed"
-    assert (s.robot.tension_min, s.robot.tension_max) == (0.0, 5000.0)
+    np.testing.assert_array_equal(s.robot.tension_min, np.zeros(8))
+    np.testing.assert_array_equal(s.robot.tension_max, np.full(8, 5000.0))
     assert s.robot.cable_density == 0.007
 
 
@@ -228,7 +230,8 @@ def test_preset_keys_are_overridden(tmp_path: Path) -> None:
     )
     s = load_scenario(write(tmp_path, text))
     assert s.robot.cable_density == 0.0
-    assert s.robot.mass == 6.0 and s.robot.tension_max == 1000.0
+    assert s.robot.mass == 6.0
+    np.testing.assert_array_equal(s.robot.tension_max, np.full(8, 1000.0))
     assert s.robot.inertia[0, 1] == 0.001
     assert s.robot.name == "kntu_cdrpm_plain"
     np.testing.assert_array_equal(
@@ -475,3 +478,56 @@ def test_scenario_error_pickles() -> None:
     back = pickle.loads(pickle.dumps(err))
     assert str(back) == str(err) == "a.toml: time.duration: -1 s, must be > 0"
     assert (back.file, back.key, back.problem) == (err.file, err.key, err.problem)
+
+
+# ------------------------------------------------------------------ per-cable limits
+def test_per_cable_limits_are_read_and_checked(tmp_path: Path) -> None:
+    limits = "[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]"
+    text = OPEN_LOOP.replace(
+        'preset = "kntu_cdrpm"', f'preset = "kntu_cdrpm"\ntension_min = {limits}'
+    )
+    s = load_scenario(write(tmp_path, text))
+    np.testing.assert_array_equal(s.robot.tension_min, np.arange(8.0))
+    # a tension under its own cable's minimum names the cable
+    low = text.replace(
+        f"tensions = {EIGHT}", "tensions = [100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 100.0, 6.5]"
+    )
+    with pytest.raises(ScenarioError, match=r"open_loop.tensions\[7\]: 6.5 N"):
+        load_scenario(write(tmp_path, low))
+    wrong = OPEN_LOOP.replace(
+        'preset = "kntu_cdrpm"', 'preset = "kntu_cdrpm"\ntension_max = [1.0, 2.0]'
+    )
+    with pytest.raises(ScenarioError, match="robot.tension_max: shape"):
+        load_scenario(write(tmp_path, wrong))
+
+
+def test_tolerance_study_refuses_per_cable_limits(tmp_path: Path) -> None:
+    """The batched closed loops take one limit pair: non-uniform limits are refused at load,
+    naming the key, and by the batch's plant builder."""
+    from bench.cases.tolerance import batch_plant
+
+    text = TOLERANCE.replace(
+        'preset = "kntu_cdrpm"',
+        'preset = "kntu_cdrpm"\ntension_max = [' + "5000.0, " * 7 + "4000.0]",
+    )
+    with pytest.raises(ScenarioError, match="robot.tension_min: per-cable tension limits"):
+        load_scenario(write(tmp_path, text))
+    robot = Robot.kntu_cdrpm(tension_max=np.r_[np.full(7, 5000.0), 4000.0])
+    with pytest.raises(CdrpmError, match="robot.tension_min: per-cable"):
+        batch_plant(robot)
+    assert batch_plant(Robot.kntu_cdrpm()).tension_max == 5000.0
+
+
+def test_robot_file_errors_name_the_robot_file(tmp_path: Path) -> None:
+    (tmp_path / "robots").mkdir()
+    robot_file = tmp_path / "robots" / "robot.toml"
+    robot_file.write_text('[robot]\npreset = "kntu_cdrpm"\nmass = -1.0\n')
+    text = OPEN_LOOP.replace('preset = "kntu_cdrpm"', 'file = "robots/robot.toml"')
+    with pytest.raises(ScenarioError, match=r"robots/robot.toml: robot.mass: -1.0 kg, must be > 0"):
+        load_scenario(write(tmp_path, text))
+    robot_file.write_text('[robot]\nfile = "other.toml"\n')
+    with pytest.raises(ScenarioError, match="robot.file: a robot file cannot name another"):
+        load_scenario(write(tmp_path, text))
+    robot_file.write_text('[robot]\npreset = "kntu_cdrpm"\nmass = 7.0\n')
+    s = load_scenario(write(tmp_path, text.replace('file = "robots', 'mass = 8.0\nfile = "robots')))
+    assert s.robot.mass == 8.0  # the scenario's key beside file wins
