@@ -107,7 +107,7 @@ def closure_facet(problem: WorkspaceProblem, position: Array, rotation: Array) -
     best = Facet(np.inf, np.zeros(6), (), False)
     for combo, d in _normals(Ws):
         others = [j for j in range(n) if j not in combo]
-        a = (d @ Ws[:, others]) * top
+        a = (d @ Ws[:, others]) * top[others]
         plus, minus = float(np.max(a)), float(np.max(-a))
         value = min(plus, minus)
         if value < best.margin:

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 from bench.cases.pd import PdLaw, run_closed_loop
-from bench.cases.tolerance import batch_plant
 from bench.desired import desired
 from bench.engines import make_engine
 from bench.scenario import load_scenario
@@ -79,7 +78,7 @@ def _loop(
 ) -> BatchClosedLoop:
     assert PD is not None
     return BatchClosedLoop.for_robot(
-        batch_plant(ROBOT),
+        ROBOT,
         GRAVITY,
         PD,
         force,

@@ -504,7 +504,6 @@ def test_per_cable_limits_are_read_and_checked(tmp_path: Path) -> None:
 def test_tolerance_study_refuses_per_cable_limits(tmp_path: Path) -> None:
     """The batched closed loops take one limit pair: non-uniform limits are refused at load,
     naming the key, and by the batch's plant builder."""
-    from bench.cases.tolerance import batch_plant
 
     text = TOLERANCE.replace(
         'preset = "kntu_cdrpm"',
@@ -514,8 +513,8 @@ def test_tolerance_study_refuses_per_cable_limits(tmp_path: Path) -> None:
         load_scenario(write(tmp_path, text))
     robot = Robot.kntu_cdrpm(tension_max=np.r_[np.full(7, 5000.0), 4000.0])
     with pytest.raises(CdrpmError, match="robot.tension_min: per-cable"):
-        batch_plant(robot)
-    assert batch_plant(Robot.kntu_cdrpm()).tension_max == 5000.0
+        robot.scalar_limits("robot.tension_min")
+    assert Robot.kntu_cdrpm().scalar_limits() == (0.0, 5000.0)
 
 
 def test_robot_file_errors_name_the_robot_file(tmp_path: Path) -> None:

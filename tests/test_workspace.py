@@ -48,7 +48,7 @@ EYE = np.eye(3)
 #: Cable length at the preset's centre [m].
 L_CENTRE = float(np.sqrt(0.9**2 + 1.9**2 + 1.1**2))
 #: Largest vertical cable force at the preset's centre (module docstring) [N].
-F_MAX = 4.4 * (CROSSED.tension_max - CROSSED.tension_min) / L_CENTRE
+F_MAX = 4.4 * float(CROSSED.tension_max[0] - CROSSED.tension_min[0]) / L_CENTRE
 #: Round-off of a margin of the preset [N]: sums of 8 terms of up to 5000 N in double
 #: precision, ~1e-12 N (the margin of a wrench on the boundary is measured at 5e-13 N).
 ROUND_OFF = 1e-9
@@ -260,7 +260,7 @@ def test_kernel_matches_numpy_reference() -> None:
             m = _margin(problem, p, R)
             # [N]: the two differ by round-off of sums of <= 10 terms of up to tension_max
             # (measured 2e-15 tension_max); 1e-12 tension_max is far above, far below a bug
-            tol = 1e-12 * problem.robot.tension_max
+            tol = 1e-12 * float(np.max(problem.robot.tension_max))
             for c in ("static", "wrench_feasible"):
                 ref = box_facet(problem, c, p, R).margin
                 assert abs(m[c] - ref) <= tol, (c, m[c], ref)

@@ -36,7 +36,7 @@ import hashlib
 import math
 import shutil
 from dataclasses import dataclass, field, replace
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +44,6 @@ from bench.cases.options import RunOptions
 from bench.desired import desired
 from bench.scenario import Scenario
 from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
-from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array, quat_product, quats_to_rotvecs
 
 SETS = ("fixed", "moving", "both")
@@ -52,31 +51,6 @@ COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
 #: Bisection steps of the ATS search between the last passing and first failing radius: the
 #: radius is then known within (r_hi / r_lo)^(1 / 2^6), 1.5 % for a 1-2-5 grid.
 BISECTIONS = 6
-
-
-@dataclass(frozen=True)
-class _ScalarLimitPlant:
-    """What :meth:`BatchClosedLoop.for_robot` reads of a robot, with one tension_min and one
-    tension_max [N] for every cable: the batched kernels take scalar limits."""
-
-    mass: float
-    inertia: Array
-    cable_density: float
-    tension_min: float
-    tension_max: float
-
-
-def batch_plant(robot: Robot, key: str = "robot.tension_min") -> Robot:
-    """The robot as :meth:`BatchClosedLoop.for_robot` takes it: mass [kg], inertia about G
-    [kg m^2], rho [kg/m] and the tension limits as two numbers [N].
-
-    Raises:
-        CdrpmError: the robot has per-cable limits that differ (named by ``key``); the batched
-            closed loops take one limit pair for every cable.
-    """
-    lo, hi = robot.scalar_limits(key)
-    plant = _ScalarLimitPlant(robot.mass, robot.inertia, robot.cable_density, lo, hi)
-    return cast(Robot, plant)
 
 
 def unit_ball(rng: np.random.Generator, shape: tuple[int, ...]) -> Array:
@@ -220,7 +194,7 @@ def closed_loop(
         "directions": (displaced, nominal, nominal),
     }[mode]
     loop = BatchClosedLoop.for_robot(
-        batch_plant(robot),
+        robot,
         scenario.gravity,
         pd,
         force,
