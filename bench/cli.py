@@ -1,17 +1,22 @@
 """The ``cdrpm-bench`` command: list, run, all.
 
-Exit status: 0 when every comparison passes, 1 when one fails, 2 for bad input (one line on
-stderr naming the file and the key; nothing is written).
+Exit status: 0 when every comparison passes, 1 when one fails or an error happens while
+running, 2 for bad input (one line on stderr naming the file and the key; nothing is written),
+3 for a run conflict (another run holds a scenario's results folder), 130 when interrupted.
+See docs/failures.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from bench.engines import ENGINES
+from bench.exits import guarded, running
+from bench.limits import check_scenario
+from bench.plan import check_out, interrupted_line, selected
 from bench.scenario import SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
+from bench.storage import DEFAULT_WAIT_S, scenario_lock
 from cdrpm_ref import CdrpmError
 
 
@@ -31,6 +36,12 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--samples", type=int, help="override a tolerance scenario's sample count")
     run.add_argument(
         "--scheduler", help="Dask scheduler address tcp://HOST:PORT for tolerance sweeps"
+    )
+    run.add_argument(
+        "--wait",
+        type=float,
+        default=DEFAULT_WAIT_S,
+        help="seconds to wait for another run writing the same scenario (exit 3 after)",
     )
     report = sub.add_parser(
         "report",
@@ -53,6 +64,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def _load(paths: list[Path]) -> list[Scenario]:
     files = find_scenarios(paths)
+    if not files:
+        raise CdrpmError(f"{', '.join(map(str, paths))}: no scenario found (no .toml file)")
     return [load_scenario(p) for p in files]
 
 
@@ -63,17 +76,27 @@ def _run(
     fresh: bool,
     samples: int | None = None,
     scheduler: str | None = None,
+    wait: float = DEFAULT_WAIT_S,
 ) -> int:
     from bench.cases.tolerance import with_samples
     from bench.run import run_scenario
 
     if samples is not None and samples < 1:
         raise CdrpmError(f"--samples: {samples}, expected at least 1")
+    if not wait >= 0:
+        raise CdrpmError(f"--wait: {wait:g} s, expected >= 0")
+    check_out(out)
     scenarios = _load(paths)  # every file is validated before anything runs
     scenarios = [with_samples(s, samples) if s.kind == "tolerance" else s for s in scenarios]
-    failed = False
+    for s in scenarios:
+        check_scenario(s, str(s.path))  # --samples may have raised the size
+    scenarios = selected(scenarios, engines)
+    failed, done = False, list[str]()
     for scenario in scenarios:
-        summary = run_scenario(scenario, out / "results", engines, fresh, scheduler)
+        folder = out / "results" / scenario.id
+        with running(lambda: interrupted_line(out, done)), scenario_lock(folder, wait):
+            summary = run_scenario(scenario, out / "results", engines, fresh, scheduler)
+        done.append(scenario.id)
         verdict = "PASS" if summary["passed"] else "FAIL"
         failed |= not summary["passed"]
         parts = [
@@ -105,39 +128,41 @@ def _ats_line(summary: dict[str, object]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point; returns the exit status (see :mod:`bench.exits`)."""
     args = _parser().parse_args(argv)
-    try:
-        if args.command == "list":
-            for path in find_scenarios([SCENARIO_ROOT]):
-                scenario = load_scenario(path)
-                print(f"{scenario.id:32s} {scenario.kind:10s} {scenario.description}")
-            return 0
-        if args.command == "run":
-            return _run(args.paths, args.out, args.engine, args.fresh, args.samples, args.scheduler)
-        if args.command == "report":
-            from bench.report.build import build_report
+    return guarded(lambda: _main(args))
 
-            html, pdf = build_report(args.results, args.out)
-            print(f"written {html}\nwritten {pdf}")
-            return 0
-        if args.command == "perf":
-            from bench.perf import main as perf_main
 
-            return perf_main(args.rest)
-        if args.command == "all":
-            status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
-            from cdrpm_ref.demo import main as demo
+def _main(args: argparse.Namespace) -> int:
+    """Run the parsed command; errors are mapped to exit statuses by :func:`guarded`."""
+    if args.command == "list":
+        for path in find_scenarios([SCENARIO_ROOT]):
+            scenario = load_scenario(path)
+            print(f"{scenario.id:32s} {scenario.kind:10s} {scenario.description}")
+        return 0
+    if args.command == "run":
+        a = args
+        return _run(a.paths, a.out, a.engine, a.fresh, a.samples, a.scheduler, a.wait)
+    if args.command == "report":
+        from bench.report.build import build_report
 
-            demo(["--out", str(args.out)])
-            from bench.report.build import build_report
+        html, pdf = build_report(args.results, args.out)
+        print(f"written {html}\nwritten {pdf}")
+        return 0
+    if args.command == "perf":
+        from bench.perf import main as perf_main
 
-            html, pdf = build_report([args.out / "results"], args.out)
-            print(f"written {html}\nwritten {pdf}")
-            return status
-    except (CdrpmError, FileNotFoundError) as exc:
-        print(f"cdrpm-bench: {exc}".splitlines()[0], file=sys.stderr)
-        return 2
+        return perf_main(args.rest)
+    if args.command == "all":
+        status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
+        from cdrpm_ref.demo import main as demo
+
+        demo(["--out", str(args.out)])
+        from bench.report.build import build_report
+
+        html, pdf = build_report([args.out / "results"], args.out)
+        print(f"written {html}\nwritten {pdf}")
+        return status
     return 2
 
 

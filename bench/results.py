@@ -9,14 +9,15 @@ velocity [rad/s]; ``L1..Ln`` cable lengths [m]; ``Ldot1..Ldotn`` cable rates [m/
 from __future__ import annotations
 
 import csv
+import io
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from bench.storage import sha256, write_bytes_atomic, write_text_atomic
 from cdrpm_ref import Robot
 from cdrpm_ref.rotation import Array, orientation_error, quat_to_matrix
 
@@ -72,22 +73,21 @@ def cable_table(robot: Robot, states: Array) -> tuple[Array, Array]:
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write a file so that a reader never sees it half written."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    """Write a file so that a reader never sees it half written (a unique temporary name)."""
+    write_text_atomic(path, text)
 
 
-def write_run(folder: Path, robot: Robot, run: EngineRun) -> None:
-    """``<engine>.csv`` (the samples) and ``<engine>.json`` (the run's metadata)."""
+def write_run(folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str = "") -> None:
+    """``<engine>.csv`` (the samples) and ``<engine>.json`` (the run's metadata, with the
+    SHA-256 of the CSV and of the scenario file it was run from, checked when read back)."""
     lengths, rates = cable_table(robot, run.states)
     table = np.column_stack([run.t, run.states, lengths, rates, run.tensions])
-    tmp = folder / f"{run.engine}.csv.tmp"
-    with tmp.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(columns(robot.n_cables))
-        writer.writerows([[repr(float(v)) for v in row] for row in table])
-    os.replace(tmp, folder / f"{run.engine}.csv")
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(columns(robot.n_cables))
+    writer.writerows([[repr(float(v)) for v in row] for row in table])
+    data = text.getvalue().encode()
+    write_bytes_atomic(folder / f"{run.engine}.csv", data)
     meta = {
         "engine": run.engine,
         "clips": run.clips,
@@ -95,6 +95,8 @@ def write_run(folder: Path, robot: Robot, run: EngineRun) -> None:
         "settings": run.settings,
         "extra": run.extra,
         "error": run.error,
+        "csv_sha256": sha256(data),
+        "scenario_sha256": scenario_sha256,
     }
     write_atomic(folder / f"{run.engine}.json", json.dumps(meta, indent=2) + "\n")
 

@@ -21,10 +21,12 @@ from typing import Any
 import numpy as np
 
 from bench.cases.pd import PdLaw, run_closed_loop
+from bench.degenerate import warnings_for
 from bench.desired import desired
 from bench.engines import ENGINES, make_engine
-from bench.results import EngineRun, compare, read_run, write_atomic, write_run
+from bench.results import EngineRun, compare, write_atomic, write_run
 from bench.scenario import Scenario
+from bench.storage import load_run_verified
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.integrate import Trajectory
 from cdrpm_ref.outputs import sample_outputs
@@ -232,13 +234,14 @@ def run_scenario(
     folder.mkdir(parents=True, exist_ok=True)
     digest = hashlib.sha256(scenario.path.read_bytes()).hexdigest()
     stamp = folder / "scenario.sha256"
-    reuse = not fresh and stamp.exists() and stamp.read_text().strip() == digest
     write_atomic(stamp, digest + "\n")
     if scenario.kind == "tolerance":
         if fresh and (folder / "sweep").exists():
             import shutil
 
             shutil.rmtree(folder / "sweep")
+        if fresh:
+            (folder / "mujoco_check.json").unlink(missing_ok=True)
         return run_tolerance(scenario, folder, scheduler)
     names = [e for e in scenario.engines if engines is None or e in engines]
     robot = scenario.robot
@@ -250,11 +253,12 @@ def run_scenario(
     todo = [*names, MASSLESS] if need_massless and "reference" in names else names
     runs: dict[str, EngineRun] = {}
     for name in todo:
-        if reuse and (folder / f"{name}.json").exists() and (folder / f"{name}.csv").exists():
-            stored = read_run(folder, name)
-            if stored.error is None:
-                runs[name] = stored
-                continue
+        # a stored run of this very file, verified (a damaged one is reported and rerun)
+        n = scenario.time.n_samples
+        stored = None if fresh else load_run_verified(folder, name, digest, n, robot.n_cables)
+        if stored is not None:
+            runs[name] = stored
+            continue
         plant = robot.replace(cable_density=0.0) if name == MASSLESS else robot
         try:
             runs[name] = simulate_engine(scenario, name, plant)
@@ -271,7 +275,7 @@ def run_scenario(
                 error=f"{type(exc).__name__}: {exc}",
             )
             traceback.print_exc(file=sys.stderr)
-        write_run(folder, plant, runs[name])
+        write_run(folder, plant, runs[name], digest)
     comparisons: dict[str, Any] = {}
     cmp = scenario.comparison
     for name in names:
@@ -300,6 +304,8 @@ def run_scenario(
         "comparisons": comparisons,
         "provenance": provenance(),
     }
+    if scenario.kind == "open_loop":  # a degenerate robot runs, with a warning
+        summary["warnings"] = warnings_for(scenario)
     if MASSLESS in runs and "reference" in runs:
         effect = compare(runs["reference"], runs[MASSLESS], np.inf, np.inf, np.inf)
         window = compare(runs["reference"], runs[MASSLESS], np.inf, np.inf, cmp.compare_until)

@@ -19,7 +19,6 @@ import dataclasses
 import difflib
 import functools
 import math
-import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,6 +100,7 @@ _TOP_KEYS = (
     "pd",
     "trajectory",
     "tolerance",
+    "allow_large",
 )
 _ROBOT_KEYS = (
     "preset",
@@ -350,6 +350,7 @@ class Scenario:
         pd: the controller (pd and tolerance kinds), else None.
         trajectory: the desired trajectory (pd and tolerance kinds), else None.
         tolerance: the tolerance study (tolerance kind), else None.
+        allow_large: raise the size limits of :mod:`bench.limits` to their large values.
     """
 
     id: str
@@ -371,6 +372,7 @@ class Scenario:
     pd: PdController | None = None
     trajectory: SinusoidTrajectory | None = None
     tolerance: ToleranceStudy | None = None
+    allow_large: bool = False
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""
@@ -834,19 +836,14 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     p = Path(path)
     file = _display(p)
-    try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ScenarioError(file, None, "no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(file, None, "a folder, expected a .toml file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(file, None, f"not valid TOML: {exc}") from None
+    from bench.inputs import read_toml
+
+    data = read_toml(p, file)  # UTF-8 TOML from a regular file, refused on one line otherwise
     top = _Table(file, "", data)
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)
+    allow_large = top.boolean("allow_large", False)
     description = top.string("description")
     if not description.strip():
         raise top.error("description", "empty")
@@ -925,7 +922,7 @@ def load_scenario(path: str | Path) -> Scenario:
     top.finish()
 
     _readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
-    return Scenario(
+    scenario = Scenario(
         id=scenario_id(p),
         path=p,
         kind=kind,
@@ -945,7 +942,14 @@ def load_scenario(path: str | Path) -> Scenario:
         pd=pd,
         trajectory=trajectory,
         tolerance=tolerance,
+        allow_large=allow_large,
     )
+    from bench.degenerate import refuse_degenerate
+    from bench.limits import check_scenario
+
+    check_scenario(scenario, file)  # sizes, before anything runs (bench/limits.py)
+    refuse_degenerate(scenario, file)  # rank-deficient closed loops (bench/degenerate.py)
+    return scenario
 
 
 def find_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) -> list[Path]:
@@ -962,7 +966,7 @@ def find_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) 
         p = Path(item)
         if p.is_dir():
             files = sorted(p.rglob("*.toml"))
-        elif p.is_file():
+        elif p.exists():  # a FIFO or a device is refused by load_scenario, never opened here
             files = [p]
         else:
             raise ScenarioError(_display(p), None, "no such file or folder")

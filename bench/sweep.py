@@ -9,8 +9,6 @@ unit that raised is recorded in the summary's ``failed_units`` and run again nex
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -32,6 +30,7 @@ from bench.cases.tolerance import (
     summarise,
 )
 from bench.scenario import Scenario
+from bench.storage import cached_json, damaged, load_npz_verified, save_npz_verified, sha256
 
 _ARRAYS = (
     "tracking_position",
@@ -47,39 +46,28 @@ _ARRAYS = (
 
 # ----------------------------------------------------------------------------- storage
 def save_unit(folder: Path, result: UnitResult) -> None:
-    """Store a unit's result atomically."""
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / f"{result.key}.tmp.npz"
-    np.savez(
-        tmp,
-        **{name: getattr(result, name) for name in _ARRAYS},
-        meta=np.array(
-            json.dumps(
-                {
-                    "key": result.key,
-                    "digest": result.digest,
-                    "failures": {str(k): v for k, v in result.failures.items()},
-                    "wall_time_s": result.wall_time_s,
-                }
-            )
-        ),
-    )
-    os.replace(tmp, folder / f"{result.key}.npz")
+    """Store a unit's result atomically, with a digest of its arrays (bench/storage.py)."""
+    meta = {
+        "key": result.key,
+        "digest": result.digest,
+        "failures": {str(k): v for k, v in result.failures.items()},
+        "wall_time_s": result.wall_time_s,
+    }
+    arrays = {name: np.asarray(getattr(result, name)) for name in _ARRAYS}
+    save_npz_verified(folder / f"{result.key}.npz", arrays, meta)
 
 
 def load_unit(folder: Path, spec: UnitSpec) -> UnitResult | None:
-    """A stored result of this very spec, or None."""
+    """A stored result of this very spec, or None (a damaged file is reported, then
+    simulated again)."""
     path = folder / f"{spec.key}.npz"
-    if not path.exists():
+    stored = load_npz_verified(path, _ARRAYS, lambda meta: meta.get("digest") == spec.digest())
+    if stored is None:
         return None
-    try:
-        with np.load(path) as data:
-            meta = json.loads(str(data["meta"]))
-            if meta["digest"] != spec.digest():
-                return None
-            arrays = {name: data[name] for name in _ARRAYS}
-    except (OSError, ValueError, KeyError):
-        return None  # a damaged file is simulated again
+    meta, arrays = stored
+    if any(a.shape[:1] != (spec.samples,) for a in arrays.values()):
+        damaged(path)
+        return None
     return UnitResult(
         key=meta["key"],
         digest=meta["digest"],
@@ -328,5 +316,10 @@ def run_study(
         from bench.cases.tolerance_check import mujoco_subset_check
 
         per_set = max(1, mujoco_subset // len(tol.which))
-        out["mujoco_check"] = mujoco_subset_check(scenario, found, per_set, backend)
+        key = f"{sha256(scenario.path.read_bytes())} {found!r} {per_set} {backend}"
+        out["mujoco_check"] = cached_json(  # stored and reused like the sweep's units
+            folder / "mujoco_check.json",
+            key,
+            lambda: mujoco_subset_check(scenario, found, per_set, backend),
+        )
     return out
