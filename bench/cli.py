@@ -11,11 +11,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bench.engines import ENGINES
 from bench.exits import guarded, running
 from bench.limits import check_scenario
 from bench.plan import check_out, interrupted_line, selected
-from bench.scenario import SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
+from bench.scenario import ENGINES, SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
 from bench.storage import DEFAULT_WAIT_S, scenario_lock
 from cdrpm_ref import CdrpmError
 

@@ -98,7 +98,7 @@ def decode_text(data: bytes, file: str) -> str:
     if data.startswith(b"\xef\xbb\xbf"):
         raise _refuse(file, "starts with a UTF-8 byte-order mark; save it as UTF-8 without BOM")
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise _refuse(file, "is UTF-16 text; save it as UTF-8")
+        raise _refuse(file, "UTF-16 text, expected UTF-8 (save it as UTF-8)")
     if b"\x00" in data:
         raise _refuse(file, "a binary file (it holds NUL bytes), expected UTF-8 TOML text")
     try:

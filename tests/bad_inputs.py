@@ -1,0 +1,328 @@
+"""The catalogue of bad inputs: every case must be refused by ``cdrpm-bench run`` with exit
+status 2, a single stderr line naming what is wrong, and nothing written.
+
+A case is data: ``(id, base, change, args, expected)``.
+
+* ``base`` is ``"open_loop"``, ``"pd"`` or ``"tolerance"`` (a shipped scenario shortened to a
+  fraction of a second, see :func:`base_scenario`), whose dotted keys ``change`` sets (the
+  value :data:`DELETE` removes a key); or the name of a maker in :data:`MAKERS`, which builds a
+  file, a folder or a special file instead.
+* ``args`` are extra command-line arguments; ``{out}`` in them is replaced by the results
+  folder and ``{tmp}`` by the test's temporary folder.
+* ``expected`` is a text the stderr line must contain (the key, or what was found).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import tomllib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from bench.scenario import SCENARIO_ROOT
+
+DELETE = object()
+
+_BASES = {
+    "open_loop": SCENARIO_ROOT / "open_loop" / "six_dof.toml",
+    "pd": SCENARIO_ROOT / "pd" / "six_dof.toml",
+    "tolerance": SCENARIO_ROOT / "tolerance" / "ats_assembly.toml",
+}
+
+
+def base_scenario(base: str) -> dict[str, Any]:
+    """A shipped scenario as a dict, shortened: 0.1 s runs, a 4-draw, 3-radius sweep."""
+    data = tomllib.loads(_BASES[base].read_text())
+    if base == "tolerance":
+        data["time"]["duration"] = 0.3
+        data["trajectory"]["ramp_time"] = 0.2
+        data["tolerance"].update(samples=4, radii_fixed=[1e-6, 1e-4, 1e-2])
+        data["tolerance"]["radii_moving"] = [1e-6, 1e-4, 1e-2]
+    else:
+        data["time"]["duration"] = 0.1
+        if base == "pd":
+            data["trajectory"]["ramp_time"] = 0.05
+    return data
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a TOML basic string
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    raise TypeError(f"no TOML for {v!r}")
+
+
+def to_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """TOML text of nested dicts of strings, numbers, booleans and lists."""
+    lines = [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for k, v in data.items():
+        if isinstance(v, dict):
+            name = f"{prefix}{k}"
+            lines.append(f"\n[{name}]")
+            lines.append(to_toml(v, name + "."))
+    return "\n".join(lines) + "\n"
+
+
+def changed(base: str, change: dict[str, Any]) -> str:
+    """The base scenario's TOML with dotted keys set (or deleted)."""
+    data = base_scenario(base)
+    for dotted, value in change.items():
+        *tables, key = dotted.split(".")
+        node = data
+        for t in tables:
+            node = node.setdefault(t, {})
+        if value is DELETE:
+            node.pop(key, None)
+        else:
+            node[key] = value
+    return to_toml(data)
+
+
+# ----------------------------------------------------------------------------- makers
+def _write(tmp: Path, name: str, data: bytes) -> list[str]:
+    (tmp / name).write_bytes(data)
+    return [str(tmp / name)]
+
+
+def _valid(base: str = "open_loop") -> bytes:
+    return changed(base, {}).encode()
+
+
+def _fifo_in_folder(tmp: Path) -> list[str]:
+    (tmp / "folder").mkdir()
+    (tmp / "folder" / "a.toml").write_bytes(_valid())
+    os.mkfifo(tmp / "folder" / "b.toml")
+    return [str(tmp / "folder")]
+
+
+def _fifo(tmp: Path) -> list[str]:
+    os.mkfifo(tmp / "pipe.toml")
+    return [str(tmp / "pipe.toml")]
+
+
+def _device(tmp: Path) -> list[str]:
+    (tmp / "dev.toml").symlink_to("/dev/zero")
+    return [str(tmp / "dev.toml")]
+
+
+def _broken_link(tmp: Path) -> list[str]:
+    (tmp / "link.toml").symlink_to(tmp / "gone.toml")
+    return [str(tmp / "link.toml")]
+
+
+def _empty_folder(tmp: Path) -> list[str]:
+    (tmp / "empty").mkdir()
+    return [str(tmp / "empty")]
+
+
+def _no_toml_folder(tmp: Path) -> list[str]:
+    (tmp / "notes").mkdir()
+    (tmp / "notes" / "readme.txt").write_text("no scenario here\n")
+    return [str(tmp / "notes")]
+
+
+def _folder_named_toml(tmp: Path) -> list[str]:
+    (tmp / "set").mkdir()
+    (tmp / "set" / "odd.toml").mkdir()
+    return [str(tmp / "set")]
+
+
+def _unreadable(tmp: Path) -> list[str]:
+    path = tmp / "locked.toml"
+    path.write_bytes(_valid())
+    path.chmod(0)
+    return [str(path)]
+
+
+def _valid_file(tmp: Path) -> list[str]:
+    return _write(tmp, "good.toml", _valid())
+
+
+def _valid_reference_only(tmp: Path) -> list[str]:
+    text = changed("open_loop", {"engines": ["reference"]})
+    return _write(tmp, "refonly.toml", text.encode())
+
+
+def _valid_tolerance(tmp: Path) -> list[str]:
+    return _write(tmp, "ats.toml", _valid("tolerance"))
+
+
+MAKERS: dict[str, Callable[[Path], list[str]]] = {
+    "binary": lambda t: _write(t, "bin.toml", b"kind = \x00\x01\x02\xff\n"),
+    "latin1": lambda t: _write(t, "latin.toml", 'description = "caf\xe9"\n'.encode("latin-1")),
+    "utf8_bom": lambda t: _write(t, "bom.toml", b"\xef\xbb\xbf" + _valid()),
+    "utf16": lambda t: _write(t, "wide.toml", _valid().decode().encode("utf-16")),
+    "not_toml": lambda t: _write(t, "syntax.toml", b'kind = "open_loop\n[robot\n'),
+    "empty_file": lambda t: _write(t, "empty.toml", b""),
+    "too_big": lambda t: _write(t, "big.toml", _valid() + b"#" * (2 << 20) + b"\n"),
+    "fifo": _fifo,
+    "fifo_in_folder": _fifo_in_folder,
+    "device": _device,
+    "broken_link": _broken_link,
+    "missing": lambda t: [str(t / "nowhere.toml")],
+    "empty_folder": _empty_folder,
+    "no_toml_folder": _no_toml_folder,
+    "folder_named_toml": _folder_named_toml,
+    "unreadable": _unreadable,
+    "valid": _valid_file,
+    "reference_only": _valid_reference_only,
+    "valid_tolerance": _valid_tolerance,
+}
+
+# a robot whose platform anchors all lie on one line through G (no moment about it)
+_COLLINEAR = [[0.1 * (k - 3.5), 0.0, 0.0] for k in range(8)]
+_AT_G = [[0.0, 0.0, 0.0]] * 8
+_MANY_RADII = [1e-6 * 1.01**k for k in range(1000)]
+
+Case = tuple[str, str, dict[str, Any], list[str], str]
+
+CASES: list[Case] = [
+    # ------------------------------------------------------------ the file itself
+    ("binary", "binary", {}, [], "binary"),
+    ("latin-1", "latin1", {}, [], "not UTF-8"),
+    ("utf-8 BOM", "utf8_bom", {}, [], "byte-order mark"),
+    ("utf-16", "utf16", {}, [], "UTF-16"),
+    ("not TOML", "not_toml", {}, [], "not valid TOML"),
+    ("empty file", "empty_file", {}, [], "kind: missing"),
+    ("larger than 1 MiB", "too_big", {}, [], "larger than"),
+    ("FIFO given", "fifo", {}, [], "FIFO"),
+    ("FIFO in a folder", "fifo_in_folder", {}, [], "b.toml: a FIFO"),
+    ("character device", "device", {}, [], "character device"),
+    ("broken symlink", "broken_link", {}, [], "no such file"),
+    ("missing file", "missing", {}, [], "no such file"),
+    ("empty folder", "empty_folder", {}, [], "no scenario found"),
+    ("folder without toml", "no_toml_folder", {}, [], "no scenario found"),
+    ("folder named .toml", "folder_named_toml", {}, [], "odd.toml: a folder"),
+    ("unreadable", "unreadable", {}, [], "permission denied"),
+    # ------------------------------------------------------------ the command line
+    ("--out is a file", "valid", {}, ["--out", "{tmp}/plain_file"], "is not a folder"),
+    ("--out/results is a file", "valid", {}, ["--out", "{tmp}/has_file"], "is not a folder"),
+    ("--samples 0", "valid_tolerance", {}, ["--samples", "0"], "--samples"),
+    ("--samples -5", "valid_tolerance", {}, ["--samples", "-5"], "--samples"),
+    ("--samples 1e12", "valid_tolerance", {}, ["--samples", "1000000000000"], "samples"),
+    ("--samples > int64", "valid_tolerance", {}, ["--samples", str(2**70)], "samples"),
+    ("--wait -1", "valid", {}, ["--wait", "-1"], "--wait"),
+    ("no engine selected", "reference_only", {}, ["--engine", "mujoco"], "engines"),
+    # ------------------------------------------------------------ top level
+    ("kind unknown", "open_loop", {"kind": "bogus"}, [], "kind"),
+    ("kind missing", "open_loop", {"kind": DELETE}, [], "kind"),
+    ("description empty", "open_loop", {"description": " "}, [], "description"),
+    ("unknown top key", "open_loop", {"colour": "red"}, [], "colour"),
+    ("gravity length", "open_loop", {"gravity": [0.0, -9.81]}, [], "gravity"),
+    ("gravity NaN", "open_loop", {"gravity": [0.0, 0.0, math.nan]}, [], "gravity[2]"),
+    ("gravity inf", "open_loop", {"gravity": [math.inf, 0.0, 0.0]}, [], "gravity[0]"),
+    ("allow_large a string", "open_loop", {"allow_large": "yes"}, [], "allow_large"),
+    ("engines unknown", "open_loop", {"engines": ["reference", "bullet"]}, [], "engines"),
+    ("engine method", "tolerance", {"engines.reference.method": "Euler"}, [], "method"),
+    ("engine step", "tolerance", {"engines.mujoco.timestep": 3e-4}, [], "timestep"),
+    # ------------------------------------------------------------ robot
+    ("mass negative", "open_loop", {"robot.mass": -1.0}, [], "robot.mass"),
+    ("mass a string", "open_loop", {"robot.mass": "heavy"}, [], "robot.mass"),
+    ("mass NaN", "open_loop", {"robot.mass": math.nan}, [], "robot.mass"),
+    ("preset unknown", "open_loop", {"robot.preset": "other"}, [], "robot.preset"),
+    ("pairing unknown", "open_loop", {"robot.pairing": "diagonal"}, [], "robot.pairing"),
+    ("density negative", "open_loop", {"robot.cable_density": -0.1}, [], "cable_density"),
+    ("tension_min negative", "open_loop", {"robot.tension_min": -1.0}, [], "tension_min"),
+    ("tension_max below min", "open_loop", {"robot.tension_max": 0.0}, [], "tension_max"),
+    ("inertia triangle", "open_loop", {"robot.inertia": [0.01, 0.01, 0.05]}, [], "inertia"),
+    ("inertia negative", "open_loop", {"robot.inertia": [-1.0, 1.0, 1.0]}, [], "inertia"),
+    ("anchors wrong width", "open_loop", {"robot.frame_anchors": [[1.0, 2.0]] * 8}, [], "anchors"),
+    # ------------------------------------------------------------ time and sizes
+    ("duration zero", "open_loop", {"time.duration": 0.0}, [], "time.duration"),
+    ("duration negative", "open_loop", {"time.duration": -1.0}, [], "time.duration"),
+    ("duration a string", "open_loop", {"time.duration": "long"}, [], "time.duration"),
+    ("duration a boolean", "open_loop", {"time.duration": True}, [], "time.duration"),
+    ("duration not whole", "open_loop", {"time.duration": 0.1005}, [], "time.duration"),
+    ("sample_dt zero", "open_loop", {"time.sample_dt": 0.0}, [], "time.sample_dt"),
+    ("duration 1e5", "open_loop", {"time.duration": 1e5}, [], "allow_large"),
+    ("duration 1e9", "open_loop", {"time.duration": 1e9}, [], "allow_large"),
+    ("duration 1e300", "open_loop", {"time.duration": 1e300}, [], "allow_large"),
+    ("sample_dt 1e-9", "open_loop", {"time.sample_dt": 1e-9}, [], "sample_dt"),
+    ("steps 1e8", "open_loop", {"time.duration": 1e4, "time.sample_dt": 0.1}, [], "steps"),
+    (
+        "1e300 with allow_large",
+        "open_loop",
+        {"time.duration": 1e300, "allow_large": True},
+        [],
+        "even with allow_large",
+    ),
+    # ------------------------------------------------------------ open loop
+    ("tensions count", "open_loop", {"open_loop.tensions": [100.0] * 7}, [], "tensions"),
+    ("tension above max", "open_loop", {"open_loop.tensions": [6000.0] * 8}, [], "tensions[0]"),
+    ("tension a string", "open_loop", {"open_loop.tensions": ["x"] * 8}, [], "tensions[0]"),
+    ("open loop with pd", "open_loop", {"pd.kp": 1.0}, [], "pd"),
+    ("position length", "open_loop", {"initial.position": [0.0, 0.0]}, [], "initial.position"),
+    ("initial unknown key", "open_loop", {"initial.spin": 1.0}, [], "initial.spin"),
+    ("disturbance NaN", "open_loop", {"disturbance.force": [math.nan, 0.0, 0.0]}, [], "force"),
+    ("tolerance negative", "open_loop", {"comparison.position_tolerance": -1.0}, [], "position"),
+    ("compare_until late", "open_loop", {"comparison.compare_until": 9.0}, [], "compare_until"),
+    # ------------------------------------------------------------ closed loop
+    ("pd plain pairing", "pd", {"robot.pairing": "plain"}, [], "rank 5"),
+    ("pd anchors at G", "pd", {"robot.platform_anchors": _AT_G}, [], "rank 3"),
+    ("pd collinear anchors", "pd", {"robot.platform_anchors": _COLLINEAR}, [], "rank"),
+    ("pd kp negative", "pd", {"pd.kp": -1.0}, [], "pd.kp"),
+    ("pd control rate", "pd", {"pd.control_rate": 300.0}, [], "control_rate"),
+    ("pd pretension", "pd", {"pd.pretension": 6000.0}, [], "pretension"),
+    ("pd feedforward", "pd", {"pd.feedforward": "magic"}, [], "feedforward"),
+    ("pd frequency", "pd", {"trajectory.frequency": [-1.0, 0, 0, 0, 0, 0]}, [], "frequency[0]"),
+    ("pd duration 1e5", "pd", {"time.duration": 1e5}, [], "allow_large"),
+    ("pd with open_loop", "pd", {"open_loop.tensions": [1.0] * 8}, [], "open_loop"),
+    # ------------------------------------------------------------ tolerance
+    ("samples zero", "tolerance", {"tolerance.samples": 0}, [], "tolerance.samples"),
+    ("samples 2e9", "tolerance", {"tolerance.samples": 2_000_000_000}, [], "tolerance.samples"),
+    ("samples > int64", "tolerance", {"tolerance.samples": 2**62}, [], "tolerance.samples"),
+    ("samples a float", "tolerance", {"tolerance.samples": 2e9}, [], "integer"),
+    ("radii empty", "tolerance", {"tolerance.radii_fixed": []}, [], "radii_fixed"),
+    ("radii decreasing", "tolerance", {"tolerance.radii_fixed": [1e-3, 1e-4]}, [], "radii"),
+    ("percentile 150", "tolerance", {"tolerance.percentile": 150.0}, [], "percentile"),
+    ("mode unknown", "tolerance", {"tolerance.mode": "random"}, [], "tolerance.mode"),
+    ("tolerance plain", "tolerance", {"robot.pairing": "plain"}, [], "rank 5"),
+    (
+        "sweep work",
+        "tolerance",
+        {"tolerance.samples": 50_000, "tolerance.radii_fixed": _MANY_RADII},
+        [],
+        "draw-steps",
+    ),
+    (
+        "both unequal radii",
+        "tolerance",
+        {"tolerance.which": ["both"], "tolerance.radii_moving": [1e-3]},
+        [],
+        "radii_moving",
+    ),
+]
+
+
+def build(case: Case, tmp: Path) -> tuple[list[str], Path]:
+    """The command-line arguments of a case (after ``run``) and its results folder."""
+    name, base, change, args, _ = case
+    out = tmp / "out"
+    if base in MAKERS:
+        paths = MAKERS[base](tmp)
+    else:
+        file = tmp / (re.sub(r"\W+", "_", name).strip("_") + ".toml")
+        file.write_text(changed(base, change))
+        paths = [str(file)]
+    (tmp / "plain_file").write_text("not a folder\n")
+    (tmp / "has_file").mkdir()
+    (tmp / "has_file" / "results").write_text("not a folder\n")
+    extra = [a.format(out=out, tmp=tmp) for a in args]
+    if "--out" not in extra:
+        extra += ["--out", str(out)]
+    return [*paths, *extra], out

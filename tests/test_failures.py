@@ -1,0 +1,337 @@
+"""Failure behaviour of the installed ``cdrpm-bench`` command (docs/failures.md): bad input,
+damaged stored results, concurrent runs, run conflicts, Ctrl-C, degenerate robots.
+
+Every case runs the console script on scenarios shortened to a fraction of a second."""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bad_inputs import CASES, Case, build, changed
+
+from bench.cli import main
+
+CLI = Path(sys.executable).parent / "cdrpm-bench"
+DAMAGED = "damaged, recomputing: "
+
+
+def cdrpm(*args: str, prefix: tuple[str, ...] = ()) -> subprocess.CompletedProcess[str]:
+    """``cdrpm-bench run ARGS`` through the console script (a hang fails after 300 s)."""
+    return subprocess.run(
+        [*prefix, str(CLI), "run", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def tree(root: Path) -> dict[str, tuple[int, int]]:
+    """Every path under root with its size and modification time (files are not opened)."""
+    out = {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        for name in dirnames + filenames:
+            st = os.lstat(Path(dirpath) / name)
+            out[str(Path(dirpath, name).relative_to(root))] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+# ------------------------------------------------------------------------- bad input
+def test_the_catalogue_covers_sixty_cases() -> None:
+    assert len(CASES) >= 60
+    assert len({c[0] for c in CASES}) == len(CASES), "case ids are unique"
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(case: Case, tmp_path: Path) -> None:
+    args, _ = build(case, tmp_path)
+    prefix: tuple[str, ...] = ()
+    if case[1] == "unreadable" and os.geteuid() == 0:
+        # root reads any file: drop the capabilities that let it (CAP_DAC_*)
+        if shutil.which("setpriv") is None:
+            pytest.skip("setpriv is needed to drop root's file-access capabilities")
+        caps = "-dac_override,-dac_read_search"
+        prefix = ("setpriv", f"--inh-caps={caps}", f"--bounding-set={caps}")
+    before = tree(tmp_path)
+    proc = cdrpm(*args, prefix=prefix)
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 2, proc.stderr
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("cdrpm-bench: ") and case[4] in lines[0], lines[0]
+    assert tree(tmp_path) == before, "nothing is written for bad input"
+
+
+def test_a_runtime_error_is_not_bad_input(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A FileNotFoundError raised while running is exit 1, not 2."""
+    import bench.run
+
+    def gone(*args: object, **kwargs: object) -> None:
+        raise FileNotFoundError("a file vanished while running (injected)")
+
+    monkeypatch.setattr(bench.run, "run_scenario", gone)
+    (tmp_path / "six.toml").write_text(changed("open_loop", {}))
+    assert main(["run", str(tmp_path / "six.toml"), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "error while running" in err[0] and "injected" in err[0]
+
+
+# ------------------------------------------------------------------ damaged results
+def _open_loop_file(folder: Path, duration: float = 0.2, **change: object) -> Path:
+    """The six-DOF open loop on the reference and MuJoCo (with the massless reference run)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    text = changed(
+        "open_loop",
+        {"engines": ["reference", "mujoco"], "time.duration": duration, **change},
+    )
+    (folder / "six.toml").write_text(text)
+    return folder / "six.toml"
+
+
+@pytest.fixture(scope="module")
+def clean_open_loop(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An undamaged run's results folder, ``<root>/out/results/six``."""
+    root = tmp_path_factory.mktemp("clean_open_loop")
+    proc = cdrpm(str(_open_loop_file(root)), "--out", str(root / "out"))
+    assert proc.returncode == 0, proc.stderr
+    return root / "out" / "results" / "six"
+
+
+def _cut_mid_line(data: bytes) -> bytes:
+    return data[: len(data) // 2]
+
+
+def _cut_at_line(data: bytes) -> bytes:
+    return b"".join(data.splitlines(keepends=True)[:10])
+
+
+def _flip(data: bytes) -> bytes:
+    b = bytearray(data)
+    b[len(b) // 2] ^= 0x01
+    return bytes(b)
+
+
+DAMAGES = {
+    "csv cut mid-line": ("reference.csv", _cut_mid_line),
+    "csv cut at a line": ("mujoco.csv", _cut_at_line),
+    "csv flipped bit": ("reference_massless.csv", _flip),
+    "csv empty": ("mujoco.csv", lambda d: b""),
+    "json garbage": ("reference.json", lambda d: b"\x00garbage{"),
+    "json cut": ("mujoco.json", _cut_mid_line),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGES))
+def test_a_damaged_engine_run_is_recomputed(
+    damage: str, clean_open_loop: Path, tmp_path: Path
+) -> None:
+    name, spoil = DAMAGES[damage]
+    scenario = _open_loop_file(tmp_path)
+    folder = tmp_path / "out" / "results" / "six"
+    shutil.copytree(clean_open_loop, folder)
+    (folder / name).write_bytes(spoil((folder / name).read_bytes()))
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines() == [DAMAGED + str(folder / name)]
+    for csv in clean_open_loop.glob("*.csv"):  # deterministic engines: the same bytes
+        assert (folder / csv.name).read_bytes() == csv.read_bytes(), csv.name
+    clean = json.loads((clean_open_loop / "summary.json").read_text())
+    again = json.loads((folder / "summary.json").read_text())
+    assert again["comparisons"] == clean["comparisons"]
+
+
+def _tolerance_file(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "ats.toml").write_text(changed("tolerance", {}))
+    return folder / "ats.toml"
+
+
+@pytest.fixture(scope="module")
+def clean_tolerance(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An undamaged tolerance study's results folder, ``<root>/out/results/ats``."""
+    root = tmp_path_factory.mktemp("clean_tolerance")
+    proc = cdrpm(str(_tolerance_file(root)), "--out", str(root / "out"))
+    assert proc.returncode == 0, proc.stderr
+    return root / "out" / "results" / "ats"
+
+
+SWEEP_DAMAGES = {
+    "npz truncated": ("sweep/fixed_1.000000e-04_0.000000e+00.npz", lambda d: d[:1000]),
+    "npz empty": ("sweep/moving_0.000000e+00_1.000000e-02.npz", lambda d: b""),
+    "npz flipped bit": ("sweep/fixed_1.000000e-06_0.000000e+00.npz", _flip),
+    "cross-check garbage": ("mujoco_check.json", lambda d: b"not json"),
+    "cross-check edited": ("mujoco_check.json", lambda d: d.replace(b"true", b"false", 1)),
+}
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        # the cross-check reruns 20 draws on MuJoCo, one closed loop each: ~30 s
+        pytest.param(d, marks=pytest.mark.slow) if "cross-check" in d else d
+        for d in sorted(SWEEP_DAMAGES)
+    ],
+)
+def test_a_damaged_sweep_artefact_is_recomputed(
+    damage: str, clean_tolerance: Path, tmp_path: Path
+) -> None:
+    name, spoil = SWEEP_DAMAGES[damage]
+    scenario = _tolerance_file(tmp_path)
+    folder = tmp_path / "out" / "results" / "ats"
+    shutil.copytree(clean_tolerance, folder)
+    (folder / name).write_bytes(spoil((folder / name).read_bytes()))
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines() == [DAMAGED + str(folder / name)]
+    clean = json.loads((clean_tolerance / "summary.json").read_text())
+    again = json.loads((folder / "summary.json").read_text())
+    for key in ("ats", "curves", "mujoco_check", "failed_units", "failed_draws"):
+        assert again[key] == clean[key], key
+    for npz in (clean_tolerance / "sweep").glob("*.npz"):
+        with np.load(npz) as a, np.load(folder / "sweep" / npz.name) as b:
+            for k in a.files:
+                if k != "meta":  # meta holds the unit's wall time
+                    assert np.array_equal(a[k], b[k]), (npz.name, k)
+
+
+def test_a_rerun_reuses_the_cross_check(clean_tolerance: Path, tmp_path: Path) -> None:
+    """A finished study's rerun simulates nothing: its sweep and cross-check are stored."""
+    scenario = _tolerance_file(tmp_path)
+    folder = tmp_path / "out" / "results" / "ats"
+    shutil.copytree(clean_tolerance, folder)
+    stamp = (folder / "mujoco_check.json").stat().st_mtime_ns
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert (folder / "mujoco_check.json").stat().st_mtime_ns == stamp
+
+
+# ------------------------------------------------------------------ concurrent runs
+def _finish_order(procs: dict[str, subprocess.Popen[str]]) -> list[str]:
+    """Names of the processes in the order they exit (polled every 20 ms)."""
+    order: list[str] = []
+    deadline = time.monotonic() + 300
+    while len(order) < len(procs) and time.monotonic() < deadline:
+        for name, p in procs.items():
+            if name not in order and p.poll() is not None:
+                order.append(name)
+        time.sleep(0.02)
+    return order
+
+
+def _popen(*args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [str(CLI), "run", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def test_two_runs_into_one_folder_give_a_single_runs_results(
+    clean_open_loop: Path, tmp_path: Path
+) -> None:
+    scenario = _open_loop_file(tmp_path)
+    out = str(tmp_path / "out")
+    procs = {"a": _popen(str(scenario), "--out", out), "b": _popen(str(scenario), "--out", out)}
+    assert len(_finish_order(procs)) == 2
+    for p in procs.values():
+        _, err = p.communicate()
+        assert p.returncode == 0, err
+        assert "Traceback" not in err and "cdrpm-bench:" not in err, err
+    folder = tmp_path / "out" / "results" / "six"
+    for csv in clean_open_loop.glob("*.csv"):
+        assert (folder / csv.name).read_bytes() == csv.read_bytes(), csv.name
+    assert not [p.name for p in folder.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_two_files_with_one_id_leave_the_last_finished_runs_results(tmp_path: Path) -> None:
+    """Two different files named six.toml write one results folder: the last run to finish
+    owns it, and its summary names its file and digest; no engine run of the other is left."""
+    first = _open_loop_file(tmp_path / "a")
+    second = _open_loop_file(
+        tmp_path / "b", **{"open_loop.tensions": [110.0, 100, 90, 100, 100, 90, 100, 110]}
+    )
+    out = str(tmp_path / "out")
+    procs = {"a": _popen(str(first), "--out", out), "b": _popen(str(second), "--out", out)}
+    order = _finish_order(procs)
+    for p in procs.values():
+        _, err = p.communicate()
+        assert p.returncode == 0, err
+    last = {"a": first, "b": second}[order[-1]]
+    import hashlib
+
+    digest = hashlib.sha256(last.read_bytes()).hexdigest()
+    folder = tmp_path / "out" / "results" / "six"
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["path"] == str(last) and summary["scenario_sha256"] == digest
+    for meta in folder.glob("*.json"):
+        if meta.name != "summary.json":
+            assert json.loads(meta.read_text())["scenario_sha256"] == digest, meta.name
+    # and the stored runs are that file's: a single run of it gives the same tables
+    proc = cdrpm(str(last), "--out", str(tmp_path / "single"))
+    assert proc.returncode == 0, proc.stderr
+    for csv in (tmp_path / "single" / "results" / "six").glob("*.csv"):
+        assert (folder / csv.name).read_bytes() == csv.read_bytes(), csv.name
+
+
+def test_a_held_lock_is_a_run_conflict_exit_3(tmp_path: Path) -> None:
+    scenario = _open_loop_file(tmp_path)
+    folder = tmp_path / "out" / "results" / "six"
+    folder.mkdir(parents=True)
+    with (folder / ".lock").open("w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"), "--wait", "0")
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 3, proc.stderr
+    assert len(lines) == 1 and "run conflict" in lines[0] and str(folder) in lines[0]
+    assert sorted(p.name for p in folder.iterdir()) == [".lock"]
+
+
+# --------------------------------------------------------------------------- Ctrl-C
+@pytest.mark.slow  # a 3 s run, interrupted after its first engine, then resumed: ~20 s
+def test_ctrl_c_exits_130_says_what_is_stored_and_resumes(tmp_path: Path) -> None:
+    scenario = _open_loop_file(tmp_path, duration=3.0)
+    folder = tmp_path / "out" / "results" / "six"
+    proc = _popen(str(scenario), "--out", str(tmp_path / "out"))
+    deadline = time.monotonic() + 120
+    while not (folder / "reference.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert (folder / "reference.json").exists(), "the reference run finished"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    lines = err.splitlines()
+    assert proc.returncode == 130, err
+    assert len(lines) == 1 and "interrupted" in lines[0] and "resume" in lines[0], err
+    assert str(tmp_path / "out" / "results") in lines[0]
+    stamp = (folder / "reference.csv").stat().st_mtime_ns
+    again = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert again.returncode == 0, again.stderr
+    assert (folder / "reference.csv").stat().st_mtime_ns == stamp, "the stored run is reused"
+
+
+# ---------------------------------------------------------------- degenerate robots
+def test_open_loop_runs_a_degenerate_robot_with_a_warning(tmp_path: Path) -> None:
+    scenario = _open_loop_file(
+        tmp_path,
+        duration=0.05,
+        engines=["reference"],
+        **{"robot.platform_anchors": [[0.0] * 3] * 8},
+    )
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
+    assert len(summary["warnings"]) == 1 and "rank 3" in summary["warnings"][0]
+
+
+def test_open_loop_on_a_sound_robot_has_no_warning(tmp_path: Path) -> None:
+    scenario = _open_loop_file(
+        tmp_path, duration=0.05, engines=["reference"], **{"robot.pairing": "crossed"}
+    )
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
+    assert summary["warnings"] == []
