@@ -335,3 +335,70 @@ def test_open_loop_on_a_sound_robot_has_no_warning(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
     assert summary["warnings"] == []
+
+
+# ------------------------------------------------------------------- a faulty cluster
+@pytest.mark.slow  # a two-worker LocalCluster and two short sweeps: ~40 s
+def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> None:
+    """A Dask worker killed (SIGKILL) while it holds units: the sweep finishes on the
+    remaining workers, every unit is stored once, and the results are bit-identical to an
+    undisturbed run in this process (both with the numpy backend, so that no worker
+    compiles)."""
+    from distributed import LocalCluster
+
+    from bench.scenario import load_scenario
+    from bench.sweep import DaskExecutor, Sweep, local_executor
+
+    path = tmp_path / "ats.toml"
+    path.write_text(
+        changed(
+            "tolerance",
+            {"tolerance.which": ["fixed"], "time.duration": 0.2, "trajectory.ramp_time": 0.1},
+        )
+    )
+    scenario = load_scenario(path)
+
+    class Bar:
+        def update(self, n: int) -> None:
+            pass
+
+    calm = Sweep(scenario, tmp_path / "calm", local_executor, backend="numpy")
+    calm_found = calm.search(Bar())
+
+    killed: list[int] = []
+    yielded: list[str] = []
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        dask = DaskExecutor(cluster.scheduler_address)
+
+        def faulty(specs: list) -> object:  # type: ignore[type-arg]
+            for spec, outcome in dask(specs):
+                if not killed:  # after the first unit, kill a worker that holds others
+                    holding = {w: k for w, k in dask.client.processing().items() if k}
+                    if holding:
+                        worker = next(iter(holding))
+                        pid = dask.client.run(os.getpid, workers=[worker])[worker]
+                        os.kill(pid, signal.SIGKILL)
+                        killed.append(pid)
+                yielded.append(spec.key)
+                yield spec, outcome
+
+        try:
+            hit = Sweep(scenario, tmp_path / "hit", faulty, backend="numpy")  # type: ignore[arg-type]
+            hit_found = hit.search(Bar())
+        finally:
+            dask.close()
+    assert killed, "a worker was killed while it held units"
+    assert not hit.failed_units, hit.failed_units
+    assert len(yielded) == len(set(yielded)), "no unit came back twice"
+    assert sorted(yielded) == sorted(calm.results), "no unit was lost"
+    assert hit_found == calm_found
+    stored = sorted(p.name for p in (tmp_path / "hit" / "sweep").iterdir())
+    assert stored == sorted(f"{k}.npz" for k in calm.results)
+    for key, a in calm.results.items():
+        b = hit.results[key]
+        for name in ("tracking_position", "induced_position", "induced_components", "clips"):
+            got, want = getattr(b, name), getattr(a, name)
+            assert got.shape[0] == scenario.tolerance.samples  # type: ignore[union-attr]
+            assert np.array_equal(got, want), (key, name)
