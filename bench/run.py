@@ -8,7 +8,6 @@ engine runs already stored, so an interrupted ``run`` resumes where it stopped.
 from __future__ import annotations
 
 import hashlib
-import json
 import platform
 import subprocess
 import sys
@@ -26,7 +25,7 @@ from bench.desired import desired
 from bench.engines import ENGINES, make_engine
 from bench.results import EngineRun, compare, write_atomic, write_run
 from bench.scenario import Scenario
-from bench.storage import load_run_verified
+from bench.storage import load_run_verified, note_other_owner, write_summary
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.integrate import Trajectory
 from cdrpm_ref.outputs import sample_outputs
@@ -216,7 +215,7 @@ def run_tolerance(
     summary["passed"] = bool(
         not study["failed_units"] and all(c["passed"] for c in checks.values())
     )
-    write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_summary(folder, summary)  # with its digest (bench/storage.py)
     return summary
 
 
@@ -233,6 +232,7 @@ def run_scenario(
     folder = out / scenario.id
     folder.mkdir(parents=True, exist_ok=True)
     digest = hashlib.sha256(scenario.path.read_bytes()).hexdigest()
+    note_other_owner(folder, scenario.path, digest)  # two files, one id: the last run owns it
     stamp = folder / "scenario.sha256"
     write_atomic(stamp, digest + "\n")
     if scenario.kind == "tolerance":
@@ -325,5 +325,5 @@ def run_scenario(
     verdicts += [m["passed"] for m in summary.get("tracking", {}).values() if "passed" in m]
     verdicts += [r.error is None for r in runs.values()]
     summary["passed"] = bool(all(verdicts))
-    write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_summary(folder, summary)  # with its digest (bench/storage.py)
     return summary

@@ -266,3 +266,52 @@ def load_run_verified(
         damaged(csv_path)
         return None
     return run
+
+
+# ----------------------------------------------------------------------------- summaries
+def write_summary(folder: Path, summary: dict[str, Any]) -> None:
+    """``summary.json`` and, after it, ``summary.json.sha256`` (its digest, checked by
+    :func:`read_summary`)."""
+    data = (json.dumps(summary, indent=2) + "\n").encode()
+    write_bytes_atomic(folder / "summary.json", data)
+    write_text_atomic(folder / "summary.json.sha256", sha256(data) + "\n")
+
+
+def read_summary(path: Path) -> dict[str, Any] | None:
+    """A ``summary.json`` that parses to a table and matches its digest file when there is one;
+    else None, reported on one line (a summary is recomputed by running its scenario again,
+    never by the report)."""
+    try:
+        data = path.read_bytes()
+        summary = json.loads(data.decode())
+        stamp = path.with_name(path.name + ".sha256")
+        ok = isinstance(summary, dict) and (
+            not stamp.exists() or stamp.read_text().strip() == sha256(data)
+        )
+    except Exception:
+        ok = False
+    if not ok:
+        print(
+            f"damaged, skipped: {path} (run its scenario again to recompute it)",
+            file=sys.stderr,
+            flush=True,
+        )
+        return None
+    return summary
+
+
+def note_other_owner(folder: Path, path: Path, digest: str) -> None:
+    """Say on one line when a scenario folder holds the results of another file with the same
+    id (another path and content): this run's results replace them."""
+    try:
+        summary = json.loads((folder / "summary.json").read_bytes().decode())
+        other, other_digest = str(summary["path"]), str(summary["scenario_sha256"])
+    except Exception:  # no summary, or one that cannot tell: nothing to say
+        return
+    if other != str(path) and other_digest != digest:
+        print(
+            f"replacing the results of {other} (another file with the id {folder.name}) "
+            f"in {folder}",
+            file=sys.stderr,
+            flush=True,
+        )

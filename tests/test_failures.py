@@ -212,6 +212,23 @@ def test_a_rerun_reuses_the_cross_check(clean_tolerance: Path, tmp_path: Path) -
     assert (folder / "mujoco_check.json").stat().st_mtime_ns == stamp
 
 
+def test_the_report_skips_a_damaged_summary_with_one_line(
+    clean_open_loop: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A summary edited after it was written (valid JSON, wrong digest) is never shown."""
+    from bench.report.load import ReportError, collect
+
+    folder = tmp_path / "results" / "six"
+    shutil.copytree(clean_open_loop, folder)
+    path = folder / "summary.json"
+    path.write_text(path.read_text().replace('"passed": true', '"passed": false', 1))
+    with pytest.raises(ReportError):  # nothing else to show
+        collect([tmp_path / "results"])
+    assert capsys.readouterr().err.splitlines() == [
+        f"damaged, skipped: {path} (run its scenario again to recompute it)"
+    ]
+
+
 # ------------------------------------------------------------------ concurrent runs
 def _finish_order(procs: dict[str, subprocess.Popen[str]]) -> list[str]:
     """Names of the processes in the order they exit (polled every 20 ms)."""
@@ -258,10 +275,13 @@ def test_two_files_with_one_id_leave_the_last_finished_runs_results(tmp_path: Pa
     out = str(tmp_path / "out")
     procs = {"a": _popen(str(first), "--out", out), "b": _popen(str(second), "--out", out)}
     order = _finish_order(procs)
-    for p in procs.values():
-        _, err = p.communicate()
-        assert p.returncode == 0, err
+    errs = {}
+    for name, p in procs.items():
+        _, errs[name] = p.communicate()
+        assert p.returncode == 0, errs[name]
     last = {"a": first, "b": second}[order[-1]]
+    earlier = {"a": first, "b": second}[order[0]]
+    assert f"replacing the results of {earlier}" in errs[order[-1]]
     import hashlib
 
     digest = hashlib.sha256(last.read_bytes()).hexdigest()

@@ -20,6 +20,7 @@ import numpy as np
 
 from bench.results import EngineRun, read_run
 from bench.scenario import Scenario, load_scenario
+from bench.storage import read_summary
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import Array, quat_product
 
@@ -185,8 +186,8 @@ def collect(paths: list[Path]) -> Inputs:
     scenarios: list[ScenarioResults] = []
     tolerance: list[ScenarioResults] = []
     for file in summaries:
-        summary = _read_json(file)
-        if not isinstance(summary, dict):
+        summary = read_summary(file)  # verified; a damaged one is reported and skipped
+        if summary is None:
             continue
         item = ScenarioResults(file.parent, summary)
         if item.id in seen:

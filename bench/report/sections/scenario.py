@@ -53,6 +53,8 @@ def scenario_section(report: Report, s: ScenarioResults) -> Section:
     """Trajectories, differences, tensions, clips (and snapshots for PD)."""
     sec = Section(s.id, "s-" + anchor(s.id), id=s.id)
     sec.description = str(s.summary.get("description", ""))
+    for warning in s.summary.get("warnings", []):  # e.g. a rank-deficient start (open loop)
+        sec.missing(f"Warning: {warning}")
     v = verdict(s.passed)
     sec.verdict, sec.verdict_class = v["text"], v["cls"] or ""
     runs = s.runs()
