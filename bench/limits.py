@@ -60,6 +60,7 @@ def _check(file: str, key: str, name: str, value: float, allow_large: bool, deta
     bound = limit.of(allow_large)
     if value <= bound:
         return
+    amount = f"{value:.3g}" if math.isfinite(value) else "more than 1e+300"
     if allow_large:
         hint = "even with allow_large = true"
     else:
@@ -67,7 +68,7 @@ def _check(file: str, key: str, name: str, value: float, allow_large: bool, deta
     raise ScenarioError(
         file,
         key,
-        f"{detail} gives {value:.3g} {limit.what}, above the limit of {bound:.3g} ({hint})",
+        f"{detail} gives {amount} {limit.what}, above the limit of {bound:.3g} ({hint})",
     )
 
 
@@ -109,13 +110,13 @@ def check_scenario(scenario: Scenario, file: str) -> None:
 
         units = sum(len(tol.radii_fixed if s != "moving" else tol.radii_moving) for s in tol.which)
         units += BISECTIONS * len(tol.which)
-        detail = f"{tol.samples} draws of {grid.duration:g} s, {units} units"
+        draws = float(tol.samples) if tol.samples < 10**300 else math.inf  # beyond any float
+        shown = f"{tol.samples}" if tol.samples < 10**12 else f"~1e{len(str(tol.samples)) - 1}"
+        detail = f"{shown} draws of {grid.duration:g} s, {units} units"
         span = f"{grid.duration:g} s at time.sample_dt = {grid.sample_dt:g} s"
         _check(file, "time.duration", "samples", samples, big, span)
-        _check(
-            file, "tolerance.samples", "memory", tol.samples * samples * 13 * _FLOAT, big, detail
-        )
-        _check(file, "tolerance.samples", "sweep_work", tol.samples * units * steps, big, detail)
+        _check(file, "tolerance.samples", "memory", draws * samples * 13 * _FLOAT, big, detail)
+        _check(file, "tolerance.samples", "sweep_work", draws * units * steps, big, detail)
         return
     detail = f"{grid.duration:g} s at time.sample_dt = {grid.sample_dt:g} s"
     _check(file, "time.duration", "samples", samples, big, detail)

@@ -8,6 +8,7 @@ engine runs already stored, so an interrupted ``run`` resumes where it stopped.
 from __future__ import annotations
 
 import hashlib
+import json
 import platform
 import subprocess
 import sys
@@ -25,7 +26,7 @@ from bench.desired import desired
 from bench.engines import ENGINES, make_engine
 from bench.results import EngineRun, compare, write_atomic, write_run
 from bench.scenario import Scenario
-from bench.storage import load_run_verified, note_other_owner, write_summary
+from bench.storage import load_run_verified, note_other_owner
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.integrate import Trajectory
 from cdrpm_ref.outputs import sample_outputs
@@ -215,7 +216,7 @@ def run_tolerance(
     summary["passed"] = bool(
         not study["failed_units"] and all(c["passed"] for c in checks.values())
     )
-    write_summary(folder, summary)  # with its digest (bench/storage.py)
+    write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -325,5 +326,5 @@ def run_scenario(
     verdicts += [m["passed"] for m in summary.get("tracking", {}).values() if "passed" in m]
     verdicts += [r.error is None for r in runs.values()]
     summary["passed"] = bool(all(verdicts))
-    write_summary(folder, summary)  # with its digest (bench/storage.py)
+    write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary

@@ -269,24 +269,18 @@ def load_run_verified(
 
 
 # ----------------------------------------------------------------------------- summaries
-def write_summary(folder: Path, summary: dict[str, Any]) -> None:
-    """``summary.json`` and, after it, ``summary.json.sha256`` (its digest, checked by
-    :func:`read_summary`)."""
-    data = (json.dumps(summary, indent=2) + "\n").encode()
-    write_bytes_atomic(folder / "summary.json", data)
-    write_text_atomic(folder / "summary.json.sha256", sha256(data) + "\n")
-
-
 def read_summary(path: Path) -> dict[str, Any] | None:
-    """A ``summary.json`` that parses to a table and matches its digest file when there is one;
-    else None, reported on one line (a summary is recomputed by running its scenario again,
-    never by the report)."""
+    """A ``summary.json`` that passes the format check (a JSON table with a string ``id`` and
+    ``kind``, and a boolean ``passed`` when present); else None, reported on one line (a
+    summary is recomputed by running its scenario again, never by the report). Summaries carry
+    no digest: they are the results' readable record, and tests and users may write them."""
     try:
-        data = path.read_bytes()
-        summary = json.loads(data.decode())
-        stamp = path.with_name(path.name + ".sha256")
-        ok = isinstance(summary, dict) and (
-            not stamp.exists() or stamp.read_text().strip() == sha256(data)
+        summary = json.loads(path.read_bytes().decode())
+        ok = (
+            isinstance(summary, dict)
+            and isinstance(summary.get("id", ""), str)
+            and isinstance(summary.get("kind", ""), str)
+            and isinstance(summary.get("passed", False), bool | None)
         )
     except Exception:
         ok = False

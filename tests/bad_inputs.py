@@ -216,6 +216,7 @@ CASES: list[Case] = [
     ("--samples -5", "valid_tolerance", {}, ["--samples", "-5"], "--samples"),
     ("--samples 1e12", "valid_tolerance", {}, ["--samples", "1000000000000"], "samples"),
     ("--samples > int64", "valid_tolerance", {}, ["--samples", str(2**70)], "samples"),
+    ("--samples 1e400", "valid_tolerance", {}, ["--samples", str(10**400)], "samples"),
     ("--wait -1", "valid", {}, ["--wait", "-1"], "--wait"),
     ("no engine selected", "reference_only", {}, ["--engine", "mujoco"], "engines"),
     # ------------------------------------------------------------ top level
@@ -287,6 +288,7 @@ CASES: list[Case] = [
     ("samples 2e9", "tolerance", {"tolerance.samples": 2_000_000_000}, [], "tolerance.samples"),
     ("samples > int64", "tolerance", {"tolerance.samples": 2**62}, [], "tolerance.samples"),
     ("samples a float", "tolerance", {"tolerance.samples": 2e9}, [], "integer"),
+    ("samples 1e400", "tolerance", {"tolerance.samples": 10**400}, [], "tolerance.samples"),
     ("radii empty", "tolerance", {"tolerance.radii_fixed": []}, [], "radii_fixed"),
     ("radii decreasing", "tolerance", {"tolerance.radii_fixed": [1e-3, 1e-4]}, [], "radii"),
     ("percentile 150", "tolerance", {"tolerance.percentile": 150.0}, [], "percentile"),

@@ -215,13 +215,13 @@ def test_a_rerun_reuses_the_cross_check(clean_tolerance: Path, tmp_path: Path) -
 def test_the_report_skips_a_damaged_summary_with_one_line(
     clean_open_loop: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A summary edited after it was written (valid JSON, wrong digest) is never shown."""
+    """A summary cut short (not JSON any more) is never shown."""
     from bench.report.load import ReportError, collect
 
     folder = tmp_path / "results" / "six"
     shutil.copytree(clean_open_loop, folder)
     path = folder / "summary.json"
-    path.write_text(path.read_text().replace('"passed": true', '"passed": false', 1))
+    path.write_bytes(_cut_mid_line(path.read_bytes()))
     with pytest.raises(ReportError):  # nothing else to show
         collect([tmp_path / "results"])
     assert capsys.readouterr().err.splitlines() == [
