@@ -206,7 +206,9 @@ def load_npz_verified(
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             arrays = {name: np.array(data[name]) for name in names}
-        ok = isinstance(meta, dict) and meta.get("content_sha256") == arrays_digest(arrays)
+        # files stored before the digest was added are checked by their format alone
+        legacy = isinstance(meta, dict) and "content_sha256" not in meta
+        ok = legacy or (isinstance(meta, dict) and meta["content_sha256"] == arrays_digest(arrays))
     except Exception:  # a truncated zip, flipped bytes, a missing member: all damage
         ok = False
     if not ok:
@@ -240,13 +242,15 @@ def load_run_verified(
         return None
     try:
         meta = json.loads(meta_path.read_bytes().decode())
-        ok = isinstance(meta, dict) and isinstance(meta.get("csv_sha256"), str)
+        ok = isinstance(meta, dict) and isinstance(meta.get("csv_sha256", ""), str)
     except Exception:
         ok = False
     if not ok:
         damaged(meta_path)
         return None
-    if meta.get("scenario_sha256") != scenario_sha256 or meta.get("error") is not None:
+    # a run stored before digests were recorded cannot tell its scenario file: run it again
+    legacy = "csv_sha256" not in meta
+    if legacy or meta.get("scenario_sha256") != scenario_sha256 or meta.get("error") is not None:
         return None
     try:
         data = csv_path.read_bytes()
@@ -309,3 +313,24 @@ def note_other_owner(folder: Path, path: Path, digest: str) -> None:
             file=sys.stderr,
             flush=True,
         )
+
+
+def read_run_for_report(folder: Path, engine: str) -> Any | None:
+    """A stored engine run for the report, checked against the CSV digest in its JSON when
+    there is one; None when it cannot be used (a damaged one is reported on one line)."""
+    from bench.results import read_run
+
+    try:
+        meta = json.loads((folder / f"{engine}.json").read_bytes().decode())
+        want = meta.get("csv_sha256")
+        ok = want is None or sha256((folder / f"{engine}.csv").read_bytes()) == want
+        run = read_run(folder, engine) if ok else None
+    except Exception:
+        run = None
+    if run is None:
+        print(
+            f"damaged, skipped: {folder / engine}.csv (run its scenario again to recompute it)",
+            file=sys.stderr,
+            flush=True,
+        )
+    return run

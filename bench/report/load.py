@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from bench.results import EngineRun, read_run
+from bench.results import EngineRun
 from bench.scenario import Scenario, load_scenario
-from bench.storage import read_summary
+from bench.storage import read_run_for_report, read_summary
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import Array, quat_product
 
@@ -76,10 +76,7 @@ class ScenarioResults:
             if (self.folder / f"{engine}.csv").exists() and (
                 self.folder / f"{engine}.json"
             ).exists():
-                try:
-                    run = read_run(self.folder, engine)
-                except (OSError, ValueError, KeyError):
-                    run = None
+                run = read_run_for_report(self.folder, engine)  # None when damaged
             if run is not None and (run.error or run.t.size < 2):
                 run = None
             self._runs[engine] = run
