@@ -119,6 +119,8 @@ def scenario_lock(folder: Path, wait: float = DEFAULT_WAIT_S) -> Iterator[None]:
             time.sleep(min(0.2, max(0.0, deadline - time.monotonic())))
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        for stale in [*folder.glob(".*.tmp"), *folder.glob("sweep/.*.tmp")]:
+            stale.unlink(missing_ok=True)  # left by a killed writer; none can be writing now
         yield
     finally:
         os.close(fd)  # releases the lock

@@ -265,6 +265,7 @@ def test_two_runs_into_one_folder_give_a_single_runs_results(
     assert not [p.name for p in folder.iterdir() if p.name.endswith(".tmp")]
 
 
+@pytest.mark.slow  # three runs, two of them serialised by the lock: ~11 s
 def test_two_files_with_one_id_leave_the_last_finished_runs_results(tmp_path: Path) -> None:
     """Two different files named six.toml write one results folder: the last run to finish
     owns it, and its summary names its file and digest; no engine run of the other is left."""
@@ -309,6 +310,16 @@ def test_a_held_lock_is_a_run_conflict_exit_3(tmp_path: Path) -> None:
     assert proc.returncode == 3, proc.stderr
     assert len(lines) == 1 and "run conflict" in lines[0] and str(folder) in lines[0]
     assert sorted(p.name for p in folder.iterdir()) == [".lock"]
+
+
+def test_temporary_files_left_by_a_killed_writer_are_removed(tmp_path: Path) -> None:
+    scenario = _open_loop_file(tmp_path, duration=0.05, engines=["reference"])
+    folder = tmp_path / "out" / "results" / "six"
+    folder.mkdir(parents=True)
+    (folder / ".reference.csv.k1l2ed.tmp").write_text("t,x\n0.0,")  # a write cut by SIGKILL
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert not list(folder.glob(".*.tmp"))
 
 
 # --------------------------------------------------------------------------- Ctrl-C
@@ -422,3 +433,31 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
             got, want = getattr(b, name), getattr(a, name)
             assert got.shape[0] == scenario.tolerance.samples  # type: ignore[union-attr]
             assert np.array_equal(got, want), (key, name)
+
+
+# -------------------------------------------------------------------------- limits
+def test_the_grid_limit_is_raised_by_allow_large_and_bounded() -> None:
+    """Workspace grids: refused over 1e6 poses, over 1e8 with allow_large, never silently."""
+    from bench.limits import LIMITS, check_grid_points
+    from bench.scenario import ScenarioError
+
+    check_grid_points("w.toml", "workspace.grid", 1e6, allow_large=False)
+    with pytest.raises(ScenarioError, match=r"w\.toml: workspace\.grid: .*allow_large = true"):
+        check_grid_points("w.toml", "workspace.grid", 1e6 + 1, allow_large=False)
+    check_grid_points("w.toml", "workspace.grid", 1e8, allow_large=True)
+    with pytest.raises(ScenarioError, match="even with allow_large"):
+        check_grid_points("w.toml", "workspace.grid", 1e8 + 1, allow_large=True)
+    assert all(lim.large > lim.default for lim in LIMITS.values())
+
+
+def test_allow_large_admits_a_run_over_the_default_limit(tmp_path: Path) -> None:
+    """3e6 output samples are over the default limit (1e6) and within the large one (1e8):
+    refused without the key, loaded with it (nothing is run)."""
+    from bench.scenario import ScenarioError, load_scenario
+
+    big = {"time.duration": 3000.0, "time.sample_dt": 0.001}
+    (tmp_path / "a.toml").write_text(changed("open_loop", big))
+    with pytest.raises(ScenarioError, match="time.duration"):
+        load_scenario(tmp_path / "a.toml")
+    (tmp_path / "b.toml").write_text(changed("open_loop", {**big, "allow_large": True}))
+    assert load_scenario(tmp_path / "b.toml").time.n_samples == 3_000_001
