@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bench.exits import guarded, running
+from bench.exits import exit_status, running
 from bench.limits import check_scenario
 from bench.plan import check_out, interrupted_line, selected
 from bench.scenario import ENGINES, SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
@@ -129,39 +129,37 @@ def _ats_line(summary: dict[str, object]) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status (see :mod:`bench.exits`)."""
     args = _parser().parse_args(argv)
-    return guarded(lambda: _main(args))
+    try:
+        if args.command == "list":
+            for path in find_scenarios([SCENARIO_ROOT]):
+                scenario = load_scenario(path)
+                print(f"{scenario.id:32s} {scenario.kind:10s} {scenario.description}")
+            return 0
+        if args.command == "run":
+            a = args
+            return _run(a.paths, a.out, a.engine, a.fresh, a.samples, a.scheduler, a.wait)
+        if args.command == "report":
+            from bench.report.build import build_report
 
+            html, pdf = build_report(args.results, args.out)
+            print(f"written {html}\nwritten {pdf}")
+            return 0
+        if args.command == "perf":
+            from bench.perf import main as perf_main
 
-def _main(args: argparse.Namespace) -> int:
-    """Run the parsed command; errors are mapped to exit statuses by :func:`guarded`."""
-    if args.command == "list":
-        for path in find_scenarios([SCENARIO_ROOT]):
-            scenario = load_scenario(path)
-            print(f"{scenario.id:32s} {scenario.kind:10s} {scenario.description}")
-        return 0
-    if args.command == "run":
-        a = args
-        return _run(a.paths, a.out, a.engine, a.fresh, a.samples, a.scheduler, a.wait)
-    if args.command == "report":
-        from bench.report.build import build_report
+            return perf_main(args.rest)
+        if args.command == "all":
+            status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
+            from cdrpm_ref.demo import main as demo
 
-        html, pdf = build_report(args.results, args.out)
-        print(f"written {html}\nwritten {pdf}")
-        return 0
-    if args.command == "perf":
-        from bench.perf import main as perf_main
+            demo(["--out", str(args.out)])
+            from bench.report.build import build_report
 
-        return perf_main(args.rest)
-    if args.command == "all":
-        status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
-        from cdrpm_ref.demo import main as demo
-
-        demo(["--out", str(args.out)])
-        from bench.report.build import build_report
-
-        html, pdf = build_report([args.out / "results"], args.out)
-        print(f"written {html}\nwritten {pdf}")
-        return status
+            html, pdf = build_report([args.out / "results"], args.out)
+            print(f"written {html}\nwritten {pdf}")
+            return status
+    except (Exception, KeyboardInterrupt) as exc:  # one line and a status (bench/exits.py)
+        return exit_status(exc)
     return 2
 
 

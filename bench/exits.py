@@ -52,27 +52,27 @@ def _say(message: str) -> None:
     print(lines[0], file=sys.stderr, flush=True)
 
 
-def guarded(command: Callable[[], int]) -> int:
-    """Run a command and map what it raises to an exit status, with one line on stderr.
+def exit_status(exc: BaseException) -> int:
+    """The exit status of a failure, after printing its one line on stderr; an exception of
+    no known kind is raised again (a bug: its traceback is wanted).
 
     Set ``CDRPM_TRACEBACK=1`` to see the traceback of a runtime failure as well.
     """
-    try:
-        return command()
-    except Interrupted as exc:
+    if isinstance(exc, Interrupted):
         _say(f"interrupted: {exc}")
         return INTERRUPTED
-    except KeyboardInterrupt:
-        _say("interrupted before anything ran; nothing was written")
+    if isinstance(exc, KeyboardInterrupt):
+        _say("interrupted before any scenario started running")
         return INTERRUPTED
-    except RunConflict as exc:
+    if isinstance(exc, RunConflict):
         _say(f"run conflict: {exc}")
         return CONFLICT
-    except RuntimeFailure as exc:
+    if isinstance(exc, RuntimeFailure):
         if os.environ.get("CDRPM_TRACEBACK"):
             traceback.print_exception(exc.__cause__ or exc, file=sys.stderr)
         _say(f"error while running: {exc}")
         return FAILED
-    except CdrpmError as exc:
+    if isinstance(exc, CdrpmError):
         _say(str(exc))
         return BAD_INPUT
+    raise exc
