@@ -2,7 +2,8 @@
 
 ``<out>/<scenario id>/`` holds ``<engine>.csv`` and ``<engine>.json`` per engine run (see
 :mod:`bench.results`) and ``summary.json``. A scenario whose file has not changed reuses the
-engine runs already stored, so an interrupted ``run`` resumes where it stopped.
+engine runs already stored (verified, :mod:`bench.storage`), so an interrupted ``run`` resumes
+where it stopped.
 """
 
 from __future__ import annotations

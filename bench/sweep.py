@@ -2,8 +2,10 @@
 resumed after an interruption, then the ATS search and the summary.
 
 Storage: ``<folder>/sweep/<unit key>.npz`` per finished unit (written atomically, with the
-unit's spec digest), so that an interrupted sweep (Ctrl-C, a killed worker) loses at most the
-units in flight. A unit whose simulation of some draw failed is stored with the reasons; a
+unit's spec digest and a digest of its arrays, :mod:`bench.storage`), so that an interrupted
+sweep (Ctrl-C, a killed worker) loses at most the units in flight; a damaged file is reported
+and simulated again. The MuJoCo cross-check is stored in ``<folder>/mujoco_check.json`` and
+reused the same way. A unit whose simulation of some draw failed is stored with the reasons; a
 unit that raised is recorded in the summary's ``failed_units`` and run again next time.
 """
 
