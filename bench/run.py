@@ -21,6 +21,7 @@ from typing import Any
 from bench.cases import CASES, RunOptions
 from bench.results import write_atomic
 from bench.scenario import Scenario
+from bench.storage import note_other_owner
 
 
 def _git(*args: str) -> str | None:
@@ -102,6 +103,7 @@ def run_scenario(
     folder = out / scenario.id
     folder.mkdir(parents=True, exist_ok=True)
     digest = hashlib.sha256(scenario.path.read_bytes()).hexdigest()
+    note_other_owner(folder, scenario.path, digest)  # two files, one id: the last run owns it
     stamp = folder / "scenario.sha256"
     reuse = not fresh and stamp.exists() and stamp.read_text().strip() == digest
     write_atomic(stamp, digest + "\n")
@@ -111,6 +113,7 @@ def run_scenario(
         fresh=fresh,
         reuse=reuse,
         scheduler=scheduler,
+        digest=digest,
     )
     entries = CASES[scenario.kind](scenario, options)
     passed = bool(entries.pop("passed"))

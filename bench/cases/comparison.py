@@ -24,8 +24,9 @@ from bench.cases.cable_inertia import cable_inertia
 from bench.cases.options import RunOptions
 from bench.engines import ENGINES, make_engine
 from bench.engines.base import Engine
-from bench.results import EngineRun, compare, read_run, write_run
+from bench.results import EngineRun, compare, write_run
 from bench.scenario import Scenario
+from bench.storage import load_run_verified
 from cdrpm_ref import Robot
 from cdrpm_ref.rotation import Array
 
@@ -145,19 +146,23 @@ def run_engines(
     todo = [*names, MASSLESS] if need_massless and "reference" in names else names
     runs: dict[str, EngineRun] = {}
     for name in todo:
-        stored = folder / f"{name}.json", folder / f"{name}.csv"
-        if options.reuse and all(p.exists() for p in stored):
-            run = read_run(folder, name)
-            if run.error is None:
-                runs[name] = run
-                continue
+        # a stored run of this very file, verified (a damaged one is reported and rerun)
+        n = scenario.time.n_samples
+        stored = (
+            None
+            if options.fresh
+            else load_run_verified(folder, name, options.digest, n, robot.n_cables)
+        )
+        if stored is not None:
+            runs[name] = stored
+            continue
         plant = robot.replace(cable_density=0.0) if name == MASSLESS else robot
         try:
             runs[name] = simulate_engine(scenario, name, plant, simulate)
         except Exception as exc:  # a solver failure is recorded, the other engines go on
             runs[name] = _failed(scenario, name, exc)
             traceback.print_exc(file=sys.stderr)
-        write_run(folder, plant, runs[name])
+        write_run(folder, plant, runs[name], options.digest)
     comparisons: dict[str, Any] = {}
     cmp = scenario.comparison
     for name in names:

@@ -9,6 +9,7 @@ import numpy as np
 
 from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.options import RunOptions
+from bench.degenerate import warnings_for
 from bench.engines.base import Engine
 from bench.scenario import Scenario
 
@@ -26,5 +27,8 @@ def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulate
 
 
 def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
-    """The ``open_loop`` kind's entry point (:data:`bench.cases.CASES`)."""
-    return run_engines(scenario, options, simulate)
+    """The ``open_loop`` kind's entry point (:data:`bench.cases.CASES`); a degenerate robot
+    runs, with a warning in the summary."""
+    entries = run_engines(scenario, options, simulate)
+    entries["warnings"] = warnings_for(scenario)
+    return entries

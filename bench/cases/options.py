@@ -21,6 +21,7 @@ class RunOptions:
         fresh: ignore stored results and simulate again.
         reuse: stored engine runs may be reused (the scenario file is unchanged since).
         scheduler: a Dask scheduler address for batched studies, or None for this machine.
+        digest: SHA-256 of the scenario file; stored runs are reused only if made from it.
     """
 
     folder: Path
@@ -28,6 +29,7 @@ class RunOptions:
     fresh: bool = False
     reuse: bool = False
     scheduler: str | None = None
+    digest: str = ""
 
 
 #: A case's entry point: run the scenario, store its files in ``options.folder``, and return

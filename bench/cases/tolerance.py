@@ -386,6 +386,8 @@ def run(scenario: Scenario, options: RunOptions, mujoco_subset: int = 20) -> dic
     sweep = options.folder / "sweep"
     if options.fresh and sweep.exists():
         shutil.rmtree(sweep)
+    if options.fresh:
+        (options.folder / "mujoco_check.json").unlink(missing_ok=True)
     study = run_study(scenario, options.folder, options.scheduler, mujoco_subset=mujoco_subset)
     checks = study.get("mujoco_check", {})
     return {

@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from bench.results import CableInertia, EngineRun, read_cable_inertia, read_run
+from bench.results import CableInertia, EngineRun, read_cable_inertia
 from bench.scenario import Scenario, load_scenario
+from bench.storage import read_run_for_report, read_summary
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import Array, quat_product
 
@@ -76,10 +77,7 @@ class ScenarioResults:
             if (self.folder / f"{engine}.csv").exists() and (
                 self.folder / f"{engine}.json"
             ).exists():
-                try:
-                    run = read_run(self.folder, engine)
-                except (OSError, ValueError, KeyError):
-                    run = None
+                run = read_run_for_report(self.folder, engine)  # None when damaged
             if run is not None and (run.error or run.t.size < 2):
                 run = None
             self._runs[engine] = run
@@ -195,8 +193,8 @@ def collect(paths: list[Path]) -> Inputs:
     scenarios: list[ScenarioResults] = []
     tolerance: list[ScenarioResults] = []
     for file in summaries:
-        summary = _read_json(file)
-        if not isinstance(summary, dict):
+        summary = read_summary(file)  # verified; a damaged one is reported and skipped
+        if summary is None:
             continue
         item = ScenarioResults(file.parent, summary)
         if item.id in seen:

@@ -18,13 +18,15 @@ names the file and the dotted key, e.g.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
+from bench.degenerate import refuse_degenerate
 from bench.desired import SinusoidTrajectory
+from bench.inputs import read_toml
+from bench.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
 from .schema import (
@@ -87,6 +89,7 @@ _TOP_KEYS = (
     "pd",
     "trajectory",
     "tolerance",
+    "allow_large",
 )
 #: Kinds with a controller and a desired trajectory (``[pd]``, ``[trajectory]``).
 _CLOSED_LOOP = ("pd", "tolerance")
@@ -132,19 +135,12 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     p = Path(path)
     file = _display(p)
-    try:
-        with p.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ScenarioError(file, None, "no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(file, None, "a folder, expected a .toml file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(file, None, f"not valid TOML: {exc}") from None
+    data = read_toml(p, file)  # UTF-8 TOML from a regular file, refused on one line otherwise
     top = Table(file, "", data)
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)
+    allow_large = top.boolean("allow_large", False)
     description = top.string("description")
     if not description.strip():
         raise top.error("description", "empty")
@@ -197,7 +193,7 @@ def load_scenario(path: str | Path) -> Scenario:
     top.finish()
 
     readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
-    return Scenario(
+    scenario = Scenario(
         id=scenario_id(p),
         path=p,
         kind=kind,
@@ -217,7 +213,11 @@ def load_scenario(path: str | Path) -> Scenario:
         pd=pd,
         trajectory=trajectory,
         tolerance=tolerance,
+        allow_large=allow_large,
     )
+    check_scenario(scenario, file)  # sizes, before anything runs (bench/limits.py)
+    refuse_degenerate(scenario, file)  # rank-deficient closed loops (bench/degenerate.py)
+    return scenario
 
 
 def find_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) -> list[Path]:
@@ -234,7 +234,7 @@ def find_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) 
         p = Path(item)
         if p.is_dir():
             files = sorted(p.rglob("*.toml"))
-        elif p.is_file():
+        elif p.exists():  # a FIFO or a device is refused by load_scenario, never opened here
             files = [p]
         else:
             raise ScenarioError(_display(p), None, "no such file or folder")

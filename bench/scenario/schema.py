@@ -185,6 +185,7 @@ class Scenario:
         pd: the controller (pd and tolerance kinds), else None.
         trajectory: the desired trajectory (pd and tolerance kinds), else None.
         tolerance: the tolerance study (tolerance kind), else None.
+        allow_large: raise the size limits of :mod:`bench.limits` to their large values.
     """
 
     id: str
@@ -206,6 +207,7 @@ class Scenario:
     pd: PdController | None = None
     trajectory: SinusoidTrajectory | None = None
     tolerance: ToleranceStudy | None = None
+    allow_large: bool = False
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""

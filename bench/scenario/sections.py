@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +19,7 @@ import numpy as np
 from bench.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
 from bench.engines import ENGINES as ENGINE_CLASSES
 from bench.engines.base import SettingError
+from bench.inputs import read_toml
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
@@ -132,13 +132,9 @@ def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]
     path = Path(name)
     if not path.is_absolute() and folder is not None:
         path = Path(os.path.normpath(folder / path))  # shown in messages: no "a/../"
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
-        raise table.error("file", f"{name!r}: no such robot file ({path})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(str(path), None, f"not valid TOML: {exc}") from None
+    if not path.exists():
+        raise table.error("file", f"{name!r}: no such robot file ({path})")
+    data = read_toml(path, str(path))  # UTF-8 TOML from a regular file, as scenario files
     base = data.get("robot")
     if not isinstance(base, dict):
         raise ScenarioError(str(path), "robot", "missing, expected a [robot] table")
