@@ -138,7 +138,7 @@ class Sweep:
         scenario: a tolerance scenario (``--samples`` already applied).
         folder: the scenario's results folder.
         executor: where units run.
-        backend: batch backend, ``"numba"`` or ``"numpy"``.
+        backend: batch backend, ``"numba"`` (the only one).
     """
 
     def __init__(

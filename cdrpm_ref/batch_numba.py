@@ -1,24 +1,32 @@
-"""Compiled kernel of :mod:`cdrpm_ref.batch`: the same closed loops, parallel over samples.
+"""The compiled closed-loop kernel of :func:`cdrpm_ref.batch.run_batch`, vectorised across samples.
 
-The equations are those of :mod:`cdrpm_ref.dynamics` (and of the numpy reference
-:mod:`cdrpm_ref.batch`), written per sample with scalar temporaries so that numba compiles them
-to straight-line code with no allocation in the time loop. Two rearrangements of the algebra,
-exact in real arithmetic, save work (so the two backends agree to roundoff, not bit for bit):
+The equations are those of :class:`cdrpm_ref.dynamics.Model` and the PD law of
+:mod:`cdrpm_ref.batch` (the same as the per-sample kernels of :mod:`cdrpm_ref.batch_sample`,
+which hold the algebra's two rearrangements: the cables' mass matrix through the Jacobian rows,
+and Cholesky solves). Here they run on blocks of :data:`LANES` samples in structure-of-arrays
+layout, so that the compiler turns the arithmetic of the ``LANES`` samples into packed vector
+instructions (one AVX-512 register holds 8 doubles):
 
-* ``rho L_i P_i = (m_i / 3) I + c_i u_i u_i^T`` with ``m_i = rho L_i`` and
-  ``c_i = m_i (kappa - 1/3)``, so the cables' part of the mass matrix is that of a point mass
-  ``m_i / 3`` at each B_i plus ``c_i j_i^T j_i`` with ``j_i = [u_i, E_i x u_i]`` the row of
-  the Jacobian: ``[[(m/3) I + c u u^T, -(m/3) [E]x + c u (E x u)^T], [sym,
-  (m/3) (|E|^2 I - E E^T) + c (E x u)(E x u)^T]]``;
-* the 6x6 mass matrix, symmetric positive definite, is solved by Cholesky; Pott's closed form
-  ``tau_m + W^+ (w - W tau_m)`` uses ``W^+ = W^T (W W^T)^-1`` by Cholesky too, falling back to
-  an SVD pseudo-inverse when ``W W^T`` is near singular (smallest Cholesky pivot below 1e-8 of
-  its largest diagonal entry: W's condition number above about 1e4, where the normal
-  equations would lose more than 1e-8 relative).
+* every per-block array is flat, entry ``r`` of lane ``ln`` at ``r * LANES + ln``, so that the
+  rows of one array are a compile-time distance apart and the loop vectoriser needs no alias
+  check between them;
+* every hot loop runs over the lanes innermost, with straight-line bodies: no branch (tension
+  limits by ``min``/``max``, clip counts by a comparison's value), the 6x6 Cholesky solve
+  unrolled into scalars (:func:`_solve6`); sums over the cables accumulate in the scratch rows;
+* a sample that does not fill its block is padded with copies of the block's last sample,
+  computed and dropped;
+* the only branch per lane is the controller's rare pseudo-inverse fallback (a rank-deficient
+  structure matrix), taken after the vector loops for the lanes that need it, by the scalar
+  :func:`cdrpm_ref.batch_sample._control_reference`.
 
-Samples run in a ``prange`` loop (numba's threading layer, ``NUMBA_NUM_THREADS`` threads).
-Functions are cached on disk (``cache=True``): the first call in a fresh environment compiles
-them (:func:`warm_up` does it and returns the time); later processes load them.
+Floating-point options are those of the per-sample kernels: FMA contraction only, no other
+fast-math (results equal the scalar kernel's to roundoff, ``tests/test_batch.py``). Blocks run
+in a ``prange`` loop (numba's threading layer, ``NUMBA_NUM_THREADS`` threads). Functions are
+cached on disk: the first call in a fresh environment compiles them (:func:`warm_up` does it and
+returns the time); later processes load them.
+
+The single-sample integrator is :func:`rk4_run_numba` (re-exported from
+:mod:`cdrpm_ref.batch_sample`).
 """
 
 from __future__ import annotations
@@ -28,87 +36,160 @@ import time
 import numpy as np
 from numba import njit, prange
 
-from .batch import BatchClosedLoop, BatchResult
-from .dynamics import STATE_SIZE
+from .batch_sample import (
+    _control_reference,
+    _jit,
+    _jit_inline,
+    _reference_tables,
+    derivative,
+    rk4_run_numba,
+    rk4_step_numba,
+)
+from .batch_types import BatchClosedLoop, BatchGeometry, BatchResult
+from .dynamics import KAPPA, STATE_SIZE
 from .force_distribution import DEFAULT_TOL
 from .rotation import Array
 
-# cache on disk; FMA contraction allowed (roundoff-level), no other fast-math; division by zero
-# gives inf/nan as in numpy rather than an exception
-_jit = njit(cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False)
-_jit_inline = njit(
-    cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False, inline="always"
-)
+__all__ = [
+    "LANES",
+    "block_derivatives",
+    "derivative",
+    "rk4_run_numba",
+    "rk4_step_numba",
+    "run_batch_numba",
+    "warm_up",
+]
+
+#: Samples per block: one AVX-512 register of doubles.
+LANES = 16
+L = LANES
+
 _jit_parallel = njit(
     cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False, parallel=True
 )
 
+# rows of the block scratch ``sc`` (each LANES wide)
+_ROT = 0  # 9: rotation B -> A, row-major
+_IA = 9  # 6: R I R^T, entries 00 01 02 11 12 22
+_ACC = 15  # accumulators over the cables (see _derivative_block / _control_block)
+_N_ACC = 38
+_ROWS = _ACC + _N_ACC + 8
 
-# ======================================================================= per sample
+
+# ======================================================================== per lane
 @_jit_inline
-def _rotation(y: Array, rot: Array) -> None:
-    """Rotation B -> A of the quaternion ``y[3:7]`` (normalised here) into (3, 3) ``rot``."""
-    w, x, yy, z = y[3], y[4], y[5], y[6]
-    inv = 1.0 / np.sqrt(w * w + x * x + yy * yy + z * z)
-    w, x, yy, z = w * inv, x * inv, yy * inv, z * inv
-    rot[0, 0] = 1.0 - 2.0 * (yy * yy + z * z)
-    rot[0, 1] = 2.0 * (x * yy - w * z)
-    rot[0, 2] = 2.0 * (x * z + w * yy)
-    rot[1, 0] = 2.0 * (x * yy + w * z)
-    rot[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    rot[1, 2] = 2.0 * (yy * z - w * x)
-    rot[2, 0] = 2.0 * (x * z - w * yy)
-    rot[2, 1] = 2.0 * (yy * z + w * x)
-    rot[2, 2] = 1.0 - 2.0 * (x * x + yy * yy)
+def _rotation_entries(
+    w: float, x: float, y: float, z: float
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """Row-major entries of the rotation B -> A of the quaternion ``[w, x, y, z]``
+    (normalised here), as :func:`cdrpm_ref.batch_sample._rotation`."""
+    inv = 1.0 / np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w * inv, x * inv, y * inv, z * inv
+    return (
+        1.0 - 2.0 * (y * y + z * z),
+        2.0 * (x * y - w * z),
+        2.0 * (x * z + w * y),
+        2.0 * (x * y + w * z),
+        1.0 - 2.0 * (x * x + z * z),
+        2.0 * (y * z - w * x),
+        2.0 * (x * z - w * y),
+        2.0 * (y * z + w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    )
 
 
 @_jit_inline
-def _inertia_world(rot: Array, inertia: Array, out: Array) -> None:
-    """``R I_B R^T`` [kg m^2] into (3, 3) ``out`` (symmetric: the upper triangle is
-    computed and mirrored)."""
-    for i in range(3):
-        a0 = rot[i, 0] * inertia[0, 0] + rot[i, 1] * inertia[1, 0] + rot[i, 2] * inertia[2, 0]
-        a1 = rot[i, 0] * inertia[0, 1] + rot[i, 1] * inertia[1, 1] + rot[i, 2] * inertia[2, 1]
-        a2 = rot[i, 0] * inertia[0, 2] + rot[i, 1] * inertia[1, 2] + rot[i, 2] * inertia[2, 2]
-        for j in range(i, 3):
-            v = a0 * rot[j, 0] + a1 * rot[j, 1] + a2 * rot[j, 2]
-            out[i, j] = v
-            out[j, i] = v
+def _solve6(
+    a00: float,
+    a10: float,
+    a11: float,
+    a20: float,
+    a21: float,
+    a22: float,
+    a30: float,
+    a31: float,
+    a32: float,
+    a33: float,
+    a40: float,
+    a41: float,
+    a42: float,
+    a43: float,
+    a44: float,
+    a50: float,
+    a51: float,
+    a52: float,
+    a53: float,
+    a54: float,
+    a55: float,
+    b0: float,
+    b1: float,
+    b2: float,
+    b3: float,
+    b4: float,
+    b5: float,
+) -> tuple[float, float, float, float, float, float, float, float]:
+    """``x = A^-1 b`` for a symmetric positive definite 6x6 ``A`` (its lower triangle
+    ``a_ij``, i >= j) by Cholesky, unrolled (the operations and their order of
+    :func:`cdrpm_ref.batch_sample._cholesky_solve6`). Returns ``x`` (6), the smallest pivot and
+    the largest reciprocal square root of a pivot; a pivot <= 0 gives NaN, never an exception.
+    """  # noqa: D417
+    d0 = a00
+    r0 = 1.0 / np.sqrt(d0)
+    l10 = a10 * r0
+    l20 = a20 * r0
+    l30 = a30 * r0
+    l40 = a40 * r0
+    l50 = a50 * r0
+    d1 = a11 - l10 * l10
+    r1 = 1.0 / np.sqrt(d1)
+    l21 = (a21 - l20 * l10) * r1
+    l31 = (a31 - l30 * l10) * r1
+    l41 = (a41 - l40 * l10) * r1
+    l51 = (a51 - l50 * l10) * r1
+    d2 = a22 - l20 * l20 - l21 * l21
+    r2 = 1.0 / np.sqrt(d2)
+    l32 = (a32 - l30 * l20 - l31 * l21) * r2
+    l42 = (a42 - l40 * l20 - l41 * l21) * r2
+    l52 = (a52 - l50 * l20 - l51 * l21) * r2
+    d3 = a33 - l30 * l30 - l31 * l31 - l32 * l32
+    r3 = 1.0 / np.sqrt(d3)
+    l43 = (a43 - l40 * l30 - l41 * l31 - l42 * l32) * r3
+    l53 = (a53 - l50 * l30 - l51 * l31 - l52 * l32) * r3
+    d4 = a44 - l40 * l40 - l41 * l41 - l42 * l42 - l43 * l43
+    r4 = 1.0 / np.sqrt(d4)
+    l54 = (a54 - l50 * l40 - l51 * l41 - l52 * l42 - l53 * l43) * r4
+    d5 = a55 - l50 * l50 - l51 * l51 - l52 * l52 - l53 * l53 - l54 * l54
+    r5 = 1.0 / np.sqrt(d5)
+    z0 = b0 * r0
+    z1 = (b1 - l10 * z0) * r1
+    z2 = (b2 - l20 * z0 - l21 * z1) * r2
+    z3 = (b3 - l30 * z0 - l31 * z1 - l32 * z2) * r3
+    z4 = (b4 - l40 * z0 - l41 * z1 - l42 * z2 - l43 * z3) * r4
+    z5 = (b5 - l50 * z0 - l51 * z1 - l52 * z2 - l53 * z3 - l54 * z4) * r5
+    x5 = z5 * r5
+    x4 = (z4 - l54 * x5) * r4
+    x3 = (z3 - l43 * x4 - l53 * x5) * r3
+    x2 = (z2 - l32 * x3 - l42 * x4 - l52 * x5) * r2
+    x1 = (z1 - l21 * x2 - l31 * x3 - l41 * x4 - l51 * x5) * r1
+    x0 = (z0 - l10 * x1 - l20 * x2 - l30 * x3 - l40 * x4 - l50 * x5) * r0
+    dmin = min(min(min(d0, d1), min(d2, d3)), min(d4, d5))
+    rmax = max(max(max(r0, r1), max(r2, r3)), max(r4, r5))
+    return x0, x1, x2, x3, x4, x5, dmin, rmax  # fmt: skip
+
+
+# ======================================================================== per block
+@_jit
+def _rotations_block(y: Array, sc: Array) -> None:
+    """Rotations of the block's quaternions (rows 3-6 of the flat (13 LANES) state ``y``) into
+    the scratch rows ``_ROT``."""
+    for ln in range(L):
+        rot = _rotation_entries(y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln])
+        for r in range(9):
+            sc[(_ROT + r) * L + ln] = rot[r]
 
 
 @_jit
-def _cholesky_solve6(a: Array, b: Array) -> bool:
-    """Solve ``a x = b`` in place (b <- x) for a (6, 6) symmetric positive definite ``a``
-    (its lower triangle overwritten by the Cholesky factor, the diagonal by the factor's
-    reciprocal diagonal). False if a pivot is not positive."""
-    for j in range(6):
-        d = a[j, j]
-        for k in range(j):
-            d -= a[j, k] * a[j, k]
-        if not d > 0.0:
-            return False
-        r = 1.0 / np.sqrt(d)
-        a[j, j] = r
-        for i in range(j + 1, 6):
-            v = a[i, j]
-            for k in range(j):
-                v -= a[i, k] * a[j, k]
-            a[i, j] = v * r
-    for i in range(6):
-        v = b[i]
-        for k in range(i):
-            v -= a[i, k] * b[k]
-        b[i] = v * a[i, i]
-    for i in range(5, -1, -1):
-        v = b[i]
-        for k in range(i + 1, 6):
-            v -= a[k, i] * b[k]
-        b[i] = v * a[i, i]
-    return True
-
-
-@_jit_inline
-def _derivative_inline(
+def _derivative_block(
     fa: Array,
     pa: Array,
     mass: float,
@@ -120,197 +201,222 @@ def _derivative_inline(
     tensions: Array,
     wrench: Array,
     dy: Array,
-    rot: Array,
-    inertia_a: Array,
-    mm: Array,
+    sc: Array,
 ) -> None:
-    """Body of :func:`derivative`, inlined into the RK4 step."""
+    """``dy/dt`` of a block of plant states, as ``Model.derivative`` for each lane.
+
+    Args:
+        fa: (n, 3, LANES) frame anchors a_i in A [m].
+        pa: (n, 3, LANES) platform anchors e_i in B about G [m].
+        mass: platform mass [kg].
+        inertia: (3, 3) inertia about G in B [kg m^2].
+        rho: cable density [kg/m].
+        kappa: axial effective-mass factor (1/2 stretching, 1 inextensible).
+        gravity: (3,) [m/s^2] in A.
+        y: (13 LANES,) flat states, frame A.
+        tensions: (n LANES,) flat tensions [N].
+        wrench: (6,) disturbance ``[F; torque]`` at G in A [N; N m].
+        dy: (13 LANES,) flat output.
+        sc: (_ROWS LANES,) scratch.
+    """
     n = fa.shape[0]
-    _rotation(y, rot)
-    _inertia_world(rot, inertia, inertia_a)
+    i00, i01, i02 = inertia[0, 0], inertia[0, 1], inertia[0, 2]
+    i10, i11, i12 = inertia[1, 0], inertia[1, 1], inertia[1, 2]
+    i20, i21, i22 = inertia[2, 0], inertia[2, 1], inertia[2, 2]
+    for ln in range(L):
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation_entries(
+            y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln]
+        )
+        sc[(_ROT + 0) * L + ln] = r00
+        sc[(_ROT + 1) * L + ln] = r01
+        sc[(_ROT + 2) * L + ln] = r02
+        sc[(_ROT + 3) * L + ln] = r10
+        sc[(_ROT + 4) * L + ln] = r11
+        sc[(_ROT + 5) * L + ln] = r12
+        sc[(_ROT + 6) * L + ln] = r20
+        sc[(_ROT + 7) * L + ln] = r21
+        sc[(_ROT + 8) * L + ln] = r22
+        # R I R^T, upper triangle, as batch_sample._inertia_world
+        a0 = r00 * i00 + r01 * i10 + r02 * i20
+        a1 = r00 * i01 + r01 * i11 + r02 * i21
+        a2 = r00 * i02 + r01 * i12 + r02 * i22
+        sc[(_IA + 0) * L + ln] = a0 * r00 + a1 * r01 + a2 * r02
+        sc[(_IA + 1) * L + ln] = a0 * r10 + a1 * r11 + a2 * r12
+        sc[(_IA + 2) * L + ln] = a0 * r20 + a1 * r21 + a2 * r22
+        a0 = r10 * i00 + r11 * i10 + r12 * i20
+        a1 = r10 * i01 + r11 * i11 + r12 * i21
+        a2 = r10 * i02 + r11 * i12 + r12 * i22
+        sc[(_IA + 3) * L + ln] = a0 * r10 + a1 * r11 + a2 * r12
+        sc[(_IA + 4) * L + ln] = a0 * r20 + a1 * r21 + a2 * r22
+        a0 = r20 * i00 + r21 * i10 + r22 * i20
+        a1 = r20 * i01 + r21 * i11 + r22 * i21
+        a2 = r20 * i02 + r21 * i12 + r22 * i22
+        sc[(_IA + 5) * L + ln] = a0 * r20 + a1 * r21 + a2 * r22
+    for j in range(_ACC * L, (_ACC + _N_ACC) * L):
+        sc[j] = 0.0
     third = 1.0 / 3.0
     kc = kappa - third
     ka = (1.0 - kappa) * rho
     kb = (kappa - 0.5) * rho
     rho3 = rho * third
-    gx, gy, gz = y[0], y[1], y[2]
-    vx, vy, vz = y[7], y[8], y[9]
-    wx, wy, wz = y[10], y[11], y[12]
-    # accumulators: mass matrix blocks and right-hand side
-    m3 = 0.0  # sum m_i / 3
-    mex = mey = mez = 0.0  # sum (m_i / 3) E_i
-    pxx = pyy = pzz = pxy = pxz = pyz = 0.0  # sum (m_i / 3) E E^T
-    pe2 = 0.0  # sum (m_i / 3) |E|^2
-    cuxx = cuyy = cuzz = cuxy = cuxz = cuyz = 0.0  # sum c u u^T
-    c00 = c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0  # sum c u j^T
-    jxx = jyy = jzz = jxy = jxz = jyz = 0.0  # sum c j j^T
-    bx = by = bz = 0.0  # sum b_i
-    tx = ty = tz = 0.0  # sum E_i x b_i
     for i in range(n):
-        ex = rot[0, 0] * pa[i, 0] + rot[0, 1] * pa[i, 1] + rot[0, 2] * pa[i, 2]
-        ey = rot[1, 0] * pa[i, 0] + rot[1, 1] * pa[i, 1] + rot[1, 2] * pa[i, 2]
-        ez = rot[2, 0] * pa[i, 0] + rot[2, 1] * pa[i, 1] + rot[2, 2] * pa[i, 2]
-        sx = gx + ex - fa[i, 0]
-        sy = gy + ey - fa[i, 1]
-        sz = gz + ez - fa[i, 2]
-        length = np.sqrt(sx * sx + sy * sy + sz * sz)
-        inv = 1.0 / length
-        ux, uy, uz = sx * inv, sy * inv, sz * inv
-        # w x E and the velocity of B_i
-        qx = wy * ez - wz * ey
-        qy = wz * ex - wx * ez
-        qz = wx * ey - wy * ex
-        sdx, sdy, sdz = vx + qx, vy + qy, vz + qz
-        rate = sdx * ux + sdy * uy + sdz * uz
-        px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
-        # centripetal w x (w x E)
-        cx = wy * qz - wz * qy
-        cy = wz * qx - wx * qz
-        cz = wx * qy - wy * qx
-        m = rho * length
-        mt = m * third
-        c = m * kc
-        perp2 = px * px + py * py + pz * pz
-        axial = ka * rate * rate + kb * perp2
-        hr = rho3 * rate
-        uc = ux * cx + uy * cy + uz * cz
-        ta = tensions[i] + axial + c * uc
-        # b_i = tau u + rho L P centripetal + h
-        bix = ta * ux + mt * cx + hr * px
-        biy = ta * uy + mt * cy + hr * py
-        biz = ta * uz + mt * cz + hr * pz
-        bx += bix
-        by += biy
-        bz += biz
-        tx += ey * biz - ez * biy
-        ty += ez * bix - ex * biz
-        tz += ex * biy - ey * bix
-        # mass matrix
-        jx = ey * uz - ez * uy
-        jy = ez * ux - ex * uz
-        jz = ex * uy - ey * ux
-        m3 += mt
-        mex += mt * ex
-        mey += mt * ey
-        mez += mt * ez
-        pxx += mt * ex * ex
-        pyy += mt * ey * ey
-        pzz += mt * ez * ez
-        pxy += mt * ex * ey
-        pxz += mt * ex * ez
-        pyz += mt * ey * ez
-        pe2 += mt * (ex * ex + ey * ey + ez * ez)
-        cux, cuy, cuz = c * ux, c * uy, c * uz
-        cuxx += cux * ux
-        cuyy += cuy * uy
-        cuzz += cuz * uz
-        cuxy += cux * uy
-        cuxz += cux * uz
-        cuyz += cuy * uz
-        c00 += cux * jx
-        c01 += cux * jy
-        c02 += cux * jz
-        c10 += cuy * jx
-        c11 += cuy * jy
-        c12 += cuy * jz
-        c20 += cuz * jx
-        c21 += cuz * jy
-        c22 += cuz * jz
-        cjx, cjy, cjz = c * jx, c * jy, c * jz
-        jxx += cjx * jx
-        jyy += cjy * jy
-        jzz += cjz * jz
-        jxy += cjx * jy
-        jxz += cjx * jz
-        jyz += cjy * jz
-    mt0 = mass + m3
-    mm[0, 0] = mt0 + cuxx
-    mm[1, 1] = mt0 + cuyy
-    mm[2, 2] = mt0 + cuzz
-    mm[0, 1] = mm[1, 0] = cuxy
-    mm[0, 2] = mm[2, 0] = cuxz
-    mm[1, 2] = mm[2, 1] = cuyz
-    # top right: -(skew(sum (m/3) E)) + sum c u j^T
-    mm[0, 3] = c00
-    mm[0, 4] = mez + c01
-    mm[0, 5] = -mey + c02
-    mm[1, 3] = -mez + c10
-    mm[1, 4] = c11
-    mm[1, 5] = mex + c12
-    mm[2, 3] = mey + c20
-    mm[2, 4] = -mex + c21
-    mm[2, 5] = c22
-    for i in range(3):
-        for j in range(3):
-            mm[3 + j, i] = mm[i, 3 + j]
-    mm[3, 3] = inertia_a[0, 0] + pe2 - pxx + jxx
-    mm[4, 4] = inertia_a[1, 1] + pe2 - pyy + jyy
-    mm[5, 5] = inertia_a[2, 2] + pe2 - pzz + jzz
-    mm[3, 4] = mm[4, 3] = inertia_a[0, 1] - pxy + jxy
-    mm[3, 5] = mm[5, 3] = inertia_a[0, 2] - pxz + jxz
-    mm[4, 5] = mm[5, 4] = inertia_a[1, 2] - pyz + jyz
-    lx = inertia_a[0, 0] * wx + inertia_a[0, 1] * wy + inertia_a[0, 2] * wz
-    ly = inertia_a[1, 0] * wx + inertia_a[1, 1] * wy + inertia_a[1, 2] * wz
-    lz = inertia_a[2, 0] * wx + inertia_a[2, 1] * wy + inertia_a[2, 2] * wz
-    dy[7] = wrench[0] + mass * gravity[0] - bx
-    dy[8] = wrench[1] + mass * gravity[1] - by
-    dy[9] = wrench[2] + mass * gravity[2] - bz
-    dy[10] = wrench[3] - (wy * lz - wz * ly) - tx
-    dy[11] = wrench[4] - (wz * lx - wx * lz) - ty
-    dy[12] = wrench[5] - (wx * ly - wy * lx) - tz
-    if not _cholesky_solve6(mm, dy[7:13]):
-        for i in range(7, 13):
-            dy[i] = np.nan
-    dy[0], dy[1], dy[2] = vx, vy, vz
-    qw, qx_, qy_, qz_ = y[3], y[4], y[5], y[6]
-    dy[3] = -0.5 * (wx * qx_ + wy * qy_ + wz * qz_)
-    dy[4] = 0.5 * (qw * wx + wy * qz_ - wz * qy_)
-    dy[5] = 0.5 * (qw * wy + wz * qx_ - wx * qz_)
-    dy[6] = 0.5 * (qw * wz + wx * qy_ - wy * qx_)
+        for ln in range(L):
+            r00 = sc[(_ROT + 0) * L + ln]
+            r01 = sc[(_ROT + 1) * L + ln]
+            r02 = sc[(_ROT + 2) * L + ln]
+            r10 = sc[(_ROT + 3) * L + ln]
+            r11 = sc[(_ROT + 4) * L + ln]
+            r12 = sc[(_ROT + 5) * L + ln]
+            r20 = sc[(_ROT + 6) * L + ln]
+            r21 = sc[(_ROT + 7) * L + ln]
+            r22 = sc[(_ROT + 8) * L + ln]
+            px_, py_, pz_ = pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln]
+            ex = r00 * px_ + r01 * py_ + r02 * pz_
+            ey = r10 * px_ + r11 * py_ + r12 * pz_
+            ez = r20 * px_ + r21 * py_ + r22 * pz_
+            sx = y[0 * L + ln] + ex - fa[i, 0, ln]
+            sy = y[1 * L + ln] + ey - fa[i, 1, ln]
+            sz = y[2 * L + ln] + ez - fa[i, 2, ln]
+            length = np.sqrt(sx * sx + sy * sy + sz * sz)
+            inv = 1.0 / length
+            ux, uy, uz = sx * inv, sy * inv, sz * inv
+            wx, wy, wz = y[10 * L + ln], y[11 * L + ln], y[12 * L + ln]
+            # w x E and the velocity of B_i
+            qx = wy * ez - wz * ey
+            qy = wz * ex - wx * ez
+            qz = wx * ey - wy * ex
+            sdx, sdy, sdz = y[7 * L + ln] + qx, y[8 * L + ln] + qy, y[9 * L + ln] + qz
+            rate = sdx * ux + sdy * uy + sdz * uz
+            px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
+            # centripetal w x (w x E)
+            cx = wy * qz - wz * qy
+            cy = wz * qx - wx * qz
+            cz = wx * qy - wy * qx
+            m = rho * length
+            mt = m * third
+            c = m * kc
+            perp2 = px * px + py * py + pz * pz
+            axial = ka * rate * rate + kb * perp2
+            hr = rho3 * rate
+            uc = ux * cx + uy * cy + uz * cz
+            ta = tensions[i * L + ln] + axial + c * uc
+            # b_i = tau u + rho L P centripetal + h
+            bix = ta * ux + mt * cx + hr * px
+            biy = ta * uy + mt * cy + hr * py
+            biz = ta * uz + mt * cz + hr * pz
+            jx = ey * uz - ez * uy
+            jy = ez * ux - ex * uz
+            jz = ex * uy - ey * ux
+            cux, cuy, cuz = c * ux, c * uy, c * uz
+            cjx, cjy, cjz = c * jx, c * jy, c * jz
+            a = _ACC * L + ln
+            sc[a + 0 * L] += bix
+            sc[a + 1 * L] += biy
+            sc[a + 2 * L] += biz
+            sc[a + 3 * L] += ey * biz - ez * biy
+            sc[a + 4 * L] += ez * bix - ex * biz
+            sc[a + 5 * L] += ex * biy - ey * bix
+            sc[a + 6 * L] += mt
+            sc[a + 7 * L] += mt * ex
+            sc[a + 8 * L] += mt * ey
+            sc[a + 9 * L] += mt * ez
+            sc[a + 10 * L] += mt * ex * ex
+            sc[a + 11 * L] += mt * ey * ey
+            sc[a + 12 * L] += mt * ez * ez
+            sc[a + 13 * L] += mt * ex * ey
+            sc[a + 14 * L] += mt * ex * ez
+            sc[a + 15 * L] += mt * ey * ez
+            sc[a + 16 * L] += mt * (ex * ex + ey * ey + ez * ez)
+            sc[a + 17 * L] += cux * ux
+            sc[a + 18 * L] += cuy * uy
+            sc[a + 19 * L] += cuz * uz
+            sc[a + 20 * L] += cux * uy
+            sc[a + 21 * L] += cux * uz
+            sc[a + 22 * L] += cuy * uz
+            sc[a + 23 * L] += cux * jx
+            sc[a + 24 * L] += cux * jy
+            sc[a + 25 * L] += cux * jz
+            sc[a + 26 * L] += cuy * jx
+            sc[a + 27 * L] += cuy * jy
+            sc[a + 28 * L] += cuy * jz
+            sc[a + 29 * L] += cuz * jx
+            sc[a + 30 * L] += cuz * jy
+            sc[a + 31 * L] += cuz * jz
+            sc[a + 32 * L] += cjx * jx
+            sc[a + 33 * L] += cjy * jy
+            sc[a + 34 * L] += cjz * jz
+            sc[a + 35 * L] += cjx * jy
+            sc[a + 36 * L] += cjx * jz
+            sc[a + 37 * L] += cjy * jz
+    fgx = wrench[0] + mass * gravity[0]
+    fgy = wrench[1] + mass * gravity[1]
+    fgz = wrench[2] + mass * gravity[2]
+    for ln in range(L):
+        a = _ACC * L + ln
+        bx, by, bz = sc[a + 0 * L], sc[a + 1 * L], sc[a + 2 * L]
+        tx, ty, tz = sc[a + 3 * L], sc[a + 4 * L], sc[a + 5 * L]
+        m3 = sc[a + 6 * L]
+        mex, mey, mez = sc[a + 7 * L], sc[a + 8 * L], sc[a + 9 * L]
+        pxx, pyy, pzz = sc[a + 10 * L], sc[a + 11 * L], sc[a + 12 * L]
+        pxy, pxz, pyz = sc[a + 13 * L], sc[a + 14 * L], sc[a + 15 * L]
+        pe2 = sc[a + 16 * L]
+        ia00, ia01, ia02 = sc[(_IA + 0) * L + ln], sc[(_IA + 1) * L + ln], sc[(_IA + 2) * L + ln]
+        ia11, ia12, ia22 = sc[(_IA + 3) * L + ln], sc[(_IA + 4) * L + ln], sc[(_IA + 5) * L + ln]
+        wx, wy, wz = y[10 * L + ln], y[11 * L + ln], y[12 * L + ln]
+        mt0 = mass + m3
+        lx = ia00 * wx + ia01 * wy + ia02 * wz
+        ly = ia01 * wx + ia11 * wy + ia12 * wz
+        lz = ia02 * wx + ia12 * wy + ia22 * wz
+        x0, x1, x2, x3, x4, x5, _, _ = _solve6(
+            mt0 + sc[a + 17 * L],
+            sc[a + 20 * L],
+            mt0 + sc[a + 18 * L],
+            sc[a + 21 * L],
+            sc[a + 22 * L],
+            mt0 + sc[a + 19 * L],
+            # rows 3-5, columns 0-2: the transpose of the top-right block
+            # [[c00, mez + c01, -mey + c02], [-mez + c10, c11, mex + c12],
+            #  [mey + c20, -mex + c21, c22]]
+            sc[a + 23 * L],
+            -mez + sc[a + 26 * L],
+            mey + sc[a + 29 * L],
+            ia00 + pe2 - pxx + sc[a + 32 * L],
+            mez + sc[a + 24 * L],
+            sc[a + 27 * L],
+            -mex + sc[a + 30 * L],
+            ia01 - pxy + sc[a + 35 * L],
+            ia11 + pe2 - pyy + sc[a + 33 * L],
+            -mey + sc[a + 25 * L],
+            mex + sc[a + 28 * L],
+            sc[a + 31 * L],
+            ia02 - pxz + sc[a + 36 * L],
+            ia12 - pyz + sc[a + 37 * L],
+            ia22 + pe2 - pzz + sc[a + 34 * L],
+            fgx - bx,
+            fgy - by,
+            fgz - bz,
+            wrench[3] - (wy * lz - wz * ly) - tx,
+            wrench[4] - (wz * lx - wx * lz) - ty,
+            wrench[5] - (wx * ly - wy * lx) - tz,
+        )
+        dy[7 * L + ln] = x0
+        dy[8 * L + ln] = x1
+        dy[9 * L + ln] = x2
+        dy[10 * L + ln] = x3
+        dy[11 * L + ln] = x4
+        dy[12 * L + ln] = x5
+        dy[0 * L + ln] = y[7 * L + ln]
+        dy[1 * L + ln] = y[8 * L + ln]
+        dy[2 * L + ln] = y[9 * L + ln]
+        qw, qx, qy, qz = y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln]
+        dy[3 * L + ln] = -0.5 * (wx * qx + wy * qy + wz * qz)
+        dy[4 * L + ln] = 0.5 * (qw * wx + wy * qz - wz * qy)
+        dy[5 * L + ln] = 0.5 * (qw * wy + wz * qx - wx * qz)
+        dy[6 * L + ln] = 0.5 * (qw * wz + wx * qy - wy * qx)
 
 
 @_jit
-def derivative(
-    fa: Array,
-    pa: Array,
-    mass: float,
-    inertia: Array,
-    rho: float,
-    kappa: float,
-    gravity: Array,
-    y: Array,
-    tensions: Array,
-    wrench: Array,
-    dy: Array,
-    rot: Array,
-    inertia_a: Array,
-    mm: Array,
-) -> None:
-    """Explicit right-hand side ``dy/dt`` (13,) of one plant state, as ``Model.derivative``.
-
-    Args:
-        fa: (n, 3) frame anchors a_i in A [m].
-        pa: (n, 3) platform anchors e_i in B about G [m].
-        mass: platform mass [kg].
-        inertia: (3, 3) inertia about G in B [kg m^2].
-        rho: cable density [kg/m].
-        kappa: axial effective-mass factor (1/2 stretching, 1 inextensible).
-        gravity: (3,) [m/s^2] in A.
-        y: (13,) state, frame A.
-        tensions: (n,) [N].
-        wrench: (6,) disturbance ``[F; torque]`` at G in A [N; N m].
-        dy: (13,) output.
-        rot: (3, 3) scratch.
-        inertia_a: (3, 3) scratch.
-        mm: (6, 6) scratch.
-    """
-    _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, dy, rot, inertia_a, mm
-    )
-
-
-@_jit
-def _rk4_step(
+def _rk4_block(
     fa: Array,
     pa: Array,
     mass: float,
@@ -323,143 +429,102 @@ def _rk4_step(
     tensions: Array,
     wrench: Array,
     work: Array,
-    rot: Array,
-    inertia_a: Array,
-    mm: Array,
+    sc: Array,
 ) -> None:
-    """One RK4 step of ``y`` in place, quaternion renormalised; ``work`` is (3, 13) scratch."""
+    """One RK4 step of a block of states ``y`` (13 LANES,) in place, quaternions renormalised,
+    as :func:`cdrpm_ref.batch_sample._rk4_step` for each lane; ``work`` is (3, 13 LANES)
+    scratch."""
     k, yt, acc = work[0], work[1], work[2]
-    _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, k, rot, inertia_a, mm
-    )
-    for j in range(STATE_SIZE):
-        acc[j] = k[j]
-        yt[j] = y[j] + 0.5 * h * k[j]
-    _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm
-    )
-    for j in range(STATE_SIZE):
-        acc[j] += 2.0 * k[j]
-        yt[j] = y[j] + 0.5 * h * k[j]
-    _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm
-    )
-    for j in range(STATE_SIZE):
-        acc[j] += 2.0 * k[j]
-        yt[j] = y[j] + h * k[j]
-    _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm
-    )
-    for j in range(STATE_SIZE):
-        y[j] = y[j] + (h / 6.0) * (acc[j] + k[j])
-    norm = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
-    for j in range(3, 7):
-        y[j] /= norm
+    size = STATE_SIZE * L
+    for j in range(size):
+        yt[j] = y[j]
+    for stage in range(4):
+        _derivative_block(fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, sc)
+        if stage == 0:
+            for j in range(size):
+                acc[j] = k[j]
+                yt[j] = y[j] + 0.5 * h * k[j]
+        elif stage == 1:
+            for j in range(size):
+                acc[j] += 2.0 * k[j]
+                yt[j] = y[j] + 0.5 * h * k[j]
+        elif stage == 2:
+            for j in range(size):
+                acc[j] += 2.0 * k[j]
+                yt[j] = y[j] + h * k[j]
+        else:
+            for j in range(size):
+                y[j] = y[j] + (h / 6.0) * (acc[j] + k[j])
+    for ln in range(L):
+        qw, qx, qy, qz = y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln]
+        norm = np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        y[3 * L + ln] = qw / norm
+        y[4 * L + ln] = qx / norm
+        y[5 * L + ln] = qy / norm
+        y[6 * L + ln] = qz / norm
 
 
 @_jit
-def _scratch() -> tuple[Array, Array, Array, Array]:
-    return np.empty((3, STATE_SIZE)), np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6))
-
-
-@_jit
-def rk4_step_numba(
+def _measure_pd_block(
     fa: Array,
     pa: Array,
-    mass: float,
-    inertia: Array,
-    rho: float,
-    kappa: float,
-    gravity: Array,
     y: Array,
-    h: float,
-    tensions: Array,
-    wrench: Array,
-) -> Array:
-    """One classical RK4 step of one plant state (cable inertia included), as
-    ``cdrpm_ref.integrate.rk4_step`` followed by the quaternion's renormalisation.
-
-    Args:
-        fa: (n, 3) frame anchors a_i in A [m].
-        pa: (n, 3) platform anchors e_i in B about G [m].
-        mass: platform mass [kg].
-        inertia: (3, 3) inertia about G in B [kg m^2].
-        rho: cable density [kg/m].
-        kappa: axial effective-mass factor (1/2 stretching, 1 inextensible).
-        gravity: (3,) [m/s^2] in A.
-        y: (13,) state, frame A (not changed).
-        h: step [s].
-        tensions: (n,) held tensions [N].
-        wrench: (6,) held disturbance at G in A [N; N m].
-
-    Returns:
-        (13,) the state after the step.
-    """
-    return rk4_run_numba(fa, pa, mass, inertia, rho, kappa, gravity, y, h, tensions, wrench, 1)
-
-
-@_jit
-def rk4_run_numba(
-    fa: Array,
-    pa: Array,
-    mass: float,
-    inertia: Array,
-    rho: float,
-    kappa: float,
-    gravity: Array,
-    y: Array,
-    h: float,
-    tensions: Array,
-    wrench: Array,
-    steps: int,
-) -> Array:
-    """``steps`` RK4 steps of :func:`rk4_step_numba` under held inputs (a fixed-step open-loop
-    run without a call per step); returns the final (13,) state."""
-    work, rot, inertia_a, mm = _scratch()
-    out = y.copy()
-    for _ in range(steps):
-        _rk4_step(
-            fa,
-            pa,
-            mass,
-            inertia,
-            rho,
-            kappa,
-            gravity,
-            out,
-            h,
-            tensions,
-            wrench,
-            work,
-            rot,
-            inertia_a,
-            mm,
-        )
-    return out
-
-
-@_jit
-def _measure(fa: Array, pa: Array, y: Array, rot: Array, lengths: Array, rates: Array) -> None:
-    """Cable lengths [m] and rates ``J [v; omega]`` [m/s] of a state, into (n,) arrays."""
-    _rotation(y, rot)
+    length_d: Array,
+    rate_d: Array,
+    tau_ff: Array,
+    kp: float,
+    kd: float,
+    tmin: float,
+    tmax: float,
+    tau: Array,
+    clips: Array,
+    sc: Array,
+) -> None:
+    """The PD law on a block: measured lengths and rates of the states ``y`` (13 LANES,) with
+    the anchors (n, 3, LANES), then ``tau = clip(tau_ff + kp (L - L_d) + kd (dL/dt -
+    dL_d/dt))`` into (n LANES,) ``tau`` [N], every clipped cable counted in (LANES,) ``clips``.
+    ``length_d`` [m], ``rate_d`` [m/s] and ``tau_ff`` [N] are flat (n LANES,)."""
+    _rotations_block(y, sc)
     for i in range(fa.shape[0]):
-        ex = rot[0, 0] * pa[i, 0] + rot[0, 1] * pa[i, 1] + rot[0, 2] * pa[i, 2]
-        ey = rot[1, 0] * pa[i, 0] + rot[1, 1] * pa[i, 1] + rot[1, 2] * pa[i, 2]
-        ez = rot[2, 0] * pa[i, 0] + rot[2, 1] * pa[i, 1] + rot[2, 2] * pa[i, 2]
-        sx = y[0] + ex - fa[i, 0]
-        sy = y[1] + ey - fa[i, 1]
-        sz = y[2] + ez - fa[i, 2]
-        length = np.sqrt(sx * sx + sy * sy + sz * sz)
-        ux, uy, uz = sx / length, sy / length, sz / length
-        jx = ey * uz - ez * uy
-        jy = ez * ux - ex * uz
-        jz = ex * uy - ey * ux
-        lengths[i] = length
-        rates[i] = ux * y[7] + uy * y[8] + uz * y[9] + jx * y[10] + jy * y[11] + jz * y[12]
+        for ln in range(L):
+            r00 = sc[(_ROT + 0) * L + ln]
+            r01 = sc[(_ROT + 1) * L + ln]
+            r02 = sc[(_ROT + 2) * L + ln]
+            r10 = sc[(_ROT + 3) * L + ln]
+            r11 = sc[(_ROT + 4) * L + ln]
+            r12 = sc[(_ROT + 5) * L + ln]
+            r20 = sc[(_ROT + 6) * L + ln]
+            r21 = sc[(_ROT + 7) * L + ln]
+            r22 = sc[(_ROT + 8) * L + ln]
+            px_, py_, pz_ = pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln]
+            ex = r00 * px_ + r01 * py_ + r02 * pz_
+            ey = r10 * px_ + r11 * py_ + r12 * pz_
+            ez = r20 * px_ + r21 * py_ + r22 * pz_
+            sx = y[0 * L + ln] + ex - fa[i, 0, ln]
+            sy = y[1 * L + ln] + ey - fa[i, 1, ln]
+            sz = y[2 * L + ln] + ez - fa[i, 2, ln]
+            length = np.sqrt(sx * sx + sy * sy + sz * sz)
+            ux, uy, uz = sx / length, sy / length, sz / length
+            jx = ey * uz - ez * uy
+            jy = ez * ux - ex * uz
+            jz = ex * uy - ey * ux
+            rate = (
+                ux * y[7 * L + ln]
+                + uy * y[8 * L + ln]
+                + uz * y[9 * L + ln]
+                + jx * y[10 * L + ln]
+                + jy * y[11 * L + ln]
+                + jz * y[12 * L + ln]
+            )
+            j = i * L + ln
+            raw = tau_ff[j] + kp * (length - length_d[j]) + kd * (rate - rate_d[j])
+            t = min(max(raw, tmin), tmax)
+            clips[ln] += np.int64(t != raw)
+            tau[j] = t
 
 
 @_jit
-def _control_reference(
+def _control_block(
     fa: Array,
     pa: Array,
     mass: float,
@@ -467,184 +532,218 @@ def _control_reference(
     rho: float,
     kappa: float,
     gravity: Array,
-    feedforward: int,
     pretension: float,
     tmin: float,
     tmax: float,
     yd: Array,
     ad: Array,
-    lengths: Array,
-    rates: Array,
+    length_d: Array,
+    rate_d: Array,
     tau_ff: Array,
-    work: Array,
-    work3: Array,
-) -> int:
-    """Desired lengths [m] and rates [m/s] and the clipped closed-form feedforward [N] of one
-    control geometry at a desired state and acceleration; returns 1 if infeasible. ``work`` is
-    (n + 15, 6) and ``work3`` (2, 3, 3) scratch (no allocation on the feasible path)."""
+    ok: Array,
+    flag: Array,
+    jac: Array,
+    sc: Array,
+) -> None:
+    """The controller's side of one update on a block of control geometries (n, 3, LANES), as
+    :func:`cdrpm_ref.batch_sample._control_reference` with the inverse-dynamics feedforward:
+    desired lengths [m] and rates [m/s] at the shared desired state ``yd`` (13,) and
+    acceleration ``ad`` (6,), the closed-form feedforward [N] clipped into the limits (flat
+    (n LANES,) outputs), ``flag[ln]`` 1 where the lane's clipped feedforward misses the wrench
+    by more than :data:`cdrpm_ref.force_distribution.DEFAULT_TOL` (an infeasible update), 0
+    elsewhere.
+    ``ok[ln]`` is set to 0 where the normal equations are near singular: that lane's outputs
+    are then to be replaced by the pseudo-inverse fallback. ``jac`` is (6 n LANES,) scratch.
+    """
     n = fa.shape[0]
-    rot = work3[0]
-    _measure(fa, pa, yd, rot, lengths, rates)
-    if feedforward == 0:
-        for i in range(n):
-            tau_ff[i] = pretension
-        return 0
-    inertia_a = work3[1]
-    _inertia_world(rot, inertia, inertia_a)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation_entries(yd[3], yd[4], yd[5], yd[6])
+    rot = np.empty((3, 3))
+    rot[0, 0], rot[0, 1], rot[0, 2] = r00, r01, r02
+    rot[1, 0], rot[1, 1], rot[1, 2] = r10, r11, r12
+    rot[2, 0], rot[2, 1], rot[2, 2] = r20, r21, r22
+    ia = rot @ inertia @ rot.T
     wx, wy, wz = yd[10], yd[11], yd[12]
     vx, vy, vz = yd[7], yd[8], yd[9]
-    jac = work[:n]
-    gram = work[n : n + 6]
-    chol = work[n + 6 : n + 12]
-    w6 = work[n + 12]
-    r6 = work[n + 13]
-    x6 = work[n + 14]
-    fx = fy = fz = mx = my = mz = 0.0
+    third = 1.0 / 3.0
+    kc = kappa - third
+    ka = (1.0 - kappa) * rho
+    kb = (kappa - 0.5) * rho
+    rho3 = rho / 3.0
+    # accumulators: F (3), M (3), the Gram matrix J^T J (21, lower triangle row by row)
+    for j in range(_ACC * L, (_ACC + 27) * L):
+        sc[j] = 0.0
     for i in range(n):
-        ex = rot[0, 0] * pa[i, 0] + rot[0, 1] * pa[i, 1] + rot[0, 2] * pa[i, 2]
-        ey = rot[1, 0] * pa[i, 0] + rot[1, 1] * pa[i, 1] + rot[1, 2] * pa[i, 2]
-        ez = rot[2, 0] * pa[i, 0] + rot[2, 1] * pa[i, 1] + rot[2, 2] * pa[i, 2]
-        sx = yd[0] + ex - fa[i, 0]
-        sy = yd[1] + ey - fa[i, 1]
-        sz = yd[2] + ez - fa[i, 2]
-        length = lengths[i]
-        ux, uy, uz = sx / length, sy / length, sz / length
-        jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
-        jac[i, 3] = ey * uz - ez * uy
-        jac[i, 4] = ez * ux - ex * uz
-        jac[i, 5] = ex * uy - ey * ux
-        qx = wy * ez - wz * ey
-        qy = wz * ex - wx * ez
-        qz = wx * ey - wy * ex
-        sdx, sdy, sdz = vx + qx, vy + qy, vz + qz
-        rate = sdx * ux + sdy * uy + sdz * uz
-        px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
-        # s'' = a + alpha x E + w x (w x E)
-        ddx = ad[0] + (ad[4] * ez - ad[5] * ey) + (wy * qz - wz * qy)
-        ddy = ad[1] + (ad[5] * ex - ad[3] * ez) + (wz * qx - wx * qz)
-        ddz = ad[2] + (ad[3] * ey - ad[4] * ex) + (wx * qy - wy * qx)
-        m = rho * length
-        mt = m / 3.0
-        c = m * (kappa - 1.0 / 3.0)
-        perp2 = px * px + py * py + pz * pz
-        axial = (1.0 - kappa) * rho * rate * rate + (kappa - 0.5) * rho * perp2
-        hr = (rho / 3.0) * rate
-        ta = axial + c * (ux * ddx + uy * ddy + uz * ddz)
-        # force of the cable on the platform with tau = 0: -(rho L P s'') - h
-        bix = -(ta * ux + mt * ddx + hr * px)
-        biy = -(ta * uy + mt * ddy + hr * py)
-        biz = -(ta * uz + mt * ddz + hr * pz)
-        fx += bix
-        fy += biy
-        fz += biz
-        mx += ey * biz - ez * biy
-        my += ez * bix - ex * biz
-        mz += ex * biy - ey * bix
-    lx = inertia_a[0, 0] * wx + inertia_a[0, 1] * wy + inertia_a[0, 2] * wz
-    ly = inertia_a[1, 0] * wx + inertia_a[1, 1] * wy + inertia_a[1, 2] * wz
-    lz = inertia_a[2, 0] * wx + inertia_a[2, 1] * wy + inertia_a[2, 2] * wz
-    w6[0] = mass * ad[0] - mass * gravity[0] - fx
-    w6[1] = mass * ad[1] - mass * gravity[1] - fy
-    w6[2] = mass * ad[2] - mass * gravity[2] - fz
-    for r in range(3):
-        w6[3 + r] = inertia_a[r, 0] * ad[3] + inertia_a[r, 1] * ad[4] + inertia_a[r, 2] * ad[5]
-    w6[3] += (wy * lz - wz * ly) - mx
-    w6[4] += (wz * lx - wx * lz) - my
-    w6[5] += (wx * ly - wy * lx) - mz
-    # closed form with W = -J^T: r = w - W tau_m = w + J^T tau_m;
-    # tau_ff = tau_m + W^+ r = tau_m - J (J^T J)^-1 r when J has full column rank
-    for a in range(6):
-        acc = w6[a]
-        for i in range(n):
-            acc += jac[i, a] * pretension
-        r6[a] = acc
-        for b in range(a, 6):
-            g = 0.0
-            for i in range(n):
-                g += jac[i, a] * jac[i, b]
-            gram[a, b] = g
-            gram[b, a] = g
-    diag_max = 0.0
-    for a in range(6):
-        diag_max = max(diag_max, gram[a, a])
-    chol[:, :] = gram
-    x6[:] = r6
-    ok = _cholesky_solve6(chol, x6)
-    if ok:  # the factor's diagonal holds 1 / sqrt(pivot): the smallest pivot is 1 / rmax^2
-        rmax = chol[0, 0]
-        for a in range(1, 6):
-            rmax = max(rmax, chol[a, a])
-        ok = 1e-8 * diag_max * rmax * rmax < 1.0
-    if ok:
-        for i in range(n):
-            acc = 0.0
-            for a in range(6):
-                acc += jac[i, a] * x6[a]
-            tau_ff[i] = pretension - acc
-    else:  # rank-deficient W: truncated SVD pseudo-inverse, as the numpy reference
-        wmat = -jac.T.copy()
-        pinv = np.linalg.pinv(wmat, rcond=max(6, n) * 2.220446049250313e-16)
-        for i in range(n):
-            acc = 0.0
-            for a in range(6):
-                acc += pinv[i, a] * r6[a]
-            tau_ff[i] = pretension + acc
-    worst = 0.0
+        for ln in range(L):
+            px_, py_, pz_ = pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln]
+            ex = r00 * px_ + r01 * py_ + r02 * pz_
+            ey = r10 * px_ + r11 * py_ + r12 * pz_
+            ez = r20 * px_ + r21 * py_ + r22 * pz_
+            sx = yd[0] + ex - fa[i, 0, ln]
+            sy = yd[1] + ey - fa[i, 1, ln]
+            sz = yd[2] + ez - fa[i, 2, ln]
+            length = np.sqrt(sx * sx + sy * sy + sz * sz)
+            ux, uy, uz = sx / length, sy / length, sz / length
+            jx = ey * uz - ez * uy
+            jy = ez * ux - ex * uz
+            jz = ex * uy - ey * ux
+            length_d[i * L + ln] = length
+            rate_d[i * L + ln] = ux * vx + uy * vy + uz * vz + jx * wx + jy * wy + jz * wz
+            b = i * 6 * L + ln
+            jac[b + 0 * L] = ux
+            jac[b + 1 * L] = uy
+            jac[b + 2 * L] = uz
+            jac[b + 3 * L] = jx
+            jac[b + 4 * L] = jy
+            jac[b + 5 * L] = jz
+            qx = wy * ez - wz * ey
+            qy = wz * ex - wx * ez
+            qz = wx * ey - wy * ex
+            sdx, sdy, sdz = vx + qx, vy + qy, vz + qz
+            rate = sdx * ux + sdy * uy + sdz * uz
+            px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
+            # s'' = a + alpha x E + w x (w x E)
+            ddx = ad[0] + (ad[4] * ez - ad[5] * ey) + (wy * qz - wz * qy)
+            ddy = ad[1] + (ad[5] * ex - ad[3] * ez) + (wz * qx - wx * qz)
+            ddz = ad[2] + (ad[3] * ey - ad[4] * ex) + (wx * qy - wy * qx)
+            m = rho * length
+            mt = m / 3.0
+            c = m * kc
+            perp2 = px * px + py * py + pz * pz
+            axial = ka * rate * rate + kb * perp2
+            hr = rho3 * rate
+            ta = axial + c * (ux * ddx + uy * ddy + uz * ddz)
+            # force of the cable on the platform with tau = 0: -(rho L P s'') - h
+            bix = -(ta * ux + mt * ddx + hr * px)
+            biy = -(ta * uy + mt * ddy + hr * py)
+            biz = -(ta * uz + mt * ddz + hr * pz)
+            a = _ACC * L + ln
+            sc[a + 0 * L] += bix
+            sc[a + 1 * L] += biy
+            sc[a + 2 * L] += biz
+            sc[a + 3 * L] += ey * biz - ez * biy
+            sc[a + 4 * L] += ez * bix - ex * biz
+            sc[a + 5 * L] += ex * biy - ey * bix
+            sc[a + 6 * L] += ux * ux
+            sc[a + 7 * L] += uy * ux
+            sc[a + 8 * L] += uy * uy
+            sc[a + 9 * L] += uz * ux
+            sc[a + 10 * L] += uz * uy
+            sc[a + 11 * L] += uz * uz
+            sc[a + 12 * L] += jx * ux
+            sc[a + 13 * L] += jx * uy
+            sc[a + 14 * L] += jx * uz
+            sc[a + 15 * L] += jx * jx
+            sc[a + 16 * L] += jy * ux
+            sc[a + 17 * L] += jy * uy
+            sc[a + 18 * L] += jy * uz
+            sc[a + 19 * L] += jy * jx
+            sc[a + 20 * L] += jy * jy
+            sc[a + 21 * L] += jz * ux
+            sc[a + 22 * L] += jz * uy
+            sc[a + 23 * L] += jz * uz
+            sc[a + 24 * L] += jz * jx
+            sc[a + 25 * L] += jz * jy
+            sc[a + 26 * L] += jz * jz
+    lx = ia[0, 0] * wx + ia[0, 1] * wy + ia[0, 2] * wz
+    ly = ia[1, 0] * wx + ia[1, 1] * wy + ia[1, 2] * wz
+    lz = ia[2, 0] * wx + ia[2, 1] * wy + ia[2, 2] * wz
+    w0 = mass * ad[0] - mass * gravity[0]
+    w1 = mass * ad[1] - mass * gravity[1]
+    w2 = mass * ad[2] - mass * gravity[2]
+    w3 = ia[0, 0] * ad[3] + ia[0, 1] * ad[4] + ia[0, 2] * ad[5] + (wy * lz - wz * ly)
+    w4 = ia[1, 0] * ad[3] + ia[1, 1] * ad[4] + ia[1, 2] * ad[5] + (wz * lx - wx * lz)
+    w5 = ia[2, 0] * ad[3] + ia[2, 1] * ad[4] + ia[2, 2] * ad[5] + (wx * ly - wy * lx)
+    # wrench rows _W (6), right-hand side r = w + J^T tau_m rows _R (6), solution rows _X (6)
+    _W = _ACC + 27
+    _R = _W + 6
+    _X = _R + 6
+    for ln in range(L):
+        a = _ACC * L + ln
+        sc[(_W + 0) * L + ln] = w0 - sc[a + 0 * L]
+        sc[(_W + 1) * L + ln] = w1 - sc[a + 1 * L]
+        sc[(_W + 2) * L + ln] = w2 - sc[a + 2 * L]
+        sc[(_W + 3) * L + ln] = w3 - sc[a + 3 * L]
+        sc[(_W + 4) * L + ln] = w4 - sc[a + 4 * L]
+        sc[(_W + 5) * L + ln] = w5 - sc[a + 5 * L]
+    for j in range(6 * L):
+        sc[_R * L + j] = sc[_W * L + j]
     for i in range(n):
-        tau_ff[i] = min(max(tau_ff[i], tmin), tmax)
-    for a in range(6):
-        acc = -w6[a]
-        for i in range(n):
-            acc -= jac[i, a] * tau_ff[i]
-        worst = max(worst, abs(acc))
-    return 1 if worst > DEFAULT_TOL else 0
-
-
-# ========================================================================== kernels
-@_jit_parallel
-def _reference_tables(
-    fa: Array,
-    pa: Array,
-    mass: float,
-    inertia: Array,
-    rho: float,
-    kappa: float,
-    gravity: Array,
-    feedforward: int,
-    pretension: float,
-    tmin: float,
-    tmax: float,
-    ys: Array,
-    ad: Array,
-    lengths: Array,
-    rates: Array,
-    tau_ff: Array,
-    infeasible: Array,
-) -> None:
-    """The controller's side of every control instant for one shared control geometry."""
-    for k in prange(ys.shape[0]):
-        infeasible[k] = _control_reference(
-            fa,
-            pa,
-            mass,
-            inertia,
-            rho,
-            kappa,
-            gravity,
-            feedforward,
-            pretension,
-            tmin,
-            tmax,
-            ys[k],
-            ad[k],
-            lengths[k],
-            rates[k],
-            tau_ff[k],
-            np.empty((fa.shape[0] + 15, 6)),
-            np.empty((2, 3, 3)),
+        for j in range(6 * L):
+            sc[_R * L + j] += jac[i * 6 * L + j] * pretension
+    for ln in range(L):
+        a = _ACC * L + ln
+        g00, g11, g22 = sc[a + 6 * L], sc[a + 8 * L], sc[a + 11 * L]
+        g33, g44, g55 = sc[a + 15 * L], sc[a + 20 * L], sc[a + 26 * L]
+        x0, x1, x2, x3, x4, x5, dmin, rmax = _solve6(
+            g00,
+            sc[a + 7 * L],
+            g11,
+            sc[a + 9 * L],
+            sc[a + 10 * L],
+            g22,
+            sc[a + 12 * L],
+            sc[a + 13 * L],
+            sc[a + 14 * L],
+            g33,
+            sc[a + 16 * L],
+            sc[a + 17 * L],
+            sc[a + 18 * L],
+            sc[a + 19 * L],
+            g44,
+            sc[a + 21 * L],
+            sc[a + 22 * L],
+            sc[a + 23 * L],
+            sc[a + 24 * L],
+            sc[a + 25 * L],
+            g55,
+            sc[(_R + 0) * L + ln],
+            sc[(_R + 1) * L + ln],
+            sc[(_R + 2) * L + ln],
+            sc[(_R + 3) * L + ln],
+            sc[(_R + 4) * L + ln],
+            sc[(_R + 5) * L + ln],
         )
+        diag_max = max(max(max(0.0, g00), max(g11, g22)), max(max(g33, g44), g55))
+        # the smallest pivot is 1 / rmax^2: near singular below 1e-8 of the largest diagonal
+        good = (dmin > 0.0) & (1e-8 * diag_max * rmax * rmax < 1.0)
+        ok[ln] = np.int64(good)
+        sc[(_X + 0) * L + ln] = x0
+        sc[(_X + 1) * L + ln] = x1
+        sc[(_X + 2) * L + ln] = x2
+        sc[(_X + 3) * L + ln] = x3
+        sc[(_X + 4) * L + ln] = x4
+        sc[(_X + 5) * L + ln] = x5
+    # tau_ff = tau_m - J x, clipped; the miss -w - J^T tau_ff accumulates in rows _W
+    for j in range(6 * L):
+        sc[_W * L + j] = -sc[_W * L + j]
+    for i in range(n):
+        for ln in range(L):
+            b = i * 6 * L + ln
+            j0, j1, j2 = jac[b + 0 * L], jac[b + 1 * L], jac[b + 2 * L]
+            j3, j4, j5 = jac[b + 3 * L], jac[b + 4 * L], jac[b + 5 * L]
+            acc = 0.0
+            acc += j0 * sc[(_X + 0) * L + ln]
+            acc += j1 * sc[(_X + 1) * L + ln]
+            acc += j2 * sc[(_X + 2) * L + ln]
+            acc += j3 * sc[(_X + 3) * L + ln]
+            acc += j4 * sc[(_X + 4) * L + ln]
+            acc += j5 * sc[(_X + 5) * L + ln]
+            t = min(max(pretension - acc, tmin), tmax)
+            tau_ff[i * L + ln] = t
+            sc[(_W + 0) * L + ln] -= j0 * t
+            sc[(_W + 1) * L + ln] -= j1 * t
+            sc[(_W + 2) * L + ln] -= j2 * t
+            sc[(_W + 3) * L + ln] -= j3 * t
+            sc[(_W + 4) * L + ln] -= j4 * t
+            sc[(_W + 5) * L + ln] -= j5 * t
+    for ln in range(L):
+        worst = 0.0
+        for r in range(6):
+            worst = max(worst, abs(sc[(_W + r) * L + ln]))
+        flag[ln] = np.int64(worst > DEFAULT_TOL)
 
 
+# ======================================================================= the loops
 @_jit_parallel
 def _loops(
     fa_f: Array,
@@ -653,6 +752,8 @@ def _loops(
     pa_m: Array,
     fa_c: Array,
     pa_c: Array,
+    fa_c_one: Array,
+    pa_c_one: Array,
     mass: float,
     inertia: Array,
     rho: float,
@@ -682,88 +783,180 @@ def _loops(
     clips: Array,
     infeasible: Array,
 ) -> None:
-    """S closed loops, one per ``prange`` iteration; see :mod:`cdrpm_ref.batch`."""
-    S, n = fa_f.shape[0], fa_f.shape[1]
+    """S closed loops in blocks of LANES samples, one block per ``prange`` iteration.
+
+    Block arrays are (blocks, n, 3, LANES) anchors and (blocks, 13 LANES) initial states;
+    ``fa_c_one``/``pa_c_one`` are the (S, n, 3) control anchors of each sample (for the
+    scalar fallback); outputs are (S, N, 13), (S, N, n), (S,), (S,); see
+    :func:`cdrpm_ref.batch.run_batch` for the rest.
+    """
+    S = states.shape[0]
+    n = fa_f.shape[1]
     K = ys.shape[0] - 1
-    for s in prange(S):
-        work, rot, inertia_a, mm = _scratch()
-        y = y0[s].copy()
-        length = np.empty(n)
-        rate = np.empty(n)
-        length_d = np.empty(n)
-        rate_d = np.empty(n)
-        tau_ff = np.empty(n)
-        tau = np.empty(n)
+    for b in prange(fa_f.shape[0]):
+        sc = np.zeros(_ROWS * L)
+        work = np.zeros((3, STATE_SIZE * L))
+        jac = np.zeros(6 * n * L)
+        y = y0[b].copy()
+        length_d = np.empty(n * L)
+        rate_d = np.empty(n * L)
+        tau_ff = np.empty(n * L)
+        tau = np.empty(n * L)
+        n_clips = np.zeros(L, dtype=np.int64)
+        n_infeasible = np.zeros(L, dtype=np.int64)
+        ok = np.ones(L, dtype=np.int64)
+        flag = np.zeros(L, dtype=np.int64)
+        one_len = np.empty(n)
+        one_rate = np.empty(n)
+        one_ff = np.empty(n)
         cwork = np.empty((n + 15, 6))
         cwork3 = np.empty((2, 3, 3))
-        n_clips = 0
-        n_infeasible = 0
+        lanes = min(L, S - b * L)
         for k in range(K + 1):
             if shared:
                 for i in range(n):
-                    length_d[i] = len_tab[k, i]
-                    rate_d[i] = rate_tab[k, i]
-                    tau_ff[i] = ff_tab[k, i]
-                n_infeasible += infeas_tab[k]
-            else:
-                n_infeasible += _control_reference(
-                    fa_c[s],
-                    pa_c[s],
-                    mass,
-                    inertia,
-                    rho_c,
-                    kappa,
-                    gravity,
-                    feedforward,
-                    pretension,
-                    tmin,
-                    tmax,
-                    ys[k],
-                    ad[k],
-                    length_d,
-                    rate_d,
-                    tau_ff,
-                    cwork,
-                    cwork3,
-                )
-            _measure(fa_m[s], pa_m[s], y, rot, length, rate)
-            for i in range(n):
-                raw = tau_ff[i] + kp * (length[i] - length_d[i]) + kd * (rate[i] - rate_d[i])
-                t = min(max(raw, tmin), tmax)
-                if t != raw:
-                    n_clips += 1
-                tau[i] = t
+                    for ln in range(L):
+                        length_d[i * L + ln] = len_tab[k, i]
+                        rate_d[i * L + ln] = rate_tab[k, i]
+                        tau_ff[i * L + ln] = ff_tab[k, i]
+                for ln in range(L):
+                    n_infeasible[ln] += infeas_tab[k]
+            elif feedforward == 1:
+                _control_block(
+                    fa_c[b], pa_c[b], mass, inertia, rho_c, kappa, gravity, pretension,
+                    tmin, tmax, ys[k], ad[k], length_d, rate_d, tau_ff, ok, flag, jac, sc,
+                )  # fmt: skip
+            if not shared:
+                for ln in range(L):
+                    n_infeasible[ln] += flag[ln]
+                for ln in range(lanes):
+                    if feedforward == 1 and ok[ln] == 1:
+                        continue
+                    # feedforward "none", or a near-singular W: the scalar controller
+                    n_infeasible[ln] -= flag[ln]
+                    s = b * L + ln
+                    got = _control_reference(
+                        fa_c_one[s], pa_c_one[s], mass, inertia, rho_c, kappa, gravity,
+                        feedforward, pretension, tmin, tmax, ys[k], ad[k], one_len,
+                        one_rate, one_ff, cwork, cwork3,
+                    )  # fmt: skip
+                    for i in range(n):
+                        length_d[i * L + ln] = one_len[i]
+                        rate_d[i * L + ln] = one_rate[i]
+                        tau_ff[i * L + ln] = one_ff[i]
+                    n_infeasible[ln] += got
+            _measure_pd_block(
+                fa_m[b], pa_m[b], y, length_d, rate_d, tau_ff, kp, kd, tmin, tmax, tau,
+                n_clips, sc,
+            )  # fmt: skip
             if k % sample_every == 0:
                 j = k // sample_every
-                for i in range(STATE_SIZE):
-                    states[s, j, i] = y[i]
-                for i in range(n):
-                    tensions[s, j, i] = tau[i]
+                for ln in range(lanes):
+                    for r in range(STATE_SIZE):
+                        states[b * L + ln, j, r] = y[r * L + ln]
+                    for i in range(n):
+                        tensions[b * L + ln, j, i] = tau[i * L + ln]
             if k == K:
                 break
             for _ in range(substeps):
-                _rk4_step(
-                    fa_f[s],
-                    pa_f[s],
-                    mass,
-                    inertia,
-                    rho,
-                    kappa,
-                    gravity,
-                    y,
-                    h,
-                    tau,
-                    wrench,
-                    work,
-                    rot,
-                    inertia_a,
-                    mm,
-                )
-        clips[s] = n_clips
-        infeasible[s] = n_infeasible
+                _rk4_block(
+                    fa_f[b], pa_f[b], mass, inertia, rho, kappa, gravity, y, h, tau,
+                    wrench, work, sc,
+                )  # fmt: skip
+        for ln in range(lanes):
+            clips[b * L + ln] = n_clips[ln]
+            infeasible[b * L + ln] = n_infeasible[ln]
+
+
+@_jit
+def _derivatives(
+    fa: Array,
+    pa: Array,
+    mass: float,
+    inertia: Array,
+    rho: float,
+    kappa: float,
+    gravity: Array,
+    y: Array,
+    h: float,
+    tensions: Array,
+    wrench: Array,
+    out: Array,
+) -> None:
+    """:func:`_derivative_block` (h = 0) or one :func:`_rk4_block` step (h > 0) of every
+    block: (blocks, n, 3, LANES) anchors, (blocks, 13 LANES) states, (blocks, n LANES)
+    tensions, into (blocks, 13 LANES) ``out``."""
+    sc = np.zeros(_ROWS * L)
+    work = np.zeros((3, STATE_SIZE * L))
+    for b in range(fa.shape[0]):
+        if h > 0.0:
+            out[b] = y[b]
+            _rk4_block(
+                fa[b], pa[b], mass, inertia, rho, kappa, gravity, out[b], h, tensions[b],
+                wrench, work, sc,
+            )  # fmt: skip
+        else:
+            _derivative_block(
+                fa[b], pa[b], mass, inertia, rho, kappa, gravity, y[b], tensions[b], wrench,
+                out[b], sc,
+            )  # fmt: skip
 
 
 # ============================================================================== API
+def _blocks(a: Array) -> Array:
+    """(S, ...) per-sample data as (blocks, ..., LANES), the last block padded with copies of
+    the last sample."""
+    S = a.shape[0]
+    nb = -(-S // L)
+    pad = np.concatenate([a, np.repeat(a[-1:], nb * L - S, axis=0)], axis=0)
+    out = pad.reshape(nb, L, *a.shape[1:])
+    return np.ascontiguousarray(np.moveaxis(out, 1, -1))
+
+
+def _lanes(blocks: Array, S: int, width: int) -> Array:
+    """(blocks, width LANES) flat block rows back to (S, width) per-sample rows."""
+    per_sample = blocks.reshape(blocks.shape[0], width, L).transpose(0, 2, 1)
+    return np.ascontiguousarray(per_sample.reshape(-1, width)[:S])
+
+
+def block_derivatives(
+    loop: BatchClosedLoop, y: Array, tensions: Array, wrench: Array, h: float = 0.0
+) -> Array:
+    """The block kernel's plant on S states at once, for tests and checks.
+
+    Args:
+        loop: the loops; the plant is its force geometry, mass, inertia, density and model.
+        y: (S, 13) states, frame A.
+        tensions: (S, n) tensions [N].
+        wrench: (6,) disturbance ``[F; torque]`` at G in A [N; N m].
+        h: 0 for the right-hand sides ``dy/dt``, or a step [s] for one RK4 step each
+            (quaternions renormalised).
+
+    Returns:
+        (S, 13) ``dy/dt`` (as ``Model.derivative``) or the states after the step.
+    """
+    S = loop.n_samples
+    yb = _blocks(np.ascontiguousarray(y, dtype=float)).reshape(-1, STATE_SIZE * L)
+    tb = _blocks(np.ascontiguousarray(tensions, dtype=float)).reshape(yb.shape[0], -1)
+    out = np.empty_like(yb)
+    geo = loop.force_geometry
+    _derivatives(
+        _blocks(geo.frame_anchors),
+        _blocks(geo.platform_anchors),
+        float(loop.mass),
+        loop.inertia,
+        float(loop.cable_density),
+        float(loop.kappa),
+        loop.gravity,
+        yb,
+        float(h),
+        tb,
+        np.ascontiguousarray(wrench, dtype=float),
+        out,
+    )
+    return _lanes(out, S, STATE_SIZE)
+
+
 def run_batch_numba(
     loop: BatchClosedLoop,
     desired_states: Array,
@@ -772,8 +965,8 @@ def run_batch_numba(
     wrench: Array,
     sample_every: int,
 ) -> BatchResult:
-    """:func:`cdrpm_ref.batch.run_batch` with the compiled kernel; inputs already checked
-    there ((K + 1, 13), (K + 1, 6), (S, 13) normalised, (6,), sample_every >= 1)."""
+    """:func:`cdrpm_ref.batch.run_batch` on the block kernel; inputs already checked there
+    ((K + 1, 13), (K + 1, 6), (S, 13) normalised, (6,), sample_every >= 1)."""
     S, n = loop.n_samples, loop.n_cables
     K = desired_states.shape[0] - 1
     N = K // sample_every + 1
@@ -789,7 +982,6 @@ def run_batch_numba(
     rate_tab = np.empty((rows, n))
     ff_tab = np.empty((rows, n))
     infeas_tab = np.zeros(rows, dtype=np.int64)
-    args = (loop.mass, loop.inertia, loop.cable_density, loop.kappa)
     if shared:
         _reference_tables(
             fc[0],
@@ -810,14 +1002,20 @@ def run_batch_numba(
             ff_tab,
             infeas_tab,
         )
+    y_blocks = _blocks(np.ascontiguousarray(y0, dtype=float)).reshape(-1, STATE_SIZE * L)
     _loops(
-        loop.force_geometry.frame_anchors,
-        loop.force_geometry.platform_anchors,
-        loop.measure_geometry.frame_anchors,
-        loop.measure_geometry.platform_anchors,
+        _blocks(loop.force_geometry.frame_anchors),
+        _blocks(loop.force_geometry.platform_anchors),
+        _blocks(loop.measure_geometry.frame_anchors),
+        _blocks(loop.measure_geometry.platform_anchors),
+        _blocks(fc),
+        _blocks(pc),
         fc,
         pc,
-        *args,
+        float(loop.mass),
+        loop.inertia,
+        float(loop.cable_density),
+        float(loop.kappa),
         float(loop.controller_cable_density),
         loop.gravity,
         float(loop.tension_min),
@@ -835,8 +1033,8 @@ def run_batch_numba(
         infeas_tab,
         desired_states,
         desired_accels,
-        np.ascontiguousarray(y0),
-        np.ascontiguousarray(wrench),
+        y_blocks,
+        np.ascontiguousarray(wrench, dtype=float),
         int(sample_every),
         states,
         tensions,
@@ -853,18 +1051,17 @@ def warm_up() -> float:
 
     start = time.perf_counter()
     robot = Robot.kntu_cdrpm()
-    from .batch import BatchGeometry, run_batch
-
     geo = BatchGeometry.tile(robot.frame_anchors, robot.platform_anchors, 2)
     other = BatchGeometry(geo.frame_anchors + np.array([1e-3, 0.0, 0.0]), geo.platform_anchors)
     ys = np.tile(np.r_[0.0, 0.0, 0.0, 1.0, np.zeros(9)], (3, 1))
     ad = np.zeros((3, 6))
+    g = np.array([0.0, 0.0, -9.81])
     for control in (geo, other):
         loop = BatchClosedLoop(
             robot.mass,
             robot.inertia,
             robot.cable_density,
-            np.array([0.0, 0.0, -9.81]),
+            g,
             "stretching",
             robot.tension_min,
             robot.tension_max,
@@ -879,34 +1076,10 @@ def warm_up() -> float:
             "inverse_dynamics",
             100.0,
         )
-        run_batch(loop, ys, ad, ys[0], np.zeros(6), 1, backend="numba")
+        run_batch_numba(loop, ys, ad, np.tile(ys[0], (2, 1)), np.zeros(6), 1)
     tau = np.full(robot.n_cables, 100.0)
-    g = np.array([0.0, 0.0, -9.81])
-    rk4_step_numba(
-        robot.frame_anchors,
-        robot.platform_anchors,
-        robot.mass,
-        robot.inertia,
-        robot.cable_density,
-        0.5,
-        g,
-        ys[0],
-        1e-3,
-        tau,
-        np.zeros(6),
-    )
-    rk4_run_numba(
-        robot.frame_anchors,
-        robot.platform_anchors,
-        robot.mass,
-        robot.inertia,
-        robot.cable_density,
-        0.5,
-        g,
-        ys[0],
-        1e-3,
-        tau,
-        np.zeros(6),
-        2,
-    )
+    args = (robot.frame_anchors, robot.platform_anchors, robot.mass, robot.inertia)
+    kappa = KAPPA["stretching"]
+    rk4_step_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6))
+    rk4_run_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6), 2)
     return time.perf_counter() - start

@@ -81,7 +81,7 @@ def test_nominal_draws_induce_no_error(tmp_path: Path) -> None:
     """At a radius of zero every draw is the nominal robot: the induced error is zero to
     roundoff, and the tracking error equals the nominal loop's."""
     sc = _small(tmp_path)
-    result = run_unit(UnitSpec(sc, 4, "fixed", 0.0, 0.0, backend="numpy"))
+    result = run_unit(UnitSpec(sc, 4, "fixed", 0.0, 0.0))
     assert np.max(result.induced_position) < 1e-15
     assert np.ptp(result.tracking_position) < 1e-15
 

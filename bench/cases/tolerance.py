@@ -82,7 +82,7 @@ class UnitSpec:
         anchor_set: ``"fixed"``, ``"moving"`` or ``"both"``.
         radius_fixed: radius of the frame anchors' ball [m] (0 when they stay).
         radius_moving: radius of the platform anchors' ball [m] (0 when they stay).
-        backend: ``"numba"`` or ``"numpy"`` for :func:`cdrpm_ref.batch.run_batch`.
+        backend: ``"numba"`` (the only backend) for :func:`cdrpm_ref.batch.run_batch`.
         cable_density: the plant's rho [kg/m] (the scenario's, or 0 for massless checks).
     """
 
