@@ -5,7 +5,7 @@ The equations are those of :class:`cdrpm_ref.dynamics.Model` and the PD law of
 which hold the algebra's two rearrangements: the cables' mass matrix through the Jacobian rows,
 and Cholesky solves). Here they run on blocks of :data:`LANES` samples in structure-of-arrays
 layout, so that the compiler turns the arithmetic of the ``LANES`` samples into packed vector
-instructions (one AVX-512 register holds 8 doubles):
+instructions:
 
 * every per-block array is flat, entry ``r`` of lane ``ln`` at ``r * LANES + ln``, so that the
   rows of one array are a compile-time distance apart and the loop vectoriser needs no alias
@@ -15,9 +15,12 @@ instructions (one AVX-512 register holds 8 doubles):
   unrolled into scalars (:func:`_solve6`); sums over the cables accumulate in the scratch rows;
 * a sample that does not fill its block is padded with copies of the block's last sample,
   computed and dropped;
-* the only branch per lane is the controller's rare pseudo-inverse fallback (a rank-deficient
-  structure matrix), taken after the vector loops for the lanes that need it, by the scalar
-  :func:`cdrpm_ref.batch_sample._control_reference`.
+* the only branch per lane is the controller's rare pseudo-inverse fallback (a structure
+  matrix whose normal equations are near singular), taken after the vector loops for the lanes
+  that need it (:func:`_pinv_lane`);
+* the controller's side runs on the same block code whether each sample has its own control
+  geometry (lanes are samples, at one desired state) or all share one (lanes are control
+  instants: :func:`_tables`, once per run).
 
 Floating-point options are those of the per-sample kernels: FMA contraction only, no other
 fast-math (results equal the scalar kernel's to roundoff, ``tests/test_batch.py``). Blocks run
@@ -34,13 +37,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from .batch_sample import (
-    _control_reference,
     _jit,
     _jit_inline,
-    _reference_tables,
+    _jit_parallel,
     derivative,
     rk4_run_numba,
     rk4_step_numba,
@@ -60,20 +62,26 @@ __all__ = [
     "warm_up",
 ]
 
-#: Samples per block: one AVX-512 register of doubles.
+#: Samples per block. LLVM's loop vectoriser treats a loop of fewer than 16 iterations as tiny
+#: and then allows no run-time alias check, which the lane loops need (they read the state and
+#: anchors and write the scratch): with 16 lanes they vectorise, as 4 registers of 4 doubles
+#: (LLVM's preferred 256-bit width on this CPU family) or 2 of 8.
 LANES = 16
 L = LANES
-
-_jit_parallel = njit(
-    cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False, parallel=True
-)
 
 # rows of the block scratch ``sc`` (each LANES wide)
 _ROT = 0  # 9: rotation B -> A, row-major
 _IA = 9  # 6: R I R^T, entries 00 01 02 11 12 22
 _ACC = 15  # accumulators over the cables (see _derivative_block / _control_block)
 _N_ACC = 38
-_ROWS = _ACC + _N_ACC + 8
+# the controller's rows after its 27 accumulators: wrench w, right-hand side r, solution x,
+# miss, and whether the normal equations are well conditioned (1.0) or not (0.0)
+_W = _ACC + 27
+_R = _W + 6
+_X = _R + 6
+_M = _X + 6
+_OK = _M + 6
+_ROWS = max(_ACC + _N_ACC, _OK + 1)
 
 
 # ======================================================================== per lane
@@ -96,6 +104,41 @@ def _rotation_entries(
         2.0 * (y * z + w * x),
         1.0 - 2.0 * (x * x + y * y),
     )
+
+
+@_jit_inline
+def _inertia_entries(
+    r00: float,
+    r01: float,
+    r02: float,
+    r10: float,
+    r11: float,
+    r12: float,
+    r20: float,
+    r21: float,
+    r22: float,
+    inertia: Array,
+) -> tuple[float, float, float, float, float, float]:
+    """Entries 00 01 02 11 12 22 of ``R I R^T`` [kg m^2] for the row-major rotation entries
+    ``r_ij`` and the (3, 3) inertia in B, as :func:`cdrpm_ref.batch_sample._inertia_world`."""
+    i00, i01, i02 = inertia[0, 0], inertia[0, 1], inertia[0, 2]
+    i10, i11, i12 = inertia[1, 0], inertia[1, 1], inertia[1, 2]
+    i20, i21, i22 = inertia[2, 0], inertia[2, 1], inertia[2, 2]
+    a0 = r00 * i00 + r01 * i10 + r02 * i20
+    a1 = r00 * i01 + r01 * i11 + r02 * i21
+    a2 = r00 * i02 + r01 * i12 + r02 * i22
+    e00 = a0 * r00 + a1 * r01 + a2 * r02
+    e01 = a0 * r10 + a1 * r11 + a2 * r12
+    e02 = a0 * r20 + a1 * r21 + a2 * r22
+    a0 = r10 * i00 + r11 * i10 + r12 * i20
+    a1 = r10 * i01 + r11 * i11 + r12 * i21
+    a2 = r10 * i02 + r11 * i12 + r12 * i22
+    e11 = a0 * r10 + a1 * r11 + a2 * r12
+    e12 = a0 * r20 + a1 * r21 + a2 * r22
+    a0 = r20 * i00 + r21 * i10 + r22 * i20
+    a1 = r20 * i01 + r21 * i11 + r22 * i21
+    a2 = r20 * i02 + r21 * i12 + r22 * i22
+    return e00, e01, e02, e11, e12, a0 * r20 + a1 * r21 + a2 * r22  # fmt: skip
 
 
 @_jit_inline
@@ -183,9 +226,18 @@ def _rotations_block(y: Array, sc: Array) -> None:
     """Rotations of the block's quaternions (rows 3-6 of the flat (13 LANES) state ``y``) into
     the scratch rows ``_ROT``."""
     for ln in range(L):
-        rot = _rotation_entries(y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln])
-        for r in range(9):
-            sc[(_ROT + r) * L + ln] = rot[r]
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation_entries(
+            y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln]
+        )
+        sc[(_ROT + 0) * L + ln] = r00
+        sc[(_ROT + 1) * L + ln] = r01
+        sc[(_ROT + 2) * L + ln] = r02
+        sc[(_ROT + 3) * L + ln] = r10
+        sc[(_ROT + 4) * L + ln] = r11
+        sc[(_ROT + 5) * L + ln] = r12
+        sc[(_ROT + 6) * L + ln] = r20
+        sc[(_ROT + 7) * L + ln] = r21
+        sc[(_ROT + 8) * L + ln] = r22
 
 
 @_jit
@@ -220,38 +272,20 @@ def _derivative_block(
         sc: (_ROWS LANES,) scratch.
     """
     n = fa.shape[0]
-    i00, i01, i02 = inertia[0, 0], inertia[0, 1], inertia[0, 2]
-    i10, i11, i12 = inertia[1, 0], inertia[1, 1], inertia[1, 2]
-    i20, i21, i22 = inertia[2, 0], inertia[2, 1], inertia[2, 2]
+    _rotations_block(y, sc)
     for ln in range(L):
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation_entries(
-            y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln]
+        r00, r01, r02 = sc[(_ROT + 0) * L + ln], sc[(_ROT + 1) * L + ln], sc[(_ROT + 2) * L + ln]
+        r10, r11, r12 = sc[(_ROT + 3) * L + ln], sc[(_ROT + 4) * L + ln], sc[(_ROT + 5) * L + ln]
+        r20, r21, r22 = sc[(_ROT + 6) * L + ln], sc[(_ROT + 7) * L + ln], sc[(_ROT + 8) * L + ln]
+        ia00, ia01, ia02, ia11, ia12, ia22 = _inertia_entries(
+            r00, r01, r02, r10, r11, r12, r20, r21, r22, inertia
         )
-        sc[(_ROT + 0) * L + ln] = r00
-        sc[(_ROT + 1) * L + ln] = r01
-        sc[(_ROT + 2) * L + ln] = r02
-        sc[(_ROT + 3) * L + ln] = r10
-        sc[(_ROT + 4) * L + ln] = r11
-        sc[(_ROT + 5) * L + ln] = r12
-        sc[(_ROT + 6) * L + ln] = r20
-        sc[(_ROT + 7) * L + ln] = r21
-        sc[(_ROT + 8) * L + ln] = r22
-        # R I R^T, upper triangle, as batch_sample._inertia_world
-        a0 = r00 * i00 + r01 * i10 + r02 * i20
-        a1 = r00 * i01 + r01 * i11 + r02 * i21
-        a2 = r00 * i02 + r01 * i12 + r02 * i22
-        sc[(_IA + 0) * L + ln] = a0 * r00 + a1 * r01 + a2 * r02
-        sc[(_IA + 1) * L + ln] = a0 * r10 + a1 * r11 + a2 * r12
-        sc[(_IA + 2) * L + ln] = a0 * r20 + a1 * r21 + a2 * r22
-        a0 = r10 * i00 + r11 * i10 + r12 * i20
-        a1 = r10 * i01 + r11 * i11 + r12 * i21
-        a2 = r10 * i02 + r11 * i12 + r12 * i22
-        sc[(_IA + 3) * L + ln] = a0 * r10 + a1 * r11 + a2 * r12
-        sc[(_IA + 4) * L + ln] = a0 * r20 + a1 * r21 + a2 * r22
-        a0 = r20 * i00 + r21 * i10 + r22 * i20
-        a1 = r20 * i01 + r21 * i11 + r22 * i21
-        a2 = r20 * i02 + r21 * i12 + r22 * i22
-        sc[(_IA + 5) * L + ln] = a0 * r20 + a1 * r21 + a2 * r22
+        sc[(_IA + 0) * L + ln] = ia00
+        sc[(_IA + 1) * L + ln] = ia01
+        sc[(_IA + 2) * L + ln] = ia02
+        sc[(_IA + 3) * L + ln] = ia11
+        sc[(_IA + 4) * L + ln] = ia12
+        sc[(_IA + 5) * L + ln] = ia22
     for j in range(_ACC * L, (_ACC + _N_ACC) * L):
         sc[j] = 0.0
     third = 1.0 / 3.0
@@ -524,6 +558,32 @@ def _measure_pd_block(
 
 
 @_jit
+def _pinv_lane(
+    jac: Array, sc: Array, ln: int, pretension: float, tmin: float, tmax: float, tau_ff: Array
+) -> None:
+    """The closed form of lane ``ln`` by the truncated SVD pseudo-inverse (NumPy's numerical
+    rank), for a structure matrix whose normal equations are near singular: ``tau_ff =
+    clip(tau_m + W^+ r)`` [N] with ``W = -J^T`` from the (6 n LANES,) Jacobian rows and ``r``
+    from the scratch rows ``_R``; the miss ``-w - J^T tau_ff`` into the rows ``_M``."""
+    n = jac.shape[0] // (6 * L)
+    wmat = np.empty((6, n))
+    for i in range(n):
+        for a in range(6):
+            wmat[a, i] = -jac[(i * 6 + a) * L + ln]
+    pinv = np.linalg.pinv(wmat, rcond=max(6, n) * 2.220446049250313e-16)
+    for i in range(n):
+        acc = 0.0
+        for a in range(6):
+            acc += pinv[i, a] * sc[(_R + a) * L + ln]
+        tau_ff[i * L + ln] = min(max(pretension + acc, tmin), tmax)
+    for a in range(6):
+        acc = -sc[(_W + a) * L + ln]
+        for i in range(n):
+            acc -= jac[(i * 6 + a) * L + ln] * tau_ff[i * L + ln]
+        sc[(_M + a) * L + ln] = acc
+
+
+@_jit
 def _control_block(
     fa: Array,
     pa: Array,
@@ -532,6 +592,7 @@ def _control_block(
     rho: float,
     kappa: float,
     gravity: Array,
+    feedforward: int,
     pretension: float,
     tmin: float,
     tmax: float,
@@ -540,30 +601,40 @@ def _control_block(
     length_d: Array,
     rate_d: Array,
     tau_ff: Array,
-    ok: Array,
     flag: Array,
     jac: Array,
     sc: Array,
 ) -> None:
-    """The controller's side of one update on a block of control geometries (n, 3, LANES), as
-    :func:`cdrpm_ref.batch_sample._control_reference` with the inverse-dynamics feedforward:
-    desired lengths [m] and rates [m/s] at the shared desired state ``yd`` (13,) and
-    acceleration ``ad`` (6,), the closed-form feedforward [N] clipped into the limits (flat
-    (n LANES,) outputs), ``flag[ln]`` 1 where the lane's clipped feedforward misses the wrench
-    by more than :data:`cdrpm_ref.force_distribution.DEFAULT_TOL` (an infeasible update), 0
-    elsewhere.
-    ``ok[ln]`` is set to 0 where the normal equations are near singular: that lane's outputs
-    are then to be replaced by the pseudo-inverse fallback. ``jac`` is (6 n LANES,) scratch.
+    """The controller's side of one update on a block of lanes, each with its own control
+    geometry and desired state (steps 2 and 3 of :mod:`cdrpm_ref.batch`).
+
+    Args:
+        fa: (n, 3, LANES) frame anchors of the controller's model, in A [m].
+        pa: (n, 3, LANES) platform anchors of the controller's model, in B about G [m].
+        mass: platform mass [kg].
+        inertia: (3, 3) inertia about G in B [kg m^2].
+        rho: the controller model's cable density [kg/m].
+        kappa: axial effective-mass factor (1/2 stretching, 1 inextensible).
+        gravity: (3,) [m/s^2] in A.
+        feedforward: 1 for ``"inverse_dynamics"``, 0 for ``"none"`` (``tau_ff = tau_m``).
+        pretension: tau_m [N].
+        tmin: lowest tension [N].
+        tmax: highest tension [N].
+        yd: (13 LANES,) flat desired states, frame A.
+        ad: (6 LANES,) flat desired accelerations in A [m/s^2; rad/s^2].
+        length_d: (n LANES,) output: desired lengths [m].
+        rate_d: (n LANES,) output: desired rates ``J_d [v_d; omega_d]`` [m/s].
+        tau_ff: (n LANES,) output: Pott's closed form ``tau_m - J_d (J_d^T J_d)^-1 (w +
+            J_d^T tau_m)`` clipped into the limits [N], by the pseudo-inverse where the normal
+            equations are near singular (smallest Cholesky pivot below 1e-8 of the largest
+            diagonal entry).
+        flag: (LANES,) output: 1 where the clipped feedforward misses the wrench by more than
+            :data:`cdrpm_ref.force_distribution.DEFAULT_TOL` (an infeasible update), else 0.
+        jac: (6 n LANES,) scratch: the Jacobian rows.
+        sc: (_ROWS LANES,) scratch.
     """
     n = fa.shape[0]
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation_entries(yd[3], yd[4], yd[5], yd[6])
-    rot = np.empty((3, 3))
-    rot[0, 0], rot[0, 1], rot[0, 2] = r00, r01, r02
-    rot[1, 0], rot[1, 1], rot[1, 2] = r10, r11, r12
-    rot[2, 0], rot[2, 1], rot[2, 2] = r20, r21, r22
-    ia = rot @ inertia @ rot.T
-    wx, wy, wz = yd[10], yd[11], yd[12]
-    vx, vy, vz = yd[7], yd[8], yd[9]
+    _rotations_block(yd, sc)
     third = 1.0 / 3.0
     kc = kappa - third
     ka = (1.0 - kappa) * rho
@@ -574,13 +645,24 @@ def _control_block(
         sc[j] = 0.0
     for i in range(n):
         for ln in range(L):
+            r00 = sc[(_ROT + 0) * L + ln]
+            r01 = sc[(_ROT + 1) * L + ln]
+            r02 = sc[(_ROT + 2) * L + ln]
+            r10 = sc[(_ROT + 3) * L + ln]
+            r11 = sc[(_ROT + 4) * L + ln]
+            r12 = sc[(_ROT + 5) * L + ln]
+            r20 = sc[(_ROT + 6) * L + ln]
+            r21 = sc[(_ROT + 7) * L + ln]
+            r22 = sc[(_ROT + 8) * L + ln]
+            vx, vy, vz = yd[7 * L + ln], yd[8 * L + ln], yd[9 * L + ln]
+            wx, wy, wz = yd[10 * L + ln], yd[11 * L + ln], yd[12 * L + ln]
             px_, py_, pz_ = pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln]
             ex = r00 * px_ + r01 * py_ + r02 * pz_
             ey = r10 * px_ + r11 * py_ + r12 * pz_
             ez = r20 * px_ + r21 * py_ + r22 * pz_
-            sx = yd[0] + ex - fa[i, 0, ln]
-            sy = yd[1] + ey - fa[i, 1, ln]
-            sz = yd[2] + ez - fa[i, 2, ln]
+            sx = yd[0 * L + ln] + ex - fa[i, 0, ln]
+            sy = yd[1 * L + ln] + ey - fa[i, 1, ln]
+            sz = yd[2 * L + ln] + ez - fa[i, 2, ln]
             length = np.sqrt(sx * sx + sy * sy + sz * sz)
             ux, uy, uz = sx / length, sy / length, sz / length
             jx = ey * uz - ez * uy
@@ -595,6 +677,8 @@ def _control_block(
             jac[b + 3 * L] = jx
             jac[b + 4 * L] = jy
             jac[b + 5 * L] = jz
+            a0, a1, a2 = ad[0 * L + ln], ad[1 * L + ln], ad[2 * L + ln]
+            a3, a4, a5 = ad[3 * L + ln], ad[4 * L + ln], ad[5 * L + ln]
             qx = wy * ez - wz * ey
             qy = wz * ex - wx * ez
             qz = wx * ey - wy * ex
@@ -602,9 +686,9 @@ def _control_block(
             rate = sdx * ux + sdy * uy + sdz * uz
             px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
             # s'' = a + alpha x E + w x (w x E)
-            ddx = ad[0] + (ad[4] * ez - ad[5] * ey) + (wy * qz - wz * qy)
-            ddy = ad[1] + (ad[5] * ex - ad[3] * ez) + (wz * qx - wx * qz)
-            ddz = ad[2] + (ad[3] * ey - ad[4] * ex) + (wx * qy - wy * qx)
+            ddx = a0 + (a4 * ez - a5 * ey) + (wy * qz - wz * qy)
+            ddy = a1 + (a5 * ex - a3 * ez) + (wz * qx - wx * qz)
+            ddz = a2 + (a3 * ey - a4 * ex) + (wx * qy - wy * qx)
             m = rho * length
             mt = m / 3.0
             c = m * kc
@@ -644,24 +728,33 @@ def _control_block(
             sc[a + 24 * L] += jz * jx
             sc[a + 25 * L] += jz * jy
             sc[a + 26 * L] += jz * jz
-    lx = ia[0, 0] * wx + ia[0, 1] * wy + ia[0, 2] * wz
-    ly = ia[1, 0] * wx + ia[1, 1] * wy + ia[1, 2] * wz
-    lz = ia[2, 0] * wx + ia[2, 1] * wy + ia[2, 2] * wz
-    w0 = mass * ad[0] - mass * gravity[0]
-    w1 = mass * ad[1] - mass * gravity[1]
-    w2 = mass * ad[2] - mass * gravity[2]
-    w3 = ia[0, 0] * ad[3] + ia[0, 1] * ad[4] + ia[0, 2] * ad[5] + (wy * lz - wz * ly)
-    w4 = ia[1, 0] * ad[3] + ia[1, 1] * ad[4] + ia[1, 2] * ad[5] + (wz * lx - wx * lz)
-    w5 = ia[2, 0] * ad[3] + ia[2, 1] * ad[4] + ia[2, 2] * ad[5] + (wx * ly - wy * lx)
-    # wrench rows _W (6), right-hand side r = w + J^T tau_m rows _R (6), solution rows _X (6)
-    _W = _ACC + 27
-    _R = _W + 6
-    _X = _R + 6
+    if feedforward == 0:
+        for j in range(n * L):
+            tau_ff[j] = pretension
+        for ln in range(L):
+            flag[ln] = 0
+        return
+    gx, gy, gz = mass * gravity[0], mass * gravity[1], mass * gravity[2]
+    # the wrench w of inverse dynamics into rows _W, and r = w + J^T tau_m into rows _R
     for ln in range(L):
+        ia00, ia01, ia02, ia11, ia12, ia22 = _inertia_entries(
+            sc[(_ROT + 0) * L + ln], sc[(_ROT + 1) * L + ln], sc[(_ROT + 2) * L + ln],
+            sc[(_ROT + 3) * L + ln], sc[(_ROT + 4) * L + ln], sc[(_ROT + 5) * L + ln],
+            sc[(_ROT + 6) * L + ln], sc[(_ROT + 7) * L + ln], sc[(_ROT + 8) * L + ln],
+            inertia,
+        )  # fmt: skip
+        wx, wy, wz = yd[10 * L + ln], yd[11 * L + ln], yd[12 * L + ln]
+        a3, a4, a5 = ad[3 * L + ln], ad[4 * L + ln], ad[5 * L + ln]
+        lx = ia00 * wx + ia01 * wy + ia02 * wz
+        ly = ia01 * wx + ia11 * wy + ia12 * wz
+        lz = ia02 * wx + ia12 * wy + ia22 * wz
         a = _ACC * L + ln
-        sc[(_W + 0) * L + ln] = w0 - sc[a + 0 * L]
-        sc[(_W + 1) * L + ln] = w1 - sc[a + 1 * L]
-        sc[(_W + 2) * L + ln] = w2 - sc[a + 2 * L]
+        sc[(_W + 0) * L + ln] = mass * ad[0 * L + ln] - gx - sc[a + 0 * L]
+        sc[(_W + 1) * L + ln] = mass * ad[1 * L + ln] - gy - sc[a + 1 * L]
+        sc[(_W + 2) * L + ln] = mass * ad[2 * L + ln] - gz - sc[a + 2 * L]
+        w3 = ia00 * a3 + ia01 * a4 + ia02 * a5 + (wy * lz - wz * ly)
+        w4 = ia01 * a3 + ia11 * a4 + ia12 * a5 + (wz * lx - wx * lz)
+        w5 = ia02 * a3 + ia12 * a4 + ia22 * a5 + (wx * ly - wy * lx)
         sc[(_W + 3) * L + ln] = w3 - sc[a + 3 * L]
         sc[(_W + 4) * L + ln] = w4 - sc[a + 4 * L]
         sc[(_W + 5) * L + ln] = w5 - sc[a + 5 * L]
@@ -670,6 +763,7 @@ def _control_block(
     for i in range(n):
         for j in range(6 * L):
             sc[_R * L + j] += jac[i * 6 * L + j] * pretension
+    # Cholesky solve of (J^T J) x = r into rows _X, and whether it is well conditioned
     for ln in range(L):
         a = _ACC * L + ln
         g00, g11, g22 = sc[a + 6 * L], sc[a + 8 * L], sc[a + 11 * L]
@@ -706,16 +800,16 @@ def _control_block(
         diag_max = max(max(max(0.0, g00), max(g11, g22)), max(max(g33, g44), g55))
         # the smallest pivot is 1 / rmax^2: near singular below 1e-8 of the largest diagonal
         good = (dmin > 0.0) & (1e-8 * diag_max * rmax * rmax < 1.0)
-        ok[ln] = np.int64(good)
+        sc[_OK * L + ln] = 1.0 if good else 0.0
         sc[(_X + 0) * L + ln] = x0
         sc[(_X + 1) * L + ln] = x1
         sc[(_X + 2) * L + ln] = x2
         sc[(_X + 3) * L + ln] = x3
         sc[(_X + 4) * L + ln] = x4
         sc[(_X + 5) * L + ln] = x5
-    # tau_ff = tau_m - J x, clipped; the miss -w - J^T tau_ff accumulates in rows _W
+    # tau_ff = tau_m - J x, clipped; the miss -w - J^T tau_ff accumulates in rows _M
     for j in range(6 * L):
-        sc[_W * L + j] = -sc[_W * L + j]
+        sc[_M * L + j] = -sc[_W * L + j]
     for i in range(n):
         for ln in range(L):
             b = i * 6 * L + ln
@@ -730,20 +824,75 @@ def _control_block(
             acc += j5 * sc[(_X + 5) * L + ln]
             t = min(max(pretension - acc, tmin), tmax)
             tau_ff[i * L + ln] = t
-            sc[(_W + 0) * L + ln] -= j0 * t
-            sc[(_W + 1) * L + ln] -= j1 * t
-            sc[(_W + 2) * L + ln] -= j2 * t
-            sc[(_W + 3) * L + ln] -= j3 * t
-            sc[(_W + 4) * L + ln] -= j4 * t
-            sc[(_W + 5) * L + ln] -= j5 * t
+            sc[(_M + 0) * L + ln] -= j0 * t
+            sc[(_M + 1) * L + ln] -= j1 * t
+            sc[(_M + 2) * L + ln] -= j2 * t
+            sc[(_M + 3) * L + ln] -= j3 * t
+            sc[(_M + 4) * L + ln] -= j4 * t
+            sc[(_M + 5) * L + ln] -= j5 * t
+    for ln in range(L):  # rare: a near-singular W (e.g. the plain pairing at the centre)
+        if sc[_OK * L + ln] == 0.0:
+            _pinv_lane(jac, sc, ln, pretension, tmin, tmax, tau_ff)
     for ln in range(L):
         worst = 0.0
         for r in range(6):
-            worst = max(worst, abs(sc[(_W + r) * L + ln]))
+            worst = max(worst, abs(sc[(_M + r) * L + ln]))
         flag[ln] = np.int64(worst > DEFAULT_TOL)
 
 
 # ======================================================================= the loops
+@_jit_parallel
+def _tables(
+    fa: Array,
+    pa: Array,
+    mass: float,
+    inertia: Array,
+    rho: float,
+    kappa: float,
+    gravity: Array,
+    feedforward: int,
+    pretension: float,
+    tmin: float,
+    tmax: float,
+    ys: Array,
+    ad: Array,
+    len_tab: Array,
+    rate_tab: Array,
+    ff_tab: Array,
+    infeas_tab: Array,
+) -> None:
+    """The controller's side of every control instant for one control geometry shared by all
+    samples ((n, 3, LANES) copies of it), LANES instants per block: (K + 1, n) desired
+    lengths [m], rates [m/s] and feedforward [N], (K + 1,) infeasible flags."""
+    K1, n = ys.shape[0], fa.shape[0]
+    for b in prange(-(-K1 // L)):
+        sc = np.zeros(_ROWS * L)
+        jac = np.zeros(6 * n * L)
+        yd = np.empty(STATE_SIZE * L)
+        add = np.empty(6 * L)
+        length_d = np.empty(n * L)
+        rate_d = np.empty(n * L)
+        tau_ff = np.empty(n * L)
+        flag = np.zeros(L, dtype=np.int64)
+        for ln in range(L):
+            k = min(b * L + ln, K1 - 1)
+            for r in range(STATE_SIZE):
+                yd[r * L + ln] = ys[k, r]
+            for r in range(6):
+                add[r * L + ln] = ad[k, r]
+        _control_block(
+            fa, pa, mass, inertia, rho, kappa, gravity, feedforward, pretension, tmin, tmax,
+            yd, add, length_d, rate_d, tau_ff, flag, jac, sc,
+        )  # fmt: skip
+        for ln in range(min(L, K1 - b * L)):
+            k = b * L + ln
+            for i in range(n):
+                len_tab[k, i] = length_d[i * L + ln]
+                rate_tab[k, i] = rate_d[i * L + ln]
+                ff_tab[k, i] = tau_ff[i * L + ln]
+            infeas_tab[k] = flag[ln]
+
+
 @_jit_parallel
 def _loops(
     fa_f: Array,
@@ -752,8 +901,6 @@ def _loops(
     pa_m: Array,
     fa_c: Array,
     pa_c: Array,
-    fa_c_one: Array,
-    pa_c_one: Array,
     mass: float,
     inertia: Array,
     rho: float,
@@ -785,10 +932,10 @@ def _loops(
 ) -> None:
     """S closed loops in blocks of LANES samples, one block per ``prange`` iteration.
 
-    Block arrays are (blocks, n, 3, LANES) anchors and (blocks, 13 LANES) initial states;
-    ``fa_c_one``/``pa_c_one`` are the (S, n, 3) control anchors of each sample (for the
-    scalar fallback); outputs are (S, N, 13), (S, N, n), (S,), (S,); see
-    :func:`cdrpm_ref.batch.run_batch` for the rest.
+    Block arrays are (blocks, n, 3, LANES) anchors and (blocks, 13 LANES) initial states; with
+    a shared control geometry the controller's side comes from the (K + 1, n) tables of
+    :func:`_tables`, otherwise each block computes it at every update. Outputs are (S, N, 13),
+    (S, N, n), (S,), (S,); see :func:`cdrpm_ref.batch.run_batch` for the rest.
     """
     S = states.shape[0]
     n = fa_f.shape[1]
@@ -798,19 +945,15 @@ def _loops(
         work = np.zeros((3, STATE_SIZE * L))
         jac = np.zeros(6 * n * L)
         y = y0[b].copy()
+        yd = np.empty(STATE_SIZE * L)
+        add = np.empty(6 * L)
         length_d = np.empty(n * L)
         rate_d = np.empty(n * L)
         tau_ff = np.empty(n * L)
         tau = np.empty(n * L)
         n_clips = np.zeros(L, dtype=np.int64)
         n_infeasible = np.zeros(L, dtype=np.int64)
-        ok = np.ones(L, dtype=np.int64)
         flag = np.zeros(L, dtype=np.int64)
-        one_len = np.empty(n)
-        one_rate = np.empty(n)
-        one_ff = np.empty(n)
-        cwork = np.empty((n + 15, 6))
-        cwork3 = np.empty((2, 3, 3))
         lanes = min(L, S - b * L)
         for k in range(K + 1):
             if shared:
@@ -821,30 +964,19 @@ def _loops(
                         tau_ff[i * L + ln] = ff_tab[k, i]
                 for ln in range(L):
                     n_infeasible[ln] += infeas_tab[k]
-            elif feedforward == 1:
+            else:
+                for r in range(STATE_SIZE):
+                    for ln in range(L):
+                        yd[r * L + ln] = ys[k, r]
+                for r in range(6):
+                    for ln in range(L):
+                        add[r * L + ln] = ad[k, r]
                 _control_block(
-                    fa_c[b], pa_c[b], mass, inertia, rho_c, kappa, gravity, pretension,
-                    tmin, tmax, ys[k], ad[k], length_d, rate_d, tau_ff, ok, flag, jac, sc,
+                    fa_c[b], pa_c[b], mass, inertia, rho_c, kappa, gravity, feedforward,
+                    pretension, tmin, tmax, yd, add, length_d, rate_d, tau_ff, flag, jac, sc,
                 )  # fmt: skip
-            if not shared:
                 for ln in range(L):
                     n_infeasible[ln] += flag[ln]
-                for ln in range(lanes):
-                    if feedforward == 1 and ok[ln] == 1:
-                        continue
-                    # feedforward "none", or a near-singular W: the scalar controller
-                    n_infeasible[ln] -= flag[ln]
-                    s = b * L + ln
-                    got = _control_reference(
-                        fa_c_one[s], pa_c_one[s], mass, inertia, rho_c, kappa, gravity,
-                        feedforward, pretension, tmin, tmax, ys[k], ad[k], one_len,
-                        one_rate, one_ff, cwork, cwork3,
-                    )  # fmt: skip
-                    for i in range(n):
-                        length_d[i * L + ln] = one_len[i]
-                        rate_d[i * L + ln] = one_rate[i]
-                        tau_ff[i * L + ln] = one_ff[i]
-                    n_infeasible[ln] += got
             _measure_pd_block(
                 fa_m[b], pa_m[b], y, length_d, rate_d, tau_ff, kp, kd, tmin, tmax, tau,
                 n_clips, sc,
@@ -983,13 +1115,13 @@ def run_batch_numba(
     ff_tab = np.empty((rows, n))
     infeas_tab = np.zeros(rows, dtype=np.int64)
     if shared:
-        _reference_tables(
-            fc[0],
-            pc[0],
-            loop.mass,
+        _tables(
+            _blocks(fc[:1])[0],
+            _blocks(pc[:1])[0],
+            float(loop.mass),
             loop.inertia,
-            loop.controller_cable_density,
-            loop.kappa,
+            float(loop.controller_cable_density),
+            float(loop.kappa),
             loop.gravity,
             ff,
             float(loop.pretension),
@@ -1010,8 +1142,6 @@ def run_batch_numba(
         _blocks(loop.measure_geometry.platform_anchors),
         _blocks(fc),
         _blocks(pc),
-        fc,
-        pc,
         float(loop.mass),
         loop.inertia,
         float(loop.cable_density),

@@ -10,27 +10,24 @@ loop. Two rearrangements of the algebra, exact in real arithmetic, save work (re
   ``m_i / 3`` at each B_i plus ``c_i j_i^T j_i`` with ``j_i = [u_i, E_i x u_i]`` the row of
   the Jacobian: ``[[(m/3) I + c u u^T, -(m/3) [E]x + c u (E x u)^T], [sym,
   (m/3) (|E|^2 I - E E^T) + c (E x u)(E x u)^T]]``;
-* the 6x6 mass matrix, symmetric positive definite, is solved by Cholesky; Pott's closed form
-  ``tau_m + W^+ (w - W tau_m)`` uses ``W^+ = W^T (W W^T)^-1`` by Cholesky too, falling back to
-  an SVD pseudo-inverse when ``W W^T`` is near singular (smallest Cholesky pivot below 1e-8 of
-  its largest diagonal entry: W's condition number above about 1e4, where the normal
-  equations would lose more than 1e-8 relative).
+* the 6x6 mass matrix, symmetric positive definite, is solved by Cholesky (and so is the
+  controller's Pott closed form in :mod:`cdrpm_ref.batch_numba`, ``W^+ = W^T (W W^T)^-1``,
+  falling back to an SVD pseudo-inverse when ``W W^T`` is near singular: smallest Cholesky
+  pivot below 1e-8 of its largest diagonal entry, W's condition number above about 1e4, where
+  the normal equations would lose more than 1e-8 relative).
 
 Public: :func:`derivative`, :func:`rk4_step_numba` and :func:`rk4_run_numba` (a fixed-step run
-of one state under held tensions, re-exported by :mod:`cdrpm_ref.batch_numba`). The block
-kernel of :mod:`cdrpm_ref.batch_numba` uses :func:`_control_reference` for the controller's
-tables of a shared control geometry (``_reference_tables``, parallel over the control
-instants) and for its rare pseudo-inverse fallback. Functions are cached on disk
+of one state under held tensions), re-exported by :mod:`cdrpm_ref.batch_numba`, whose block
+kernel does the same arithmetic on blocks of samples. Functions are cached on disk
 (``cache=True``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .dynamics import STATE_SIZE
-from .force_distribution import DEFAULT_TOL
 from .rotation import Array
 
 # cache on disk; FMA contraction allowed (roundoff-level), no other fast-math; division by zero
@@ -436,210 +433,3 @@ def rk4_run_numba(
             mm,
         )
     return out
-
-
-@_jit
-def _measure(fa: Array, pa: Array, y: Array, rot: Array, lengths: Array, rates: Array) -> None:
-    """Cable lengths [m] and rates ``J [v; omega]`` [m/s] of a state, into (n,) arrays."""
-    _rotation(y, rot)
-    for i in range(fa.shape[0]):
-        ex = rot[0, 0] * pa[i, 0] + rot[0, 1] * pa[i, 1] + rot[0, 2] * pa[i, 2]
-        ey = rot[1, 0] * pa[i, 0] + rot[1, 1] * pa[i, 1] + rot[1, 2] * pa[i, 2]
-        ez = rot[2, 0] * pa[i, 0] + rot[2, 1] * pa[i, 1] + rot[2, 2] * pa[i, 2]
-        sx = y[0] + ex - fa[i, 0]
-        sy = y[1] + ey - fa[i, 1]
-        sz = y[2] + ez - fa[i, 2]
-        length = np.sqrt(sx * sx + sy * sy + sz * sz)
-        ux, uy, uz = sx / length, sy / length, sz / length
-        jx = ey * uz - ez * uy
-        jy = ez * ux - ex * uz
-        jz = ex * uy - ey * ux
-        lengths[i] = length
-        rates[i] = ux * y[7] + uy * y[8] + uz * y[9] + jx * y[10] + jy * y[11] + jz * y[12]
-
-
-@_jit
-def _control_reference(
-    fa: Array,
-    pa: Array,
-    mass: float,
-    inertia: Array,
-    rho: float,
-    kappa: float,
-    gravity: Array,
-    feedforward: int,
-    pretension: float,
-    tmin: float,
-    tmax: float,
-    yd: Array,
-    ad: Array,
-    lengths: Array,
-    rates: Array,
-    tau_ff: Array,
-    work: Array,
-    work3: Array,
-) -> int:
-    """Desired lengths [m] and rates [m/s] and the clipped closed-form feedforward [N] of one
-    control geometry at a desired state and acceleration; returns 1 if infeasible. ``work`` is
-    (n + 15, 6) and ``work3`` (2, 3, 3) scratch (no allocation on the feasible path)."""
-    n = fa.shape[0]
-    rot = work3[0]
-    _measure(fa, pa, yd, rot, lengths, rates)
-    if feedforward == 0:
-        for i in range(n):
-            tau_ff[i] = pretension
-        return 0
-    inertia_a = work3[1]
-    _inertia_world(rot, inertia, inertia_a)
-    wx, wy, wz = yd[10], yd[11], yd[12]
-    vx, vy, vz = yd[7], yd[8], yd[9]
-    jac = work[:n]
-    gram = work[n : n + 6]
-    chol = work[n + 6 : n + 12]
-    w6 = work[n + 12]
-    r6 = work[n + 13]
-    x6 = work[n + 14]
-    fx = fy = fz = mx = my = mz = 0.0
-    for i in range(n):
-        ex = rot[0, 0] * pa[i, 0] + rot[0, 1] * pa[i, 1] + rot[0, 2] * pa[i, 2]
-        ey = rot[1, 0] * pa[i, 0] + rot[1, 1] * pa[i, 1] + rot[1, 2] * pa[i, 2]
-        ez = rot[2, 0] * pa[i, 0] + rot[2, 1] * pa[i, 1] + rot[2, 2] * pa[i, 2]
-        sx = yd[0] + ex - fa[i, 0]
-        sy = yd[1] + ey - fa[i, 1]
-        sz = yd[2] + ez - fa[i, 2]
-        length = lengths[i]
-        ux, uy, uz = sx / length, sy / length, sz / length
-        jac[i, 0], jac[i, 1], jac[i, 2] = ux, uy, uz
-        jac[i, 3] = ey * uz - ez * uy
-        jac[i, 4] = ez * ux - ex * uz
-        jac[i, 5] = ex * uy - ey * ux
-        qx = wy * ez - wz * ey
-        qy = wz * ex - wx * ez
-        qz = wx * ey - wy * ex
-        sdx, sdy, sdz = vx + qx, vy + qy, vz + qz
-        rate = sdx * ux + sdy * uy + sdz * uz
-        px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
-        # s'' = a + alpha x E + w x (w x E)
-        ddx = ad[0] + (ad[4] * ez - ad[5] * ey) + (wy * qz - wz * qy)
-        ddy = ad[1] + (ad[5] * ex - ad[3] * ez) + (wz * qx - wx * qz)
-        ddz = ad[2] + (ad[3] * ey - ad[4] * ex) + (wx * qy - wy * qx)
-        m = rho * length
-        mt = m / 3.0
-        c = m * (kappa - 1.0 / 3.0)
-        perp2 = px * px + py * py + pz * pz
-        axial = (1.0 - kappa) * rho * rate * rate + (kappa - 0.5) * rho * perp2
-        hr = (rho / 3.0) * rate
-        ta = axial + c * (ux * ddx + uy * ddy + uz * ddz)
-        # force of the cable on the platform with tau = 0: -(rho L P s'') - h
-        bix = -(ta * ux + mt * ddx + hr * px)
-        biy = -(ta * uy + mt * ddy + hr * py)
-        biz = -(ta * uz + mt * ddz + hr * pz)
-        fx += bix
-        fy += biy
-        fz += biz
-        mx += ey * biz - ez * biy
-        my += ez * bix - ex * biz
-        mz += ex * biy - ey * bix
-    lx = inertia_a[0, 0] * wx + inertia_a[0, 1] * wy + inertia_a[0, 2] * wz
-    ly = inertia_a[1, 0] * wx + inertia_a[1, 1] * wy + inertia_a[1, 2] * wz
-    lz = inertia_a[2, 0] * wx + inertia_a[2, 1] * wy + inertia_a[2, 2] * wz
-    w6[0] = mass * ad[0] - mass * gravity[0] - fx
-    w6[1] = mass * ad[1] - mass * gravity[1] - fy
-    w6[2] = mass * ad[2] - mass * gravity[2] - fz
-    for r in range(3):
-        w6[3 + r] = inertia_a[r, 0] * ad[3] + inertia_a[r, 1] * ad[4] + inertia_a[r, 2] * ad[5]
-    w6[3] += (wy * lz - wz * ly) - mx
-    w6[4] += (wz * lx - wx * lz) - my
-    w6[5] += (wx * ly - wy * lx) - mz
-    # closed form with W = -J^T: r = w - W tau_m = w + J^T tau_m;
-    # tau_ff = tau_m + W^+ r = tau_m - J (J^T J)^-1 r when J has full column rank
-    for a in range(6):
-        acc = w6[a]
-        for i in range(n):
-            acc += jac[i, a] * pretension
-        r6[a] = acc
-        for b in range(a, 6):
-            g = 0.0
-            for i in range(n):
-                g += jac[i, a] * jac[i, b]
-            gram[a, b] = g
-            gram[b, a] = g
-    diag_max = 0.0
-    for a in range(6):
-        diag_max = max(diag_max, gram[a, a])
-    chol[:, :] = gram
-    x6[:] = r6
-    ok = _cholesky_solve6(chol, x6)
-    if ok:  # the factor's diagonal holds 1 / sqrt(pivot): the smallest pivot is 1 / rmax^2
-        rmax = chol[0, 0]
-        for a in range(1, 6):
-            rmax = max(rmax, chol[a, a])
-        ok = 1e-8 * diag_max * rmax * rmax < 1.0
-    if ok:
-        for i in range(n):
-            acc = 0.0
-            for a in range(6):
-                acc += jac[i, a] * x6[a]
-            tau_ff[i] = pretension - acc
-    else:  # rank-deficient W: truncated SVD pseudo-inverse, as the numpy reference
-        wmat = -jac.T.copy()
-        pinv = np.linalg.pinv(wmat, rcond=max(6, n) * 2.220446049250313e-16)
-        for i in range(n):
-            acc = 0.0
-            for a in range(6):
-                acc += pinv[i, a] * r6[a]
-            tau_ff[i] = pretension + acc
-    worst = 0.0
-    for i in range(n):
-        tau_ff[i] = min(max(tau_ff[i], tmin), tmax)
-    for a in range(6):
-        acc = -w6[a]
-        for i in range(n):
-            acc -= jac[i, a] * tau_ff[i]
-        worst = max(worst, abs(acc))
-    return 1 if worst > DEFAULT_TOL else 0
-
-
-# ========================================================================== kernels
-@_jit_parallel
-def _reference_tables(
-    fa: Array,
-    pa: Array,
-    mass: float,
-    inertia: Array,
-    rho: float,
-    kappa: float,
-    gravity: Array,
-    feedforward: int,
-    pretension: float,
-    tmin: float,
-    tmax: float,
-    ys: Array,
-    ad: Array,
-    lengths: Array,
-    rates: Array,
-    tau_ff: Array,
-    infeasible: Array,
-) -> None:
-    """The controller's side of every control instant for one shared control geometry."""
-    for k in prange(ys.shape[0]):
-        infeasible[k] = _control_reference(
-            fa,
-            pa,
-            mass,
-            inertia,
-            rho,
-            kappa,
-            gravity,
-            feedforward,
-            pretension,
-            tmin,
-            tmax,
-            ys[k],
-            ad[k],
-            lengths[k],
-            rates[k],
-            tau_ff[k],
-            np.empty((fa.shape[0] + 15, 6)),
-            np.empty((2, 3, 3)),
-        )

@@ -173,6 +173,7 @@ LOOP_CASES = {
     "own_inextensible": LoopCase(0.007, cable_model="inextensible", own=True),
     "own_no_feedforward": LoopCase(0.007, feedforward="none", own=True),
     "rank_deficient": LoopCase(0.007, plain=True, own=True),
+    "rank_deficient_shared": LoopCase(0.007, plain=True),
 }
 
 
