@@ -11,7 +11,7 @@ loop. Two rearrangements of the algebra, exact in real arithmetic, save work (re
   the Jacobian: ``[[(m/3) I + c u u^T, -(m/3) [E]x + c u (E x u)^T], [sym,
   (m/3) (|E|^2 I - E E^T) + c (E x u)(E x u)^T]]``;
 * the 6x6 mass matrix, symmetric positive definite, is solved by Cholesky (and so is the
-  controller's Pott closed form in :mod:`cdrpm_ref.batch_numba`, ``W^+ = W^T (W W^T)^-1``,
+  controller's Pott closed form in :mod:`cdrpm_ref.batch_control`, ``W^+ = W^T (W W^T)^-1``,
   falling back to an SVD pseudo-inverse when ``W W^T`` is near singular: smallest Cholesky
   pivot below 1e-8 of its largest diagonal entry, W's condition number above about 1e4, where
   the normal equations would lose more than 1e-8 relative).
