@@ -171,9 +171,9 @@ def write_main_job(
         The record's path. The record holds the command, these figures and the provenance
         (commit, work-tree state, libraries, CPU, date) of the run.
     """
+    from bench.provenance import provenance
     from bench.report.sections.header import MAIN_JOB_FILE
     from bench.results import write_atomic
-    from bench.run import provenance
 
     record = {
         "command": "cdrpm-bench all" + (" --fresh" if fresh else ""),

@@ -11,61 +11,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import platform
-import subprocess
-import time
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from bench.cases import CASES, RunOptions
+from bench.provenance import provenance
 from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.storage import note_other_owner
-
-
-def _git(*args: str) -> str | None:
-    """Output of a git command in this package's checkout, or None outside one."""
-    try:
-        return subprocess.run(
-            ["git", *args],
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=10,
-            cwd=Path(__file__).resolve().parent,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError, subprocess.TimeoutExpired):
-        return None
-
-
-def provenance(extra_packages: tuple[str, ...] = ()) -> dict[str, Any]:
-    """Commit (and whether tracked files were modified), library versions, CPU and date, for
-    every summary and report; ``extra_packages`` adds versions to the list."""
-    commit = _git("rev-parse", "--short", "HEAD") or "unknown"
-    dirty = _git("status", "--porcelain", "--untracked-files=no")
-    versions = {}
-    for pkg in ("numpy", "scipy", "mujoco", "pin", "scikit-sundae", "daqp", *extra_packages):
-        try:
-            versions[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            versions[pkg] = "absent"
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {
-        "commit": commit,
-        "worktree_modified": None if dirty is None else bool(dirty),
-        "python": platform.python_version(),
-        "versions": versions,
-        "cpu": cpu,
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    }
 
 
 def _header(scenario: Scenario, digest: str) -> dict[str, Any]:

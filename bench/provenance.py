@@ -1,0 +1,80 @@
+"""What made a result: the commit and the state of its work tree, library versions, CPU, date.
+
+One helper for the summaries, the benchmark and the report. The state of the work tree counts
+tracked files outside ``reports/`` only: the main job writes its results and report there, so
+a run of committed code into ``reports/`` is still a run of a clean tree.
+"""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+#: The checkout's root (the folder above this package).
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Tracked paths whose changes do not make the work tree "modified": generated output.
+GENERATED = ("reports",)
+
+
+def _git(*args: str, root: Path = ROOT) -> str | None:
+    """Output of a git command in the checkout at ``root``, or None outside one."""
+    try:
+        return subprocess.run(
+            ["git", *args],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+            cwd=root,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError, subprocess.TimeoutExpired):
+        return None
+
+
+def git_state(root: Path = ROOT) -> tuple[str, bool | None]:
+    """The short commit of the checkout at ``root`` (this package's by default), and whether
+    tracked files outside the generated folders have changed since it (None when git cannot
+    tell)."""
+    commit = _git("rev-parse", "--short", "HEAD", root=root)
+    excluded = [f":(exclude){path}" for path in GENERATED]
+    dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".", *excluded, root=root)
+    if commit is None or dirty is None:
+        return commit or "unknown", None
+    return commit, bool(dirty)
+
+
+def _cpu() -> str:
+    """The CPU's model name, from /proc/cpuinfo where there is one."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return cpu
+
+
+def provenance(extra_packages: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Commit and work-tree state, library versions, CPU and date, for every summary and
+    report; ``extra_packages`` adds versions to the list."""
+    commit, modified = git_state()
+    versions = {}
+    for pkg in ("numpy", "scipy", "mujoco", "pin", "scikit-sundae", "daqp", *extra_packages):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = "absent"
+    return {
+        "commit": commit,
+        "worktree_modified": modified,
+        "python": platform.python_version(),
+        "versions": versions,
+        "cpu": _cpu(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }

@@ -1,0 +1,41 @@
+"""Provenance: a work tree is "modified" when tracked code changed, not when the main job
+rewrote its own output under ``reports/``."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+from bench.provenance import git_state, provenance
+
+
+def _git(root: Path, *args: str) -> None:
+    subprocess.run(["git", *args], cwd=root, check=True, capture_output=True)
+
+
+def test_generated_reports_do_not_make_the_tree_modified(tmp_path: Path) -> None:
+    """Editing a tracked file under reports/ keeps the tree clean; editing code does not."""
+    _git(tmp_path, "init", "-q")
+    (tmp_path / "reports").mkdir()
+    (tmp_path / "reports" / "summary.json").write_text("{}\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "first")
+    commit, modified = git_state(tmp_path)
+    assert len(commit) >= 7 and modified is False
+    (tmp_path / "reports" / "summary.json").write_text('{"rerun": true}\n')
+    assert git_state(tmp_path)[1] is False
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_state(tmp_path)[1] is True
+
+
+def test_outside_a_checkout_the_state_is_unknown(tmp_path: Path) -> None:
+    """No git repository: the commit is "unknown" and the state None, never "clean"."""
+    assert git_state(tmp_path) == ("unknown", None)
+
+
+def test_provenance_names_the_libraries_and_the_cpu() -> None:
+    """Every summary's provenance holds the simulation libraries' versions and the CPU."""
+    doc = provenance(("numba",))
+    assert {"numpy", "mujoco", "pin", "scikit-sundae", "numba"} <= set(doc["versions"])
+    assert doc["cpu"] and doc["date"]
