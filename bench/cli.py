@@ -11,6 +11,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from bench.engines import ENGINES
 from bench.scenario import SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
@@ -32,7 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--fresh", action="store_true", help="ignore stored runs, simulate again")
     run.add_argument("--samples", type=int, help="override a tolerance scenario's sample count")
     run.add_argument(
-        "--scheduler", help="Dask scheduler address tcp://HOST:PORT for tolerance sweeps"
+        "--scheduler",
+        help="Dask scheduler address tcp://HOST:PORT for tolerance sweeps and workspaces",
     )
     report = sub.add_parser(
         "report",
@@ -81,6 +83,9 @@ def _run(
         summary = run_scenario(scenario, out / "results", engines, fresh, scheduler)
         verdict = "PASS" if summary["passed"] else "FAIL"
         failed |= not summary["passed"]
+        if scenario.kind == "workspace":
+            print(f"{verdict} {scenario.id}  " + _workspace_line(summary))
+            continue
         parts = [
             f"{name}: {c.get('max_position_error_m', float('nan')):.1e} m "
             f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"
@@ -90,6 +95,18 @@ def _run(
             parts.insert(0, _ats_line(summary))
         print(f"{verdict} {scenario.id}  " + "; ".join(parts))
     return 1 if failed else 0
+
+
+def _workspace_line(summary: dict[str, Any]) -> str:
+    """One line of a workspace run: poses, each criterion's volume fraction per orientation,
+    the disagreements between the two methods."""
+    fractions = summary["volume_fraction"]
+    shown = ", ".join(f"{c} " + "/".join(f"{f:.3f}" for f in fractions[c]) for c in fractions)
+    return (
+        f"{summary['workspace']['poses']} poses; volume fraction {shown}; "
+        f"{summary['disagreements']} disagreements, {summary['in_band']} in the band, "
+        f"{summary['rank_deficient']} rank-deficient"
+    )
 
 
 def _ats_line(summary: dict[str, object]) -> str:

@@ -38,6 +38,7 @@ from .schema import (
     Scenario,
     TimeGrid,
     ToleranceStudy,
+    WorkspaceStudy,
 )
 from .sections import (
     check_steps,
@@ -51,6 +52,7 @@ from .sections import (
     read_time,
     read_tolerance,
     read_trajectory,
+    read_workspace,
 )
 from .table import ScenarioError, Table, readonly
 
@@ -67,6 +69,7 @@ __all__ = [
     "SinusoidTrajectory",
     "TimeGrid",
     "ToleranceStudy",
+    "WorkspaceStudy",
     "find_scenarios",
     "load_scenario",
     "load_scenarios",
@@ -87,7 +90,10 @@ _TOP_KEYS = (
     "pd",
     "trajectory",
     "tolerance",
+    "workspace",
 )
+#: The top-level keys of a workspace scenario (it runs no engine and has no time).
+_WORKSPACE_KEYS = ("kind", "description", "gravity", "robot", "workspace")
 #: Kinds with a controller and a desired trajectory (``[pd]``, ``[trajectory]``).
 _CLOSED_LOOP = ("pd", "tolerance")
 #: Kinds with a ``[tolerance]`` study.
@@ -148,6 +154,9 @@ def load_scenario(path: str | Path) -> Scenario:
     description = top.string("description")
     if not description.strip():
         raise top.error("description", "empty")
+    if kind == "workspace":
+        return _load_workspace(p, top, description)
+    top.forbid("workspace", 'only for kind = "workspace"')
     engines, engine_settings = read_engines(top)
     gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
     robot = read_robot(top)
@@ -207,6 +216,43 @@ def load_scenario(path: str | Path) -> Scenario:
         pd=pd,
         trajectory=trajectory,
         tolerance=tolerance,
+    )
+
+
+def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
+    """The rest of a workspace scenario: gravity, ``[robot]`` and ``[workspace]`` only."""
+    for k in top.data:
+        if k not in _WORKSPACE_KEYS:
+            raise top.error(
+                k,
+                'not part of a kind = "workspace" scenario (it holds only '
+                + ", ".join(_WORKSPACE_KEYS)
+                + ")",
+            )
+    gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
+    robot = read_robot(top)
+    study = read_workspace(top, robot, gravity)
+    top.finish()
+    zero = np.zeros(3)
+    readonly(gravity, zero)
+    return Scenario(
+        id=scenario_id(path),
+        path=path,
+        kind="workspace",
+        description=" ".join(description.split()),
+        engines=(),
+        gravity=gravity,
+        robot=robot,
+        position=zero,
+        rotation_vector=zero,
+        velocity=zero,
+        angular_velocity=zero,
+        disturbance=np.zeros(6),
+        tensions=None,
+        time=TimeGrid(0.0, 1.0),
+        engine_settings={},
+        comparison=Comparison(1e-8, 1e-8, 0.0, True),
+        workspace=study,
     )
 
 

@@ -20,12 +20,13 @@ from bench.engines import ENGINES as _ENGINE_CLASSES
 from cdrpm_ref.dynamics import make_state
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
+from cdrpm_ref.workspace import PoseGrid, WorkspaceProblem
 
 #: The folder of the shipped scenarios; ids are paths relative to it.
 SCENARIO_ROOT: Path = Path(__file__).resolve().parents[1] / "scenarios"
 
 #: Scenario kinds (each is run by its case module in ``bench/cases/``).
-KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance")
+KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance", "workspace")
 
 #: Engines a scenario may name, in the default order (the engine registry's).
 ENGINES: tuple[str, ...] = tuple(_ENGINE_CLASSES)
@@ -162,13 +163,61 @@ class ToleranceStudy:
 
 
 @dataclass(frozen=True)
+class WorkspaceStudy:
+    """A workspace computation (``docs/workspace.md``): criteria over a pose grid.
+
+    Attributes:
+        wrench_min: (6,) lower corner of the external wrench box at G in A [N; N m], or None
+            (with ``wrench_max``) for gravity alone.
+        wrench_max: (6,) upper corner [N; N m], or None.
+        orientations: (K, 3) rotation vectors B -> A [rad], one position grid each.
+        x: [start, stop, count] of the x positions of G in A [m].
+        y: the same for y [m].
+        z: the same for z [m].
+        criteria: the workspaces computed, in ``cdrpm_ref.workspace.CRITERIA`` order.
+        moment_length: length [m] that turns a moment into a force in the metric, or None for
+            the largest distance of a platform anchor from G.
+        allow_large: allow a grid of more than ``cdrpm_ref.workspace.MAX_POSES`` poses.
+    """
+
+    wrench_min: Array | None
+    wrench_max: Array | None
+    orientations: Array
+    x: tuple[float, float, int]
+    y: tuple[float, float, int]
+    z: tuple[float, float, int]
+    criteria: tuple[str, ...]
+    moment_length: float | None
+    allow_large: bool
+
+    def problem(self, robot: Robot, gravity: Array) -> WorkspaceProblem:
+        """The problem this study computes for a robot under gravity (3,) [m/s^2] in A."""
+        return WorkspaceProblem(
+            robot,
+            gravity=np.array(gravity, dtype=float),
+            wrench_min=self.wrench_min,
+            wrench_max=self.wrench_max,
+            criteria=self.criteria,
+            moment_length=self.moment_length,
+        )
+
+    def grid(self) -> PoseGrid:
+        """The pose grid: orientation slowest, then x, y, z (z fastest)."""
+        return PoseGrid(self.x, self.y, self.z, self.orientations, self.allow_large)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One validated scenario file.
 
     Attributes:
         id: dotted id from the path (``pd/circle_xy.toml`` -> ``"pd.circle_xy"``).
         path: the file.
-        kind: ``"open_loop"``, ``"pd"`` or ``"tolerance"``.
+        kind: ``"open_loop"``, ``"pd"``, ``"tolerance"`` or ``"workspace"``. A workspace
+            scenario runs no engine and has no time: its ``engines`` and
+            ``engine_settings`` are empty, ``time`` is the single sample t = 0 s, the initial
+            state is the centre at rest and ``comparison`` holds the defaults, none of them
+            used.
         description: one or two sentences for the report.
         engines: engines that run it, in order.
         gravity: (3,) gravitational acceleration in A [m/s^2].
@@ -185,6 +234,7 @@ class Scenario:
         pd: the controller (pd and tolerance kinds), else None.
         trajectory: the desired trajectory (pd and tolerance kinds), else None.
         tolerance: the tolerance study (tolerance kind), else None.
+        workspace: the workspace study (workspace kind), else None.
     """
 
     id: str
@@ -206,6 +256,7 @@ class Scenario:
     pd: PdController | None = None
     trajectory: SinusoidTrajectory | None = None
     tolerance: ToleranceStudy | None = None
+    workspace: WorkspaceStudy | None = None
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""

@@ -20,6 +20,7 @@ from bench.engines.base import SettingError
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
+from cdrpm_ref.workspace import CRITERIA
 
 from .schema import (
     DEFAULT_RADII,
@@ -29,6 +30,7 @@ from .schema import (
     PdController,
     TimeGrid,
     ToleranceStudy,
+    WorkspaceStudy,
 )
 from .table import ScenarioError, Table, kind_of, readonly, whole_multiple
 
@@ -335,3 +337,77 @@ def read_disturbance(top: Table) -> Array:
     )
     dist.finish()
     return disturbance
+
+
+def _grid_axis(table: Table, k: str) -> tuple[float, float, int]:
+    """``[start, stop, count]`` of one grid axis [m]: count >= 1, stop >= start."""
+    value = table.get(k, None)
+    if value is None:
+        raise table.error(k, "missing, expected [start, stop, count] in m")
+    if not isinstance(value, list) or len(value) != 3:
+        raise table.error(k, f"{kind_of(value)}, expected [start, stop, count] in m")
+    start, stop = table.numbers(k, value[:2], 2)
+    count = value[2]
+    if not isinstance(count, int) or isinstance(count, bool):
+        raise table.error(k, f"count {kind_of(count)}, expected an integer")
+    if count < 1:
+        raise table.error(k, f"count {count}, must be >= 1")
+    if stop < start:
+        raise table.error(k, f"stop {stop:g} m is below start {start:g} m")
+    if count == 1 and stop != start:
+        raise table.error(k, f"count 1 needs stop == start (got {start:g} m, {stop:g} m)")
+    return float(start), float(stop), int(count)
+
+
+def read_workspace(top: Table, robot: Robot, gravity: Array) -> WorkspaceStudy:
+    """``[workspace]``: the wrench box [N, N m], orientations [rad], the grid [m], the
+    criteria, the metric's moment length [m]; checked by building the problem and the grid."""
+    table = top.table("workspace", required=True)
+    table.expect(*(f.name for f in dataclasses.fields(WorkspaceStudy)))
+    has_min, has_max = table.has("wrench_min"), table.has("wrench_max")
+    if has_min != has_max:
+        missing = "wrench_max" if has_min else "wrench_min"
+        raise table.error(missing, "missing (give both wrench_min and wrench_max, or neither)")
+    lo = table.vector("wrench_min", 6) if has_min else None
+    hi = table.vector("wrench_max", 6) if has_max else None
+    table.used.update({"wrench_min", "wrench_max"})
+    if lo is not None and hi is not None:
+        bad = np.flatnonzero(lo > hi)
+        if bad.size:
+            i = int(bad[0])
+            raise table.error(
+                f"wrench_min[{i}]", f"{lo[i]:g} exceeds wrench_max[{i}] = {hi[i]:g} (N or N m)"
+            )
+    raw = table.get("orientations", [[0.0, 0.0, 0.0]])
+    if not isinstance(raw, list) or not raw:
+        raise table.error("orientations", f"{kind_of(raw)}, expected a list of rotation vectors")
+    orientations = np.array(
+        [table.numbers(f"orientations[{i}]", v, 3) for i, v in enumerate(raw)], dtype=float
+    )
+    x, y, z = (_grid_axis(table, k) for k in ("x", "y", "z"))
+    criteria = table.choices("criteria", CRITERIA, CRITERIA)
+    moment_length = table.number("moment_length", None, positive=True, unit="m")
+    allow_large = table.boolean("allow_large", False)
+    table.finish()
+    study = WorkspaceStudy(
+        wrench_min=lo,
+        wrench_max=hi,
+        orientations=orientations,
+        x=x,
+        y=y,
+        z=z,
+        criteria=tuple(c for c in CRITERIA if c in criteria),
+        moment_length=moment_length,
+        allow_large=allow_large,
+    )
+    try:
+        study.problem(robot, gravity)
+        study.grid()
+    except CdrpmError as exc:
+        field, _, problem = str(exc).partition(": ")
+        raise table.error(field, problem or str(exc)) from None
+    for a in (lo, hi):
+        if a is not None:
+            readonly(a)
+    readonly(orientations)
+    return study
