@@ -84,8 +84,13 @@ def test_every_shipped_file_loads(path: Path) -> None:
     s = load_scenario(path)
     assert isinstance(s.robot, Robot)
     assert s.id == ".".join(path.relative_to(SCENARIO_ROOT).with_suffix("").parts)
-    assert s.kind == path.parent.name  # open_loop/, pd/, tolerance/ hold their own kind
+    assert s.kind == path.parent.name  # open_loop/, pd/, ... hold their own kind
     assert s.description
+    if s.kind == "workspace":  # no engine, no time: tests/test_workspace_scenario.py
+        assert s.workspace is not None and s.engines == () and s.tolerance is None
+        assert len(s.workspace.grid()) > 0
+        return
+    assert s.workspace is None
     assert set(s.engines) <= set(ENGINES)
     assert s.initial_state().shape == (13,)
     t = s.time.times()

@@ -149,6 +149,13 @@ def _chunks(start: int, n: int, size: int) -> list[tuple[int, int]]:
     return [(a, min(n, a + size)) for a in range(start, n, size)]
 
 
+def _remote_chunk(
+    fn: Chunked, problem: WorkspaceProblem, grid: PoseGrid, start: int, stop: int
+) -> Any:
+    """One chunk on a Dask worker: ``fn(problem, *grid.chunk(start, stop))``."""
+    return fn(problem, *grid.chunk(start, stop))
+
+
 def _run_chunks(
     fn: Chunked,
     problem: WorkspaceProblem,
@@ -169,8 +176,10 @@ def _run_chunks(
         return
     from distributed import as_completed
 
-    remote = client.scatter(problem, broadcast=True)
-    futures = {client.submit(fn, remote, *grid.chunk(a, b), pure=False): (a, b) for a, b in chunks}
+    # the problem (a few kB) travels with each task; the poses are made on the worker
+    futures = {
+        client.submit(_remote_chunk, fn, problem, grid, a, b, pure=False): (a, b) for a, b in chunks
+    }
     waiting: dict[int, tuple[int, Any]] = {}
     nxt = start
     for future in as_completed(futures):
