@@ -7,8 +7,9 @@ to the backend to try; this module compiles the scene and writes ``view_<k>.png`
 there. A view is the dictionary of :class:`bench.report.render.View`'s fields: the platform's
 ``qpos`` (G in A [m], then the quaternion of B in A, ``[w, x, y, z]``), the picture's size
 [px], the camera (``lookat`` in A [m], ``distance`` [m], ``azimuth`` and ``elevation``
-[deg]), an optional ghost pose with its box ``ghost_half`` [m], and a ``trail`` of points in
-A [m].
+[deg]), an optional ghost pose with its box ``ghost_half`` [m], a ``trail`` of points in
+A [m], and ``points`` in A [m] drawn as spheres of ``point_radius`` [m] (a point cloud, such
+as a workspace's boundary).
 """
 
 from __future__ import annotations
@@ -73,6 +74,11 @@ def draw(request: dict[str, Any]) -> None:
             if view["ghost"] is not None:
                 _add_ghost(scene, np.asarray(view["ghost"]), np.asarray(view["ghost_half"]))
             _add_trail(scene, np.asarray(view["trail"], dtype=float).reshape(-1, 3))
+            _add_points(
+                scene,
+                np.asarray(view.get("points", []), dtype=float).reshape(-1, 3),
+                float(view.get("point_radius", 0.015)),
+            )
             matplotlib.image.imsave(out / f"view_{k}.png", renderer.render(), format="png")
     finally:
         renderer.close()
@@ -110,6 +116,28 @@ def _add_trail(scene: Any, points: Any) -> None:
             np.array([0.85, 0.35, 0.1, 1.0], dtype=np.float32),
         )
         mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.0025, a, b)
+        scene.ngeom += 1
+
+
+def _add_points(scene: Any, points: Any, radius: float) -> None:
+    """Spheres of ``radius`` [m] at the points (P, 3) in A [m], coloured by height (z), as
+    many as the scene holds."""
+    if len(points) == 0:
+        return
+    z = points[:, 2]
+    span = float(np.ptp(z)) or 1.0
+    for p, h in zip(points, (z - z.min()) / span, strict=True):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        rgba = np.array([0.15 + 0.7 * h, 0.45, 0.85 - 0.6 * h, 0.85], dtype=np.float32)
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.full(3, radius),
+            np.asarray(p, dtype=float),
+            np.eye(3).ravel(),
+            rgba,
+        )
         scene.ngeom += 1
 
 

@@ -27,6 +27,9 @@ INTEGRATORS = (
     "scipy.integrate",
 )
 
+#: The workspace methods (the report shows their stored answers, it computes none).
+WORKSPACE_METHODS = ("cdrpm_ref.workspace", "cdrpm_ref.workspace_kernel", "cdrpm_ref.workspace_lp")
+
 
 @dataclass(frozen=True)
 class Rule:
@@ -42,7 +45,7 @@ RULES = (
     Rule("bench.engines", (*RUNNERS, "bench.report"), "engines are driven, they drive nothing"),
     Rule(
         "bench.report",
-        (*ENGINES, *RUNNERS, *INTEGRATORS),
+        (*ENGINES, *RUNNERS, *INTEGRATORS, *WORKSPACE_METHODS),
         "the report reads stored results only",
     ),
     Rule(

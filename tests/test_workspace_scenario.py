@@ -196,6 +196,7 @@ def test_rank_deficient_poses_are_counted(tmp_path: Path) -> None:
     folder.mkdir()
     summary = case.run(s, RunOptions(folder=folder))
     assert summary["rank_deficient"] == 45 and summary["passed"]
+    assert summary["rank_deficient_by_orientation"] == [45]
     for c in CRITERIA:
         assert summary["volume_fraction"][c] == [0.0]
         assert summary["volume_fraction_lp"][c] == [0.0]

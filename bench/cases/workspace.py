@@ -313,8 +313,8 @@ def run(
         and ``volume_fraction_lp`` (criterion -> one fraction of the grid box per
         orientation), ``agreement`` (criterion -> the comparison's counts), the totals
         ``disagreements`` (outside the tolerance band), ``in_band``, ``disagree_in_band``,
-        ``rank_deficient``, ``rank_mismatch`` and ``solver_trouble``, the wall times, and
-        ``passed`` (no disagreement).
+        ``rank_deficient`` (also per orientation), ``rank_mismatch`` and
+        ``solver_trouble``, the wall times, and ``passed`` (no disagreement).
     """
     study = scenario.workspace
     assert study is not None
@@ -368,6 +368,9 @@ def run(
         "in_band": sum(a.in_band for a in agreement.values()),
         "disagree_in_band": sum(a.disagree_in_band for a in agreement.values()),
         "rank_deficient": first.rank_deficient,
+        "rank_deficient_by_orientation": [
+            int(n) for n in margins.rank_deficient().reshape(len(grid.orientations), -1).sum(axis=1)
+        ],
         "rank_mismatch": first.rank_mismatch,
         "solver_trouble": sum(lp.trouble.values()),
         "solver_trouble_by_criterion": dict(lp.trouble),

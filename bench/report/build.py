@@ -8,7 +8,9 @@ is named as missing rather than failing the build.
 Sections, in order (one module each in :mod:`bench.report.sections`): the header (robot
 picture, commit, library versions, CPU, dates, wall time per engine); the verdict table; one
 section per scenario (trajectories overlaid, differences on a log scale, tensions, clips, and
-snapshots at the extremes of each PD trajectory); the paper's figures redone beside the
+snapshots at the extremes of each PD trajectory), then one per workspace analysis (margin
+slices with the boundary, volumes, the methods' agreement, the paper's paths, the boundary
+drawn around the robot); the paper's figures redone beside the
 paper's claim (Fig. 4, Fig. 6, the closed-loop tracking errors, Fig. 9, the ATS radii); then
 IDA against explicit integration, the cable-mass effect and the performance table.
 """
@@ -33,6 +35,7 @@ from bench.report.sections.perf import perf
 from bench.report.sections.scenario import scenario_section
 from bench.report.sections.tracking import tracking
 from bench.report.sections.verdicts import verdicts
+from bench.report.sections.workspace import workspace_section
 from bench.results import write_atomic
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -66,6 +69,7 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
     head = header(report)
     overall, detail, line = verdicts(report)
     scenarios = [scenario_section(report, s) for s in inputs.scenarios]
+    scenarios += [workspace_section(report, s) for s in inputs.workspace]
     paper = [fig4(report), fig6(report), tracking(report), fig9(report), ats_radii(report)]
     extras = [integrators(report), cable_mass(report), perf(report)]
     report.pictures.draw()

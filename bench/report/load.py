@@ -123,6 +123,7 @@ class Inputs:
     Attributes:
         scenarios: scenario folders (open loop, PD), sorted by id.
         tolerance: tolerance-study summaries (kind ``tolerance``), sorted by id.
+        workspace: workspace analyses (kind ``workspace``), sorted by id.
         demo: the reference model's demo figures (``reference_demo.json``), or None.
         perf: the performance results (``perf/perf.json``), or None.
         sources: the paths the report was asked to read.
@@ -135,6 +136,7 @@ class Inputs:
     sources: list[Path]
     demo_path: Path | None = None
     perf_path: Path | None = None
+    workspace: list[ScenarioResults] = field(default_factory=list)
 
 
 def _read_json(path: Path) -> Any:
@@ -194,6 +196,7 @@ def collect(paths: list[Path]) -> Inputs:
     seen: set[str] = set()
     scenarios: list[ScenarioResults] = []
     tolerance: list[ScenarioResults] = []
+    workspace: list[ScenarioResults] = []
     for file in summaries:
         summary = _read_json(file)
         if not isinstance(summary, dict):
@@ -202,10 +205,11 @@ def collect(paths: list[Path]) -> Inputs:
         if item.id in seen:
             continue
         seen.add(item.id)
-        (tolerance if item.kind == "tolerance" else scenarios).append(item)
+        groups = {"tolerance": tolerance, "workspace": workspace}
+        groups.get(item.kind, scenarios).append(item)
     demo = _read_json(demo_path) if demo_path else None
     perf = _read_json(perf_path) if perf_path else None
-    if not scenarios and not tolerance and demo is None and perf is None:
+    if not scenarios and not tolerance and not workspace and demo is None and perf is None:
         shown = ", ".join(str(p) for p in paths)
         raise ReportError(f"no results under {shown} (no summary.json, {DEMO_FILE} or perf.json)")
     return Inputs(
@@ -216,6 +220,7 @@ def collect(paths: list[Path]) -> Inputs:
         sources=list(paths),
         demo_path=demo_path if isinstance(demo, dict) else None,
         perf_path=perf_path if isinstance(perf, dict | list) else None,
+        workspace=sorted(workspace, key=lambda s: s.id),
     )
 
 

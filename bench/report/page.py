@@ -102,5 +102,5 @@ class Report:
         self.absent: list[str] = []
 
     def all_results(self) -> list[ScenarioResults]:
-        """Scenario results, then tolerance studies."""
-        return self.inputs.scenarios + self.inputs.tolerance
+        """Scenario results, then tolerance studies, then workspace analyses."""
+        return self.inputs.scenarios + self.inputs.tolerance + self.inputs.workspace

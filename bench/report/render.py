@@ -53,6 +53,9 @@ class View:
             motion), or None.
         trail: (K, 3) points in A [m] joined by a thin line (the desired path), or empty.
         ghost_half: (3,) half sizes of the ghost box [m].
+        points: (P, 3) points in A [m] drawn as small spheres (a workspace's boundary), or
+            empty.
+        point_radius: radius of those spheres [m].
     """
 
     qpos: list[float]
@@ -65,6 +68,8 @@ class View:
     ghost: list[float] | None = None
     trail: list[list[float]] = field(default_factory=list)
     ghost_half: list[float] = field(default_factory=lambda: [0.1, 0.1, 0.1])
+    points: list[list[float]] = field(default_factory=list)
+    point_radius: float = 0.015
 
 
 def shipped_model() -> tuple[str, str, str]:

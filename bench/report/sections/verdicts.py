@@ -96,6 +96,17 @@ def verdicts(report: Report) -> tuple[dict[str, Any], dict[str, Any], str]:
                         verdict(None),
                     ]
                 )
+        for criterion, a in s.summary.get("agreement", {}).items():
+            rows.append(
+                [
+                    cell(f"capacity margin vs LP, {criterion}"),
+                    cell(f"{a.get('disagree')} of {a.get('poses')} poses differ", "num"),
+                    cell("—"),
+                    cell(f"outside ±{fmt(a.get('band'), 'N')}", "num"),
+                    cell("all poses", "nowrap"),
+                    verdict(a.get("disagree") == 0),
+                ]
+            )
         if isinstance(rows[-1], dict):
             rows.pop()
     total = len(overall)
