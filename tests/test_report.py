@@ -166,6 +166,23 @@ def _tolerance_summary() -> dict[str, Any]:
     }
 
 
+#: A small workspace analysis: the crossed preset with the +-10 N / +-1 N m box, two
+#: orientations, 5 x 9 x 5 positions over the frame.
+WORKSPACE = """
+kind = "workspace"
+description = "Small workspace analysis for the report test."
+[robot]
+preset = "kntu_cdrpm"
+[workspace]
+wrench_min = [-10.0, -10.0, -10.0, -1.0, -1.0, -1.0]
+wrench_max = [10.0, 10.0, 10.0, 1.0, 1.0, 1.0]
+orientations = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.3]]
+x = [-1.0, 1.0, 5]
+y = [-2.0, 2.0, 9]
+z = [-1.0, 1.0, 5]
+"""
+
+
 @pytest.fixture(scope="module")
 def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """``<tmp>/reports/`` as ``cdrpm-bench all`` lays it out: results/, the demo, perf/."""
@@ -181,6 +198,9 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
             SCENARIO_ROOT / "pd" / "circle_xy.toml", scenarios / "pd" / "circle_xy.toml", 0.2
         ),
     ]
+    files.append(scenarios / "workspace" / "small.toml")
+    files[-1].parent.mkdir(parents=True)
+    files[-1].write_text(WORKSPACE)
     reports = root / "reports"
     assert main(["run", *map(str, files), "--out", str(reports)]) == 0
     out = reports / "results"
@@ -254,6 +274,21 @@ def test_html_is_self_contained(report: tuple[Path, Path]) -> None:
         "reference_demo.json",
         "report.pdf",
     ]
+
+
+def test_the_workspace_section(report: tuple[Path, Path]) -> None:
+    """Slices of every criterion's margin, the volume and agreement tables, the PD run's path
+    against the workspace, and the boundary drawn by MuJoCo."""
+    html = report[0].read_text()
+    start = html.index('id="w-workspace-small"')
+    section = html[start : html.index("</section>", start)]
+    for criterion in ("wrench_feasible", "wrench_closure", "static"):
+        assert f"{criterion}: margin [N] over x–y slices" in section, criterion
+    assert section.count('<img src="data:image/svg+xml') == 3
+    assert "volume fraction (margin)" in section and "differ outside the band" in section
+    assert "pd.circle_xy" in section, "the PD run's path is shown against the workspace"
+    assert re.search(r'<figure class="snap">\s*<img src="data:image/png;base64,', section)
+    assert "capacity margin vs LP, static" in html, "the verdict table has the comparison"
 
 
 def test_pdf_names_every_scenario_and_its_verdict(results: Path, report: tuple[Path, Path]) -> None:

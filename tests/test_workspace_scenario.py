@@ -312,3 +312,18 @@ def test_the_shipped_workspace_scenarios() -> None:
             assert {(0.2, 0.0, 0.0), (0.0, 0.0, 0.2)} <= turned
     # the LP runs at ~400 poses/s with the box, ~4000 without: the shipped grids stay small
     assert sum(len(s.workspace.grid()) for s in found.values() if s.workspace) <= 30_000
+
+
+def test_boundary_points_and_slices_of_the_report() -> None:
+    """The report's boundary: inside poses with a neighbour outside or on the grid's edge;
+    its slices: distinct heights spread over the grid."""
+    from bench.report.workspace_figures import boundary_points, slice_indices
+
+    inside = np.zeros((7, 7, 7), dtype=bool)
+    inside[1:6, 1:6, 1:6] = True  # a 5^3 cube inside the grid: its 3^3 core is interior
+    edge = boundary_points(inside)
+    assert edge.sum() == 5**3 - 3**3 and not edge[3, 3, 3] and edge[1, 3, 3]
+    full = np.ones((3, 3, 3), dtype=bool)
+    assert boundary_points(full).sum() == 26  # every pose but the centre is on the edge
+    assert slice_indices(11) == [2, 5, 8]
+    assert slice_indices(1) == [0] and slice_indices(2) == [1]
