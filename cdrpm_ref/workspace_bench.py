@@ -18,6 +18,7 @@ import sys
 import time
 from typing import Any
 
+import numba
 import numpy as np
 
 from .robot import Robot
@@ -56,6 +57,8 @@ def benchmark_capacity_margin(
         ``poses``, ``margin_seconds``, ``margin_poses_per_s``, ``lp_poses``, ``lp_seconds``,
         ``lp_poses_per_s``, ``speedup_vs_lp`` (the ratio of the two speeds),
         ``compile_seconds`` (kernel compile or cache load, excluded from the timing),
+        ``seconds_per_million_poses`` (the margin's time scaled to 1e6 poses [s], for the
+        60 s target), ``threads`` (numba threads of the margin's kernel),
         ``feasible_fraction`` and, on the LP subset, ``disagree`` (outside the tolerance
         band) and ``disagree_in_band``.
     """
@@ -95,6 +98,8 @@ def benchmark_capacity_margin(
         "lp_poses_per_s": lp_rate,
         "speedup_vs_lp": margin_rate / lp_rate,
         "compile_seconds": compile_s,
+        "seconds_per_million_poses": 1e6 / margin_rate,
+        "threads": int(numba.get_num_threads()),
         "feasible_fraction": float(np.mean(table.flags("wrench_feasible"))),
         "disagree": agreement.disagree,
         "disagree_in_band": agreement.disagree_in_band,

@@ -583,4 +583,6 @@ def test_benchmark_reports_speed_and_agreement() -> None:
     assert out["poses"] == 8000 and out["lp_poses"] == 20 and out["box_vertices"] == 64
     assert out["margin_poses_per_s"] > 0 and out["lp_poses_per_s"] > 0
     assert out["speedup_vs_lp"] == pytest.approx(out["margin_poses_per_s"] / out["lp_poses_per_s"])
+    assert out["seconds_per_million_poses"] == pytest.approx(1e6 / out["margin_poses_per_s"])
+    assert out["threads"] >= 1
     assert out["disagree"] == 0
