@@ -55,7 +55,7 @@ class ScenarioResults:
 
     @property
     def kind(self) -> str:
-        """``open_loop``, ``pd`` or ``tolerance``."""
+        """``open_loop``, ``pd``, ``tolerance`` or ``workspace``."""
         return str(self.summary.get("kind", "unknown"))
 
     @property

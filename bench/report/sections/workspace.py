@@ -55,11 +55,16 @@ def _orientation_text(rv: list[float]) -> str:
     return "rotation vector " + ", ".join(f"r{'xyz'[i]} {fmt(v[i], '', 3)}" for i in range(3))
 
 
-def _paths(report: Report) -> dict[str, Array]:
-    """The PD scenarios' reference runs: positions of G in A [m], by scenario id."""
+def _robot_name(s: ScenarioResults) -> str:
+    return str(s.summary.get("robot", {}).get("name", ""))
+
+
+def _paths(report: Report, robot: str) -> dict[str, Array]:
+    """The reference runs of the PD scenarios of this robot (by name): positions of G in A
+    [m], by scenario id."""
     out = {}
     for s in report.inputs.scenarios:
-        if s.kind != "pd":
+        if s.kind != "pd" or _robot_name(s) != robot:
             continue
         run = s.run("reference")
         if run is not None:
@@ -240,10 +245,13 @@ def workspace_section(report: Report, s: ScenarioResults) -> Section:
                 "rank < 6 at every position, so this grid is empty by the rank convention "
                 "and not drawn."
             )
-    kntu = str(summary.get("robot", {}).get("name", "")).startswith("kntu_cdrpm")
-    paths = _paths(report) if kntu else {}
-    if kntu and not paths:
-        sec.missing("No PD reference run in these results: the paper's paths are not drawn.")
+    robot = _robot_name(s)
+    paths = _paths(report, robot) if robot.startswith("kntu_cdrpm") else {}
+    if robot.startswith("kntu_cdrpm") and not paths:
+        sec.text(
+            f"No PD scenario of this robot ({robot}) in these results: the paper's paths are "
+            "not drawn here."
+        )
     rows = [(_orientation_text(orientations[k]), k) for k in full_rank]
     for c, block in margins.items():
         if not rows:
