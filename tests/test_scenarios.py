@@ -87,6 +87,11 @@ def test_every_shipped_file_loads(path: Path) -> None:
     if path.relative_to(SCENARIO_ROOT).parts[0] != "library":  # library/<robot>/ holds any
         assert s.kind == path.parent.name  # open_loop/, pd/, tolerance/ hold their own kind
     assert s.description
+    if s.kind == "workspace":  # no engine, no time: tests/test_workspace_scenario.py
+        assert s.workspace is not None and s.engines == () and s.tolerance is None
+        assert len(s.workspace.grid()) > 0
+        return
+    assert s.workspace is None
     assert set(s.engines) <= set(ENGINES)
     assert s.initial_state().shape == (13,)
     t = s.time.times()
