@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from cdrpm_ref import Model, Robot, simulate
 from cdrpm_ref.analysis import measured_period
 from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.elastic_step import RK4_IMAGINARY_LIMIT, rk4_amplification, rk4_stability_limit
 from cdrpm_ref.rotation import orientation_error, rotvec_to_quat
 from cdrpm_ref.stiffness import (
     geometric_stiffness,
@@ -20,6 +22,8 @@ from cdrpm_ref.stiffness import (
 
 TAU = np.full(8, 100.0)
 REST = make_state(np.zeros(3), [1, 0, 0, 0], np.zeros(3), np.zeros(3))
+#: RK4's stability limit on the negative real axis (dt |lambda|), for a purely damped mode
+REAL_AXIS_LIMIT = 2.785
 #: non-symmetric tensions that move all six degrees of freedom of the plain variant
 SIX_DOF_TAU = np.array([100, 120, 90, 110, 105, 95, 115, 85.0])
 
@@ -212,29 +216,57 @@ def test_inverse_then_forward_dynamics() -> None:
     )
 
 
+def _rk4_imaginary_boundary() -> float:
+    """Where RK4's amplification |R(i x)| first reaches 1 for x > 0, found numerically
+    (brentq on |R(i x)| - 1 over a bracket that holds one crossing): dt omega for an undamped
+    mode of angular frequency omega."""
+    return float(
+        brentq(lambda x: abs(rk4_amplification(1j * x)) - 1.0, 2.0, 3.0, xtol=1e-14, rtol=1e-14)
+    )
+
+
+def test_rk4_limit_on_the_imaginary_axis_is_2_sqrt_2() -> None:
+    """An undamped oscillator's eigenvalues are +- i omega, so its RK4 limit is where
+    |R(i x)| = 1: 2 sqrt 2 = 2.8284 (|R(i x)|^2 = 1 - x^6/72 + x^8/576), not the real-axis
+    2.785. The boundary found from the amplification, the module's constant and
+    ``rk4_stability_limit`` agree to 1e-3 (dimensionless dt omega; root-finding error 1e-14),
+    and the real-axis value is 0.043 away from it, so the test tells the two apart."""
+    boundary = _rk4_imaginary_boundary()
+    assert abs(boundary - 2.0 * np.sqrt(2.0)) < 1e-3
+    assert abs(RK4_IMAGINARY_LIMIT - boundary) < 1e-3
+    assert abs(rk4_stability_limit([1j, -1j]) - boundary) < 1e-3  # omega = 1 rad/s
+    # the real-axis limit, the value this bench used to quote, is not the oscillator's
+    assert abs(rk4_stability_limit([-1.0]) - boundary) > 1e-3
+    assert abs(REAL_AXIS_LIMIT - boundary) > 1e-3
+    # and just inside the boundary RK4 damps, just outside it amplifies
+    assert abs(rk4_amplification(1j * (boundary - 1e-3))) < 1.0
+    assert abs(rk4_amplification(1j * (boundary + 1e-3))) > 1.0
+
+
 def test_rk4_stability_limit_is_where_runge_kutta_fails() -> None:
     """Where the paper's 'Runge-Kutta cannot be used' holds: a fixed-step explicit method is
-    bounded only while dt sqrt(lambda_max) < 2.785 (RK4's stability interval on the imaginary
-    axis). At 5000 N per cable the plain variant's stiffest mode predicts the limit; RK4 a
-    little below it stays bounded over 1 s, a little above it blows up."""
+    bounded only while dt sqrt(lambda_max) <= 2 sqrt 2 (RK4's stability limit on the imaginary
+    axis, where the undamped modes' eigenvalues +- i sqrt(lambda) lie). At 5000 N per cable
+    the plain variant's stiffest mode predicts the limit; RK4 at 0.99 of it stays bounded over
+    1 s, at 1.01 it blows up. The 1 % margin is below the 1.5 % between the imaginary-axis and
+    the real-axis (2.785) limits: with 2.785 the step at 1.01 would be stable and this fails."""
     robot = Robot.kntu_cdrpm("plain", cable_density=0.0)
     model = Model(robot, gravity=np.zeros(3))
     tau = np.full(8, 5000.0)
     k = geometric_stiffness(robot, np.zeros(3), np.eye(3), tau)
     lam = np.max(np.linalg.eigvals(np.linalg.solve(model.mass_matrix(REST), k)).real)
-    dt_limit = 2.785 / np.sqrt(lam)
+    dt_limit = rk4_stability_limit([1j * np.sqrt(lam), -1j * np.sqrt(lam)])
     y0 = make_state(
         [1e-4, -1e-4, 1e-4], rotvec_to_quat([1e-4, 1e-4, -1e-4]), np.zeros(3), np.zeros(3)
     )
     amplitude = {}
-    for factor in (0.95, 1.05):
+    for factor in (0.99, 1.01):
         dt = factor * dt_limit
         steps = int(np.ceil(1.0 / dt))
         traj = simulate(model, y0, dt * np.arange(steps + 1), tau, method="RK4", dt=dt)
         # the stiffest mode is a rotation: watch the angular velocity [rad/s]
         amplitude[factor] = float(np.max(np.abs(traj.y[:, 10:13])))
     # bounded: the initial 1e-4 rad excites ~1e-4 * sqrt(lam) ~ 0.04 rad/s; unbounded: the
-    # growth factor |R(i 2.92)| ~ 1.25 per step over ~140 steps swamps it (saturating
-    # only because the quaternion is renormalised)
-    assert amplitude[0.95] < 0.1
-    assert amplitude[1.05] > 1e3 * amplitude[0.95]
+    # growth factor |R(i 2.857)| ~ 1.07 per step over ~140 steps (~1e4) swamps it
+    assert amplitude[0.99] < 0.1
+    assert amplitude[1.01] > 1e3 * amplitude[0.99]
