@@ -154,7 +154,12 @@ class Model:
 
     # --------------------------------------------------------- cable inertia
     def _cable_terms(self, cs: CableState) -> tuple[Array, Array]:
-        """Effective masses ``rho L_i P_i`` (n, 3, 3) [kg] and biases h_i (n, 3) [N]."""
+        """Effective masses ``rho L_i P_i`` (n, 3, 3) [kg] and biases h_i (n, 3) [N].
+
+        Implements eq. (7), corrected: the bar's moment of inertia about A_i is
+        ``rho L^3 / 3`` (printed ``rho L / 3``), so its effective mass across the cable at B_i
+        is ``I_A / L^2 = rho L / 3``; see docs/cable_dynamics.md.
+        """
         rho, k = self.robot.cable_density, self.kappa
         uu = np.einsum("ij,ik->ijk", cs.u, cs.u)
         m = rho * cs.length
@@ -207,7 +212,15 @@ class Model:
 
     # -------------------------------------------------------- implicit form
     def cable_forces(self, y: Array, accel: Array, tensions: Array) -> CableForces:
-        """Forces of the cables at a state and platform acceleration ``[a_G; alpha]`` in A."""
+        """Forces of the cables at a state and platform acceleration ``[a_G; alpha]`` in A.
+
+        Implements eq. (9): the cable's momentum balance, with the momentum that enters at
+        A_i, and its angular momentum balance about A_i.
+        Implements eq. (10), corrected:
+        ``F_Bi = -tau_i u_i - rho L_i P_i d2s_i/dt2 - h_i``, every term a force, the axial
+        one along ``u_i`` (printed with a scalar term, a ``rho L^2 / 2`` prefactor and a
+        bracket of mixed units); see docs/cable_dynamics.md.
+        """
         cs = self.cable_state(y)
         mp, h = self._cable_terms(cs)
         sdd = accel[:3] + cross(accel[3:], cs.E) + cs.centripetal
@@ -231,7 +244,11 @@ class Model:
         return CableForces(on_platform, inertial, axial, radial, pivot)
 
     def residual(self, y: Array, yp: Array, tensions: Array, wrench: Array | None = None) -> Array:
-        """Implicit form (13), ``F(y, y', w_D, tau)`` (13,): zero along a solution."""
+        """Implicit form (13), ``F(y, y', w_D, tau)`` (13,): zero along a solution.
+
+        Implements eq. (13): the kinematic rows and eqs. (11)-(12) with the cable forces at
+        the accelerations in ``y'``; integrated by IDA (``cdrpm_ref.integrate``).
+        """
         res = np.empty(STATE_SIZE)
         res[0:3] = yp[0:3] - y[7:10]
         res[3:7] = yp[3:7] - quat_derivative(y[3:7], y[10:13])
@@ -242,7 +259,13 @@ class Model:
         self, y: Array, accel: Array, tensions: Array, wrench: Array | None = None
     ) -> Array:
         """Newton-Euler residual (11)-(12), ``[M a - sum F; I alpha + w x I w - sum M]``
-        [N; N m], with the cable forces evaluated at the given acceleration."""
+        [N; N m], with the cable forces evaluated at the given acceleration.
+
+        Implements eq. (11), as printed: ``M a_G = F_D + M g + sum F_Bi``.
+        Implements eq. (12), corrected: ``I_A alpha + omega x I_A omega = tau_D + sum E_i x
+        F_Bi`` (printed with ``- sum E_i x F_Bi`` and without the gyroscopic term); see
+        docs/cable_dynamics.md.
+        """
         forces = self.cable_forces(y, accel, tensions).on_platform
         cs_e = self.robot.platform_anchors @ quat_to_matrix(y[3:7]).T
         w = y[10:13]
@@ -282,7 +305,11 @@ class Model:
 
     def cable_momenta(self, y: Array) -> tuple[Array, Array]:
         """Each cable's linear momentum [kg m/s] and angular momentum about A_i [kg m^2/s],
-        (n, 3) each, in A, from the velocity field of the cable model."""
+        (n, 3) each, in A, from the velocity field of the cable model.
+
+        Implements eq. (8), as printed for the stretching bar: ``p = rho L v_c`` with
+        ``v_c = (dL/dt u + L omega_i x u) / 2 = ds/dt / 2`` (kappa = 1/2).
+        """
         cs = self.cable_state(y)
         m = self.robot.cable_density * cs.length
         k = self.kappa

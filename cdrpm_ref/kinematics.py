@@ -40,7 +40,10 @@ class CableGeometry:
 def cable_geometry(
     frame_anchors: Array, platform_anchors: Array, position: Array, rotation: Array
 ) -> CableGeometry:
-    """Cable vectors at a pose; see the module docstring for frames and units."""
+    """Cable vectors at a pose; see the module docstring for frames and units.
+
+    Implements eq. (2): ``L_i = |g + E_i - a_i|``.
+    """
     E = np.asarray(platform_anchors) @ np.asarray(rotation).T
     s = np.asarray(position) + E - np.asarray(frame_anchors)
     length = np.sqrt(np.einsum("ij,ij->i", s, s))
@@ -48,7 +51,10 @@ def cable_geometry(
 
 
 def jacobian_from_geometry(geo: CableGeometry) -> Array:
-    """(n, 6) Jacobian ``[u_i^T, (E_i x u_i)^T]`` of eq. (6)."""
+    """(n, 6) Jacobian ``[u_i^T, (E_i x u_i)^T]``.
+
+    Implements eq. (6), as printed: ``dL/dt = J [v_G; omega]``.
+    """
     return np.hstack([geo.u, cross(geo.E, geo.u)])
 
 

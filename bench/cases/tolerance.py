@@ -187,6 +187,9 @@ def closed_loop(
         np.broadcast_to(robot.frame_anchors, frame.shape).copy(),
         np.broadcast_to(robot.platform_anchors, platform.shape).copy(),
     )
+    # Implements eq. (20): the lengths of the displaced anchors, eq. (2) on `displaced`.
+    # Implements eq. (21): their Jacobian, eq. (6) on `displaced`. The mode says which of the
+    # plant's force directions, its measured lengths and the controller's model see them.
     displaced = BatchGeometry(frame, platform)
     force, measure, control = {
         "assembly": (displaced, displaced, nominal),
@@ -235,6 +238,8 @@ def run_unit(spec: UnitSpec) -> UnitResult:
     assert sc.tolerance is not None
     robot = sc.robot
     unit_fixed, unit_moving = draws(sc, spec.samples)
+    # Implements eq. (19), read per anchor: a'_i = a_i + r_i, e'_i = e_i + s_i, each anchor
+    # with its own draw in the ball (the printed r and s carry no index i)
     frame = robot.frame_anchors + spec.radius_fixed * unit_fixed
     platform = robot.platform_anchors + spec.radius_moving * unit_moving
     mode = sc.tolerance.mode
