@@ -14,6 +14,7 @@ import numpy as np
 
 from . import Model, Robot, simulate
 from .analysis import measured_period
+from .catenary_statics import forces_at_tensions
 from .dynamics import make_state
 from .rotation import orientation_error
 from .stiffness import modes, vertical_equilibrium, vertical_period, vertical_stiffness
@@ -70,6 +71,28 @@ def integrator_figures() -> dict[str, float]:
     return out
 
 
+#: EA of the catenary cables [N] for the cable-weight figures (``docs/catenary.md``).
+CATENARY_EA = 1e5
+
+
+def cable_weight_figures() -> dict[str, float | list[float]]:
+    """What the cables' weight, which the paper neglects, adds to the platform's load: the
+    preset at the centre with 100 N at every drive, each cable a catenary (rho = 0.007 kg/m,
+    EA = 1e5 N, g = 9.81 m/s^2), against the weightless chord forces; forces in N, in A."""
+    robot = Robot.kntu_cdrpm()
+    wrench, statics = forces_at_tensions(robot, np.zeros(3), np.eye(3), TAU, CATENARY_EA)
+    geo = robot.geometry(np.zeros(3), np.eye(3))
+    extra = statics.force_b - (-TAU[:, None] * geo.u)
+    return {
+        "downward_load_per_cable_N": [float(-f) for f in extra[:, 2]],
+        "sideways_load_per_cable_N": [float(np.hypot(f[0], f[1])) for f in extra],
+        "total_downward_load_N": float(-wrench[2]),
+        "cables_weight_N": float(robot.cable_density * 9.81 * statics.unstretched_lengths.sum()),
+        "platform_weight_N": float(robot.mass * 9.81),
+        "tension_N": float(TAU[0]),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print and save the demo figures."""
     parser = argparse.ArgumentParser(description=__doc__)
@@ -78,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     figures: dict[str, object] = {p: pairing_figures(p) for p in ("crossed", "plain")}
     figures["integrators"] = integrator_figures()
+    figures["cable_weight"] = cable_weight_figures()
     figures["wall_time_s"] = time.perf_counter() - start
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "reference_demo.json"

@@ -178,3 +178,23 @@ def test_bad_input_names_the_argument(kwargs: dict[str, object], field: str) -> 
     args.update(kwargs)
     with pytest.raises(CdrpmError, match=f"^{field}: "):
         forward_statics(robot, **args)  # type: ignore[arg-type]
+
+
+def test_the_cables_weight_load_on_the_preset() -> None:
+    """The load the paper neglects: at the centre with 100 N at every drive, each catenary
+    pulls the platform by the taut-cable prediction ``-(W/2) (e_z + t_z t)`` beyond its chord
+    force (W = rho g L the cable's weight, t the chord's unit vector A -> B: half the weight
+    across the chord, and the tension's drop w L t_z along it), about 0.099 N down each and
+    0.79 N for the eight. Tolerance 3e-4 N: the prediction is first order in the sag ratio
+    w L / T = 1.6e-3, so its error is ~W/2 x 2e-3 ~ 2e-4 N (a missing t_z^2 term would be off
+    by 0.018 N)."""
+    robot = Robot.kntu_cdrpm()
+    tau = np.full(robot.n_cables, 100.0)
+    wrench, s = forces_at_tensions(robot, np.zeros(3), np.eye(3), tau, EA)
+    geo = robot.geometry(np.zeros(3), np.eye(3))
+    weight = robot.cable_density * G * s.unstretched_lengths
+    want = -(weight / 2)[:, None] * (np.array([0.0, 0.0, 1.0]) + geo.u[:, 2:3] * geo.u)
+    np.testing.assert_allclose(s.force_b + tau[:, None] * geo.u, want, rtol=0, atol=3e-4)
+    assert -wrench[2] == pytest.approx(-want[:, 2].sum(), abs=8 * 3e-4)
+    # no net moment by symmetry, to the catenary solver's round-off (1e-9 N m)
+    np.testing.assert_allclose(wrench[3:], 0.0, atol=1e-9)
