@@ -24,6 +24,7 @@ from bench.report.load import Inputs, collect
 from bench.report.page import Report
 from bench.report.sections.ats import ats_radii
 from bench.report.sections.cable_mass import cable_mass
+from bench.report.sections.claims import claims
 from bench.report.sections.fig4 import fig4
 from bench.report.sections.fig6 import fig6
 from bench.report.sections.fig9 import fig9
@@ -86,6 +87,7 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
             + (f", {_count(len(inputs.tolerance), 'tolerance study')}" if inputs.tolerance else "")
             + "); nothing is simulated. SI units, angles in radians."
         ),
+        "front": [claims(report)],
         "robot": robot,
         "provenance": head["provenance"],
         "wall_times": head["wall_times"],
