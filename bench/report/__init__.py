@@ -3,9 +3,10 @@
 ``build.py`` assembles the page from ``sections/`` (one module per section), ``load.py`` reads
 results, ``tolerance.py`` reads tolerance summaries, ``figures.py`` draws the plots, ``cells.py``
 formats table cells, ``page.py`` holds the page's pieces, ``paper.py`` the paper's claims and
-numbers, ``claims_table.py`` every checkable claim with its status rule (the "Paper claims"
-section), ``provenance.py`` the report's own commit and tools, ``render.py`` draws the robot
-with MuJoCo offscreen, ``chromium.py`` prints the PDF.
+numbers, ``claims_table.py`` every checkable claim (the "Paper claims" section) and
+``claim_rules.py`` the rules giving their status, ``provenance.py`` the report's own commit
+and tools, ``render.py`` draws the robot with MuJoCo offscreen, ``chromium.py`` prints the
+PDF.
 """
 
 from __future__ import annotations

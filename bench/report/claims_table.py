@@ -2,62 +2,30 @@
 its status and the stored numbers that rule reads.
 
 A :class:`Claim` is a row of :data:`CLAIMS`: the paper's words and section, the status rule in
-words, the evidence key (the stored file and entry it reads, or the test that decides it) and
-``decide``, the rule itself: a function of the stored results (:class:`~bench.report.load.
-Inputs`) returning the status and the figures that justify it. Nothing here simulates: the
-rules read ``summary.json`` files, ``reference_demo.json`` and the KNTU CDRPM preset's
-geometry (``cdrpm_ref.robot``). A claim whose numbers are absent from the results is ``not
-testable`` here, and says which entry it lacks. Units: SI, angles in rad (degrees where the
-paper gives degrees).
+words, the evidence key (the stored file and entry it reads, or the test that decides it, by
+its pytest id) and ``decide``, the rule itself, a function of the stored results in
+:mod:`bench.report.claim_rules` returning the status and the figures that justify it.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
-import numpy as np
+from bench.report import claim_rules as rules
+from bench.report.claim_rules import NOT_TESTABLE, PARTLY, REFUTED, REPRODUCED, STATUSES, Verdict
+from bench.report.load import Inputs
 
-from bench.report.cells import fmt
-from bench.report.load import Inputs, ScenarioResults
-from bench.report.paper import (
-    PAPER_ATS,
-    PAPER_ORIENTATION_BOUND,
-    PAPER_POSITION_BOUND,
-    PAPER_SENSITIVITY,
-)
-from cdrpm_ref.robot import Robot
-
-REPRODUCED = "reproduced"
-REFUTED = "refuted"
-PARTLY = "partly"
-NOT_TESTABLE = "not testable"
-STATUSES = (REPRODUCED, REFUTED, PARTLY, NOT_TESTABLE)
-
-#: Table I of the paper: frame half sizes (x, y, z) [m], platform half size [m], mass [kg],
-#: moment of inertia [kg m^2], cable density [kg/m].
-TABLE_I: dict[str, Any] = {
-    "frame": (1.0, 2.0, 1.0),
-    "platform": 0.1,
-    "mass": 5.0,
-    "inertia": 0.033,
-    "rho": 0.007,
-}
-PAPER_TENSION = 340.0  # [N] "about 340N along each cable"
-PAPER_RADIAL_RATIO = 1e-3  # "less than %0.1 of the tension forces"
-PAPER_ACCELERATION = 0.5  # [m/s^2] "about 0.5 m/s^2 acceleration ... in all 3 axes"
-ATS_FACTOR = 1.5  # a radius within this factor of the paper's counts as reproduced
-RATIO_BAND = (3.0, 5.0)  # "four times more sensitive", +-25 %
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """A claim's status and the figures it rests on (text a reader of the PDF can check)."""
-
-    status: str
-    evidence: str
+__all__ = [
+    "CLAIMS",
+    "NOT_TESTABLE",
+    "PARTLY",
+    "REFUTED",
+    "REPRODUCED",
+    "STATUSES",
+    "Claim",
+    "Verdict",
+]
 
 
 @dataclass(frozen=True)
@@ -81,448 +49,6 @@ class Claim:
     decide: Callable[[Inputs], Verdict]
 
 
-# ------------------------------------------------------------------ reading stored results
-def _prefixed(inputs: Inputs, prefix: str) -> list[ScenarioResults]:
-    return [s for s in inputs.scenarios + inputs.tolerance if s.id.startswith(prefix)]
-
-
-def _demo(inputs: Inputs, *keys: str) -> Any:
-    node: Any = inputs.demo
-    for k in keys:
-        node = node.get(k) if isinstance(node, dict) else None
-    return node
-
-
-def _absent(what: str) -> Verdict:
-    return Verdict(NOT_TESTABLE, f"not in these results: {what}.")
-
-
-def _open_loop_comparisons(inputs: Inputs) -> Iterator[tuple[str, str, dict[str, Any]]]:
-    for s in _prefixed(inputs, "open_loop."):
-        for name, c in s.summary.get("comparisons", {}).items():
-            if isinstance(c, dict) and "max_position_error_m" in c:
-                yield s.id, name, c
-
-
-def _pd_entries(inputs: Inputs, key: str) -> list[tuple[str, dict[str, Any]]]:
-    out = []
-    for s in _prefixed(inputs, "pd."):
-        entry = s.summary.get(key)
-        if isinstance(entry, dict):
-            out.append((s.id, entry))
-    return out
-
-
-def _deg(rad: float) -> str:
-    return fmt(math.degrees(rad), "degree", 2)
-
-
-# ------------------------------------------------------------------------------- rules
-def _table_i(_: Inputs) -> Verdict:
-    robot = Robot.kntu_cdrpm()
-    frame = tuple(float(v) for v in np.abs(robot.frame_anchors).max(axis=0))
-    half = float(np.abs(robot.platform_anchors).max())
-    inertia = float(np.diag(robot.inertia).max())
-    isotropic = bool(np.allclose(robot.inertia, inertia * np.eye(3)))
-    same = (
-        np.allclose(frame, TABLE_I["frame"])
-        and math.isclose(half, TABLE_I["platform"])
-        and math.isclose(robot.mass, TABLE_I["mass"])
-        and math.isclose(inertia, TABLE_I["inertia"])
-        and math.isclose(robot.cable_density, TABLE_I["rho"])
-        and isotropic
-    )
-    cube = robot.mass * (2 * half) ** 2 / 6.0
-    return Verdict(
-        REPRODUCED if same else REFUTED,
-        f"the preset: frame half sizes {', '.join(fmt(v, '', 3) for v in frame)} m, platform "
-        f"half size {fmt(half, 'm')}, M = {fmt(robot.mass, 'kg')}, I = {fmt(inertia, 'kg m²')} "
-        f"about each axis, ρ = {fmt(robot.cable_density, 'kg/m')}. I is that of a solid "
-        f"cube: M (2C)²/6 = {fmt(cube, 'kg m²', 3)}.",
-    )
-
-
-def _rank(inputs: Inputs) -> Verdict:
-    ranks = {p: _demo(inputs, p, "jacobian_rank_at_centre") for p in ("crossed", "plain")}
-    if None in ranks.values():
-        return _absent("reference_demo.json: <pairing>.jacobian_rank_at_centre")
-    full = [p for p, r in ranks.items() if r == 6]
-    status = REPRODUCED if len(full) == 2 else PARTLY if full else REFUTED
-    return Verdict(
-        status,
-        f"rank of J at the centre: crossed {ranks['crossed']}, plain {ranks['plain']}; only a "
-        "rank-6 pairing gives six degrees of freedom (the plain one makes no moment about y).",
-    )
-
-
-def _pairing(inputs: Inputs) -> Verdict:
-    parts = []
-    for p in ("crossed", "plain"):
-        lam = _demo(inputs, p, "smallest_eigenvalue_per_s2")
-        rank = _demo(inputs, p, "jacobian_rank_at_centre")
-        if lam is None or rank is None:
-            return _absent(f"reference_demo.json: {p}")
-        state = "stable" if lam > 0 else "unstable"
-        parts.append(
-            f"{p}: rank {rank}, smallest eigenvalue of M⁻¹K {fmt(lam, 's⁻²', 4)} ({state})"
-        )
-    return Verdict(
-        NOT_TESTABLE,
-        "the paper names no pairing of frame and platform vertices; the bench's two "
-        "(figure below): " + "; ".join(parts) + ". No sign pairing is both full rank and stable.",
-    )
-
-
-def _engines_agree(inputs: Inputs, what: str) -> Verdict:
-    rows = list(_open_loop_comparisons(inputs))
-    if not rows:
-        return _absent("open_loop.*/summary.json comparisons")
-    worst_p = max(c["max_position_error_m"] for _, _, c in rows)
-    worst_a = max(c.get("max_orientation_error_rad", 0.0) for _, _, c in rows)
-    passed = all(c.get("passed") for _, _, c in rows)
-    return Verdict(
-        REPRODUCED if passed else REFUTED,
-        f"{what} MuJoCo and Pinocchio, which build the cables from their own tendon or anchor "
-        f"geometry, agree with the reference on {len(rows)} open-loop comparisons to "
-        f"{fmt(worst_p, 'm')} and {fmt(worst_a, 'rad')}"
-        + ("" if passed else ", but a comparison fails")
-        + ".",
-    )
-
-
-def _eq2(inputs: Inputs) -> Verdict:
-    return _engines_agree(inputs, "L_i = |g + E_i − a_i|.")
-
-
-def _eq6(inputs: Inputs) -> Verdict:
-    return _engines_agree(inputs, "rows of J = (Ŝ_iᵀ, (E_i × Ŝ_i)ᵀ), the wrench −Jᵀτ.")
-
-
-def _eq7(_: Inputs) -> Verdict:
-    return Verdict(
-        REFUTED,
-        "printed I = ρL/3 is a mass, not a mass times a length squared. Corrected: I = ρL³/3 "
-        "about A_i, the cable's effective mass across itself at B_i ρL/3. With the printed "
-        "value the cable's angular-momentum balance fails.",
-    )
-
-
-def _eq10(_: Inputs) -> Verdict:
-    return Verdict(
-        REFUTED,
-        "printed: a scalar ρ/2 (L̇² + L̈L) subtracted from a vector; ω × (ω × Ŝ) [1/s²] added to "
-        "L̇ ω × Ŝ and ω̇ × S [m/s²]; ρL²/2 times an acceleration is N m, not N. Corrected: "
-        "F_Bi = −τ_i u_i − ρL_i P_i s̈_i − h_i, P_i = κ uuᵀ + (I − uuᵀ)/3, every term a force, "
-        "checked against finite differences of the cable's momenta.",
-    )
-
-
-def _eq12(inputs: Inputs) -> Verdict:
-    rows = [r for r in _open_loop_comparisons(inputs) if r[0] == "open_loop.six_dof"]
-    if not rows:
-        return _absent("open_loop.six_dof/summary.json comparisons")
-    worst = max(c.get("max_orientation_error_rad", 0.0) for _, _, c in rows)
-    passed = all(c.get("passed") for _, _, c in rows)
-    return Verdict(
-        REFUTED if passed else PARTLY,
-        "printed −Σ E_i × F_Bi has the opposite sign to eq. (11)'s +Σ F_Bi. Corrected: I α + "
-        f"ω × Iω = τ_D + Σ E_i × F_Bi. With it MuJoCo and Pinocchio agree with the reference on "
-        f"the six-DOF open loop to {fmt(worst, 'rad')}; with the printed sign the energy under "
-        "constant tensions is not conserved.",
-    )
-
-
-def _gyroscopic(_: Inputs) -> Verdict:
-    robot = Robot.kntu_cdrpm()
-    isotropic = bool(np.allclose(robot.inertia, robot.inertia[0, 0] * np.eye(3)))
-    return Verdict(
-        PARTLY if isotropic else REFUTED,
-        "eq. (12) has no ω × I ω. It vanishes for Table I's isotropic inertia "
-        f"({'isotropic' if isotropic else 'not isotropic'} in the preset), so the paper's "
-        "results are unaffected; for a general platform the angular momentum of a free spin "
-        "is not conserved without it.",
-    )
-
-
-def _runge_kutta(inputs: Inputs) -> Verdict:
-    p = _demo(inputs, "integrators", "RK4_position_error_m")
-    a = _demo(inputs, "integrators", "RK4_orientation_error_rad")
-    if p is None or a is None:
-        return _absent("reference_demo.json: integrators.RK4_*")
-    ok = p < 1e-6 and a < 1e-5
-    return Verdict(
-        REFUTED if ok else PARTLY,
-        f"the implicit dependence on the accelerations is linear, so a 6×6 solve makes the "
-        f"equations explicit: RK4 at 1 kHz agrees with DOP853 to {fmt(p, 'm')} and "
-        f"{fmt(a, 'rad')} over 5 s. It does hold for a fixed step beyond dt √λ_max = 2√2 "
-        "(RK4's imaginary-axis limit), e.g. with stiff cables.",
-    )
-
-
-def _implicit(inputs: Inputs) -> Verdict:
-    p = _demo(inputs, "integrators", "IDA_position_error_m")
-    a = _demo(inputs, "integrators", "IDA_orientation_error_rad")
-    if p is None or a is None:
-        return _absent("reference_demo.json: integrators.IDA_*")
-    return Verdict(
-        REPRODUCED if p < 1e-8 else PARTLY,
-        f"the implicit form (13) integrated by SUNDIALS IDA (the counterpart of ode15i) agrees "
-        f"with the explicit form under DOP853 to {fmt(p, 'm')} and {fmt(a, 'rad')} over 5 s.",
-    )
-
-
-def _static(inputs: Inputs) -> Verdict:
-    found = _prefixed(inputs, "open_loop.static_balance")
-    if not found:
-        return _absent("open_loop.static_balance/summary.json")
-    s = found[0].summary
-    acc = s.get("cable_inertia", {}).get("peak_acceleration_m_s2")
-    lam = _demo(inputs, "crossed", "smallest_eigenvalue_per_s2")
-    if not isinstance(acc, list):
-        return _absent("open_loop.static_balance cable_inertia.peak_acceleration_m_s2")
-    peak = max(abs(float(v)) for v in acc)
-    still = peak < 1e-9 and bool(s.get("passed"))
-    extra = (
-        "; but the crossed equilibrium is unstable (smallest eigenvalue of M⁻¹K "
-        f"{fmt(lam, 's⁻²', 3)} at z0 under gravity: roundoff grows e-fold every "
-        f"{fmt(1 / math.sqrt(-lam), 's', 2)}), so the engines are compared over its first second"
-        if lam is not None and lam < 0
-        else ""
-    )
-    return Verdict(
-        REPRODUCED if still else REFUTED,
-        f"100 N per cable, no gravity, the crossed preset at the centre: the platform's peak "
-        f"acceleration over the run is {fmt(peak, 'm/s²')}{extra}.",
-    )
-
-
-def _fig4(inputs: Inputs) -> Verdict:
-    rows = []
-    stable = []
-    for p in ("crossed", "plain"):
-        exact = _demo(inputs, p, "period_exact_s")
-        measured = _demo(inputs, p, "period_measured_s")
-        if exact is None or measured is None:
-            return _absent(f"reference_demo.json: {p}.period_*")
-        stable.append(bool(_demo(inputs, p, "stable_under_constant_tensions")))
-        rows.append(
-            f"{p}: period {fmt(measured, 's', 6)} measured, {fmt(exact, 's', 6)} predicted "
-            f"({'stable' if stable[-1] else 'unstable'})"
-        )
-    crossed = _prefixed(inputs, "open_loop.free_vibration_crossed")
-    sway = ""
-    if crossed:
-        acc = crossed[0].summary.get("cable_inertia", {}).get("peak_acceleration_m_s2")
-        if isinstance(acc, list) and len(acc) == 3:
-            sway = f"; the crossed run's peak x acceleration reaches {fmt(acc[0], 'm/s²')}"
-    status = REPRODUCED if all(stable) else PARTLY
-    return Verdict(
-        status,
-        "undamped vertical oscillation with 100 N per cable under gravity: "
-        + "; ".join(rows)
-        + sway
-        + ". The full-rank (crossed) pairing tips over once roundoff has grown; the stable "
-        "(plain) one is singular at the centre.",
-    )
-
-
-def _eq18(inputs: Inputs) -> Verdict:
-    parts = []
-    worst = 0.0
-    for p in ("crossed", "plain"):
-        exact = _demo(inputs, p, "period_exact_s")
-        linear = _demo(inputs, p, "period_linear_s")
-        if exact is None or linear is None:
-            return _absent(f"reference_demo.json: {p}.period_linear_s")
-        rel = abs(linear / exact - 1.0)
-        worst = max(worst, rel)
-        parts.append(f"{p} {fmt(linear, 's', 6)} against {fmt(exact, 's', 6)}")
-    return Verdict(
-        REPRODUCED if worst < 1e-3 else PARTLY,
-        "period of the linear spring M z̈ = k0 − k1 z (k1 the vertical stiffness at z0) "
-        f"against the exact nonlinear oscillation: {'; '.join(parts)}, within "
-        f"{fmt(worst, '', 2)} relative.",
-    )
-
-
-def _radial(inputs: Inputs) -> Verdict:
-    rows = _pd_entries(inputs, "cable_inertia")
-    if not rows:
-        return _absent("pd.*/summary.json cable_inertia")
-    ratio = max(float(e.get("max_radial_to_tension_ratio", 0.0)) for _, e in rows)
-    accel = [
-        min(abs(float(v)) for v in e["peak_acceleration_m_s2"])
-        for _, e in rows
-        if isinstance(e.get("peak_acceleration_m_s2"), list)
-    ]
-    moved = max(accel, default=0.0)
-    status = REPRODUCED if ratio < PAPER_RADIAL_RATIO else REFUTED
-    if moved < 0.9 * PAPER_ACCELERATION and status == REPRODUCED:
-        status = PARTLY
-    return Verdict(
-        status,
-        f"largest radial inertial force over tension over the PD runs {fmt(ratio * 100, '%', 2)} "
-        f"(bound 0.1 %), with a peak acceleration of at least {fmt(moved, 'm/s²', 2)} on every "
-        "axis in the six-DOF run.",
-    )
-
-
-def _tension(inputs: Inputs) -> Verdict:
-    rows = _pd_entries(inputs, "cable_inertia")
-    if not rows:
-        return _absent("pd.*/summary.json cable_inertia.peak_tension_N")
-    peak = max(float(e.get("peak_tension_N", 0.0)) for _, e in rows)
-    near = abs(peak / PAPER_TENSION - 1.0) <= 0.2
-    return Verdict(
-        REPRODUCED if near else NOT_TESTABLE,
-        f"peak tension over the PD runs {fmt(peak, 'N', 3)} with this bench's 100 N "
-        "pretension; the paper gives neither its pretension nor its trajectory, which set "
-        "the level, so 340 N cannot be checked.",
-    )
-
-
-def _tracking(inputs: Inputs) -> Verdict:
-    rows = _pd_entries(inputs, "tracking")
-    values = [m for _, e in rows for m in e.values() if isinstance(m, dict)]
-    if not values:
-        return _absent("pd.*/summary.json tracking")
-    p = max(float(m.get("max_tracking_position_error_m", 0.0)) for m in values)
-    a = max(float(m.get("max_tracking_orientation_error_rad", 0.0)) for m in values)
-    inside = p < PAPER_POSITION_BOUND and a < PAPER_ORIENTATION_BOUND
-    return Verdict(
-        REPRODUCED if inside else REFUTED,
-        f"worst over {len(rows)} PD runs and every engine: {fmt(p, 'm')} and {fmt(a, 'rad')} "
-        f"({_deg(a)}), against 1e-4 m and 0.05 degree. The gains are this bench's.",
-    )
-
-
-def _studies(inputs: Inputs) -> list[ScenarioResults]:
-    return [s for s in inputs.tolerance if isinstance(s.summary.get("ats"), dict)]
-
-
-def _radius(s: ScenarioResults, which: str) -> float | None:
-    entry = s.summary["ats"].get(which)
-    if not isinstance(entry, dict) or entry.get("status", "found") != "found":
-        return None
-    r = entry.get("radius_m")
-    return float(r) if r is not None else None
-
-
-def _ats(inputs: Inputs) -> Verdict:
-    studies = _studies(inputs)
-    if not studies:
-        return _absent("tolerance.*/summary.json ats")
-    best = NOT_TESTABLE
-    parts = []
-    for s in studies:
-        r, q = _radius(s, "fixed"), _radius(s, "moving")
-        near = [
-            x is not None and 1 / ATS_FACTOR <= x / PAPER_ATS[k] <= ATS_FACTOR
-            for x, k in ((r, "fixed"), (q, "moving"))
-        ]
-        parts.append(f"{s.id}: r {fmt(r, 'm', 3)}, s {fmt(q, 'm', 3)}")
-        here = REPRODUCED if all(near) else PARTLY if any(near) else REFUTED
-        best = min((best, here), key=lambda v: (REPRODUCED, PARTLY, REFUTED, NOT_TESTABLE).index(v))
-    return Verdict(best, "; ".join(parts) + ", against r_ATS = 0.012 m and s_ATS = 0.003 m.")
-
-
-def _ratio(inputs: Inputs) -> Verdict:
-    studies = [s for s in _studies(inputs) if s.summary.get("sensitivity_ratio") is not None]
-    if not studies:
-        return _absent("tolerance.*/summary.json sensitivity_ratio")
-    ratios = {s.id: float(s.summary["sensitivity_ratio"]) for s in studies}
-    inside = [k for k, v in ratios.items() if RATIO_BAND[0] <= v <= RATIO_BAND[1]]
-    return Verdict(
-        REPRODUCED if inside else REFUTED,
-        "r_ATS / s_ATS: "
-        + "; ".join(f"{k} {fmt(v, '', 3)}" for k, v in ratios.items())
-        + f", against {fmt(PAPER_SENSITIVITY, '', 2)} (reproduced within 3 to 5).",
-    )
-
-
-def _platform_more(inputs: Inputs) -> Verdict:
-    studies = [s for s in _studies(inputs) if s.summary.get("sensitivity_ratio") is not None]
-    if not studies:
-        return _absent("tolerance.*/summary.json sensitivity_ratio")
-    more = [float(s.summary["sensitivity_ratio"]) > 1.0 for s in studies]
-    return Verdict(
-        REPRODUCED if all(more) else PARTLY if any(more) else REFUTED,
-        f"s_ATS < r_ATS in {sum(more)} of {len(more)} studies (ratio above 1).",
-    )
-
-
-def _component(inputs: Inputs) -> Verdict:
-    found = []
-    for s in _studies(inputs):
-        for which, m in (s.summary.get("most_sensitive") or {}).items():
-            if isinstance(m, dict):
-                found.append((s.id, which, m.get("binding"), m.get("rotation_component")))
-    if not found:
-        return _absent("tolerance.*/summary.json most_sensitive")
-    orient = [b == "orientation" for _, _, b, _ in found]
-    about_z = [c == "rz" for _, _, _, c in found]
-    status = REPRODUCED if all(orient) and all(about_z) else PARTLY if any(about_z) else REFUTED
-    return Verdict(
-        status,
-        f"at the found radii the orientation error binds first in {sum(orient)} of "
-        f"{len(found)} anchor sets, and the rotation about z is the largest rotation component "
-        f"in {sum(about_z)} of {len(found)}.",
-    )
-
-
-def _grows(inputs: Inputs) -> Verdict:
-    checked = 0
-    falling = []
-    for s in _studies(inputs):
-        for which, curve in (s.summary.get("curves") or {}).items():
-            induced = (curve or {}).get("induced", {}).get("position_m", {}).get("p")
-            radii = (curve or {}).get("radius_m")
-            if not isinstance(induced, list) or not isinstance(radii, list):
-                continue
-            order = np.argsort(radii)
-            values = np.asarray(induced, dtype=float)[order]
-            checked += 1
-            if np.any(np.diff(values) < -1e-9 * np.abs(values[1:])):
-                falling.append(f"{s.id} {which}")
-    if not checked:
-        return _absent("tolerance.*/summary.json curves")
-    return Verdict(
-        REPRODUCED if not falling else PARTLY,
-        f"the induced error's percentile rises with the radius in {checked - len(falling)} of "
-        f"{checked} curves" + (f" (not in {', '.join(falling)})" if falling else "") + ".",
-    )
-
-
-def _cable_weight(inputs: Inputs) -> Verdict:
-    cw = _demo(inputs, "cable_weight")
-    if not isinstance(cw, dict) or "downward_load_per_cable_N" not in cw:
-        return _absent("reference_demo.json: cable_weight")
-    per = max(float(v) for v in cw["downward_load_per_cable_N"])
-    rows = _pd_entries(inputs, "cable_inertia")
-    inertial = max(
-        (
-            max(float(e.get("max_radial_inertial_N", 0.0)), float(e.get("max_axial_inertial_N", 0)))
-            for _, e in rows
-        ),
-        default=None,
-    )
-    total = float(cw.get("total_downward_load_N", math.nan))
-    platform = float(cw.get("platform_weight_N", math.nan))
-    text = (
-        f"measured by the catenary model (cdrpm_ref.catenary_statics) at the centre, 100 N per "
-        f"drive: each cable's weight adds {fmt(per, 'N', 2)} downward at its platform anchor, "
-        f"{fmt(total, 'N', 3)} for the eight, {fmt(100 * total / platform, '%', 2)} of the "
-        f"platform's weight {fmt(platform, 'N', 3)}"
-    )
-    if inertial is None:
-        return Verdict(NOT_TESTABLE, text + "; no PD run to compare the inertial forces with.")
-    return Verdict(
-        REFUTED if per > inertial else REPRODUCED,
-        text + f"; the cables' largest inertial force in the PD runs is {fmt(inertial, 'N', 2)}, "
-        f"{fmt(per / inertial, '', 2)} times smaller. Both stay below 0.1 % of the 100 N tension.",
-    )
-
-
 T = "tests/"
 CLAIMS: tuple[Claim, ...] = (
     Claim(
@@ -532,7 +58,7 @@ CLAIMS: tuple[Claim, ...] = (
         "I = 0.033 kg m²; ρ = 0.007 kg/m.",
         "reproduced when the preset holds every value (I about each axis)",
         "cdrpm_ref.robot preset; " + T + "test_kinematics.py::test_preset_pairings_as_stated",
-        _table_i,
+        rules.table_i,
     ),
     Claim(
         "dof",
@@ -541,7 +67,7 @@ CLAIMS: tuple[Claim, ...] = (
         "eight cables to the cube's vertices.",
         "reproduced when both pairings have rank 6 at the centre, partly when one has",
         "reference_demo.json: <pairing>.jacobian_rank_at_centre",
-        _rank,
+        rules.rank,
     ),
     Claim(
         "pairing",
@@ -552,7 +78,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reference_demo.json: <pairing>.smallest_eigenvalue_per_s2; "
         + T
         + "test_kinematics.py::test_all_eight_sign_pairings",
-        _pairing,
+        rules.pairing,
     ),
     Claim(
         "eq2",
@@ -562,7 +88,7 @@ CLAIMS: tuple[Claim, ...] = (
         "open_loop.*/summary.json comparisons; "
         + T
         + "test_cross_engine.py::test_open_loop_engines_agree",
-        _eq2,
+        rules.eq2,
     ),
     Claim(
         "eq6",
@@ -572,7 +98,7 @@ CLAIMS: tuple[Claim, ...] = (
         "open_loop.*/summary.json comparisons; "
         + T
         + "test_kinematics.py::test_jacobian_matches_central_differences",
-        _eq6,
+        rules.eq6,
     ),
     Claim(
         "eq7",
@@ -580,7 +106,7 @@ CLAIMS: tuple[Claim, ...] = (
         "I_yy = I_zz = ρ L_i / 3 about A_i.",
         "refuted by units and by the test, which fails with the printed value",
         T + "test_dynamics.py::test_cable_balances_against_finite_differences",
-        _eq7,
+        rules.eq7,
     ),
     Claim(
         "eq10",
@@ -588,7 +114,7 @@ CLAIMS: tuple[Claim, ...] = (
         "F_Bi = F_Ai − ρ/2 (L̇² + L̈L) − ρ/2 L² [L̇ ω × Ŝ + ω̇ × S + ω × (ω × Ŝ)].",
         "refuted by units; the corrected form is decided by the test",
         T + "test_dynamics.py::test_cable_balances_against_finite_differences",
-        _eq10,
+        rules.eq10,
     ),
     Claim(
         "eq12",
@@ -599,7 +125,7 @@ CLAIMS: tuple[Claim, ...] = (
         "open_loop.six_dof/summary.json comparisons; "
         + T
         + "test_reference_open_loop.py::test_energy_is_conserved_without_cable_mass",
-        _eq12,
+        rules.eq12,
     ),
     Claim(
         "gyroscopic",
@@ -607,7 +133,7 @@ CLAIMS: tuple[Claim, ...] = (
         "no gyroscopic term ω × I ω in the platform's rotation.",
         "partly when Table I's inertia is isotropic (the term is then zero), refuted otherwise",
         T + "test_dynamics.py::test_gyroscopic_term_conserves_angular_momentum",
-        _gyroscopic,
+        rules.gyroscopic,
     ),
     Claim(
         "runge_kutta",
@@ -617,7 +143,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reference_demo.json: integrators.RK4_*; "
         + T
         + "test_reference_open_loop.py::test_rk4_stability_limit_is_where_runge_kutta_fails",
-        _runge_kutta,
+        rules.runge_kutta,
     ),
     Claim(
         "implicit",
@@ -627,7 +153,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reference_demo.json: integrators.IDA_*; "
         + T
         + "test_reference_open_loop.py::test_ida_agrees_with_explicit",
-        _implicit,
+        rules.implicit,
     ),
     Claim(
         "static",
@@ -636,7 +162,7 @@ CLAIMS: tuple[Claim, ...] = (
         "and the simulation confirms it.",
         "reproduced when the stored run's peak acceleration is below 1e-9 m/s²",
         "open_loop.static_balance/summary.json cable_inertia.peak_acceleration_m_s2",
-        _static,
+        rules.static,
     ),
     Claim(
         "fig4",
@@ -645,7 +171,7 @@ CLAIMS: tuple[Claim, ...] = (
         "without damping'.",
         "reproduced when the period matches and the pairing is stable; partly when unstable",
         "reference_demo.json: <pairing>.period_*; open_loop.free_vibration_*/summary.json",
-        _fig4,
+        rules.fig4,
     ),
     Claim(
         "eq18",
@@ -653,7 +179,7 @@ CLAIMS: tuple[Claim, ...] = (
         "M z̈ = k0 − k1 z: a linear spring in z.",
         "reproduced when the linear period is within 1e-3 of the exact one",
         "reference_demo.json: <pairing>.period_linear_s, period_exact_s",
-        _eq18,
+        rules.eq18,
     ),
     Claim(
         "radial",
@@ -662,7 +188,7 @@ CLAIMS: tuple[Claim, ...] = (
         "0.5 m/s².",
         "reproduced when the largest ratio is below 1e-3 with at least 0.45 m/s² per axis",
         "pd.*/summary.json cable_inertia",
-        _radial,
+        rules.radial,
     ),
     Claim(
         "tension",
@@ -670,7 +196,7 @@ CLAIMS: tuple[Claim, ...] = (
         "'each attachment point has to carry about 340N along each cable' for that acceleration.",
         "reproduced when a PD run's peak tension is within 20 % of 340 N, else not testable",
         "pd.*/summary.json cable_inertia.peak_tension_N",
-        _tension,
+        rules.tension,
     ),
     Claim(
         "tracking",
@@ -679,7 +205,7 @@ CLAIMS: tuple[Claim, ...] = (
         "0.05° in orientation'.",
         "reproduced when every engine of every PD run stays under both",
         "pd.*/summary.json tracking",
-        _tracking,
+        rules.tracking,
     ),
     Claim(
         "ats",
@@ -688,7 +214,7 @@ CLAIMS: tuple[Claim, ...] = (
         "platform's.",
         "reproduced when one study has both radii within a factor 1.5, partly when one",
         "tolerance.*/summary.json ats",
-        _ats,
+        rules.ats,
     ),
     Claim(
         "ratio",
@@ -696,7 +222,7 @@ CLAIMS: tuple[Claim, ...] = (
         "'four times more sensitive to the accuracy of the B_i points than that of the fixed A_i'.",
         "reproduced when a study's r_ATS / s_ATS lies within 3 to 5",
         "tolerance.*/summary.json sensitivity_ratio",
-        _ratio,
+        rules.ratio,
     ),
     Claim(
         "platform_points",
@@ -705,7 +231,7 @@ CLAIMS: tuple[Claim, ...] = (
         "point'.",
         "reproduced when s_ATS < r_ATS in every study",
         "tolerance.*/summary.json sensitivity_ratio",
-        _platform_more,
+        rules.platform_more,
     ),
     Claim(
         "z_orientation",
@@ -714,7 +240,7 @@ CLAIMS: tuple[Claim, ...] = (
         "... is the z axis orientation'.",
         "reproduced when orientation binds and rz leads in every anchor set",
         "tolerance.*/summary.json most_sensitive",
-        _component,
+        rules.component,
     ),
     Claim(
         "fig9",
@@ -724,7 +250,7 @@ CLAIMS: tuple[Claim, ...] = (
         "tolerance.*/summary.json curves.<set>.induced.position_m.p; "
         + T
         + "test_tolerance.py::test_induced_error_grows_linearly_with_radius",
-        _grows,
+        rules.grows,
     ),
     Claim(
         "cable_weight",
@@ -735,6 +261,6 @@ CLAIMS: tuple[Claim, ...] = (
         "reference_demo.json: cable_weight; pd.*/summary.json cable_inertia; "
         + T
         + "test_catenary_statics.py::test_the_cables_weight_load_on_the_preset",
-        _cable_weight,
+        rules.cable_weight,
     ),
 )
