@@ -157,8 +157,8 @@ def _engines_agree(inputs: Inputs, what: str) -> Verdict:
     passed = all(c.get("passed") for _, _, c in rows)
     return Verdict(
         REPRODUCED if passed else REFUTED,
-        f"{what} MuJoCo and Pinocchio, which build the cables from their own tendon or anchor "
-        f"geometry, agree with the reference on {len(rows)} open-loop comparisons to "
+        f"{what} MuJoCo and Pinocchio, with their own cable geometry and rigid-body dynamics, "
+        f"agree with the reference (ρ = 0) on {len(rows)} open-loop comparisons to "
         f"{fmt(worst_p, 'm')} and {fmt(worst_a, 'rad')}"
         + ("" if passed else ", but a comparison fails")
         + ".",
@@ -171,6 +171,10 @@ def eq2(inputs: Inputs) -> Verdict:
 
 def eq6(inputs: Inputs) -> Verdict:
     return _engines_agree(inputs, "rows of J = (Ŝ_iᵀ, (E_i × Ŝ_i)ᵀ), the wrench −Jᵀτ.")
+
+
+def eq11(inputs: Inputs) -> Verdict:
+    return _engines_agree(inputs, "M a_G = F_D + M g + Σ F_Bi, as printed.")
 
 
 def eq7(_: Inputs) -> Verdict:

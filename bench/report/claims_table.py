@@ -128,6 +128,16 @@ CLAIMS: tuple[Claim, ...] = (
         rules.eq12,
     ),
     Claim(
+        "eq11",
+        "eq. (11)",
+        "M ẍ = F_D + G + Σ F_Bi.",
+        "reproduced when every open-loop engine comparison passes",
+        "open_loop.*/summary.json comparisons; "
+        + T
+        + "test_cross_engine.py::test_open_loop_engines_agree",
+        rules.eq11,
+    ),
+    Claim(
         "gyroscopic",
         "eq. (12)",
         "no gyroscopic term ω × I ω in the platform's rotation.",
