@@ -373,8 +373,8 @@ def test_open_loop_on_a_sound_robot_has_no_warning(tmp_path: Path) -> None:
 def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> None:
     """A Dask worker killed (SIGKILL) while it holds units: the sweep finishes on the
     remaining workers, every unit is stored once, and the results are bit-identical to an
-    undisturbed run in this process (both with the numpy backend, so that no worker
-    compiles)."""
+    undisturbed run in this process (both on the compiled kernel: the undisturbed run fills
+    numba's on-disk cache first, so the workers load it rather than compile)."""
     from distributed import LocalCluster
 
     from bench.scenario import load_scenario
@@ -393,7 +393,7 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
         def update(self, n: int) -> None:
             pass
 
-    calm = Sweep(scenario, tmp_path / "calm", local_executor, backend="numpy")
+    calm = Sweep(scenario, tmp_path / "calm", local_executor, backend="numba")
     calm_found = calm.search(Bar())
 
     killed: list[int] = []
@@ -416,7 +416,7 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
                 yield spec, outcome
 
         try:
-            hit = Sweep(scenario, tmp_path / "hit", faulty, backend="numpy")  # type: ignore[arg-type]
+            hit = Sweep(scenario, tmp_path / "hit", faulty, backend="numba")  # type: ignore[arg-type]
             hit_found = hit.search(Bar())
         finally:
             dask.close()
