@@ -15,7 +15,7 @@ def crossing_times(t: Array, signal: Array, rising: bool = True) -> Array:
     else:
         idx = np.nonzero((s[:-1] > 0) & (s[1:] <= 0))[0]
     frac = s[idx] / (s[idx] - s[idx + 1])
-    return t[idx] + frac * (t[idx + 1] - t[idx])
+    return np.asarray(t[idx] + frac * (t[idx + 1] - t[idx]))
 
 
 def measured_period(t: Array, velocity: Array) -> float:

@@ -57,12 +57,12 @@ class SagStatics:
     @property
     def tensions_a(self) -> Array:
         """(n,) tension magnitudes at the frame anchors [N] (what the drives carry)."""
-        return np.linalg.norm(self.force_a, axis=1)
+        return np.asarray(np.linalg.norm(self.force_a, axis=1))
 
     @property
     def tensions_b(self) -> Array:
         """(n,) tension magnitudes at the platform anchors [N]."""
-        return np.linalg.norm(self.force_b, axis=1)
+        return np.asarray(np.linalg.norm(self.force_b, axis=1))
 
 
 def _per_cable(name: str, value: object, n: int, unit: str) -> Array:

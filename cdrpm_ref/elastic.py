@@ -265,7 +265,7 @@ def tension_history(law: ElasticTensions, t: Array, y: Array) -> LawResult:
 def slack_events(slack: Array) -> Array:
     """(n,) number of times each cable went from taut to slack in a (N, n) sample mask."""
     mask = np.asarray(slack, dtype=bool)
-    return np.count_nonzero(~mask[:-1] & mask[1:], axis=0)
+    return np.asarray(np.count_nonzero(~mask[:-1] & mask[1:], axis=0))
 
 
 def unstretched_lengths(lengths: Array, tensions: Array, stiffness: Array) -> Array:
@@ -277,4 +277,5 @@ def unstretched_lengths(lengths: Array, tensions: Array, stiffness: Array) -> Ar
     ``l_cmd = L_d / (1 + tau_ff / EA)``, from the desired length L_d and the feedforward
     tension tau_ff.
     """
-    return np.asarray(lengths, dtype=float) / (1.0 + np.asarray(tensions) / np.asarray(stiffness))
+    stretch = 1.0 + np.asarray(tensions) / np.asarray(stiffness)
+    return np.asarray(np.asarray(lengths, dtype=float) / stretch)

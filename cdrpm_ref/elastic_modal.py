@@ -233,7 +233,7 @@ class ElasticModes:
 
     def modal_coordinates(self, deviation: Array) -> Array:
         """(..., 6) eta = phi^T M x of pose deviations x (..., 6) ``[dg [m]; dtheta [rad]]``."""
-        return np.asarray(deviation) @ (self.mass @ self.mode_shapes)
+        return np.asarray(np.asarray(deviation) @ (self.mass @ self.mode_shapes))
 
 
 def modal_analysis(

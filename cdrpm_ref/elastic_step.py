@@ -41,7 +41,7 @@ def _ray_limit(lam: complex) -> float:
     """Largest ``s > 0`` with ``|R(s lam)| <= 1`` on (0, s], for Re(lam) <= 0 [s]."""
     size = abs(lam)
     if lam.real == 0.0:
-        return RK4_IMAGINARY_LIMIT / size
+        return float(RK4_IMAGINARY_LIMIT / size)
     unit = lam / size
 
     def gap(s: float) -> float:

@@ -212,7 +212,7 @@ def _closed_form_raw(W: Array, w: Array, ref: Array) -> Array:
     """``ref + W^+ (w - W ref)``: the solution of ``W tau = w`` nearest to ``ref`` (the
     least-squares one when ``w`` is outside the range of ``W``)."""
     U, S, Vt = _svd(W)
-    return ref + Vt.T @ ((U.T @ (w - W @ ref)) / S)
+    return np.asarray(ref + Vt.T @ ((U.T @ (w - W @ ref)) / S))
 
 
 def _closed_form(W: Array, w: Array, lo: Array, hi: Array, ref: Array, tol: float) -> Distribution:

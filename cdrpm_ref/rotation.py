@@ -79,7 +79,7 @@ def quat_to_rotvec(q: Array) -> Array:
     if s < 1e-300:
         return np.zeros(3)
     angle = 2.0 * np.arctan2(s, q[0])
-    return angle * q[1:] / s
+    return np.asarray(angle * q[1:] / s)
 
 
 def quat_multiply(p: Array, q: Array) -> Array:

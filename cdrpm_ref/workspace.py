@@ -213,7 +213,7 @@ class WorkspaceProblem:
     @property
     def scale(self) -> Array:
         """(6,) weights that map ``[F; M]`` [N; N m] to the metric's ``[F; M / l]`` [N]."""
-        return np.r_[np.ones(3), np.full(3, 1.0 / self.length)]
+        return np.concatenate([np.ones(3), np.full(3, 1.0 / self.length)])
 
     def required_box(self, criterion: str) -> tuple[Array, Array]:
         """Centre and half widths (6,) of the cable wrench box of a box criterion [N; N m].

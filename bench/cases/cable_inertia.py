@@ -29,7 +29,7 @@ def cable_inertia(scenario: Scenario, run: EngineRun, folder: Path) -> dict[str,
         largest radial force over tension [1], peak tension [N] and the peak |acceleration|
         of G along x, y, z of A [m/s^2], all over every sample.
     """
-    model = Model(scenario.robot, scenario.gravity, scenario.cable_model)  # type: ignore[arg-type]
+    model = Model(scenario.robot, scenario.gravity, scenario.cable_model)
     out = sample_outputs(
         model, Trajectory(run.t, run.states, "stored"), run.tensions, scenario.disturbance
     )

@@ -270,7 +270,7 @@ def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulate
     model (cable model of the reference engine's settings)."""
     assert scenario.pd is not None and scenario.trajectory is not None
     pd = scenario.pd
-    controller = Model(scenario.robot, scenario.gravity, scenario.cable_model)  # type: ignore[arg-type]
+    controller = Model(scenario.robot, scenario.gravity, scenario.cable_model)
     law = PdLaw(controller, pd.kp, pd.kd, pd.feedforward, pd.force_distribution, pd.pretension)
     engine.reset(0.0, scenario.initial_state())
     t = scenario.time.times()

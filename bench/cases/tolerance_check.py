@@ -31,7 +31,7 @@ def _mujoco_loop(scenario: Scenario, plant: Robot, controller: Robot) -> Array:
     assert scenario.pd is not None and scenario.trajectory is not None
     pd = scenario.pd
     law = PdLaw(
-        Model(controller, scenario.gravity, scenario.cable_model),  # type: ignore[arg-type]
+        Model(controller, scenario.gravity, scenario.cable_model),
         pd.kp,
         pd.kd,
         pd.feedforward,

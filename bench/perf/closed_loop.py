@@ -38,7 +38,7 @@ def measure_closed_loop(work: Workload, log: Callable[[str], None]) -> dict[str,
     pd, traj = scenario.pd, scenario.trajectory
     times = scenario.time.times()
     t = times[times <= work.pd_duration + 1e-12]
-    controller = Model(scenario.robot, scenario.gravity, scenario.cable_model)  # type: ignore[arg-type]
+    controller = Model(scenario.robot, scenario.gravity, scenario.cable_model)
 
     def law() -> PdLaw:
         return PdLaw(controller, pd.kp, pd.kd, pd.feedforward, pd.force_distribution, pd.pretension)

@@ -11,13 +11,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast, get_args
 
 import numpy as np
 
 from bench.desired import SinusoidTrajectory
 from bench.engines import ENGINES as _ENGINE_CLASSES
-from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.dynamics import CableModel, make_state
+from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
 from cdrpm_ref.workspace import PoseGrid, WorkspaceProblem
@@ -270,6 +271,9 @@ class Scenario:
         )
 
     @property
-    def cable_model(self) -> str:
+    def cable_model(self) -> CableModel:
         """The reference engine's cable model, ``"stretching"`` or ``"inextensible"``."""
-        return str(self.engine_settings["reference"]["cable_model"])
+        value = self.engine_settings["reference"]["cable_model"]
+        if value not in get_args(CableModel):  # checked by the engine's settings already
+            raise CdrpmError(f"engines.reference.cable_model: {value!r}")
+        return cast(CableModel, value)
