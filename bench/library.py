@@ -233,7 +233,7 @@ def scenarios(folder: Path) -> dict[str, str]:
             f"phase = {_list([math.pi / 2, 0, 0, 0, 0, 0])}   # rad",
             "",
             "[pd]",
-            f"kp = {_num(kp)}                             # N/m",
+            f"kp = {_num(kp)}  # N/m, this bench's choice (the paper gives no gain): see pd_gains",
             f"kd = {_num(kd)}                             # N s/m",
             f"control_rate = {_num(CONTROL_RATE)}                   # Hz",
             'feedforward = "inverse_dynamics"',

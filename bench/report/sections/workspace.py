@@ -186,6 +186,14 @@ def _path_table(
     )
 
 
+def _limit(value: Any, pick: Any) -> str:
+    """A tension limit [N] stored as one number or one per cable: the number, or the
+    least (``min``) or greatest (``max``) of the cables' and a note that they differ."""
+    values = value if isinstance(value, list) else [value]
+    shown = fmt(float(pick(values)), "N")
+    return shown if len(set(values)) == 1 else f"{shown} (per cable, {pick.__name__})"
+
+
 def workspace_section(report: Report, s: ScenarioResults) -> Section:
     """The workspace analysis of one scenario, from its stored results."""
     sec = Section(s.id, "w-" + anchor(s.id), id=s.id)
@@ -220,7 +228,8 @@ def workspace_section(report: Report, s: ScenarioResults) -> Section:
             + fmt(max(info["wrench_max"][3:]), "N m")
             + " on top of gravity"
         )
-        + f"; tensions in [{fmt(info['tension_min_N'], 'N')}, {fmt(info['tension_max_N'], 'N')}]"
+        + f"; tensions in [{_limit(info['tension_min_N'], min)}, "
+        f"{_limit(info['tension_max_N'], max)}]"
         + f"; moment length {fmt(info['moment_length_m'], 'm', 3)}. "
         + f"{summary.get('disagreements', '—')} disagreements between the methods outside the "
         "tolerance band. Cable interference is not checked."
