@@ -93,7 +93,10 @@ def test_every_shipped_file_loads(path: Path) -> None:
     np.testing.assert_allclose(np.diff(t), s.time.sample_dt, rtol=1e-9)
     assert 0 < s.comparison.compare_until <= s.time.duration
     if s.kind == "open_loop":
-        assert s.tensions is not None and s.tensions.shape == (s.robot.n_cables,)
+        # exactly one of the two: constant tensions, or winch lengths held still
+        held = s.tensions if s.unstretched_lengths is None else s.unstretched_lengths
+        assert (s.tensions is None) != (s.unstretched_lengths is None)
+        assert held is not None and held.shape == (s.robot.n_cables,)
         assert s.pd is None and s.trajectory is None and s.tolerance is None
     else:
         assert s.tensions is None and s.pd is not None and s.trajectory is not None

@@ -90,7 +90,8 @@ def simulate_engine(
 ) -> EngineRun:
     """Run one engine (or :data:`MASSLESS`) on a scenario with the given plant robot."""
     base = "reference" if engine_name == MASSLESS else engine_name
-    engine = make_engine(base, plant, scenario.gravity, scenario.engine_settings.get(base))
+    cables = scenario.cables if scenario.elastic_plant else None
+    engine = make_engine(base, plant, scenario.gravity, scenario.engine_settings.get(base), cables)
     t = scenario.time.times()
     start = time.perf_counter()
     with _progress(float(t[-1]), f"{scenario.id} {engine_name}") as bar:

@@ -1,5 +1,10 @@
 """The open loop: constant tensions and a constant disturbance wrench, from the scenario's
-initial state, on every engine; each engine is compared with the reference."""
+initial state, on every engine; each engine is compared with the reference.
+
+On elastic cables with ``unstretched_lengths`` the winches are held still instead and the
+tensions follow the cable law inside each engine (:mod:`bench.cases.elastic`); the summary
+then gains the ``modal`` entry.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.cases import elastic
 from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.options import RunOptions
 from bench.engines.base import Engine
@@ -15,9 +21,16 @@ from bench.scenario import Scenario
 
 def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulated:
     """One engine under the scenario's tensions [N] (clipped to the plant's limits, the clips
-    counted) and disturbance [N; N m], through every output time in one call."""
-    assert scenario.tensions is not None
+    counted) and disturbance [N; N m], through every output time in one call; or on winches
+    held at ``unstretched_lengths`` [m], the law's tensions at the samples stored."""
     t = scenario.time.times()
+    if scenario.unstretched_lengths is not None:
+        states, counts = elastic.held_winches(scenario, engine)
+        tensions, events = elastic.sampled_law(scenario, t, states, scenario.unstretched_lengths)
+        progress.update(float(t[-1]))
+        counts["slack_events"] = [int(v) for v in events]
+        return Simulated(states, tensions, int(sum(counts["clipped_evaluations"])), counts)
+    assert scenario.tensions is not None
     tau, clips = engine.robot.clip_tensions(scenario.tensions)
     engine.reset(0.0, scenario.initial_state())
     states = np.vstack([engine.state(), engine.advance(t[1:], tau, scenario.disturbance)])
@@ -27,4 +40,8 @@ def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulate
 
 def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     """The ``open_loop`` kind's entry point (:data:`bench.cases.CASES`)."""
-    return run_engines(scenario, options, simulate)
+    out = run_engines(scenario, options, simulate)
+    if scenario.unstretched_lengths is not None:
+        out["modal"] = elastic.modal_summary(scenario, options.folder, out["engines"])
+        out["passed"] = bool(out["passed"] and out["modal"]["frequencies_passed"])
+    return out

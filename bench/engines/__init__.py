@@ -14,6 +14,7 @@ from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING
 
 from cdrpm_ref import CdrpmError, Robot
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.rotation import Array
 
 from .base import Engine
@@ -73,7 +74,11 @@ def __getattr__(attr: str) -> type[Engine]:
 
 
 def make_engine(
-    name: str, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+    name: str,
+    robot: Robot,
+    gravity: Array,
+    settings: Mapping[str, object] | None = None,
+    cables: ElasticCables | None = None,
 ) -> Engine:
     """An engine by name, loaded with a robot.
 
@@ -82,13 +87,14 @@ def make_engine(
         robot: the robot to load.
         gravity: (3,) gravitational acceleration in A [m/s^2].
         settings: the engine's settings (see its ``SETTINGS``); None for the defaults.
+        cables: elastic cables for :meth:`Engine.advance_winches`, or None (rigid).
 
     Raises:
         CdrpmError: an unknown engine name, or an unknown or bad setting.
     """
     if name not in ENGINES:
         raise CdrpmError(f"engine: {name!r}, expected one of {sorted(ENGINES)}")
-    return ENGINES[name](robot, gravity, settings)
+    return ENGINES[name](robot, gravity, settings, cables)
 
 
 __all__ = [

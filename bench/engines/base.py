@@ -11,6 +11,13 @@ Tensions reach :meth:`Engine.advance` already inside ``[tension_min, tension_max
 runner clips them and counts the clips, in one place. An engine holds tensions and wrench
 constant over one call (zero-order hold) and integrates continuously through all the output
 times of that call.
+
+An engine given elastic cables (:class:`cdrpm_ref.elastic.ElasticCables`) at construction can
+instead be driven by its winches: :meth:`Engine.advance_winches` moves the unstretched lengths
+l_i [m] linearly over the call, and the tensions follow the cable law of
+:mod:`cdrpm_ref.elastic` inside the engine, from its own kinematics. Every evaluation of the law
+at which a cable is slack or its tension clipped is counted (:attr:`Engine.slack_counts`,
+:attr:`Engine.clip_counts`, out of :attr:`Engine.law_evaluations`).
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ import numpy as np
 
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.dynamics import STATE_SIZE
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.rotation import Array
 
 SettingValue = str | float
@@ -139,6 +147,8 @@ class Engine(ABC):
         robot: the robot (geometry [m], mass [kg], inertia [kg m^2], limits [N]).
         gravity: (3,) gravitational acceleration in A [m/s^2].
         settings: engine settings (see each engine's :attr:`SETTINGS`); None for defaults.
+        cables: elastic cables (EA [N], c [N s/m]) for :meth:`advance_winches`; None for
+            rigid cables driven by tensions only.
 
     Raises:
         CdrpmError: an unknown setting key or a bad value, or gravity not 3 finite numbers.
@@ -152,7 +162,11 @@ class Engine(ABC):
     cable_mass: ClassVar[bool] = False
 
     def __init__(
-        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+        self,
+        robot: Robot,
+        gravity: Array,
+        settings: Mapping[str, object] | None = None,
+        cables: ElasticCables | None = None,
     ) -> None:
         g = np.array(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
@@ -161,6 +175,16 @@ class Engine(ABC):
         self.gravity = g
         self.settings: dict[str, SettingValue] = self.resolve(settings)
         self._t = 0.0
+        self.cables = cables
+        n = robot.n_cables
+        if cables is not None:
+            self._ea, self._c = cables.per_cable(n)
+        #: (n,) law evaluations at which each cable was slack (``L_i <= l_i``).
+        self.slack_counts = np.zeros(n, dtype=np.int64)
+        #: (n,) law evaluations at which each cable's tension was clipped.
+        self.clip_counts = np.zeros(n, dtype=np.int64)
+        #: evaluations of the cable law (every stage or step at which the engine applies it).
+        self.law_evaluations = 0
 
     # --------------------------------------------------------------- settings
     @classmethod
@@ -238,6 +262,72 @@ class Engine(ABC):
         states = self._advance(times, tau, wr)
         self._t = float(times[-1])
         return states
+
+    def advance_winches(
+        self,
+        t_out: Array,
+        lengths_start: Array,
+        lengths_rate: Array,
+        wrench: Array | None = None,
+    ) -> Array:
+        """Integrate to each output time with the winches paying out ``l(t) = lengths_start +
+        lengths_rate (t - time)`` [m] and the tensions following the cable law.
+
+        Args:
+            t_out: (k,) strictly increasing absolute times [s], all after :attr:`time`.
+            lengths_start: (n,) unstretched lengths l_i at :attr:`time` [m], each > 0.
+            lengths_rate: (n,) dl_i/dt [m/s], constant over the call.
+            wrench: (6,) disturbance at G in A [N; N m]; zero if None.
+
+        Returns:
+            (k, 13) reference states at ``t_out``.
+
+        Raises:
+            CdrpmError: the engine has no elastic cables, or bad inputs.
+        """
+        if self.cables is None:
+            raise CdrpmError(f"{self.name}: winch lengths need elastic cables (cable_stiffness)")
+        times = self._check_times(t_out)
+        n = self.robot.n_cables
+        l0 = np.asarray(lengths_start, dtype=float)
+        rate = np.asarray(lengths_rate, dtype=float)
+        if l0.shape != (n,) or rate.shape != (n,) or not np.all(np.isfinite(l0 + rate)):
+            raise CdrpmError(f"unstretched_lengths: expected {n} finite lengths and rates")
+        if np.any(l0 <= 0) or np.any(l0 + rate * (times[-1] - self._t) <= 0):
+            raise CdrpmError("unstretched_lengths: every length must stay > 0 m")
+        wr = self._check_wrench(wrench)
+        states = self._advance_winches(times, l0, rate, wr)
+        self._t = float(times[-1])
+        return states
+
+    def _count_law(self, slack: Array, clipped: Array, evaluations: int = 1) -> None:
+        """Add a law evaluation's slack and clip masks (or counts) to the counters."""
+        self.slack_counts += np.asarray(slack, dtype=np.int64)
+        self.clip_counts += np.asarray(clipped, dtype=np.int64)
+        self.law_evaluations += evaluations
+
+    def _check_times(self, t_out: Array) -> Array:
+        times = np.atleast_1d(np.asarray(t_out, dtype=float))
+        if times.ndim != 1 or times.size == 0 or not np.all(np.isfinite(times)):
+            raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
+        if np.any(np.diff(times) <= 0) or times[0] <= self._t:
+            raise CdrpmError(
+                f"t_out: must increase strictly from after the current time {self._t} s"
+            )
+        return times
+
+    @staticmethod
+    def _check_wrench(wrench: Array | None) -> Array:
+        wr = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
+        if wr.shape != (6,) or not np.all(np.isfinite(wr)):
+            raise CdrpmError(f"wrench: expected 6 finite numbers, got shape {wr.shape}")
+        return wr
+
+    def _advance_winches(
+        self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
+    ) -> Array:
+        """Integrate through ``t_out`` under the elastic law; inputs already checked."""
+        raise CdrpmError(f"{self.name}: this engine cannot be driven by winch lengths")
 
     # ------------------------------------------------------------- abstract
     @abstractmethod

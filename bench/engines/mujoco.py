@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.rotation import Array
 
 from .. import mjcf
@@ -79,15 +80,24 @@ class MujocoEngine(Engine):
         return float(cls.resolve(settings)["timestep"])
 
     def __init__(
-        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+        self,
+        robot: Robot,
+        gravity: Array,
+        settings: Mapping[str, object] | None = None,
+        cables: ElasticCables | None = None,
     ) -> None:
-        super().__init__(robot, gravity, settings)
+        super().__init__(robot, gravity, settings, cables)
+        # elastic cables: written with the winch lengths of the centre pose, moved by
+        # advance_winches before every step
+        centre = robot.cable_lengths(np.zeros(3), np.eye(3)) if cables is not None else None
         self.xml = mjcf.robot_mjcf(
             robot,
             "cdrpm",
             gravity=self.gravity,
             timestep=float(self.settings["timestep"]),
             integrator=str(self.settings["integrator"]),
+            elastic=cables,
+            unstretched_lengths=centre,
         )
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.model.opt.gravity[:] = self.gravity
@@ -100,11 +110,15 @@ class MujocoEngine(Engine):
         joint = mujoco.mj_name2id(m, obj.mjOBJ_JOINT, "platform")
         self._qadr = int(m.jnt_qposadr[joint])
         self._vadr = int(m.jnt_dofadr[joint])
-        cables = mjcf.cable_names(robot)
-        self._tendons = np.array([mujoco.mj_name2id(m, obj.mjOBJ_TENDON, c) for c in cables])
-        self._actuators = np.array([mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, c) for c in cables])
+        names = mjcf.cable_names(robot)
+        self._tendons = np.array([mujoco.mj_name2id(m, obj.mjOBJ_TENDON, c) for c in names])
+        self._actuators = np.array([mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, c) for c in names])
         if np.any(self._tendons < 0) or np.any(self._actuators < 0) or self._body < 0:
             raise CdrpmError("mujoco: the generated model lacks a named body, tendon or actuator")
+        if cables is not None and not cables.undamped:
+            self._elastic_actuators = np.array(
+                [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{c}_elastic") for c in names]
+            )
         self.reset(0.0, np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)]))
 
     # --------------------------------------------------------------- helpers
@@ -147,6 +161,57 @@ class MujocoEngine(Engine):
             out[k] = cv.mujoco_to_reference_state(self._qpos(), self._qvel())
         self._check_warnings("advance")
         # leave position-dependent quantities (ten_length, ten_J, ...) at the final state
+        mujoco.mj_forward(self.model, self.data)
+        return out
+
+    def _set_winches(self, lengths: Array, rates: Array) -> None:
+        """Winch lengths l_i [m] and rates [m/s] into the compiled model, as
+        :func:`bench.mjcf.set_unstretched_lengths` writes them (indices cached)."""
+        if self.cables is not None and self.cables.undamped:
+            self.model.tendon_lengthspring[self._tendons, 1] = lengths
+            self.model.tendon_stiffness[self._tendons] = self._ea / lengths
+        else:
+            bias = mjcf.elastic_bias(self._ea, self._c, lengths, rates)
+            self.model.actuator_biasprm[self._elastic_actuators, :3] = bias
+
+    def _advance_winches(
+        self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
+    ) -> Array:
+        """MuJoCo's own elements carry the law (tendon springs with a dead band, or affine-bias
+        actuators with damping); the winch lengths are written before every step at the
+        step's middle (second order; see ``docs/elastic_cables.md``). The law's masks are
+        counted once per step from MuJoCo's tendon lengths and velocities."""
+        from cdrpm_ref.elastic import cable_law
+
+        dt = float(self.model.opt.timestep)
+        t0 = self._t
+        intervals = np.diff(np.concatenate([[t0], t_out])) / dt
+        counts = np.rint(intervals).astype(int)
+        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
+            raise CdrpmError(f"mujoco.timestep: {dt} s does not divide every output interval")
+        self._set_inputs(np.zeros(self.robot.n_cables), wrench)
+        moving = bool(np.any(lengths_rate != 0.0))
+        tmax = float(self.robot.tension_max)
+        out = np.empty((t_out.size, 13))
+        elapsed = 0.0
+        if not moving:
+            self._set_winches(lengths_start, lengths_rate)
+        for k, (count, t_k) in enumerate(zip(counts, t_out, strict=True)):
+            h = (float(t_k) - t0 - elapsed) / count if count else dt
+            for j in range(int(count)):
+                s = elapsed + j * h
+                if moving:
+                    self._set_winches(lengths_start + lengths_rate * (s + 0.5 * h), lengths_rate)
+                mujoco.mj_step(self.model, self.data)
+                law = cable_law(
+                    self.data.ten_length[self._tendons], self.data.ten_velocity[self._tendons],
+                    lengths_start + lengths_rate * s, lengths_rate, self._ea, self._c, tmax,
+                )  # fmt: skip
+                self._count_law(law.slack, law.clipped)
+            elapsed = float(t_k) - t0
+            self.data.time = float(t_k)
+            out[k] = cv.mujoco_to_reference_state(self._qpos(), self._qvel())
+        self._check_warnings("advance_winches")
         mujoco.mj_forward(self.model, self.data)
         return out
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import ClassVar
 
 import numpy as np
@@ -14,6 +14,7 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .. import mjcf
@@ -91,9 +92,13 @@ class PinocchioEngine(Engine):
         return float(resolved["timestep"]) if resolved["method"] == "RK4" else None
 
     def __init__(
-        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+        self,
+        robot: Robot,
+        gravity: Array,
+        settings: Mapping[str, object] | None = None,
+        cables: ElasticCables | None = None,
     ) -> None:
-        super().__init__(robot, gravity, settings)
+        super().__init__(robot, gravity, settings, cables)
         self.xml = mjcf.robot_mjcf(robot, "cdrpm", gravity=self.gravity)
         model = build_model(self.xml)
         model.gravity = pin.Motion(self.gravity, np.zeros(3))
@@ -223,6 +228,77 @@ class PinocchioEngine(Engine):
         for k, count in enumerate(counts):
             self._rk4_steps(int(count), (edges[k + 1] - edges[k]) / count)
             out[k] = self._work[st.X]
+        return out
+
+    def _advance_winches(
+        self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
+    ) -> Array:
+        """The elastic law from Pinocchio's own kinematics at every right-hand side
+        (:func:`bench.engines.pinocchio_stages.elastic_tensions`), then ``pin.aba``: RK4 with
+        the law at every stage, or DOP853."""
+        n = self.robot.n_cables
+        self._stage_setup(np.zeros(n), wrench)
+        t0 = self._t
+        tmax = float(self.robot.tension_max)
+        slack = np.zeros(n, dtype=np.int64)
+        clipped = np.zeros(n, dtype=np.int64)
+        rate = np.ascontiguousarray(lengths_rate, dtype=float)
+        evaluations = 0
+
+        def rhs(t: float, x: Array) -> Array:
+            nonlocal evaluations
+            l0 = lengths_start + rate * (t - t0)
+            st.elastic_tensions(
+                x, self._anchors, l0, rate, self._ea, self._c, tmax, self._inputs, slack, clipped
+            )
+            evaluations += 1
+            return self._rhs(x)
+
+        if self.settings["method"] == "DOP853":
+            sol = solve_ivp(
+                rhs,
+                (t0, float(t_out[-1])),
+                self._x,
+                method="DOP853",
+                t_eval=t_out,
+                rtol=float(self.settings["rtol"]),
+                atol=float(self.settings["atol"]),
+            )
+            if not sol.success:
+                raise IntegrationError(f"pinocchio DOP853: {sol.message}")
+            xs = np.array(sol.y.T)
+        else:
+            xs = self._rk4_law(t_out, rhs)
+        self._count_law(slack, clipped, evaluations)
+        if not np.all(np.isfinite(xs)):
+            raise IntegrationError(f"pinocchio {self.settings['method']}: non-finite state")
+        xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
+        self._x = xs[-1].copy()
+        return np.array([cv.pinocchio_to_reference_state(x[0:7], x[7:13]) for x in xs])
+
+    def _rk4_law(self, t_out: Array, rhs: Callable[[float, Array], Array]) -> Array:
+        """Classical RK4 on Pinocchio's state with a time-dependent right-hand side
+        ``rhs(t, x)``, the quaternion renormalised after every step."""
+        f = rhs
+        dt = float(self.settings["timestep"])
+        edges = np.concatenate([[self._t], t_out])
+        intervals = np.diff(edges) / dt
+        counts = np.rint(intervals).astype(int)
+        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
+            raise CdrpmError(f"pinocchio.timestep: {dt} s does not divide every output interval")
+        x = self._x.copy()
+        out = np.empty((t_out.size, 13))
+        for k, count in enumerate(counts):
+            h = (edges[k + 1] - edges[k]) / count
+            for j in range(int(count)):
+                t = edges[k] + j * h
+                k1 = f(t, x)
+                k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
+                k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
+                k4 = f(t + h, x + h * k3)
+                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                x[3:7] /= np.linalg.norm(x[3:7])
+            out[k] = x
         return out
 
     def state(self) -> Array:

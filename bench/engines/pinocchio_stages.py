@@ -130,3 +130,57 @@ def finish(w: Array, ddq: Array, h: float) -> None:
     norm = np.sqrt(w[X, 3] ** 2 + w[X, 4] ** 2 + w[X, 5] ** 2 + w[X, 6] ** 2)
     for j in range(3, 7):
         w[X, j] /= norm
+
+
+@_jit
+def elastic_tensions(
+    x: Array,
+    anchors: Array,
+    l0: Array,
+    l0_rate: Array,
+    ea: Array,
+    c: Array,
+    tension_max: float,
+    inputs: Array,
+    slack: Array,
+    clipped: Array,
+) -> None:
+    """The elastic cable law of :func:`cdrpm_ref.elastic.cable_law` at Pinocchio's state x
+    (13,), written as the tensions ``inputs[:n]`` [N]; adds 1 to ``slack[i]`` or
+    ``clipped[i]``.
+
+    The distance A_i B_i and its rate come from Pinocchio's coordinates: the cable vector in
+    B is ``s_i = e_i - R^T (a_i - g)``, and the velocity of B_i in B is ``v + w x e_i``.
+    """
+    n = anchors.shape[0] // 2
+    qx, qy, qz, qw = x[3], x[4], x[5], x[6]
+    norm = np.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    qx, qy, qz, qw = qx / norm, qy / norm, qz / norm, qw / norm
+    r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)
+    r10, r11, r12 = 2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)
+    r20, r21, r22 = 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)
+    vx, vy, vz, wx, wy, wz = x[7], x[8], x[9], x[10], x[11], x[12]
+    for i in range(n):
+        dx, dy, dz = anchors[i, 0] - x[0], anchors[i, 1] - x[1], anchors[i, 2] - x[2]
+        ex, ey, ez = anchors[n + i, 0], anchors[n + i, 1], anchors[n + i, 2]
+        sx = ex - (r00 * dx + r10 * dy + r20 * dz)
+        sy = ey - (r01 * dx + r11 * dy + r21 * dz)
+        sz = ez - (r02 * dx + r12 * dy + r22 * dz)
+        length = np.sqrt(sx * sx + sy * sy + sz * sz)
+        bx = vx + wy * ez - wz * ey
+        by = vy + wz * ex - wx * ez
+        bz = vz + wx * ey - wy * ex
+        rate = (sx * bx + sy * by + sz * bz) / length
+        if length <= l0[i]:
+            inputs[i] = 0.0
+            slack[i] += 1
+            continue
+        raw = ea[i] / l0[i] * (length - l0[i]) + c[i] * (rate - l0_rate[i])
+        if raw < 0.0:
+            inputs[i] = 0.0
+            clipped[i] += 1
+        elif raw > tension_max:
+            inputs[i] = tension_max
+            clipped[i] += 1
+        else:
+            inputs[i] = raw

@@ -8,6 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Model, Robot, simulate
+from cdrpm_ref.elastic import ElasticCables, ElasticTensions, WinchLengths
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .base import Choice, Engine, Positive, Setting
@@ -48,9 +49,13 @@ class ReferenceEngine(Engine):
         return float(resolved["timestep"]) if resolved["method"] == "RK4" else None
 
     def __init__(
-        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+        self,
+        robot: Robot,
+        gravity: Array,
+        settings: Mapping[str, object] | None = None,
+        cables: ElasticCables | None = None,
     ) -> None:
-        super().__init__(robot, gravity, settings)
+        super().__init__(robot, gravity, settings, cables)
         self.model = Model(robot, self.gravity, str(self.settings["cable_model"]))  # type: ignore[arg-type]
         self._y = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)])
 
@@ -101,6 +106,70 @@ class ReferenceEngine(Engine):
                 fa, pa, mass, inertia, rho, kappa, gravity, y, h, tau, wr, int(counts[k])
             )
             out[k] = y
+        if not np.all(np.isfinite(y)):
+            raise IntegrationError("reference RK4: non-finite state")
+        self._y = y.copy()
+        return out
+
+    def _advance_winches(
+        self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
+    ) -> Array:
+        """The elastic law at every stage: the compiled RK4 of :mod:`cdrpm_ref.elastic_numba`
+        under ``method = "RK4"``, else ``simulate`` with :class:`ElasticTensions` (DOP853 and
+        IDA evaluate the law at every right-hand side)."""
+        assert self.cables is not None
+        if self.settings["method"] == "RK4":
+            return self._winches_rk4(t_out, lengths_start, lengths_rate, wrench)
+        t0 = self._t
+        winch = WinchLengths(
+            np.array([t0, float(t_out[-1])]),
+            np.vstack([lengths_start, lengths_start + lengths_rate * (t_out[-1] - t0)]),
+        )
+        law = ElasticTensions(self.robot, self.cables, winch)
+        s = self.settings
+        traj = simulate(
+            self.model,
+            self._y,
+            np.concatenate([[t0], t_out]),
+            law,
+            wrench,
+            method=str(s["method"]),  # type: ignore[arg-type]
+            rtol=float(s["rtol"]),
+            atol=float(s["atol"]),
+        )
+        self._count_law(law.slack, law.clipped, law.evaluations)
+        self._y = traj.y[-1].copy()
+        return traj.y[1:].copy()
+
+    def _winches_rk4(
+        self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
+    ) -> Array:
+        from cdrpm_ref.elastic_numba import rk4_elastic_run
+
+        dt = float(self.settings["timestep"])
+        edges = np.concatenate([[self._t], t_out])
+        intervals = np.diff(edges) / dt
+        counts = np.rint(intervals).astype(int)
+        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)) or np.any(
+            counts < 1
+        ):
+            raise CdrpmError(f"reference.timestep: {dt} s does not divide every output interval")
+        fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
+        wr = np.ascontiguousarray(wrench, dtype=float)
+        rate = np.ascontiguousarray(lengths_rate, dtype=float)
+        slack = np.zeros(self.robot.n_cables, dtype=np.int64)
+        clipped = np.zeros(self.robot.n_cables, dtype=np.int64)
+        out = np.empty((t_out.size, 13))
+        y = np.ascontiguousarray(self._y, dtype=float)
+        for k in range(t_out.size):
+            h = (edges[k + 1] - edges[k]) / counts[k]
+            l_k = np.ascontiguousarray(lengths_start + rate * (edges[k] - edges[0]))
+            y = rk4_elastic_run(
+                fa, pa, mass, inertia, rho, kappa, gravity, y, h, int(counts[k]), l_k, rate,
+                self._ea, self._c, float(self.robot.tension_max), wr, slack, clipped,
+            )  # fmt: skip
+            out[k] = y
+        self._count_law(slack, clipped, 4 * int(counts.sum()))
         if not np.all(np.isfinite(y)):
             raise IntegrationError("reference RK4: non-finite state")
         self._y = y.copy()

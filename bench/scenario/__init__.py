@@ -27,6 +27,7 @@ import numpy as np
 from bench.desired import SinusoidTrajectory
 from cdrpm_ref.rotation import Array
 
+from .elastic import check_elastic, read_cables
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -160,6 +161,8 @@ def load_scenario(path: str | Path) -> Scenario:
     trajectory: SinusoidTrajectory | None = None
     tolerance: ToleranceStudy | None = None
     tensions: Array | None = None
+    unstretched: Array | None = None
+    cables = read_cables(top, robot)
     if kind in _CLOSED_LOOP:
         top.forbid("open_loop", f'only for kind = "open_loop", not "{kind}"')
         trajectory = read_trajectory(top)
@@ -174,7 +177,7 @@ def load_scenario(path: str | Path) -> Scenario:
     else:
         for k in ("pd", "trajectory"):
             top.forbid(k, 'only for kind = "pd" or "tolerance"')
-        tensions = read_open_loop(top, robot)
+        tensions, unstretched = read_open_loop(top, robot)
     if kind in _STUDIES:
         tolerance = read_tolerance(top, grid)
     else:
@@ -185,6 +188,10 @@ def load_scenario(path: str | Path) -> Scenario:
     disturbance = read_disturbance(top)
     comparison = read_comparison(top, grid)
     top.finish()
+    warnings = check_elastic(
+        top, robot, gravity, cables, unstretched, pd, grid,
+        np.concatenate([position, rotation_vector]), engines, engine_settings,
+    )  # fmt: skip
 
     readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
     return Scenario(
@@ -207,6 +214,9 @@ def load_scenario(path: str | Path) -> Scenario:
         pd=pd,
         trajectory=trajectory,
         tolerance=tolerance,
+        cables=cables,
+        unstretched_lengths=unstretched,
+        warnings=warnings,
     )
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from bench.desired import SinusoidTrajectory
 from bench.engines import ENGINES as _ENGINE_CLASSES
 from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
 
@@ -104,6 +105,9 @@ class PdController:
         pretension: tension the distribution stays nearest to [N] (tau_m of the closed form).
         position_error_bound: largest allowed tracking error ``|g - g_d|`` [m], or None.
         orientation_error_bound: largest allowed orientation tracking error [rad], or None.
+        winch: ``"force"`` (the drive imposes the tensions; the encoder reads the unstretched
+            length ``l = L / (1 + tau / EA)`` of elastic cables) or ``"position"`` (an ideal
+            servo pays out ``l_cmd = L_d / (1 + tau_ff / EA)``; tensions follow the cable law).
     """
 
     kp: float
@@ -114,6 +118,7 @@ class PdController:
     pretension: float
     position_error_bound: float | None
     orientation_error_bound: float | None
+    winch: str = "force"
 
     @property
     def control_period(self) -> float:
@@ -185,6 +190,12 @@ class Scenario:
         pd: the controller (pd and tolerance kinds), else None.
         trajectory: the desired trajectory (pd and tolerance kinds), else None.
         tolerance: the tolerance study (tolerance kind), else None.
+        cables: EA [N] and c [N s/m] of elastic cables (``[robot] cable_stiffness``), or None
+            for rigid cables.
+        unstretched_lengths: (n,) winch lengths held still [m] of an elastic open loop, else
+            None.
+        warnings: messages for the summary that do not stop the run (e.g. a coarse
+            ``sample_dt`` for the fastest elastic mode).
     """
 
     id: str
@@ -206,6 +217,20 @@ class Scenario:
     pd: PdController | None = None
     trajectory: SinusoidTrajectory | None = None
     tolerance: ToleranceStudy | None = None
+    cables: ElasticCables | None = None
+    unstretched_lengths: Array | None = None
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def elastic_plant(self) -> bool:
+        """True when the engines carry the elastic law (winches drive them): an open loop on
+        held winch lengths, or position-controlled winches. Force-controlled winches impose
+        the tensions, so the plant's motion is the rigid one."""
+        if self.cables is None:
+            return False
+        return self.unstretched_lengths is not None or (
+            self.pd is not None and self.pd.winch == "position"
+        )
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""

@@ -43,6 +43,8 @@ _ROBOT_KEYS = (
     "tension_min",
     "tension_max",
     "name",
+    "cable_stiffness",
+    "cable_damping",
 )
 
 
@@ -142,7 +144,7 @@ def read_robot(top: Table) -> Robot:
     table.used.update({"cable_density", "tension_min", "tension_max"})
     if table.has("name"):
         args["name"] = table.string("name")
-    table.used.add("name")
+    table.used.update({"name", "cable_stiffness", "cable_damping"})  # read by read_cables
     table.finish()
     try:
         if preset == "kntu_cdrpm":
@@ -205,6 +207,7 @@ def read_pd(top: Table, robot: Robot, grid: TimeGrid) -> PdController:
         orientation_error_bound=table.number(
             "orientation_error_bound", None, positive=True, unit="rad"
         ),
+        winch=table.string("winch", "force", ("force", "position")),
     )
     table.finish()
     if not robot.tension_min < pd.pretension < robot.tension_max:
@@ -296,10 +299,24 @@ def read_tolerance(top: Table, grid: TimeGrid) -> ToleranceStudy:
     return study
 
 
-def read_open_loop(top: Table, robot: Robot) -> Array:
-    """``[open_loop]``: the constant tensions (n,) [N], each within the robot's limits."""
+def read_open_loop(top: Table, robot: Robot) -> tuple[Array | None, Array | None]:
+    """``[open_loop]``: the constant tensions (n,) [N], each within the robot's limits, or the
+    winch lengths held still (n,) [m], each > 0 (exactly one of the two)."""
     table = top.table("open_loop", required=True)
-    table.expect("tensions")
+    table.expect("tensions", "unstretched_lengths")
+    if table.has("tensions") == table.has("unstretched_lengths"):
+        raise table.error(
+            "tensions", "give exactly one of open_loop.tensions and open_loop.unstretched_lengths"
+        )
+    if table.has("unstretched_lengths"):
+        lengths = table.vector("unstretched_lengths", robot.n_cables)
+        table.finish()
+        bad = np.flatnonzero(~(lengths > 0))
+        if bad.size:
+            i = int(bad[0])
+            raise table.error(f"unstretched_lengths[{i}]", f"{lengths[i]:g} m, must be > 0")
+        readonly(lengths)
+        return None, lengths
     tensions = table.vector("tensions", robot.n_cables)
     table.finish()
     for i, tau in enumerate(tensions):
@@ -310,7 +327,7 @@ def read_open_loop(top: Table, robot: Robot) -> Array:
                 f"[{robot.tension_min:g}, {robot.tension_max:g}] N",
             )
     readonly(tensions)
-    return tensions
+    return tensions, None
 
 
 def read_initial(top: Table, start: Array) -> tuple[Array, Array, Array, Array]:

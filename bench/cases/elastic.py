@@ -1,0 +1,154 @@
+"""Elastic cables in the runners: the open loop on winches held still, its modal summary, and
+the frequencies measured from each engine's trajectory.
+
+With ``[open_loop] unstretched_lengths`` the engines are driven by their winches
+(:meth:`bench.engines.base.Engine.advance_winches`, lengths held, rate zero) and the tensions
+follow the cable law inside each engine. The summary's ``modal`` entry holds the static pose
+those lengths hold (found by the bench, :func:`cdrpm_ref.elastic_modal.equilibrium`), the six
+natural frequencies about it [Hz] and their mode shapes, and, per engine, the frequencies
+measured from its trajectory (each modal coordinate fitted by one sinusoid) against the modal
+ones of its plant (without cable mass for the engines that carry none).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from bench.cases.comparison import MASSLESS
+from bench.engines import ENGINES
+from bench.engines.base import Engine
+from bench.results import read_run
+from bench.scenario import Scenario
+from bench.scenario.elastic import modes_of
+from cdrpm_ref.elastic import ElasticTensions, slack_events, tension_history
+from cdrpm_ref.elastic_modal import ElasticModes, pose_deviation
+from cdrpm_ref.rotation import Array
+
+#: Largest relative gap [-] between a measured and a modal frequency that passes.
+FREQUENCY_TOLERANCE = 2e-3
+
+
+def measured_frequency(t: Array, signal: Array) -> float:
+    """Frequency [Hz] of a near-sinusoidal signal sampled at times t [s]: the peak of a
+    Hann-windowed, 16x zero-padded FFT, refined by a least-squares fit of
+    ``a cos + b sin + c``."""
+    x = signal - signal.mean()
+    n = 16 * x.size
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size), n))
+    k = int(np.argmax(spec[1:])) + 1
+    dt = float(t[1] - t[0])
+    f0 = k / (n * dt)
+
+    def residual(p: Array) -> Array:
+        w = 2.0 * np.pi * p[3]
+        return p[0] * np.cos(w * t) + p[1] * np.sin(w * t) + p[2] - signal
+
+    scale = max(float(np.abs(x).max()), 1e-300)
+    fit = least_squares(residual, [scale, scale, 0.0, f0], x_scale=[scale, scale, scale, 1.0])
+    return float(fit.x[3])
+
+
+def modal_frequencies(modes: ElasticModes, t: Array, states: Array) -> Array:
+    """(6,) frequencies [Hz] measured from a trajectory (N, 13): each modal coordinate of its
+    deviation from the equilibrium fitted by one sinusoid."""
+    eta = modes.modal_coordinates(pose_deviation(states, modes.equilibrium))
+    return np.array([measured_frequency(t, eta[:, k]) for k in range(6)])
+
+
+def held_winches(scenario: Scenario, engine: Engine) -> tuple[Array, dict[str, Any]]:
+    """States (N, 13) of one engine on winches held at the scenario's unstretched lengths
+    from its initial state, and its slack and clip counts."""
+    assert scenario.unstretched_lengths is not None
+    t = scenario.time.times()
+    l0 = np.asarray(scenario.unstretched_lengths, dtype=float)
+    engine.reset(0.0, scenario.initial_state())
+    states = np.vstack(
+        [
+            engine.state(),
+            engine.advance_winches(t[1:], l0, np.zeros(l0.size), scenario.disturbance),
+        ]
+    )
+    return states, law_counts(engine)
+
+
+def law_counts(engine: Engine) -> dict[str, Any]:
+    """An engine's counters of the cable law: evaluations, and per cable the evaluations at
+    which it was slack or clipped."""
+    return {
+        "law_evaluations": int(engine.law_evaluations),
+        "slack_evaluations": [int(v) for v in engine.slack_counts],
+        "clipped_evaluations": [int(v) for v in engine.clip_counts],
+    }
+
+
+def sampled_law(scenario: Scenario, t: Array, states: Array, winch: Any) -> tuple[Array, Array]:
+    """Tensions (N, n) [N] of the law at the samples of a trajectory (the plant's geometry),
+    and slack events per cable (n,) (taut-to-slack transitions between samples)."""
+    assert scenario.cables is not None
+    law = ElasticTensions(scenario.robot, scenario.cables, winch)
+    hist = tension_history(law, t, states)
+    return hist.tensions, slack_events(hist.slack)
+
+
+def modal_summary(scenario: Scenario, folder: Any, engines: dict[str, Any]) -> dict[str, Any]:
+    """The summary's ``modal`` entry of an elastic open loop on held winches.
+
+    Args:
+        scenario: the scenario (elastic cables, ``unstretched_lengths``).
+        folder: its results folder, where the engine runs are stored.
+        engines: the summary's ``engines`` entry (names of the runs and their errors).
+    """
+    assert scenario.cables is not None and scenario.unstretched_lengths is not None
+    pose = np.concatenate([scenario.position, scenario.rotation_vector])
+    l0 = np.asarray(scenario.unstretched_lengths)
+    robot = scenario.robot
+    modes = modes_of(robot, scenario.gravity, scenario.cables, l0, pose)
+    massless = (
+        modes_of(robot.replace(cable_density=0.0), scenario.gravity, scenario.cables, l0, pose)
+        if robot.cable_density > 0
+        else modes
+    )
+    eq = modes.equilibrium
+    centre = robot.cable_lengths(np.zeros(3), np.eye(3))
+    out: dict[str, Any] = {
+        "equilibrium": {
+            "position_m": eq.position.tolist(),
+            "rotation_vector_rad": eq.rotvec.tolist(),
+            "tensions_N": eq.tensions.tolist(),
+            "residual": eq.residual,
+        },
+        "frequencies_hz": modes.frequencies_hz.tolist(),
+        "frequencies_massless_hz": massless.frequencies_hz.tolist(),
+        "mode_shapes": modes.mode_shapes.T.tolist(),
+        "stretch_at_equilibrium_m": (robot.cable_lengths(eq.position, eq.rotation) - l0).tolist(),
+        "centre_lengths_m": centre.tolist(),
+        "sample_warning": list(scenario.warnings),
+        "measured": {},
+    }
+    passed = True
+    for name, entry in engines.items():
+        if entry.get("error"):
+            continue
+        run = read_run(folder, name)
+        base = "reference" if name == MASSLESS else name
+        own = modes if (ENGINES[base].cable_mass and name != MASSLESS) else massless
+        got = modal_frequencies(own, run.t, run.states)
+        rel = np.abs(got / own.frequencies_hz - 1.0)
+        # the free vibration is linear only while every cable is taut and undamped; the fit
+        # is reported always, checked then
+        checked = scenario.cables.undamped and not any(entry.get("slack_events", [1]))
+        ok = bool(np.all(rel < FREQUENCY_TOLERANCE))
+        out["measured"][name] = {
+            "frequencies_hz": got.tolist(),
+            "modal_hz": own.frequencies_hz.tolist(),
+            "largest_relative_gap": float(rel.max()),
+            "tolerance": FREQUENCY_TOLERANCE,
+            "checked": bool(checked),
+            "passed": ok if checked else None,
+        }
+        passed = passed and (ok or not checked)
+    out["frequencies_passed"] = passed
+    return out

@@ -1,0 +1,141 @@
+"""Elastic cables in a scenario file: ``[robot] cable_stiffness`` and ``cable_damping``, the
+checks that tie them to the rest of the file, and the fixed steps they ask for.
+
+EA [N] and c [N s/m] are one number or one per cable (``docs/scenarios.md``). The stiffest
+mode (:mod:`cdrpm_ref.elastic_modal`) sets the fixed steps (:mod:`cdrpm_ref.elastic_step`):
+an engine whose ``timestep`` the file leaves unset gets the accuracy default
+``omega_max dt <= 0.05`` (shortened to divide the interval it must reach), and a step the file
+sets above RK4's stability limit is refused with the bound in the message.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench.engines import ENGINES as ENGINE_CLASSES
+from cdrpm_ref.dynamics import Model
+from cdrpm_ref.elastic import ElasticCables, unstretched_lengths
+from cdrpm_ref.elastic_modal import ElasticModes, modal_analysis
+from cdrpm_ref.elastic_step import check_step, default_step, sampling_warning
+from cdrpm_ref.errors import CdrpmError
+from cdrpm_ref.robot import Robot
+from cdrpm_ref.rotation import Array
+
+from .schema import PdController, TimeGrid
+from .table import Table
+
+
+def read_cables(top: Table, robot: Robot) -> ElasticCables | None:
+    """``[robot] cable_stiffness`` (EA [N], each > 0) and ``cable_damping`` (c [N s/m], each
+    >= 0, default 0); None when the cables are rigid (no ``cable_stiffness``)."""
+    table = Table(top.file, "robot", top.data.get("robot", {}))
+    if not table.has("cable_stiffness"):
+        if table.has("cable_damping"):
+            raise table.error("cable_damping", "needs robot.cable_stiffness (elastic cables)")
+        return None
+    n = robot.n_cables
+    values = {}
+    for key in ("cable_stiffness", "cable_damping"):
+        raw = table.data.get(key, 0.0)
+        arr = table.numbers(key, raw if isinstance(raw, list) else [raw])
+        if arr.size not in (1, n):
+            raise table.error(key, f"{arr.size} values, expected 1 or {n} (one per cable)")
+        values[key] = arr if arr.size == n else np.full(n, float(arr[0]))
+    ea, c = values["cable_stiffness"], values["cable_damping"]
+    if np.any(~(ea > 0)) or not np.all(np.isfinite(ea)):
+        raise table.error("cable_stiffness", f"{ea.min():g} N, EA must be finite and > 0")
+    if np.any(~(c >= 0)) or not np.all(np.isfinite(c)):
+        raise table.error("cable_damping", f"{c.min():g} N s/m, must be finite and >= 0")
+    try:
+        return ElasticCables(ea, c)
+    except CdrpmError as exc:
+        field, _, problem = str(exc).partition(": ")
+        raise table.error(field, problem) from None
+
+
+def modes_of(
+    robot: Robot,
+    gravity: Array,
+    cables: ElasticCables,
+    unstretched: Array,
+    pose: Array,
+) -> ElasticModes:
+    """Equilibrium and modes for winch lengths held at ``unstretched`` (n,) [m], Newton from
+    ``pose`` (6,) ``[position [m]; rotation vector [rad]]``; the plant's cable mass included."""
+    return modal_analysis(Model(robot, gravity), cables, unstretched, pose[:3], pose[3:])
+
+
+def start_lengths(robot: Robot, cables: ElasticCables, pose: Array, tension: float) -> Array:
+    """(n,) winch lengths [m] that carry ``tension`` [N] in every cable at ``pose`` (6,):
+    ``l = L / (1 + tension / EA)``."""
+    from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
+
+    lengths = robot.cable_lengths(pose[:3], quat_to_matrix(rotvec_to_quat(pose[3:])))
+    ea, _ = cables.per_cable(robot.n_cables)
+    return unstretched_lengths(lengths, np.full(robot.n_cables, tension), ea)
+
+
+def check_elastic(
+    top: Table,
+    robot: Robot,
+    gravity: Array,
+    cables: ElasticCables | None,
+    unstretched: Array | None,
+    pd: PdController | None,
+    grid: TimeGrid,
+    pose: Array,
+    engines: tuple[str, ...],
+    settings: dict[str, dict[str, Any]],
+) -> tuple[str, ...]:
+    """The checks of elastic cables against the rest of the file, and their fixed steps.
+
+    Fills in the accuracy default of every unset fixed step (in ``settings``, in place),
+    refuses a set step above RK4's stability limit for the stiffest mode, and returns the
+    warnings for the summary (a ``sample_dt`` coarser than ``1 / (4 f_max)``).
+
+    Raises:
+        ScenarioError: ``unstretched_lengths`` or ``winch = "position"`` with rigid cables,
+            winch lengths that hold no equilibrium, or a step above the stability limit.
+    """
+    if cables is None:
+        if unstretched is not None:
+            raise top.error(
+                "open_loop.unstretched_lengths", "needs elastic cables (robot.cable_stiffness)"
+            )
+        if pd is not None and pd.winch == "position":
+            raise top.error("pd.winch", '"position" needs elastic cables (robot.cable_stiffness)')
+        return ()
+    if unstretched is None:
+        tension = pd.pretension if pd is not None else 0.5 * robot.tension_max
+        lengths = start_lengths(robot, cables, pose, tension)
+    else:
+        lengths = np.asarray(unstretched)
+    # the plant with and without cable mass (the engines that carry none are stiffer per unit
+    # mass): the step must suit both
+    plants = [robot] if robot.cable_density == 0 else [robot, robot.replace(cable_density=0.0)]
+    try:
+        all_modes = [modes_of(p, gravity, cables, lengths, pose) for p in plants]
+    except CdrpmError as exc:
+        key = "open_loop.unstretched_lengths" if unstretched is not None else "robot"
+        raise top.error(key, str(exc).partition(": ")[2] or str(exc)) from None
+    modes = all_modes[-1]
+    eigenvalues = np.concatenate([np.linalg.eigvals(m.state_matrix()) for m in all_modes])
+    omega_max = float(np.abs(eigenvalues).max())
+    interval = grid.sample_dt if pd is None else min(grid.sample_dt, pd.control_period)
+    given = top.data.get("engines")
+    for name in engines:
+        if ENGINE_CLASSES[name].fixed_step(settings[name]) is None:
+            continue
+        user = isinstance(given, dict) and "timestep" in given.get(name, {})
+        if not user:
+            settings[name] = {**settings[name], "timestep": default_step(omega_max, interval)}
+            continue
+        try:
+            check_step(float(settings[name]["timestep"]), eigenvalues, "timestep")
+        except CdrpmError as exc:
+            raise top.error(f"engines.{name}.timestep", str(exc).partition(": ")[2]) from None
+    f_max = float(np.nanmax(modes.frequencies_hz))
+    warning = sampling_warning(grid.sample_dt, f_max) if np.isfinite(f_max) else None
+    return () if warning is None else (warning,)

@@ -1,0 +1,155 @@
+"""Compiled fixed-step RK4 of the reference model on elastic cables, the law at every stage.
+
+The same equations as :func:`cdrpm_ref.elastic_step.rk4_staged` with
+:class:`cdrpm_ref.elastic.ElasticTensions` (the law of :mod:`cdrpm_ref.elastic` evaluated at
+each of RK4's four stages, so the method keeps its order and stability region), compiled with
+the plant's right-hand side :func:`cdrpm_ref.batch_numba.derivative` (cable inertia included).
+States are in the reference layout of :mod:`cdrpm_ref.dynamics`, frame A, SI units.
+
+The winch lengths move linearly over one call: ``l(t0 + s) = l_start + l_rate s`` [m] for
+``s`` [s] from the call's start. Every stage at which a cable is slack, or its tension
+clipped, adds one to that cable's counter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .batch_numba import derivative
+from .rotation import Array
+
+_jit = njit(cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False)
+
+
+@_jit
+def law_at_state(
+    fa: Array,
+    pa: Array,
+    y: Array,
+    l0: Array,
+    l0_rate: Array,
+    ea: Array,
+    c: Array,
+    tension_max: float,
+    tau: Array,
+    slack: Array,
+    clipped: Array,
+) -> None:
+    """Tensions ``tau`` (n,) [N] of :func:`cdrpm_ref.elastic.cable_law` at the state y (13,),
+    from the distances A_i B_i and their rates; adds 1 to ``slack[i]`` or ``clipped[i]``."""
+    qw, qx, qy, qz = y[3], y[4], y[5], y[6]
+    r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)
+    r10, r11, r12 = 2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)
+    r20, r21, r22 = 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)
+    for i in range(fa.shape[0]):
+        ex = r00 * pa[i, 0] + r01 * pa[i, 1] + r02 * pa[i, 2]
+        ey = r10 * pa[i, 0] + r11 * pa[i, 1] + r12 * pa[i, 2]
+        ez = r20 * pa[i, 0] + r21 * pa[i, 1] + r22 * pa[i, 2]
+        sx, sy, sz = y[0] + ex - fa[i, 0], y[1] + ey - fa[i, 1], y[2] + ez - fa[i, 2]
+        length = np.sqrt(sx * sx + sy * sy + sz * sz)
+        wx, wy, wz = y[10], y[11], y[12]
+        vx = y[7] + wy * ez - wz * ey
+        vy = y[8] + wz * ex - wx * ez
+        vz = y[9] + wx * ey - wy * ex
+        rate = (sx * vx + sy * vy + sz * vz) / length
+        if length <= l0[i]:
+            tau[i] = 0.0
+            slack[i] += 1
+            continue
+        raw = ea[i] / l0[i] * (length - l0[i]) + c[i] * (rate - l0_rate[i])
+        if raw < 0.0:
+            tau[i] = 0.0
+            clipped[i] += 1
+        elif raw > tension_max:
+            tau[i] = tension_max
+            clipped[i] += 1
+        else:
+            tau[i] = raw
+
+
+@_jit
+def rk4_elastic_run(
+    fa: Array,
+    pa: Array,
+    mass: float,
+    inertia: Array,
+    rho: float,
+    kappa: float,
+    gravity: Array,
+    y: Array,
+    h: float,
+    steps: int,
+    l_start: Array,
+    l_rate: Array,
+    ea: Array,
+    c: Array,
+    tension_max: float,
+    wrench: Array,
+    slack: Array,
+    clipped: Array,
+) -> Array:
+    """``steps`` RK4 steps of h [s] from y (13,) under the elastic law at every stage.
+
+    Args:
+        fa, pa, mass, inertia, rho, kappa, gravity: the plant, as
+            :func:`cdrpm_ref.batch_numba.derivative` takes it.
+        y: (13,) start state (not changed).
+        h: step [s].
+        steps: number of steps.
+        l_start: (n,) winch lengths at the start [m].
+        l_rate: (n,) their constant rate [m/s].
+        ea: (n,) EA [N].
+        c: (n,) damping [N s/m].
+        tension_max: highest tension [N].
+        wrench: (6,) disturbance at G in A [N; N m].
+        slack: (n,) int counters, incremented in place.
+        clipped: (n,) int counters, incremented in place.
+
+    Returns:
+        (13,) the state after the steps, quaternion renormalised after every step.
+    """
+    n = fa.shape[0]
+    out = y.copy()
+    k = np.empty(13)
+    acc = np.empty(13)
+    yt = np.empty(13)
+    tau = np.empty(n)
+    l0 = np.empty(n)
+    rot = np.empty((3, 3))
+    inertia_a = np.empty((3, 3))
+    mm = np.empty((6, 6))
+    for step in range(steps):
+        s0 = step * h
+        for stage in range(4):
+            if stage == 0:
+                for j in range(13):
+                    yt[j] = out[j]
+                s = s0
+            elif stage == 3:
+                for j in range(13):
+                    yt[j] = out[j] + h * k[j]
+                s = s0 + h
+            else:
+                for j in range(13):
+                    yt[j] = out[j] + 0.5 * h * k[j]
+                s = s0 + 0.5 * h
+            for i in range(n):
+                l0[i] = l_start[i] + l_rate[i] * s
+            law_at_state(fa, pa, yt, l0, l_rate, ea, c, tension_max, tau, slack, clipped)
+            derivative(
+                fa, pa, mass, inertia, rho, kappa, gravity, yt, tau, wrench, k, rot, inertia_a,
+                mm,
+            )  # fmt: skip
+            weight = 1.0 if stage == 0 or stage == 3 else 2.0
+            for j in range(13):
+                if stage == 0:
+                    acc[j] = k[j]
+                else:
+                    acc[j] += weight * k[j]
+        for j in range(13):
+            out[j] = out[j] + (h / 6.0) * acc[j]
+        norm = np.sqrt(out[3] ** 2 + out[4] ** 2 + out[5] ** 2 + out[6] ** 2)
+        for j in range(3, 7):
+            out[j] /= norm
+    return out
