@@ -29,6 +29,7 @@ import numpy as np
 
 from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.options import RunOptions
+from bench.cases.winch import Measure, encoder, run_position_winches, stretch
 from bench.desired import Trajectory, desired
 from bench.engines.base import Engine
 from bench.results import EngineRun
@@ -213,6 +214,7 @@ def run_closed_loop(
     control_period: float,
     wrench: Array,
     progress: object | None = None,
+    measure: Measure | None = None,
 ) -> ClosedLoopRun:
     """Run the PD loop on an engine from its current state at ``t_samples[0]``.
 
@@ -224,6 +226,9 @@ def run_closed_loop(
         control_period: zero-order-hold period [s].
         wrench: (6,) constant disturbance at G in A [N; N m].
         progress: an object with ``update(seconds)`` (a tqdm bar), or None.
+        measure: what the sensor reads from the plant's lengths [m], rates [m/s] and the
+            tension held [N] (:func:`bench.cases.winch.encoder` on elastic cables); None for
+            the true lengths and rates.
     """
     start = time.perf_counter()
     t0, t_end = float(t_samples[0]), float(t_samples[-1])
@@ -241,9 +246,12 @@ def run_closed_loop(
     feedback_s = 0.0
     clock = time.perf_counter
     y = engine.state()
+    held = np.asarray(table.feedforward[0])
     for k in range(steps + 1):
         lengths = engine.cable_lengths()
         rates = engine.jacobian() @ y[7:13]
+        if measure is not None:
+            lengths, rates = measure(lengths, rates, held)
         tick = clock()
         tau = law.feedback(
             table.feedforward[k], table.lengths[k], table.rates[k], lengths, rates,
@@ -255,6 +263,7 @@ def run_closed_loop(
             tensions[sample_at[k]] = tau
         if k == steps:
             break
+        held = tau
         y = engine.advance(grid[k + 1 : k + 2], tau, wrench)[0]
         if progress is not None:
             progress.update(control_period)  # type: ignore[attr-defined]
@@ -274,15 +283,42 @@ def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulate
     law = PdLaw(controller, pd.kp, pd.kd, pd.feedforward, pd.force_distribution, pd.pretension)
     engine.reset(0.0, scenario.initial_state())
     t = scenario.time.times()
+    if scenario.cables is not None and pd.winch == "position":
+        return _position_winches(scenario, engine, law, progress)
+    measure = None if scenario.cables is None else encoder(scenario.cables, scenario.robot.n_cables)
     run = run_closed_loop(
-        engine, law, scenario.trajectory, t, pd.control_period, scenario.disturbance, progress
-    )
+        engine, law, scenario.trajectory, t, pd.control_period, scenario.disturbance, progress,
+        measure,
+    )  # fmt: skip
     extra = {
         "infeasible_feedforward": run.infeasible,
         "law_table_s": run.law_table_s,
         "law_feedback_s": run.law_feedback_s,
     }
     return Simulated(run.states, run.tensions, run.clips, extra)
+
+
+def _position_winches(
+    scenario: Scenario, engine: Engine, law: PdLaw, progress: Progress
+) -> Simulated:
+    """One engine on position-controlled winches (:mod:`bench.cases.winch`); the tensions
+    stored are the law's at the samples, and the clips the engine's count."""
+    from bench.cases.elastic import law_counts, sampled_law
+
+    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.cables is not None
+    pd = scenario.pd
+    t = scenario.time.times()
+    steps = int(round(t[-1] / pd.control_period))
+    grid = pd.control_period * np.arange(steps + 1)
+    table = law.table(scenario.trajectory, grid)
+    states, winch, figures = run_position_winches(
+        engine, table, scenario.cables, t, pd.control_period, scenario.disturbance, progress
+    )
+    tensions, events = sampled_law(scenario, t, states, winch)
+    extra = {**law_counts(engine), "slack_events": [int(v) for v in events]}
+    extra["infeasible_feedforward"] = figures["infeasible_feedforward"]
+    return Simulated(states, tensions, int(engine.clip_counts.sum()), extra)
 
 
 def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
@@ -310,4 +346,10 @@ def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
 def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     """The ``pd`` kind's entry point (:data:`bench.cases.CASES`): every engine in the loop,
     compared with the reference, and each run's tracking error."""
-    return run_engines(scenario, options, simulate, {"tracking": tracking})
+    metrics: dict[str, Any] = {"tracking": tracking}
+    if scenario.cables is not None:
+        metrics["stretch"] = stretch
+    out = run_engines(scenario, options, simulate, metrics)
+    if scenario.warnings:
+        out["warnings"] = list(scenario.warnings)
+    return out

@@ -77,6 +77,26 @@ def start_lengths(robot: Robot, cables: ElasticCables, pose: Array, tension: flo
     return unstretched_lengths(lengths, np.full(robot.n_cables, tension), ea)
 
 
+def start_matrix(
+    robot: Robot, gravity: Array, cables: ElasticCables, lengths: Array, pose: Array
+) -> Array:
+    """(12, 12) first-order system ``[[0, I], [-M^-1 K, -M^-1 C]]`` of small motions about
+    ``pose`` (6,) at rest under winch lengths (n,) [m] (K, C of
+    :func:`cdrpm_ref.elastic_modal.elastic_state`, M with the plant's cable mass)."""
+    from cdrpm_ref.dynamics import make_state
+    from cdrpm_ref.elastic_modal import elastic_state
+    from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
+
+    quat = rotvec_to_quat(pose[3:])
+    state = elastic_state(robot, cables, pose[:3], quat_to_matrix(quat), lengths)
+    mass = Model(robot, gravity).mass_matrix(make_state(pose[:3], quat, np.zeros(3), np.zeros(3)))
+    a = np.zeros((12, 12))
+    a[:6, 6:] = np.eye(6)
+    a[6:, :6] = -np.linalg.solve(mass, state.stiffness)
+    a[6:, 6:] = -np.linalg.solve(mass, state.damping)
+    return a
+
+
 def check_elastic(
     top: Table,
     robot: Robot,
@@ -107,6 +127,8 @@ def check_elastic(
         if pd is not None and pd.winch == "position":
             raise top.error("pd.winch", '"position" needs elastic cables (robot.cable_stiffness)')
         return ()
+    if unstretched is None and (pd is None or pd.winch != "position"):
+        return ()  # force-controlled winches: the plant moves as on rigid cables
     if unstretched is None:
         tension = pd.pretension if pd is not None else 0.5 * robot.tension_max
         lengths = start_lengths(robot, cables, pose, tension)
@@ -115,13 +137,17 @@ def check_elastic(
     # the plant with and without cable mass (the engines that carry none are stiffer per unit
     # mass): the step must suit both
     plants = [robot] if robot.cable_density == 0 else [robot, robot.replace(cable_density=0.0)]
-    try:
-        all_modes = [modes_of(p, gravity, cables, lengths, pose) for p in plants]
-    except CdrpmError as exc:
-        key = "open_loop.unstretched_lengths" if unstretched is not None else "robot"
-        raise top.error(key, str(exc).partition(": ")[2] or str(exc)) from None
-    modes = all_modes[-1]
-    eigenvalues = np.concatenate([np.linalg.eigvals(m.state_matrix()) for m in all_modes])
+    if unstretched is not None:
+        try:
+            all_modes = [modes_of(p, gravity, cables, lengths, pose) for p in plants]
+        except CdrpmError as exc:
+            raise top.error(
+                "open_loop.unstretched_lengths", str(exc).partition(": ")[2] or str(exc)
+            ) from None
+        matrices = [m.state_matrix() for m in all_modes]
+    else:  # moving winches: the linearisation at the start pose (at rest) is enough here
+        matrices = [start_matrix(p, gravity, cables, lengths, pose) for p in plants]
+    eigenvalues = np.concatenate([np.linalg.eigvals(a) for a in matrices])
     omega_max = float(np.abs(eigenvalues).max())
     interval = grid.sample_dt if pd is None else min(grid.sample_dt, pd.control_period)
     given = top.data.get("engines")
@@ -136,6 +162,6 @@ def check_elastic(
             check_step(float(settings[name]["timestep"]), eigenvalues, "timestep")
         except CdrpmError as exc:
             raise top.error(f"engines.{name}.timestep", str(exc).partition(": ")[2]) from None
-    f_max = float(np.nanmax(modes.frequencies_hz))
+    f_max = float(np.abs(eigenvalues.imag).max()) / (2.0 * np.pi)
     warning = sampling_warning(grid.sample_dt, f_max) if np.isfinite(f_max) else None
     return () if warning is None else (warning,)
