@@ -74,6 +74,21 @@ def held_winches(scenario: Scenario, engine: Engine) -> tuple[Array, dict[str, A
     return states, law_counts(engine)
 
 
+def cables_entry(scenario: Scenario) -> dict[str, Any]:
+    """The summary's ``cables`` entry: EA [N] and c [N s/m] per cable, the winch kind."""
+    assert scenario.cables is not None
+    ea, c = scenario.cables.per_cable(scenario.robot.n_cables)
+    winch = "held" if scenario.unstretched_lengths is not None else None
+    if scenario.pd is not None:
+        winch = scenario.pd.winch
+    return {
+        "stiffness_N": ea.tolist(),
+        "damping_N_s_m": c.tolist(),
+        "winch": winch if winch is not None else "force",
+        "elastic_plant": scenario.elastic_plant,
+    }
+
+
 def law_counts(engine: Engine) -> dict[str, Any]:
     """An engine's counters of the cable law: evaluations, and per cable the evaluations at
     which it was slack or clipped."""

@@ -14,6 +14,7 @@ import numpy as np
 
 from bench.cases import elastic
 from bench.cases.comparison import Progress, Simulated, run_engines
+from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions
 from bench.engines.base import Engine
 from bench.scenario import Scenario
@@ -41,6 +42,8 @@ def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulate
 def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     """The ``open_loop`` kind's entry point (:data:`bench.cases.CASES`)."""
     out = run_engines(scenario, options, simulate)
+    if scenario.cables is not None:
+        out["cables"] = cables_entry(scenario)
     if scenario.unstretched_lengths is not None:
         out["modal"] = elastic.modal_summary(scenario, options.folder, out["engines"])
         out["passed"] = bool(out["passed"] and out["modal"]["frequencies_passed"])

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from bench.cases.comparison import Progress, Simulated, run_engines
+from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions
 from bench.cases.winch import Measure, encoder, run_position_winches, stretch
 from bench.desired import Trajectory, desired
@@ -350,6 +351,8 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     if scenario.cables is not None:
         metrics["stretch"] = stretch
     out = run_engines(scenario, options, simulate, metrics)
+    if scenario.cables is not None:
+        out["cables"] = cables_entry(scenario)
     if scenario.warnings:
         out["warnings"] = list(scenario.warnings)
     return out

@@ -10,7 +10,8 @@ picture, commit, library versions, CPU, dates, wall time per engine); the verdic
 section per scenario (trajectories overlaid, differences on a log scale, tensions, clips, and
 snapshots at the extremes of each PD trajectory); the paper's figures redone beside the
 paper's claim (Fig. 4, Fig. 6, the closed-loop tracking errors, Fig. 9, the ATS radii); then
-IDA against explicit integration, the cable-mass effect and the performance table.
+IDA against explicit integration, the cable-mass effect, elastic cables and the performance
+table.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from bench.report.load import Inputs, collect
 from bench.report.page import Report
 from bench.report.sections.ats import ats_radii
 from bench.report.sections.cable_mass import cable_mass
+from bench.report.sections.elastic import elastic
 from bench.report.sections.fig4 import fig4
 from bench.report.sections.fig6 import fig6
 from bench.report.sections.fig9 import fig9
@@ -67,7 +69,7 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
     overall, detail, line = verdicts(report)
     scenarios = [scenario_section(report, s) for s in inputs.scenarios]
     paper = [fig4(report), fig6(report), tracking(report), fig9(report), ats_radii(report)]
-    extras = [integrators(report), cable_mass(report), perf(report)]
+    extras = [integrators(report), cable_mass(report), elastic(report), perf(report)]
     report.pictures.draw()
     robot = head["robot"]
     if not robot.get("uri"):

@@ -2,6 +2,6 @@
 
 ``header`` (robot picture, provenance, wall times), ``verdicts``, ``scenario`` (one per
 scenario), then the paper's figures redone (``fig4``, ``fig6``, ``tracking``, ``fig9``,
-``ats``), then ``integrators``, ``cable_mass`` and ``perf``. Each builder takes the shared
-:class:`~bench.report.page.Report` and returns its part of the page's context.
+``ats``), then ``integrators``, ``cable_mass``, ``elastic`` and ``perf``. Each builder takes
+the shared :class:`~bench.report.page.Report` and returns its part of the page's context.
 """

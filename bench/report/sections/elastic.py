@@ -1,0 +1,265 @@
+"""Elastic cables: frequencies and mode shapes, engine agreement, slack counts, and what the
+stretch does to the pose beside cable mass and the paper's targets.
+
+Everything comes from the stored summaries (``modal``, ``cables``, ``stretch``, the engines'
+law counters, ``comparisons``, ``tracking``), written by the runs of the scenarios with
+``[robot] cable_stiffness``; nothing is simulated here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bench.report import figures as fg
+from bench.report.cells import cell, fmt, num, table, verdict
+from bench.report.load import ScenarioResults
+from bench.report.page import Report, Section
+from bench.report.paper import PAPER_ATS_TARGET, PAPER_ORIENTATION_BOUND, PAPER_POSITION_BOUND
+
+#: Labels of the six pose coordinates of a mode shape.
+COORDINATES = ("x", "y", "z", "θx", "θy", "θz")
+
+
+def _elastic(report: Report) -> list[ScenarioResults]:
+    return [s for s in report.inputs.scenarios if s.summary.get("cables")]
+
+
+def mode_shapes_figure(frequencies: list[float], shapes: list[list[float]], title: str) -> str:
+    """Bars of each mode shape's six components, ``[dg [m]; dtheta [rad]]`` with
+    ``phi^T M phi = 1``, each mode scaled to its largest component, one panel per mode."""
+    plt = fg.plt
+    fig, axes = plt.subplots(1, 6, figsize=(7.6, 1.9), sharey=True, layout="constrained")
+    for k, ax in enumerate(axes):
+        phi = np.asarray(shapes[k], dtype=float)
+        phi = phi / max(float(np.abs(phi).max()), 1e-300)
+        colours = [fg.COMPONENT_COLOURS[0]] * 3 + [fg.COMPONENT_COLOURS[1]] * 3
+        ax.bar(range(6), phi, color=colours)
+        ax.set_xticks(range(6), COORDINATES, fontsize=7)
+        ax.set_title(f"{frequencies[k]:.2f} Hz", fontsize=8)
+        ax.set_ylim(-1.05, 1.05)
+    axes[0].set_ylabel("component / largest")
+    fig.suptitle(title, fontsize=9)
+    return fg.to_uri(fig)
+
+
+def _frequencies(sec: Section, items: list[ScenarioResults]) -> None:
+    rows = []
+    for s in items:
+        modal = s.summary.get("modal") or {}
+        if not modal:
+            continue
+        f = modal.get("frequencies_hz", [])
+        rows.append([cell(s.id), cell("modal (plant)"), *[num(x, "Hz", 6) for x in f], cell("")])
+        for name, m in modal.get("measured", {}).items():
+            note = "checked" if m.get("checked") else "not checked (slack or damping)"
+            rows.append(
+                [
+                    cell(""),
+                    cell(fg.engine_label(name)),
+                    *[num(x, "Hz", 6) for x in m.get("frequencies_hz", [])],
+                    cell(f"{fmt(m.get('largest_relative_gap'), '', 2)} ({note})"),
+                ]
+            )
+        for w in modal.get("sample_warning", []):
+            sec.missing(f"{s.id}: {w}")
+    sec.table(
+        table(
+            ["scenario", "source", "f1", "f2", "f3", "f4", "f5", "f6", "largest gap to modal"],
+            rows,
+            "Natural frequencies about the equilibrium the winch lengths hold, and the ones "
+            "measured from each engine's trajectory (each modal coordinate fitted by one "
+            "sinusoid) against the modes of its own plant (without cable mass for MuJoCo and "
+            "Pinocchio). The acceptance is 0.2 % where every cable stays taut and undamped.",
+        )
+    )
+    first = next((s for s in items if (s.summary.get("modal") or {}).get("mode_shapes")), None)
+    if first is not None:
+        modal = first.summary["modal"]
+        sec.figure(
+            mode_shapes_figure(
+                modal["frequencies_hz"], modal["mode_shapes"], f"Mode shapes, {first.id}"
+            ),
+            "Mode shapes of the platform on elastic cables",
+            "The six mode shapes about the equilibrium (M-normalised, each scaled to its "
+            "largest component): translations of G [m] in blue, small rotations [rad] in red.",
+        )
+
+
+def _agreement(sec: Section, items: list[ScenarioResults]) -> None:
+    rows = []
+    for s in items:
+        for name, c in s.summary.get("comparisons", {}).items():
+            rows.append(
+                [
+                    cell(s.id),
+                    cell(fg.engine_label(name.removesuffix("_vs_reference"))),
+                    num(c.get("max_position_error_m"), "m"),
+                    num(c.get("position_tolerance_m"), "m"),
+                    num(c.get("max_orientation_error_rad"), "rad"),
+                    num(c.get("orientation_tolerance_rad"), "rad"),
+                    verdict(c.get("passed")),
+                ]
+            )
+    sec.table(
+        table(
+            ["scenario", "engine", "position", "bound", "orientation", "bound", "verdict"],
+            rows,
+            "Each engine against the reference (at ρ = 0 for the engines without cable mass), "
+            "every engine carrying the cable law with its own elements and kinematics.",
+        )
+    )
+
+
+def _slack(sec: Section, items: list[ScenarioResults]) -> None:
+    rows = []
+    for s in items:
+        for name, e in s.summary.get("engines", {}).items():
+            if "law_evaluations" not in e:
+                continue
+            rows.append(
+                [
+                    cell(s.id),
+                    cell(fg.engine_label(name)),
+                    cell(str(sum(e.get("slack_events", [])))),
+                    cell(str(sum(e.get("slack_evaluations", [])))),
+                    cell(str(sum(e.get("clipped_evaluations", [])))),
+                    cell(str(e.get("law_evaluations"))),
+                ]
+            )
+    sec.table(
+        table(
+            [
+                "scenario",
+                "engine",
+                "slack events (samples)",
+                "slack evaluations",
+                "clipped evaluations",
+                "law evaluations",
+            ],
+            rows,
+            "Slack events are taut-to-slack transitions between output samples; the evaluation "
+            "counts are the engine's own (per RK stage for the reference and Pinocchio, per "
+            "step for MuJoCo, whose integrator evaluates its elements internally).",
+        )
+    )
+
+
+def _pose(sec: Section, report: Report, items: list[ScenarioResults]) -> None:
+    rows = []
+    sags = []
+    for s in items:
+        modal = s.summary.get("modal") or {}
+        if modal.get("equilibrium"):
+            sag = float(np.linalg.norm(modal["equilibrium"]["position_m"]))
+            sags.append(sag)
+            rows.append([cell(s.id), cell("static sag under its own weight"), num(sag, "m", 3)])
+    masses = [
+        s.summary["cable_mass_effect"].get("max_position_error_m", math.nan)
+        for s in report.inputs.scenarios
+        if s.summary.get("cable_mass_effect") and not s.summary.get("cables")
+    ]
+    if masses:
+        rows.append(
+            [cell("rigid scenarios"), cell("largest cable-mass effect"), num(max(masses), "m")]
+        )
+    rigid = next((s for s in report.inputs.scenarios if s.id == "pd.six_dof"), None)
+    for s in [*items, *([rigid] if rigid is not None else [])]:
+        track = (s.summary.get("tracking") or {}).get("reference")
+        if not track:
+            continue
+        winch = (s.summary.get("cables") or {}).get("winch", "rigid cables")
+        ea = (s.summary.get("cables") or {}).get("stiffness_N", [None])[0]
+        what = f"tracking, {winch} winch" + (f", EA {fmt(ea, 'N', 2)}" if ea else "")
+        rows.append(
+            [
+                cell(s.id),
+                cell(what),
+                num(track.get("max_tracking_position_error_m"), "m"),
+                num(track.get("max_tracking_orientation_error_rad"), "rad"),
+            ]
+        )
+    sec.table(
+        table(
+            ["scenario", "what", "position", "orientation"],
+            [r + [cell("")] * (4 - len(r)) for r in rows],
+            f"Against the paper's targets: tracking below {fmt(PAPER_POSITION_BOUND, 'm')} "
+            f"and {fmt(PAPER_ORIENTATION_BOUND, 'rad')} (0.05°), tolerance "
+            f"{fmt(PAPER_ATS_TARGET[0], 'm')} and 0.005°. Force-controlled winches move the "
+            "platform as on rigid cables, but the encoder reads the unstretched length, so "
+            "the PD's error is the stretch's; pd.six_dof is the same trajectory on rigid "
+            "cables (over its whole 6 s).",
+        )
+    )
+    if sags:
+        ratio = max(sags) / PAPER_ATS_TARGET[0]
+        sec.text(
+            f"Elasticity alone (EA = 1e5 N) lets the platform sink {fmt(max(sags), 'm', 3)} "
+            f"under its own weight: {ratio:.0f} times the paper's tolerance target"
+            + (
+                f", and {max(sags) / max(masses):.2g} times the largest effect of the cables' "
+                "mass on a rigid-cable run"
+                if masses and max(masses) > 0
+                else ""
+            )
+            + "."
+        )
+
+
+def _convergence(sec: Section, items: list[ScenarioResults]) -> None:
+    points = []
+    for s in items:
+        if not s.id.startswith("pd.elastic_convergence"):
+            continue
+        track = (s.summary.get("tracking") or {}).get("reference")
+        ea = (s.summary.get("cables") or {}).get("stiffness_N", [None])[0]
+        if track and ea:
+            points.append(
+                (
+                    float(ea),
+                    track["max_tracking_position_error_m"],
+                    track["max_tracking_orientation_error_rad"],
+                )
+            )
+    if len(points) < 2:
+        return
+    points.sort()
+    ea, pos, rot = (np.array(v, dtype=float) for v in zip(*points, strict=True))
+    slope_p = float(np.polyfit(np.log(ea), np.log(pos), 1)[0])
+    slope_r = float(np.polyfit(np.log(ea), np.log(rot), 1)[0])
+    sec.table(
+        table(
+            ["EA", "position error", "orientation error"],
+            [[num(a, "N", 2), num(p, "m"), num(r, "rad")] for a, p, r in points],
+            "Position-controlled winches paying out the desired lengths less a uniform 100 N "
+            "stretch, against the rigid kinematics (the desired pose), reference engine: "
+            f"log-log slope {slope_p:.2f} in position and {slope_r:.2f} in orientation "
+            "(first order in 1 / EA).",
+        )
+    )
+
+
+def elastic(report: Report) -> Section | None:
+    """The "Elastic cables" section, or None (and a note) without elastic runs."""
+    items = _elastic(report)
+    if not items:
+        report.absent.append("elastic cables (no run with robot.cable_stiffness)")
+        return None
+    sec = Section("Elastic cables", "elastic")
+    sec.text(
+        "Cables of axial stiffness EA and damping c carry the unilateral law τ = EA/ℓ (L − ℓ) "
+        "+ c (L̇ − ℓ̇) while taut and nothing while slack (docs/elastic_cables.md). Winches "
+        "held still or position-controlled drive the engines by their unstretched lengths ℓ; "
+        "each engine evaluates the law from its own kinematics."
+    )
+    sec.heading("Frequencies and mode shapes")
+    _frequencies(sec, items)
+    sec.heading("Engine agreement")
+    _agreement(sec, items)
+    sec.heading("Slack and clips")
+    _slack(sec, items)
+    sec.heading("What the stretch does to the pose")
+    _pose(sec, report, items)
+    _convergence(sec, items)
+    return sec
