@@ -204,8 +204,9 @@ def test_winches_need_elastic_cables() -> None:
 def test_force_winch_changes_only_the_measured_length() -> None:
     """Force control: the engine is rigid (the drive imposes tau), the encoder reads
     l = L / (1 + tau / EA). With EA = 1e18 N (a stretch of 2.4e-16 m at 100 N, below the
-    roundoff of a 2.4 m length) the closed loop is the rigid one to 1e-13 m; at EA = 1e6 N the loop servoes the stretch and the pose moves by
-    about the stretch (tenths of a mm) in 0.3 s."""
+    roundoff of a 2.4 m length) the closed loop is the rigid one to 1e-13 m; at EA = 1e6 N
+    the loop servoes the stretch and the pose moves by about the stretch (tenths of a mm)
+    within 0.3 s."""
     s = load_scenario(RIGID_PD)
     assert s.pd is not None and s.trajectory is not None
     model = Model(s.robot, s.gravity)
