@@ -189,28 +189,36 @@ class MujocoEngine(Engine):
         counts = np.rint(intervals).astype(int)
         if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
             raise CdrpmError(f"mujoco.timestep: {dt} s does not divide every output interval")
-        self._set_inputs(np.zeros(self.robot.n_cables), wrench)
+        n = self.robot.n_cables
+        self._set_inputs(np.zeros(n), wrench)
         moving = bool(np.any(lengths_rate != 0.0))
         tmax = float(self.robot.tension_max)
         out = np.empty((t_out.size, 13))
         elapsed = 0.0
+        slack = np.zeros(n, dtype=np.int64)
+        clipped = np.zeros(n, dtype=np.int64)
+        steps = 0
         if not moving:
             self._set_winches(lengths_start, lengths_rate)
+        model, data, tendons = self.model, self.data, self._tendons
         for k, (count, t_k) in enumerate(zip(counts, t_out, strict=True)):
             h = (float(t_k) - t0 - elapsed) / count if count else dt
             for j in range(int(count)):
                 s = elapsed + j * h
                 if moving:
                     self._set_winches(lengths_start + lengths_rate * (s + 0.5 * h), lengths_rate)
-                mujoco.mj_step(self.model, self.data)
+                mujoco.mj_step(model, data)
                 law = cable_law(
-                    self.data.ten_length[self._tendons], self.data.ten_velocity[self._tendons],
+                    data.ten_length[tendons], data.ten_velocity[tendons],
                     lengths_start + lengths_rate * s, lengths_rate, self._ea, self._c, tmax,
                 )  # fmt: skip
-                self._count_law(law.slack, law.clipped)
+                slack += law.slack
+                clipped += law.clipped
+                steps += 1
             elapsed = float(t_k) - t0
             self.data.time = float(t_k)
             out[k] = cv.mujoco_to_reference_state(self._qpos(), self._qvel())
+        self._count_law(slack, clipped, steps)
         self._check_warnings("advance_winches")
         mujoco.mj_forward(self.model, self.data)
         return out
