@@ -154,7 +154,9 @@ def modal_summary(scenario: Scenario, folder: Any, engines: dict[str, Any]) -> d
         rel = np.abs(got / own.frequencies_hz - 1.0)
         # the free vibration is linear only while every cable is taut and undamped; the fit
         # is reported always, checked then
-        checked = scenario.cables.undamped and not any(entry.get("slack_events", [1]))
+        slackened = any(entry.get("slack_events", [1]))
+        checked = scenario.cables.undamped and not slackened
+        why = "" if checked else ("slack events" if slackened else "damped")
         ok = bool(np.all(rel < FREQUENCY_TOLERANCE))
         out["measured"][name] = {
             "frequencies_hz": got.tolist(),
@@ -162,6 +164,7 @@ def modal_summary(scenario: Scenario, folder: Any, engines: dict[str, Any]) -> d
             "largest_relative_gap": float(rel.max()),
             "tolerance": FREQUENCY_TOLERANCE,
             "checked": bool(checked),
+            "not_checked_because": why,
             "passed": ok if checked else None,
         }
         passed = passed and (ok or not checked)

@@ -53,7 +53,8 @@ def _frequencies(sec: Section, items: list[ScenarioResults]) -> None:
         f = modal.get("frequencies_hz", [])
         rows.append([cell(s.id), cell("modal (plant)"), *[num(x, "Hz", 6) for x in f], cell("")])
         for name, m in modal.get("measured", {}).items():
-            note = "checked" if m.get("checked") else "not checked (slack or damping)"
+            why = m.get("not_checked_because") or "slack or damping"
+            note = "checked" if m.get("checked") else f"not checked: {why}"
             rows.append(
                 [
                     cell(""),
@@ -74,7 +75,10 @@ def _frequencies(sec: Section, items: list[ScenarioResults]) -> None:
             "Pinocchio). The acceptance is 0.2 % where every cable stays taut and undamped.",
         )
     )
-    first = next((s for s in items if (s.summary.get("modal") or {}).get("mode_shapes")), None)
+    shaped = [s for s in items if (s.summary.get("modal") or {}).get("mode_shapes")]
+    # the undamped, taut free vibration first: its modes are the ones the fits check
+    shaped.sort(key=lambda s: "free_vibration" not in s.id)
+    first = shaped[0] if shaped else None
     if first is not None:
         modal = first.summary["modal"]
         sec.figure(
