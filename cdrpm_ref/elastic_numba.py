@@ -153,3 +153,36 @@ def rk4_elastic_run(
         for j in range(3, 7):
             out[j] /= norm
     return out
+
+
+@_jit
+def elastic_derivative(
+    fa: Array,
+    pa: Array,
+    mass: float,
+    inertia: Array,
+    rho: float,
+    kappa: float,
+    gravity: Array,
+    y: Array,
+    l0: Array,
+    l0_rate: Array,
+    ea: Array,
+    c: Array,
+    tension_max: float,
+    wrench: Array,
+    slack: Array,
+    clipped: Array,
+) -> Array:
+    """``dy/dt`` (13,) of the plant at state y under the elastic law with winch lengths l0
+    (n,) [m] and rates (n,) [m/s] (a right-hand side for an adaptive integrator); the law's
+    slack and clip counters are incremented in place."""
+    n = fa.shape[0]
+    tau = np.empty(n)
+    dy = np.empty(13)
+    law_at_state(fa, pa, y, l0, l0_rate, ea, c, tension_max, tau, slack, clipped)
+    derivative(
+        fa, pa, mass, inertia, rho, kappa, gravity, y, tau, wrench, dy, np.empty((3, 3)),
+        np.empty((3, 3)), np.empty((6, 6)),
+    )  # fmt: skip
+    return dy

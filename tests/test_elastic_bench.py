@@ -109,7 +109,9 @@ def test_default_step_comes_from_accuracy_and_divides_the_samples() -> None:
     s = load_scenario(FREE)
     robot = s.robot.replace(cable_density=0.0)
     omega = modal_analysis(Model(robot), s.cables, s.unstretched_lengths).angular_frequencies  # type: ignore[arg-type]
-    for name in ("reference", "mujoco", "pinocchio"):
+    fixed = [n for n in s.engines if ENGINES[n].fixed_step(s.engine_settings[n]) is not None]
+    assert fixed == ["mujoco", "pinocchio"]  # the reference runs DOP853 in this file
+    for name in fixed:
         dt = float(s.engine_settings[name]["timestep"])
         assert omega.max() * dt <= ACCURACY * (1 + 1e-12)
         k = s.time.sample_dt / dt
@@ -171,6 +173,25 @@ def test_every_engine_follows_the_law_while_taut(damping: float) -> None:
         tol = 1e-8 if name == "dop853" else 1e-10
         assert np.abs(y[:, :3] - runs["reference"][:, :3]).max() < tol, name
         assert np.abs(y[:, 3:7] - runs["reference"][:, 3:7]).max() < tol, name
+
+
+def test_reference_dop853_on_winches_is_simulate_with_the_law() -> None:
+    """The reference engine's DOP853 on the compiled elastic right-hand side against
+    ``simulate`` with ``ElasticTensions`` (numpy), both at rtol 1e-12: 1e-11 m over 0.2 s of
+    the slack case (two runs of one method on the same equations, tolerance-limited)."""
+    from cdrpm_ref.elastic import ElasticTensions
+    from cdrpm_ref.integrate import simulate
+
+    robot, cables, l0, y0 = _hanging(4e-3)
+    t = np.arange(201) * 1e-3
+    settings = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-14}
+    engine = make_engine("reference", robot, [0, 0, -9.81], settings, cables)
+    engine.reset(0.0, y0)
+    got = engine.advance_winches(t[1:], l0, np.zeros(8))
+    law = ElasticTensions(robot, cables, l0)
+    want = simulate(Model(robot), y0, t, law, rtol=1e-12, atol=1e-14).y[1:]
+    assert engine.slack_counts.sum() > 0 and law.slack.sum() > 0
+    assert np.abs(got[:, :3] - want[:, :3]).max() < 1e-11
 
 
 def test_slack_is_counted_by_every_engine() -> None:
@@ -272,6 +293,12 @@ def test_shipped_open_loops_agree_and_hold_their_modes(shipped: Path) -> None:
         f = np.array(modal["frequencies_hz"])
         assert f.shape == (6,) and np.all(np.diff(f) > 0) and f[0] > 0
         assert set(s["comparisons"]) == {"mujoco_vs_reference", "pinocchio_vs_reference"}
+    # through slack events RK4 is at least first order in the step: MuJoCo at 1/18 ms is at
+    # least 2x closer to DOP853 than at 1/9 ms (measured 3.7x in position, 3.3x in rotation)
+    full = _summary(shipped, "open_loop.elastic_slack")["comparisons"]["mujoco_vs_reference"]
+    half = _summary(shipped, "open_loop.elastic_slack_half_step")["comparisons"]
+    for key in ("max_position_error_m", "max_orientation_error_rad"):
+        assert half["mujoco_vs_reference"][key] <= full[key] / 2, key
     free = _summary(shipped, "open_loop.elastic_free_vibration")["modal"]["measured"]
     assert all(m["checked"] and m["largest_relative_gap"] < 2e-3 for m in free.values())
     slack = _summary(shipped, "open_loop.elastic_slack")
@@ -314,7 +341,7 @@ def test_report_section_reads_the_stored_results(shipped: Path) -> None:
     sec = elastic(report)
     assert sec is not None and sec.title == "Elastic cables"
     kinds = [b["kind"] for b in sec.blocks]
-    assert kinds.count("figure") == 1 and kinds.count("table") >= 5
+    assert kinds.count("figure") == 1 and kinds.count("table") >= 6
     headings = [b["text"] for b in sec.blocks if b["kind"] == "heading"]
     assert headings == [
         "Frequencies and mode shapes",

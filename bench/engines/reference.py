@@ -120,6 +120,8 @@ class ReferenceEngine(Engine):
         assert self.cables is not None
         if self.settings["method"] == "RK4":
             return self._winches_rk4(t_out, lengths_start, lengths_rate, wrench)
+        if self.settings["method"] == "DOP853":
+            return self._winches_dop853(t_out, lengths_start, lengths_rate, wrench)
         t0 = self._t
         winch = WinchLengths(
             np.array([t0, float(t_out[-1])]),
@@ -140,6 +142,50 @@ class ReferenceEngine(Engine):
         self._count_law(law.slack, law.clipped, law.evaluations)
         self._y = traj.y[-1].copy()
         return traj.y[1:].copy()
+
+    def _winches_dop853(
+        self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
+    ) -> Array:
+        """DOP853 (scipy) on the compiled right-hand side
+        :func:`cdrpm_ref.elastic_numba.elastic_derivative` (the same equations as
+        ``simulate`` with :class:`ElasticTensions`, to roundoff), quaternions normalised at
+        the outputs."""
+        from scipy.integrate import solve_ivp
+
+        from cdrpm_ref.elastic_numba import elastic_derivative
+
+        fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
+        n = self.robot.n_cables
+        slack = np.zeros(n, dtype=np.int64)
+        clipped = np.zeros(n, dtype=np.int64)
+        rate = np.ascontiguousarray(lengths_rate, dtype=float)
+        wr = np.ascontiguousarray(wrench, dtype=float)
+        tmax = float(self.robot.tension_max)
+        t0 = self._t
+
+        def rhs(t: float, y: Array) -> Array:
+            l0 = lengths_start + rate * (t - t0)
+            return elastic_derivative(
+                fa, pa, mass, inertia, rho, kappa, gravity, y, l0, rate, self._ea, self._c,
+                tmax, wr, slack, clipped,
+            )  # fmt: skip
+
+        sol = solve_ivp(
+            rhs,
+            (t0, float(t_out[-1])),
+            self._y,
+            method="DOP853",
+            t_eval=t_out,
+            rtol=float(self.settings["rtol"]),
+            atol=float(self.settings["atol"]),
+        )
+        if not sol.success:
+            raise IntegrationError(f"reference DOP853: {sol.message}")
+        self._count_law(slack, clipped, int(sol.nfev))
+        ys = np.array(sol.y.T)
+        ys[:, 3:7] /= np.linalg.norm(ys[:, 3:7], axis=1, keepdims=True)
+        self._y = ys[-1].copy()
+        return ys
 
     def _winches_rk4(
         self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array

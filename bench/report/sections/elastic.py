@@ -150,6 +150,40 @@ def _slack(sec: Section, items: list[ScenarioResults]) -> None:
     )
 
 
+def _slack_steps(sec: Section, items: list[ScenarioResults]) -> None:
+    """The difference to the reference through slack events against the fixed step."""
+    found = []
+    for s in items:
+        slackened = any(
+            sum(e.get("slack_events", [])) for e in s.summary.get("engines", {}).values()
+        )
+        if not slackened or not s.summary.get("modal"):
+            continue
+        for name, c in s.summary.get("comparisons", {}).items():
+            engine = name.removesuffix("_vs_reference")
+            step = s.summary["engines"].get(engine, {}).get("settings", {}).get("timestep")
+            found.append((engine, -float(step or 0.0), s.id, c))
+    rows = [
+        [
+            cell(sid),
+            cell(fg.engine_label(engine)),
+            num(-step, "s", 3),
+            num(c.get("max_position_error_m"), "m"),
+            num(c.get("max_orientation_error_rad"), "rad"),
+        ]
+        for engine, step, sid, c in sorted(found, key=lambda f: f[:2])
+    ]
+    sec.table(
+        table(
+            ["scenario", "engine", "step", "position", "orientation"],
+            rows,
+            "Through slack events, each fixed-step engine against the adaptive reference "
+            "(DOP853): a slack instant falls inside a step, where the law has a kink, so RK4 "
+            "loses its fourth order there; the difference falls as the step shrinks.",
+        )
+    )
+
+
 def _pose(sec: Section, report: Report, items: list[ScenarioResults]) -> None:
     rows = []
     sags = []
@@ -263,6 +297,7 @@ def elastic(report: Report) -> Section | None:
     _agreement(sec, items)
     sec.heading("Slack and clips")
     _slack(sec, items)
+    _slack_steps(sec, items)
     sec.heading("What the stretch does to the pose")
     _pose(sec, report, items)
     _convergence(sec, items)
