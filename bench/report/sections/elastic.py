@@ -191,7 +191,7 @@ def _pose(sec: Section, report: Report, items: list[ScenarioResults]) -> None:
         modal = s.summary.get("modal") or {}
         if modal.get("equilibrium"):
             sag = float(np.linalg.norm(modal["equilibrium"]["position_m"]))
-            sags.append(sag)
+            sags.append((sag, s.summary["cables"].get("stiffness_N", [math.nan])[0]))
             rows.append([cell(s.id), cell("static sag under its own weight"), num(sag, "m", 3)])
     masses = [
         s.summary["cable_mass_effect"].get("max_position_error_m", math.nan)
@@ -231,13 +231,15 @@ def _pose(sec: Section, report: Report, items: list[ScenarioResults]) -> None:
         )
     )
     if sags:
-        ratio = max(sags) / PAPER_ATS_TARGET[0]
+        sag, ea = max(sags)
         sec.text(
-            f"Elasticity alone (EA = 1e5 N) lets the platform sink {fmt(max(sags), 'm', 3)} "
-            f"under its own weight: {ratio:.0f} times the paper's tolerance target"
+            f"Elasticity alone (EA = {fmt(ea, 'N', 2)}) lets the platform sink "
+            f"{fmt(sag, 'm', 3)} under its own weight: {sag / PAPER_ATS_TARGET[0]:.0f} times "
+            f"the paper's tolerance target and {sag / PAPER_POSITION_BOUND:.1f} times its "
+            "tracking bound"
             + (
-                f", and {max(sags) / max(masses):.2g} times the largest effect of the cables' "
-                "mass on a rigid-cable run"
+                f", and {sag / max(masses):.2g} times the largest effect of the cables' mass "
+                "on a rigid-cable run"
                 if masses and max(masses) > 0
                 else ""
             )
