@@ -62,6 +62,9 @@ LENGTHS = r"^unstretched_lengths = \[[^\]]*\]"
         (FREE, [(LENGTHS, "unstretched_lengths = [2.37, 2.37, 2.37, 2.37, 2.37, 2.37, 2.37, "
                  "-1.0]")], "open_loop.unstretched_lengths[7]", "> 0"),
         (POSITION, [(r"^cable_stiffness = .*$", "")], "pd.winch", "elastic cables"),
+        (SCENARIO_ROOT / "tolerance" / "ats_model.toml",
+         [(r"^\[robot\]", "[robot]\ncable_stiffness = 1e5")], "robot.cable_stiffness",
+         "rigid cables only"),
         (FREE, [(r"^engines = .*$", 'engines = { mujoco = { timestep = 0.01 } }'),
                 (r"^sample_dt = 0.001", "sample_dt = 0.01")],
          "engines.mujoco.timestep", "stability limit"),

@@ -188,6 +188,8 @@ def load_scenario(path: str | Path) -> Scenario:
     disturbance = read_disturbance(top)
     comparison = read_comparison(top, grid)
     top.finish()
+    if cables is not None and kind in _STUDIES:
+        raise top.error("robot.cable_stiffness", f'not for kind = "{kind}" (rigid cables only)')
     warnings = check_elastic(
         top, robot, gravity, cables, unstretched, pd, grid,
         np.concatenate([position, rotation_vector]), engines, engine_settings,
