@@ -251,6 +251,26 @@ def test_force_winch_changes_only_the_measured_length() -> None:
     np.testing.assert_allclose(read * (1 + tau / 1e5), lengths, rtol=1e-15)
 
 
+def test_force_winch_encoder_makes_the_paper_gains_chatter_on_soft_cables() -> None:
+    """The encoder's reading moves with the held tension (gain kp L / EA = 0.83 per cable per
+    period at EA = 1e5 N); with kd = 300 N s/m the 1 kHz loop then chatters into the tension
+    limits within 0.5 s (clips counted), while at EA = 1e6 N (gain 0.083) no clip occurs."""
+    s = load_scenario(RIGID_PD)
+    assert s.pd is not None and s.trajectory is not None
+    t = np.arange(501) * 1e-3
+    clips = {}
+    for ea in (1e5, 1e6):
+        engine = make_engine("reference", s.robot, s.gravity, RK4["reference"] | {"timestep": 1e-4})
+        engine.reset(0.0, s.initial_state())
+        law = PdLaw(Model(s.robot, s.gravity), s.pd.kp, s.pd.kd, "inverse_dynamics",
+                    "closed_form", 100.0)  # fmt: skip
+        measure = encoder(ElasticCables(ea), s.robot.n_cables)
+        clips[ea] = run_closed_loop(
+            engine, law, s.trajectory, t, 1e-3, s.disturbance, None, measure
+        ).clips
+    assert clips[1e5] > 100 and clips[1e6] == 0, clips
+
+
 def test_position_winch_commands_invert_the_law() -> None:
     """l_cmd = L_d / (1 + tau_ff / EA): at the desired pose at rest the law gives back
     tau_ff (to 1e-9 N on ~100 N: roundoff of EA / l (L - l) at EA = 1e5 N)."""
