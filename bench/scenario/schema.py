@@ -183,7 +183,8 @@ class Scenario:
         velocity: (3,) initial velocity of G in A [m/s].
         angular_velocity: (3,) initial angular velocity in A [rad/s].
         disturbance: (6,) constant disturbance wrench ``[F_D; tau_D]`` at G in A [N; N m].
-        tensions: (n,) constant open-loop tensions [N], or None unless kind is open_loop.
+        tensions: (n,) constant open-loop tensions [N]; None unless kind is open_loop, and None
+            when the open loop hangs on ``unstretched_lengths`` instead.
         time: the output grid.
         engine_settings: settings of every known engine (defaults filled in), by name.
         comparison: tolerances of the engine-versus-reference comparison.
