@@ -12,7 +12,8 @@ snapshots at the extremes of each PD trajectory), then one per workspace analysi
 slices with the boundary, volumes, the methods' agreement, the paper's paths, the boundary
 drawn around the robot); the paper's figures redone beside the
 paper's claim (Fig. 4, Fig. 6, the closed-loop tracking errors, Fig. 9, the ATS radii); then
-IDA against explicit integration, the cable-mass effect and the performance table.
+IDA against explicit integration, the cable-mass effect, elastic cables and the performance
+table.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from bench.report.page import Report
 from bench.report.sections.ats import ats_radii
 from bench.report.sections.cable_mass import cable_mass
 from bench.report.sections.claims import claims
+from bench.report.sections.elastic import elastic
 from bench.report.sections.fig4 import fig4
 from bench.report.sections.fig6 import fig6
 from bench.report.sections.fig9 import fig9
@@ -72,7 +74,7 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
     scenarios = [scenario_section(report, s) for s in inputs.scenarios]
     scenarios += [workspace_section(report, s) for s in inputs.workspace]
     paper = [fig4(report), fig6(report), tracking(report), fig9(report), ats_radii(report)]
-    extras = [integrators(report), cable_mass(report), perf(report)]
+    extras = [integrators(report), cable_mass(report), elastic(report), perf(report)]
     report.pictures.draw()
     robot = head["robot"]
     if not robot.get("uri"):

@@ -29,6 +29,7 @@ from bench.inputs import read_toml
 from bench.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
+from .elastic import check_elastic, read_cables
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -165,6 +166,8 @@ def load_scenario(path: str | Path) -> Scenario:
     trajectory: SinusoidTrajectory | None = None
     tolerance: ToleranceStudy | None = None
     tensions: Array | None = None
+    unstretched: Array | None = None
+    cables = read_cables(top, robot)
     if kind in _CLOSED_LOOP:
         top.forbid("open_loop", f'only for kind = "open_loop", not "{kind}"')
         trajectory = read_trajectory(top)
@@ -179,7 +182,7 @@ def load_scenario(path: str | Path) -> Scenario:
     else:
         for k in ("pd", "trajectory"):
             top.forbid(k, 'only for kind = "pd" or "tolerance"')
-        tensions = read_open_loop(top, robot)
+        tensions, unstretched = read_open_loop(top, robot)
     if kind in _STUDIES:
         tolerance = read_tolerance(top, grid)
         if not robot.uniform_limits:
@@ -200,6 +203,12 @@ def load_scenario(path: str | Path) -> Scenario:
     disturbance = read_disturbance(top)
     comparison = read_comparison(top, grid)
     top.finish()
+    if cables is not None and kind in _STUDIES:
+        raise top.error("robot.cable_stiffness", f'not for kind = "{kind}" (rigid cables only)')
+    warnings = check_elastic(
+        top, robot, gravity, cables, unstretched, pd, grid,
+        np.concatenate([position, rotation_vector]), engines, engine_settings,
+    )  # fmt: skip
 
     readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
     scenario = Scenario(
@@ -223,6 +232,9 @@ def load_scenario(path: str | Path) -> Scenario:
         trajectory=trajectory,
         tolerance=tolerance,
         allow_large=allow_large,
+        cables=cables,
+        unstretched_lengths=unstretched,
+        warnings=warnings,
     )
     check_scenario(scenario, file)  # sizes, before anything runs (bench/limits.py)
     refuse_degenerate(scenario, file)  # rank-deficient closed loops (bench/degenerate.py)

@@ -18,6 +18,7 @@ import numpy as np
 from bench.desired import SinusoidTrajectory
 from bench.engines import ENGINES as _ENGINE_CLASSES
 from cdrpm_ref.dynamics import CableModel, make_state
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
@@ -106,6 +107,9 @@ class PdController:
         pretension: tension the distribution stays nearest to [N] (tau_m of the closed form).
         position_error_bound: largest allowed tracking error ``|g - g_d|`` [m], or None.
         orientation_error_bound: largest allowed orientation tracking error [rad], or None.
+        winch: ``"force"`` (the drive imposes the tensions; the encoder reads the unstretched
+            length ``l = L / (1 + tau / EA)`` of elastic cables) or ``"position"`` (an ideal
+            servo pays out ``l_cmd = L_d / (1 + tau_ff / EA)``; tensions follow the cable law).
     """
 
     kp: float
@@ -116,6 +120,7 @@ class PdController:
     pretension: float
     position_error_bound: float | None
     orientation_error_bound: float | None
+    winch: str = "force"
 
     @property
     def control_period(self) -> float:
@@ -228,7 +233,8 @@ class Scenario:
         velocity: (3,) initial velocity of G in A [m/s].
         angular_velocity: (3,) initial angular velocity in A [rad/s].
         disturbance: (6,) constant disturbance wrench ``[F_D; tau_D]`` at G in A [N; N m].
-        tensions: (n,) constant open-loop tensions [N], or None unless kind is open_loop.
+        tensions: (n,) constant open-loop tensions [N]; None unless kind is open_loop, and None
+            when the open loop hangs on ``unstretched_lengths`` instead.
         time: the output grid.
         engine_settings: settings of every known engine (defaults filled in), by name.
         comparison: tolerances of the engine-versus-reference comparison.
@@ -237,6 +243,12 @@ class Scenario:
         tolerance: the tolerance study (tolerance kind), else None.
         allow_large: raise the size limits of :mod:`bench.limits` to their large values.
         workspace: the workspace study (workspace kind), else None.
+        cables: EA [N] and c [N s/m] of elastic cables (``[robot] cable_stiffness``), or None
+            for rigid cables.
+        unstretched_lengths: (n,) winch lengths held still [m] of an elastic open loop, else
+            None.
+        warnings: messages for the summary that do not stop the run (e.g. a coarse
+            ``sample_dt`` for the fastest elastic mode).
     """
 
     id: str
@@ -260,6 +272,20 @@ class Scenario:
     tolerance: ToleranceStudy | None = None
     allow_large: bool = False
     workspace: WorkspaceStudy | None = None
+    cables: ElasticCables | None = None
+    unstretched_lengths: Array | None = None
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def elastic_plant(self) -> bool:
+        """True when the engines carry the elastic law (winches drive them): an open loop on
+        held winch lengths, or position-controlled winches. Force-controlled winches impose
+        the tensions, so the plant's motion is the rigid one."""
+        if self.cables is None:
+            return False
+        return self.unstretched_lengths is not None or (
+            self.pd is not None and self.pd.winch == "position"
+        )
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""
