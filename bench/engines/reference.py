@@ -100,6 +100,7 @@ class ReferenceEngine(Engine):
         wr = np.ascontiguousarray(wrench, dtype=float)
         out = np.empty((t_out.size, 13))
         y = np.ascontiguousarray(self._y, dtype=float)
+        tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
         for k in range(t_out.size):
             h = (edges[k + 1] - edges[k]) / counts[k]
             y = rk4_run_numba(
@@ -212,7 +213,7 @@ class ReferenceEngine(Engine):
             l_k = np.ascontiguousarray(lengths_start + rate * (edges[k] - edges[0]))
             y = rk4_elastic_run(
                 fa, pa, mass, inertia, rho, kappa, gravity, y, h, int(counts[k]), l_k, rate,
-                self._ea, self._c, np.ascontiguousarray(self.robot.tension_max, dtype=float), wr, slack, clipped,
+                self._ea, self._c, tmax, wr, slack, clipped,
             )  # fmt: skip
             out[k] = y
         self._count_law(slack, clipped, 4 * int(counts.sum()))
