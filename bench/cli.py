@@ -115,7 +115,7 @@ def _run(
         raise CdrpmError(f"--wait: {wait:g} s, expected >= 0")
     check_out(out)
     scenarios = _load(paths)  # every file is validated before anything runs
-    scenarios = [with_samples(s, samples) if s.kind == "tolerance" else s for s in scenarios]
+    scenarios = [with_samples(s, samples) if s.tolerance is not None else s for s in scenarios]
     for s in scenarios:
         check_scenario(s, str(s.path))  # --samples may have raised the size
     scenarios = selected(scenarios, engines)

@@ -8,7 +8,7 @@ kind's name. A new kind adds a module and a line here (and its sections to the s
 
 from __future__ import annotations
 
-from bench.cases import open_loop, pd, tolerance
+from bench.cases import open_loop, pd, readings, tolerance
 from bench.cases.options import CaseEntry, RunOptions
 
 #: Entry point of each scenario kind.
@@ -16,6 +16,7 @@ CASES: dict[str, CaseEntry] = {
     "open_loop": open_loop.run,
     "pd": pd.run,
     "tolerance": tolerance.run,
+    "tolerance_readings": readings.run,
 }
 
 __all__ = ["CASES", "CaseEntry", "RunOptions"]

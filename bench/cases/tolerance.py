@@ -8,9 +8,14 @@ radius (eq. 19), runs the PD closed loop for every draw as one batch, and measur
 * the induced error: the motion against the nominal closed loop (unperturbed anchors), the
   error the tolerances add;
 
-each as the maximum over ``t >= error_window_start`` of the position error norm [m], the
-orientation error angle [rad], and per component: x, y, z [m] and the rotation about x, y, z
-of A [rad] (the rotation vector of ``q q_ref^-1``).
+each as a metric over ``t >= error_window_start`` (``error_metric``: the maximum, the
+default; the RMS over the window's samples; or the last sample's value) of the position error
+norm [m], the orientation error angle [rad], and per component: x, y, z [m] and the rotation
+about x, y, z of A [rad] (the rotation vector of ``q q_ref^-1``).
+
+Displacement models (``displacement``): ``"independent"`` (the default) draws one vector per
+anchor; ``"common"`` draws one vector r for all frame anchors and one s for all platform
+anchors, as eq. (19) is printed (no index i).
 
 Modes (the three readings of the paper's "all the induced errors are caused because of
 calculation errors"):
@@ -63,15 +68,17 @@ def unit_ball(rng: np.random.Generator, shape: tuple[int, ...]) -> Array:
 
 def draws(scenario: Scenario, samples: int) -> tuple[Array, Array]:
     """Unit-ball draws (samples, n, 3) for the frame and for the platform anchors, from the
-    study's seed: the same for every radius and every anchor set."""
+    study's seed: the same for every radius and every anchor set. With ``displacement =
+    "common"`` every anchor of a set gets its sample's one vector (eq. (19) as printed)."""
     assert scenario.tolerance is not None
     n = scenario.robot.n_cables
     seq = np.random.SeedSequence(scenario.tolerance.seed)
     fixed_seq, moving_seq = seq.spawn(2)
-    return (
-        unit_ball(np.random.default_rng(fixed_seq), (samples, n)),
-        unit_ball(np.random.default_rng(moving_seq), (samples, n)),
-    )
+    per = n if scenario.tolerance.displacement == "independent" else 1
+    fixed = unit_ball(np.random.default_rng(fixed_seq), (samples, per))
+    moving = unit_ball(np.random.default_rng(moving_seq), (samples, per))
+    shape = (samples, n, 3)
+    return np.broadcast_to(fixed, shape).copy(), np.broadcast_to(moving, shape).copy()
 
 
 @dataclass(frozen=True)
@@ -142,12 +149,21 @@ class UnitResult:
 _DESIRED: dict[tuple[str, float, float], tuple[Array, Array]] = {}
 
 
+def _trajectory_key(scenario: Scenario) -> bytes:
+    """Bytes that change with the desired trajectory (a study may replace the file's)."""
+    traj = scenario.trajectory
+    assert traj is not None
+    arrays = (traj.centre, traj.amplitude, traj.frequency, traj.phase)
+    head = repr((traj.type, traj.ramp, traj.ramp_time)).encode()
+    return head + b"".join(np.asarray(a, float).tobytes() for a in arrays)
+
+
 def _desired_table(scenario: Scenario) -> tuple[Array, Array]:
     """Desired states (K+1, 13) and accelerations (K+1, 6) at the control instants, cached per
     scenario file content and time grid (a worker computes them once per study)."""
     assert scenario.pd is not None and scenario.trajectory is not None
     key = (
-        hashlib.sha256(scenario.path.read_bytes()).hexdigest(),
+        hashlib.sha256(scenario.path.read_bytes() + _trajectory_key(scenario)).hexdigest(),
         scenario.time.duration,
         scenario.pd.control_period,
     )
@@ -210,20 +226,66 @@ def closed_loop(
         loop, states_d, accels_d, scenario.initial_state(), scenario.disturbance, every, backend
     )
     t = scenario.time.times()
+    _TENSIONS[0] = result.tensions
     return t, result.states, result.clips, result.infeasible
 
 
-def errors(t: Array, states: Array, reference: Array, start: float) -> tuple[Array, Array, Array]:
-    """Max errors over ``t >= start`` of states (S, N, 13) against reference (N, 13) or
-    (S, N, 13): position norm [m], orientation angle [rad], and the six components."""
+_TENSIONS: list[Array] = [np.zeros((0, 0, 0))]
+
+
+def errors(
+    t: Array, states: Array, reference: Array, start: float, metric: str = "max"
+) -> tuple[Array, Array, Array]:
+    """Errors over ``t >= start`` of states (S, N, 13) against reference (N, 13) or
+    (S, N, 13): position norm [m], orientation angle [rad], and the six components, each
+    reduced over time by ``metric``: ``"max"``, ``"rms"`` (root mean square over the window's
+    samples) or ``"final"`` (the last sample)."""
     keep = t >= start - 1e-12
     s, ref = states[:, keep], np.broadcast_to(reference, states.shape)[:, keep]
     dp = s[..., :3] - ref[..., :3]
     # rotation q q_ref^-1, in A: its rotation vector's components are rotations about x, y, z
     rotvec = quats_to_rotvecs(quat_product(s[..., 3:7], ref[..., 3:7] * [1.0, -1.0, -1.0, -1.0]))
     angle = np.linalg.norm(rotvec, axis=-1)
-    comps = np.concatenate([np.abs(dp), np.abs(rotvec)], axis=-1).max(axis=1)
-    return np.linalg.norm(dp, axis=-1).max(axis=1), angle.max(axis=1), comps
+    comps = np.concatenate([np.abs(dp), np.abs(rotvec)], axis=-1)
+    pos = np.linalg.norm(dp, axis=-1)
+    if metric == "rms":
+        rms = lambda a: np.sqrt(np.mean(a**2, axis=1))  # noqa: E731
+        return rms(pos), rms(angle), rms(comps)
+    if metric == "final":
+        return pos[:, -1], angle[:, -1], comps[:, -1]
+    return pos.max(axis=1), angle.max(axis=1), comps.max(axis=1)
+
+
+_NOMINAL: dict[tuple[Any, ...], tuple[Array, Array]] = {}
+
+
+def nominal_states(scenario: Scenario, backend: str, cable_density: float | None) -> Array:
+    """(1, N, 13) states of the nominal closed loop (no anchor displaced; the same in every
+    mode), kept for the last scenario asked (the units of one study share it)."""
+    return _nominal(scenario, backend, cable_density)[0]
+
+
+def nominal_tensions(scenario: Scenario, backend: str = "numba") -> Array:
+    """(N, n) tensions [N] of the nominal closed loop at the output samples."""
+    return _nominal(scenario, backend, None)[1][0]
+
+
+def _nominal(scenario: Scenario, backend: str, cable_density: float | None) -> tuple[Array, Array]:
+    robot = scenario.robot
+    key = (
+        scenario.path.read_bytes(),
+        robot.frame_anchors.tobytes(),
+        robot.platform_anchors.tobytes(),
+        _trajectory_key(scenario),
+        (scenario.pd, scenario.time),
+        (backend, cable_density),
+    )
+    if key not in _NOMINAL:
+        fa, pa = robot.frame_anchors[None], robot.platform_anchors[None]
+        _, states, _, _ = closed_loop(scenario, fa, pa, "assembly", backend, cable_density)
+        _NOMINAL.clear()
+        _NOMINAL[key] = (states, _TENSIONS[0])
+    return _NOMINAL[key]
 
 
 def run_unit(spec: UnitSpec) -> UnitResult:
@@ -241,26 +303,19 @@ def run_unit(spec: UnitSpec) -> UnitResult:
     t, states, clips, infeasible = closed_loop(
         sc, frame, platform, mode, spec.backend, spec.cable_density
     )
-    _, nominal, _, _ = closed_loop(
-        sc,
-        robot.frame_anchors[None],
-        robot.platform_anchors[None],
-        mode,
-        spec.backend,
-        spec.cable_density,
-    )
+    nominal = nominal_states(sc, spec.backend, spec.cable_density)
     want, _ = _desired_table(sc)
     every = int(round(sc.time.sample_dt / sc.pd.control_period))  # type: ignore[union-attr]
     want = want[::every]
-    window = sc.tolerance.error_window_start
+    window, metric = sc.tolerance.error_window_start, sc.tolerance.error_metric
     failures: dict[int, str] = {}
     bad = ~np.all(np.isfinite(states.reshape(states.shape[0], -1)), axis=1)
     for i in np.flatnonzero(bad):
         first = int(np.argmax(~np.all(np.isfinite(states[i]), axis=1)))
         failures[int(i)] = f"non-finite state at t = {t[first]:.4f} s"
     safe = np.where(bad[:, None, None], nominal, states)
-    tp, to, tc = errors(t, safe, want, window)
-    ip, io, ic = errors(t, safe, nominal[0], window)
+    tp, to, tc = errors(t, safe, want, window, metric)
+    ip, io, ic = errors(t, safe, nominal[0], window, metric)
     for arr in (tp, to, ip, io):
         arr[bad] = np.inf
     tc[bad], ic[bad] = np.inf, np.inf
@@ -281,6 +336,17 @@ def run_unit(spec: UnitSpec) -> UnitResult:
 
 
 # ---------------------------------------------------------------------- statistics, ATS
+#: The summary's key of each statistic over draws (``tolerance.statistic``).
+STAT_KEYS = {"percentile": "p", "mean": "mean", "max": "max"}
+
+
+def statistic(values: Array, scenario: Scenario) -> float:
+    """The study's statistic over draws (``tolerance.statistic``) of per-draw errors."""
+    tol = scenario.tolerance
+    assert tol is not None
+    return statistics(values, tol.percentile)[STAT_KEYS[tol.statistic]]
+
+
 def statistics(values: Array, percentile: float) -> dict[str, float]:
     """Mean, percentile and max of per-draw errors (inf for failed draws propagates)."""
     return {
@@ -291,12 +357,13 @@ def statistics(values: Array, percentile: float) -> dict[str, float]:
 
 
 def passes(result: UnitResult, scenario: Scenario) -> bool:
-    """Whether the unit's percentile error stays under both targets."""
+    """Whether the unit's statistic over draws (the percentile by default) of the error stays
+    under both targets."""
     tol = scenario.tolerance
     assert tol is not None
     prefix = "induced" if tol.error_reference == "nominal" else "tracking"
-    pos = np.percentile(getattr(result, f"{prefix}_position"), tol.percentile)
-    ang = np.percentile(getattr(result, f"{prefix}_orientation"), tol.percentile)
+    pos = statistic(getattr(result, f"{prefix}_position"), scenario)
+    ang = statistic(getattr(result, f"{prefix}_orientation"), scenario)
     return bool(pos <= tol.target_position_error and ang <= tol.target_orientation_error)
 
 

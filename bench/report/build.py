@@ -30,6 +30,7 @@ from bench.report.sections.fig9 import fig9
 from bench.report.sections.header import header
 from bench.report.sections.integrators import integrators
 from bench.report.sections.perf import perf
+from bench.report.sections.readings import readings_section
 from bench.report.sections.scenario import scenario_section
 from bench.report.sections.tracking import tracking
 from bench.report.sections.verdicts import verdicts
@@ -66,7 +67,14 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
     head = header(report)
     overall, detail, line = verdicts(report)
     scenarios = [scenario_section(report, s) for s in inputs.scenarios]
-    paper = [fig4(report), fig6(report), tracking(report), fig9(report), ats_radii(report)]
+    paper = [
+        fig4(report),
+        fig6(report),
+        tracking(report),
+        fig9(report),
+        ats_radii(report),
+        readings_section(report),
+    ]
     extras = [integrators(report), cable_mass(report), perf(report)]
     report.pictures.draw()
     robot = head["robot"]

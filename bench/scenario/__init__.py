@@ -90,11 +90,12 @@ _TOP_KEYS = (
     "trajectory",
     "tolerance",
     "allow_large",
+    "readings",
 )
 #: Kinds with a controller and a desired trajectory (``[pd]``, ``[trajectory]``).
-_CLOSED_LOOP = ("pd", "tolerance")
+_CLOSED_LOOP = ("pd", "tolerance", "tolerance_readings")
 #: Kinds with a ``[tolerance]`` study.
-_STUDIES = ("tolerance",)
+_STUDIES = ("tolerance", "tolerance_readings")
 
 
 def scenario_id(path: str | Path) -> str:
@@ -181,6 +182,13 @@ def load_scenario(path: str | Path) -> Scenario:
             )
     else:
         top.forbid("tolerance", 'only for kind = "tolerance"')
+    readings = None
+    if kind == "tolerance_readings":
+        from .readings import read_readings
+
+        readings = read_readings(top, read_trajectory)
+    else:
+        top.forbid("readings", 'only for kind = "tolerance_readings"')
 
     start = (
         np.concatenate([robot.home_position, robot.home_rotation_vector])
@@ -214,7 +222,13 @@ def load_scenario(path: str | Path) -> Scenario:
         trajectory=trajectory,
         tolerance=tolerance,
         allow_large=allow_large,
+        readings=readings,
     )
+    if readings is not None:  # every reading's overrides are checked before anything runs
+        from .readings import apply_reading
+
+        for i, reading in enumerate(readings.readings):
+            apply_reading(scenario, reading, i)
     check_scenario(scenario, file)  # sizes, before anything runs (bench/limits.py)
     refuse_degenerate(scenario, file)  # rank-deficient closed loops (bench/degenerate.py)
     return scenario

@@ -25,7 +25,7 @@ from cdrpm_ref.rotation import Array, rotvec_to_quat
 SCENARIO_ROOT: Path = Path(__file__).resolve().parents[1] / "scenarios"
 
 #: Scenario kinds (each is run by its case module in ``bench/cases/``).
-KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance")
+KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance", "tolerance_readings")
 
 #: Engines a scenario may name, in the default order (the engine registry's).
 ENGINES: tuple[str, ...] = tuple(_ENGINE_CLASSES)
@@ -144,6 +144,14 @@ class ToleranceStudy:
         error_window_start: the error is the max over ``t >= error_window_start`` [s].
         paper_ats_fixed: the paper's r_ATS [m] for the report to compare with, or None.
         paper_ats_moving: the paper's s_ATS [m], or None.
+        displacement: ``"independent"`` (one vector per anchor, the default) or ``"common"``
+            (one vector r for every frame anchor and one s for every platform anchor, eq. (19)
+            as printed).
+        error_metric: the reduction over the window of each draw's error: ``"max"`` (the
+            default), ``"rms"`` (root mean square over the samples) or ``"final"`` (the last
+            sample).
+        statistic: the statistic over draws the search bounds: ``"percentile"`` (the
+            default, ``percentile``), ``"mean"`` or ``"max"``.
     """
 
     mode: str
@@ -159,6 +167,9 @@ class ToleranceStudy:
     error_window_start: float
     paper_ats_fixed: float | None
     paper_ats_moving: float | None
+    displacement: str = "independent"
+    error_metric: str = "max"
+    statistic: str = "percentile"
 
 
 @dataclass(frozen=True)
@@ -186,6 +197,8 @@ class Scenario:
         trajectory: the desired trajectory (pd and tolerance kinds), else None.
         tolerance: the tolerance study (tolerance kind), else None.
         allow_large: raise the size limits of :mod:`bench.limits` to their large values.
+        readings: the readings of a ``tolerance_readings`` study
+            (:class:`bench.scenario.readings.ReadingsTable`), else None.
     """
 
     id: str
@@ -208,6 +221,7 @@ class Scenario:
     trajectory: SinusoidTrajectory | None = None
     tolerance: ToleranceStudy | None = None
     allow_large: bool = False
+    readings: Any = None
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""

@@ -323,6 +323,9 @@ def read_tolerance(top: Table, grid: TimeGrid) -> ToleranceStudy:
         error_window_start=table.number("error_window_start", 0.0, minimum=0.0, unit="s"),
         paper_ats_fixed=table.number("paper_ats_fixed", None, positive=True, unit="m"),
         paper_ats_moving=table.number("paper_ats_moving", None, positive=True, unit="m"),
+        displacement=table.string("displacement", "independent", ("independent", "common")),
+        error_metric=table.string("error_metric", "max", ("max", "rms", "final")),
+        statistic=table.string("statistic", "percentile", ("percentile", "mean", "max")),
     )
     table.finish()
     if study.percentile > 100:

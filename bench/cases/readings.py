@@ -1,0 +1,288 @@
+"""The readings study (kind ``tolerance_readings``): one ATS search per reading of the
+paper's unknowns, through the tolerance sweep (:mod:`bench.sweep`).
+
+Each reading (:mod:`bench.scenario.readings`) is the file's tolerance study with some keys
+overridden. Its units are stored under ``<folder>/readings/<nn>/sweep/`` as they finish, so an
+interrupted study resumes; a bar counts the draws. For each reading the study reports r_ATS,
+s_ATS [m], their ratio, which error binds first (position or orientation) and along which
+component, the peak tension of the nominal closed loop [N], and the distance to the paper's
+point (12 mm, 3 mm) in decades: ``sqrt(log10(r / 12 mm)^2 + log10(s / 3 mm)^2)``, with the
+ratio's own distance ``|log10(ratio / 4)|``. A radius outside the bracket counts at its
+bound. Stored: ``readings.csv`` (one row per reading) and the summary's ``readings``.
+
+Pairings: the screen of :func:`cdrpm_ref.pairings.screen` over the 40 320 pairings is stored
+in ``pairings.json``; the sign-flip pairings that hold the platform (rank 6, margin above
+:data:`MARGIN_MIN`) and the ``screened_pairings`` best and worst by the first-order estimate
+are added as readings with the file's settings.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench.cases.options import RunOptions
+from bench.cases.tolerance import BISECTIONS, nominal_tensions, radii_of, summarise
+from bench.results import write_atomic
+from bench.scenario import Scenario
+from bench.scenario.readings import Reading, apply_reading
+from bench.storage import cached_json, sha256
+from cdrpm_ref.pairings import permutation_of_signs, screen
+
+#: Smallest feasibility margin [N] for a pairing to count as holding the platform (a margin
+#: of roundoff size, ~1e-14 N, is a boundary case: some tension must be exactly zero).
+MARGIN_MIN = 1e-6
+
+#: The paper's r_ATS and s_ATS [m] and their ratio.
+PAPER = (0.012, 0.003, 4.0)
+
+COLUMNS = (
+    "reading",
+    "mode",
+    "displacement",
+    "error_metric",
+    "error_window_start_s",
+    "statistic",
+    "error_reference",
+    "kp_n_m",
+    "pretension_n",
+    "feedforward",
+    "trajectory",
+    "pairing",
+    "r_ats_m",
+    "r_status",
+    "s_ats_m",
+    "s_status",
+    "ratio",
+    "binding_fixed",
+    "binding_moving",
+    "direction_fixed",
+    "direction_moving",
+    "distance_decades",
+    "ratio_distance_decades",
+    "peak_tension_n",
+    "screen_estimate_m",
+)
+
+
+def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
+    """The screen's counts and the pairings to study, computed once and stored."""
+    tol = scenario.tolerance
+    assert tol is not None and scenario.readings is not None
+    k = scenario.readings.screened_pairings
+
+    def compute() -> dict[str, Any]:
+        out = screen(
+            scenario.robot,
+            scenario.gravity,
+            tol.target_position_error,
+            tol.target_orientation_error,
+        )
+        held = (out["rank"] == 6) & (out["margin"] > MARGIN_MIN)
+        idx = np.flatnonzero(held)
+        order = idx[np.argsort(-out["estimate"][idx], kind="stable")]
+        perms = [tuple(int(v) for v in p) for p in out["permutations"]]
+        lookup = {p: i for i, p in enumerate(perms)}
+        flips = []
+        for signs in itertools.product((1.0, -1.0), repeat=3):
+            p = permutation_of_signs((signs[0], signs[1], signs[2]))
+            i = lookup[p]
+            flips.append(
+                {
+                    "signs": list(signs),
+                    "permutation": list(p),
+                    "rank": int(out["rank"][i]),
+                    "margin_n": float(out["margin"][i]),
+                    "estimate_m": float(out["estimate"][i]),
+                    "held": bool(held[i]),
+                }
+            )
+
+        def entry(i: int) -> dict[str, Any]:
+            return {"permutation": list(perms[i]), "estimate_m": float(out["estimate"][i])}
+
+        est = out["estimate"][idx]
+        return {
+            "count": len(perms),
+            "rank_6": int(np.count_nonzero(out["rank"] == 6)),
+            "held": int(idx.size),
+            "screen": "first-order static ATS estimate at the centre, J^+ with var(dL_i) = r^2/5",
+            "estimate_range_m": [float(est.min()), float(est.max())] if idx.size else [],
+            "sign_flips": flips,
+            "best": [entry(i) for i in order[:k]],
+            "worst": [entry(i) for i in order[::-1][:k]],
+        }
+
+    key = f"{sha256(scenario.path.read_bytes())} {k} {MARGIN_MIN}"
+    result: dict[str, Any] = cached_json(folder / "pairings.json", key, compute)
+    return result
+
+
+def readings_of(scenario: Scenario, pairings: dict[str, Any]) -> list[tuple[Reading, float | None]]:
+    """The file's readings, then the pairing readings (with their screen estimate [m])."""
+    assert scenario.readings is not None
+    out: list[tuple[Reading, float | None]] = [(r, None) for r in scenario.readings.readings]
+    known = {r.pairing for r, _ in out}
+    for flip in pairings["sign_flips"]:
+        perm = tuple(flip["permutation"])
+        if flip["held"] and perm not in known:
+            signs = "".join("+" if s > 0 else "-" for s in flip["signs"])
+            out.append(
+                (Reading(f"pairing signs {signs}", {}, {}, "file", perm), flip["estimate_m"])
+            )
+            known.add(perm)
+    for label in ("best", "worst"):
+        for i, item in enumerate(pairings[label]):
+            perm = tuple(item["permutation"])
+            name = f"pairing {label} {i + 1} ({''.join(map(str, perm))})"
+            out.append((Reading(name, {}, {}, "file", perm), item["estimate_m"]))
+    return out
+
+
+def _radius(entry: dict[str, Any] | None) -> tuple[float | None, str]:
+    if not entry:
+        return None, "missing"
+    return entry.get("radius_m", entry.get("bound_m")), entry["status"]
+
+
+def row_of(
+    reading: Reading,
+    sc: Scenario,
+    study: dict[str, Any],
+    peak: float,
+    estimate: float | None,
+) -> dict[str, Any]:
+    """One reading's row of ``readings.csv`` (SI units)."""
+    tol, pd = sc.tolerance, sc.pd
+    assert tol is not None and pd is not None
+    r, r_status = _radius(study["ats"].get("fixed"))
+    s, s_status = _radius(study["ats"].get("moving"))
+    ratio = r / s if r and s else None
+    ms = study["most_sensitive"]
+
+    def binding(which: str) -> tuple[str, str]:
+        m = ms.get(which)
+        if not m:
+            return "", ""
+        comp = m["rotation_component"] if m["binding"] == "orientation" else m["position_component"]
+        return m["binding"], comp
+
+    bf, df = binding("fixed")
+    bm, dm = binding("moving")
+    distance = math.hypot(math.log10(r / PAPER[0]), math.log10(s / PAPER[1])) if r and s else None
+    return {
+        "reading": reading.name,
+        "mode": tol.mode,
+        "displacement": tol.displacement,
+        "error_metric": tol.error_metric,
+        "error_window_start_s": tol.error_window_start,
+        "statistic": tol.statistic,
+        "error_reference": tol.error_reference,
+        "kp_n_m": pd.kp,
+        "pretension_n": pd.pretension,
+        "feedforward": pd.feedforward,
+        "trajectory": reading.trajectory,
+        "pairing": "".join(map(str, reading.pairing)) if reading.pairing else "file",
+        "r_ats_m": r,
+        "r_status": r_status,
+        "s_ats_m": s,
+        "s_status": s_status,
+        "ratio": ratio,
+        "binding_fixed": bf,
+        "binding_moving": bm,
+        "direction_fixed": df,
+        "direction_moving": dm,
+        "distance_decades": distance,
+        "ratio_distance_decades": abs(math.log10(ratio / PAPER[2])) if ratio else None,
+        "peak_tension_n": peak,
+        "screen_estimate_m": estimate,
+    }
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    return buf.getvalue()
+
+
+def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
+    """The ``tolerance_readings`` kind's entry point (:data:`bench.cases.CASES`): every
+    reading's ATS search, stored per reading and resumed; ``readings.csv``; the summary."""
+    import shutil
+
+    from tqdm import tqdm
+
+    from bench.sweep import DaskExecutor, Sweep, _ats_entry, local_executor, most_sensitive
+
+    tol = scenario.tolerance
+    assert tol is not None
+    store = options.folder / "readings"
+    if options.fresh and store.exists():
+        shutil.rmtree(store)
+    start = time.perf_counter()
+    pairings = _pairings(scenario, options.folder)
+    items = readings_of(scenario, pairings)
+    studies = [apply_reading(scenario, r, i) for i, (r, _) in enumerate(items)]
+    total = sum(
+        (sum(len(radii_of(sc, s)) for s in tol.which) + BISECTIONS * len(tol.which)) * tol.samples
+        for sc in studies
+    )
+    dask = None if options.scheduler is None else DaskExecutor(options.scheduler)
+    executor = local_executor if dask is None else dask
+    rows: list[dict[str, Any]] = []
+    failed: dict[str, dict[str, str]] = {}
+    with tqdm(
+        total=total,
+        desc=f"{scenario.id}: {len(items)} readings",
+        unit="draw",
+        disable=not sys.stderr.isatty(),
+        leave=False,
+    ) as bar:
+        try:
+            for i, ((reading, estimate), sc) in enumerate(zip(items, studies, strict=True)):
+                sweep = Sweep(sc, store / f"{i:03d}", executor)
+                found = sweep.search(bar)
+                curves = summarise(sc, sweep.results)
+                ats = {s: _ats_entry(found[s], s) for s in found}
+                study = {"ats": ats, "most_sensitive": most_sensitive(curves, sc, ats)}
+                peak = float(np.max(nominal_tensions(sc)))
+                rows.append(row_of(reading, sc, study, peak, estimate))
+                if sweep.failed_units:
+                    failed[reading.name] = sweep.failed_units
+                if not sys.stderr.isatty():
+                    print(f"reading {i + 1}/{len(items)}: {reading.name}", file=sys.stderr)
+        finally:
+            if dask is not None:
+                dask.close()
+    write_atomic(options.folder / "readings.csv", _csv(rows))
+    wall = time.perf_counter() - start
+    return {
+        "engines": {"reference": {"wall_time_s": wall, "batched": True}},
+        "comparisons": {},
+        "samples": tol.samples,
+        "seed": tol.seed,
+        "radii_fixed_m": tol.radii_fixed.tolist(),
+        "radii_moving_m": tol.radii_moving.tolist(),
+        "bisections": BISECTIONS,
+        "duration_s": scenario.time.duration,
+        "target_position_error_m": tol.target_position_error,
+        "target_orientation_error_rad": tol.target_orientation_error,
+        "paper": {"r_ats_m": PAPER[0], "s_ats_m": PAPER[1], "ratio": PAPER[2]},
+        "distance": "sqrt(log10(r/12 mm)^2 + log10(s/3 mm)^2) [decades]",
+        "pairings": pairings,
+        "readings": rows,
+        "failed_units": failed,
+        "study_wall_time_s": wall,
+        "passed": not failed,
+    }
