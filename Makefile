@@ -1,12 +1,13 @@
 # Two entry points for a fresh machine (see README):
 #   make report   set up .venv, run every shipped scenario, build the report
 #   make test     set up .venv, lint, type-check, run the whole test suite
+#   make readings the readings study of the tolerance unknowns (docs/tolerance.md)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup system-deps report test lint clean
+.PHONY: setup system-deps report readings test lint clean
 
 # Debian packages the report and its tests need: chromium prints report.pdf and opens the page
 # in the test; poppler-utils gives pdftotext; libosmesa6 (and libegl-mesa0) let MuJoCo render
@@ -37,6 +38,11 @@ system-deps:
 
 report: $(STAMP) system-deps
 	$(BIN)/cdrpm-bench all --out reports
+
+# The readings of the tolerance study (about 2 min on two cores; not part of `make report`):
+# stored in reports/results/tolerance_readings/, which the next report then shows.
+readings: $(STAMP)
+	$(BIN)/cdrpm-bench run bench/studies/tolerance_readings.toml --out reports
 
 lint: $(STAMP)
 	$(BIN)/ruff check cdrpm_ref bench tests

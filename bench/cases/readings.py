@@ -80,11 +80,15 @@ def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
     k = scenario.readings.screened_pairings
 
     def compute() -> dict[str, Any]:
-        out = screen(
+        flips_only = np.array(
+            [permutation_of_signs(f) for f in itertools.product((1.0, -1.0), repeat=3)]
+        )
+        out = screen(  # all 40 320 pairings, or only the sign flips when none is screened
             scenario.robot,
             scenario.gravity,
             tol.target_position_error,
             tol.target_orientation_error,
+            None if k else flips_only,
         )
         held = (out["rank"] == 6) & (out["margin"] > MARGIN_MIN)
         idx = np.flatnonzero(held)

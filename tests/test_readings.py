@@ -1,0 +1,120 @@
+"""The readings study of the tolerance unknowns: its table, the common displacement model, the
+pairing screen, and a small run through the console script."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bench.cases.tolerance import draws
+from bench.scenario import load_scenario
+from cdrpm_ref.force_distribution import feasibility_margin
+from cdrpm_ref.pairings import permutation_of_signs, platform_anchors, screen
+from cdrpm_ref.robot import PAIRINGS, Robot
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = ROOT / "bench" / "studies" / "tolerance_readings.toml"
+CLI = Path(sys.executable).parent / "cdrpm-bench"
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+def _small(tmp_path: Path, readings: str) -> Path:
+    """The shipped study cut to a 0.2 s run, 2 draws, 2 radii and the given readings."""
+    text = STUDY.read_text()
+    head, _, _ = text.partition("[readings]")
+    head = head.replace("samples = 32 ", "samples = 2 ").replace(
+        "duration = 4.0 ", "duration = 0.2 "
+    )
+    head = head.replace("[1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1]", "[1e-5, 1e-1]")
+    path = tmp_path / "small.toml"
+    path.write_text(head + "[readings]\nscreened_pairings = 0\nlist = [\n" + readings + "\n]\n")
+    return path
+
+
+def test_shipped_table_loads_with_at_least_40_readings() -> None:
+    sc = load_scenario(STUDY)
+    assert sc.readings is not None and len(sc.readings.readings) >= 40
+
+
+@pytest.mark.parametrize(
+    ("row", "key"),
+    [
+        ('{ name = "a", mode = "sideways" }', "readings.list[0].mode"),
+        ('{ name = "a", kp = -1.0 }', "readings.list[0].kp"),
+        ('{ name = "a", trajectory = "nowhere" }', "readings.list[0].trajectory"),
+        ('{ name = "a", pairing = [0, 0, 1, 2, 3, 4, 5, 6] }', "readings.list[0].pairing"),
+        ('{ name = "a", colour = "red" }', "readings.list[0].colour"),
+    ],
+)
+def test_bad_reading_exits_2_naming_file_and_key(tmp_path: Path, row: str, key: str) -> None:
+    path = _small(tmp_path, row)
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [str(CLI), "run", str(path), "--out", str(out)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "small.toml" in lines[0] and key in lines[0]
+    assert not (out / "results").exists()
+
+
+def test_common_displacement_moves_every_anchor_by_one_vector() -> None:
+    sc = load_scenario(ROOT / "bench" / "scenarios" / "tolerance" / "ats_assembly.toml")
+    assert sc.tolerance is not None
+    common = replace(sc, tolerance=replace(sc.tolerance, displacement="common"))
+    fixed, moving = draws(common, 5)
+    for arr in (fixed, moving):
+        assert np.array_equal(arr, np.broadcast_to(arr[:, :1], arr.shape))
+        assert np.all(np.linalg.norm(arr[:, 0], axis=1) <= 1.0)
+    independent, _ = draws(sc, 5)
+    assert np.ptp(independent, axis=1).min() > 0.0  # seeded: the anchors differ
+
+
+def test_pairing_screen_ranks_and_margins() -> None:
+    robot = Robot.kntu_cdrpm()
+    flips = np.array([permutation_of_signs(PAIRINGS[n]) for n in ("plain", "crossed")])
+    assert flips[0].tolist() == list(range(8))  # the identity is the plain pairing
+    out = screen(robot, GRAVITY, 1.5e-5, 8.7e-5, flips)
+    assert out["rank"].tolist() == [5, 6]
+    assert out["margin"][0] == -np.inf and out["margin"][1] > 0
+    # the vertex enumeration against HiGHS on seeded pairings (LP tolerance 1e-7 relative
+    # to the 5000 N limit: 1e-6 N)
+    perms = np.random.default_rng(7).permuted(np.tile(np.arange(8), (6, 1)), axis=1)
+    got = screen(robot, GRAVITY, 1.5e-5, 8.7e-5, perms)
+    for perm, rank, margin in zip(perms, got["rank"], got["margin"], strict=True):
+        if rank < 6:
+            continue
+        r = robot.replace(platform_anchors=platform_anchors(robot, perm))
+        W = r.structure_matrix(np.zeros(3), np.eye(3))
+        want = feasibility_margin(W, -robot.mass * np.r_[GRAVITY, 0, 0, 0], 0.0, 5000.0)
+        assert margin == pytest.approx(want, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_small_study_through_the_console_script(tmp_path: Path) -> None:
+    path = _small(
+        tmp_path,
+        '{ name = "assembly, common", displacement = "common" },\n'
+        '{ name = "directions, kp 1e5", mode = "directions", kp = 1e5 },',
+    )
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [str(CLI), "run", str(path), "--out", str(out)], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    folder = out / "results" / "small"
+    summary = json.loads((folder / "summary.json").read_text())
+    with (folder / "readings.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    # two readings of the table, then the sign-flip pairings that hold the platform
+    assert [r["reading"] for r in rows[:2]] == ["assembly, common", "directions, kp 1e5"]
+    assert len(rows) == len(summary["readings"]) >= 2
+    assert rows[1]["mode"] == "directions" and float(rows[1]["kp_n_m"]) == 1e5
+    assert all(float(r["peak_tension_n"]) > 0 for r in rows)
