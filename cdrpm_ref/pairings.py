@@ -36,6 +36,12 @@ from .rotation import Array
 RANK_TOL = 1e-9
 
 
+#: The eight sign-flip pairings: platform vertex signs = frame vertex signs times these.
+SIGN_FLIPS: tuple[tuple[float, float, float], ...] = tuple(
+    (a, b, c) for a in (1.0, -1.0) for b in (1.0, -1.0) for c in (1.0, -1.0)
+)
+
+
 def all_permutations() -> Array:
     """(40320, 8) every permutation of the eight vertices, in lexicographic order."""
     return np.array(list(itertools.permutations(range(8))), dtype=np.int64)

@@ -118,3 +118,18 @@ def test_small_study_through_the_console_script(tmp_path: Path) -> None:
     assert len(rows) == len(summary["readings"]) >= 2
     assert rows[1]["mode"] == "directions" and float(rows[1]["kp_n_m"]) == 1e5
     assert all(float(r["peak_tension_n"]) > 0 for r in rows)
+
+
+def test_conclusion_names_the_nearest_reading_and_what_moves_the_ratio() -> None:
+    from bench.report.sections.readings import conclusion
+
+    def row(name: str, r: float, s: float) -> dict[str, object]:
+        d = np.hypot(np.log10(r / 0.012), np.log10(s / 0.003))
+        return {"reading": name, "mode": "assembly", "r_ats_m": r, "s_ats_m": s,
+                "ratio": r / s, "distance_decades": float(d)}  # fmt: skip
+
+    text = conclusion([row("base", 1e-5, 1e-5), row("near", 0.011, 0.003), row("big", 1e-4, 1e-4)])
+    assert text.startswith("Nearest the paper: near")
+    assert "1 reading(s) give both radii within a factor 1.5" in text
+    assert "in: near (3.67)" in text  # the ratio moved from 1 to 3.67
+    assert "ratio kept, in: big (r x10)" in text  # both radii scaled by 10

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import csv
 import io
-import itertools
 import math
 import sys
 import time
@@ -35,7 +34,7 @@ from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.scenario.readings import Reading, apply_reading
 from bench.storage import cached_json, sha256
-from cdrpm_ref.pairings import permutation_of_signs, screen
+from cdrpm_ref.pairings import SIGN_FLIPS, permutation_of_signs, platform_anchors, screen
 
 #: Smallest feasibility margin [N] for a pairing to count as holding the platform (a margin
 #: of roundoff size, ~1e-14 N, is a boundary case: some tension must be exactly zero).
@@ -80,9 +79,7 @@ def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
     k = scenario.readings.screened_pairings
 
     def compute() -> dict[str, Any]:
-        flips_only = np.array(
-            [permutation_of_signs(f) for f in itertools.product((1.0, -1.0), repeat=3)]
-        )
+        flips_only = np.array([permutation_of_signs(f) for f in SIGN_FLIPS])
         out = screen(  # all 40 320 pairings, or only the sign flips when none is screened
             scenario.robot,
             scenario.gravity,
@@ -96,8 +93,8 @@ def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
         perms = [tuple(int(v) for v in p) for p in out["permutations"]]
         lookup = {p: i for i, p in enumerate(perms)}
         flips = []
-        for signs in itertools.product((1.0, -1.0), repeat=3):
-            p = permutation_of_signs((signs[0], signs[1], signs[2]))
+        for signs in SIGN_FLIPS:
+            p = permutation_of_signs(signs)
             i = lookup[p]
             flips.append(
                 {
@@ -130,11 +127,22 @@ def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
     return result
 
 
+def file_pairing(scenario: Scenario) -> tuple[int, ...] | None:
+    """The file's own pairing as a permutation, when its robot is one of the vertex pairings
+    (its readings already run it)."""
+    for perm in (permutation_of_signs(f) for f in SIGN_FLIPS):
+        if np.array_equal(platform_anchors(scenario.robot, perm), scenario.robot.platform_anchors):
+            return perm
+    return None
+
+
 def readings_of(scenario: Scenario, pairings: dict[str, Any]) -> list[tuple[Reading, float | None]]:
     """The file's readings, then the pairing readings (with their screen estimate [m])."""
     assert scenario.readings is not None
     out: list[tuple[Reading, float | None]] = [(r, None) for r in scenario.readings.readings]
-    known = {r.pairing for r, _ in out}
+    # a pairing the table already runs with the file's settings is not added again
+    known = {r.pairing for r, _ in out if not r.tolerance and not r.pd and r.trajectory == "file"}
+    known.add(file_pairing(scenario))
     for flip in pairings["sign_flips"]:
         perm = tuple(flip["permutation"])
         if flip["held"] and perm not in known:

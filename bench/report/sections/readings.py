@@ -12,6 +12,15 @@ from bench.report import figures as fg
 from bench.report.cells import cell, fmt, num, table
 from bench.report.page import Report, Section
 
+#: Marker colours, one per mode.
+COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b")
+
+
+def _bounded(row: dict[str, Any]) -> bool:
+    """Whether a reading's r or s lies outside the bracket (shown at its bound)."""
+    return row.get("r_status") != "found" or row.get("s_status") != "found"
+
+
 #: A ratio that differs from its mode's first reading by more than this factor "moves" it.
 MOVES = 1.5
 
@@ -22,11 +31,23 @@ def _radii_figure(rows: list[dict[str, Any]], paper: dict[str, float]) -> str:
 
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     modes = sorted({str(r["mode"]) for r in rows})
-    for mode, marker in zip(modes, "osd^v", strict=False):
-        pts = [(r["s_ats_m"], r["r_ats_m"]) for r in rows if r["mode"] == mode]
-        pts = [p for p in pts if p[0] and p[1]]
-        if pts:
-            ax.scatter([p[0] for p in pts], [p[1] for p in pts], marker=marker, label=mode, s=22)
+    for (mode, marker), colour in zip(zip(modes, "osd^v", strict=False), COLOURS, strict=False):
+        for bounded in (False, True):
+            pts = [
+                (r["s_ats_m"], r["r_ats_m"])
+                for r in rows
+                if r["mode"] == mode and r["s_ats_m"] and r["r_ats_m"] and _bounded(r) == bounded
+            ]
+            if pts:
+                ax.scatter(
+                    [p[0] for p in pts],
+                    [p[1] for p in pts],
+                    marker=marker,
+                    s=22,
+                    label=mode + (" (a radius outside the bracket)" if bounded else ""),
+                    facecolors="none" if bounded else colour,
+                    edgecolors=colour,
+                )
     ax.scatter([paper["s_ats_m"]], [paper["r_ats_m"]], marker="*", s=160, color="#b22222",
                label="paper (3 mm, 12 mm)")  # fmt: skip
     lo = min([paper["s_ats_m"]] + [r["s_ats_m"] for r in rows if r["s_ats_m"]]) / 2
@@ -45,9 +66,14 @@ def _radii_figure(rows: list[dict[str, Any]], paper: dict[str, float]) -> str:
     return fg.to_uri(fig)
 
 
+def _mm(x: float) -> str:
+    return f"{x * 1e3:.3g} mm"
+
+
 def conclusion(rows: list[dict[str, Any]]) -> str:
-    """A sentence from the numbers: the readings nearest the paper, and which move the ratio
-    against the first reading of their mode by more than :data:`MOVES`."""
+    """Sentences from the numbers: the readings nearest the paper; those that move the ratio
+    against the first reading of their mode by more than :data:`MOVES`; and those that move
+    both radii by more than :data:`MOVES` while keeping the ratio (scaling unknowns)."""
     done = [r for r in rows if r["distance_decades"] is not None]
     if not done:
         return "No reading gave both radii."
@@ -55,31 +81,39 @@ def conclusion(rows: list[dict[str, Any]]) -> str:
     first: dict[str, dict[str, Any]] = {}
     for r in done:
         first.setdefault(str(r["mode"]), r)
-    moved = []
+    moved, scaled = [], []
     for r in done:
         base = first[str(r["mode"])]
         if r is base or not r["ratio"] or not base["ratio"]:
             continue
         if abs(math.log(r["ratio"] / base["ratio"])) > math.log(MOVES):
-            moved.append(f"{r['reading']} ({fmt(r['ratio'], '', 3)})")
+            moved.append(f"{r['reading']} ({r['ratio']:.3g})")
+        elif abs(math.log(r["r_ats_m"] / base["r_ats_m"])) > math.log(MOVES):
+            scaled.append(f"{r['reading']} (r x{r['r_ats_m'] / base['r_ats_m']:.2g})")
     text = (
         "Nearest the paper: "
         + "; ".join(
-            f"{r['reading']} (r {fmt(r['r_ats_m'], 'm', 2)}, s {fmt(r['s_ats_m'], 'm', 2)}, "
-            f"ratio {fmt(r['ratio'], '', 2)}, {r['distance_decades']:.2f} decades)"
+            f"{r['reading']} (r {_mm(r['r_ats_m'])}, s {_mm(r['s_ats_m'])}, "
+            f"ratio {r['ratio']:.2g}, {r['distance_decades']:.2f} decades away)"
             for r in near
         )
         + ". "
     )
-    reproduced = [r for r in done if r["distance_decades"] < math.log10(1.5)]
+    reproduced = [r for r in done if r["distance_decades"] < math.log10(MOVES)]
     text += (
-        "No reading reproduces both radii to within a factor 1.5. "
+        f"No reading gives both radii within a factor {MOVES:g} of the paper's. "
         if not reproduced
-        else f"{len(reproduced)} reading(s) give both radii within a factor 1.5 of the paper. "
+        else f"{len(reproduced)} reading(s) give both radii within a factor {MOVES:g} of the "
+        "paper's: " + ", ".join(r["reading"] for r in reproduced) + ". "
     )
+    bases = ", ".join(f"{mode}: {base['reading']}" for mode, base in first.items())
     text += (
-        f"Readings that move the ratio by more than a factor {MOVES:g} from their mode's first "
-        "reading: " + ("; ".join(moved) if moved else "none") + "."
+        f"The ratio moves by more than a factor {MOVES:g} from its mode's first reading "
+        f"({bases}) in: "
+        + ("; ".join(moved) if moved else "no reading")
+        + ". Both radii move together, the ratio kept, in: "
+        + ("; ".join(scaled) if scaled else "no reading")
+        + "."
     )
     return text
 
@@ -156,6 +190,7 @@ def readings_section(report: Report) -> Section | None:
             _radii_figure(rows, paper),
             "r_ATS against s_ATS for every reading",
             "r_ATS against s_ATS per reading (log-log), by mode; the star is the paper's point, "
-            "the dashed line its ratio 4, the dotted line ratio 1.",
+            "the dashed line its ratio 4, the dotted line ratio 1; hollow markers have a radius "
+            "outside the bracket, drawn at the bracket's end.",
         )
     return sec
