@@ -22,6 +22,7 @@ import numpy as np
 from bench.cases.tolerance import (
     BISECTIONS,
     COMPONENTS,
+    STAT_KEYS,
     UnitResult,
     UnitSpec,
     bisect_pair,
@@ -235,8 +236,9 @@ def most_sensitive(
         aim = ats[anchor_set].get("radius_m", ats[anchor_set].get("bound_m"))
         i = min(ok, key=lambda k: abs(np.log(entry["radius_m"][k] / aim)))
         comps = {c: block["components_p"][c][i] for c in COMPONENTS}
-        pos_ratio = block["position_m"]["p"][i] / tol.target_position_error
-        ang_ratio = block["orientation_rad"]["p"][i] / tol.target_orientation_error
+        stat = STAT_KEYS[tol.statistic]  # the statistic the search bounds
+        pos_ratio = block["position_m"][stat][i] / tol.target_position_error
+        ang_ratio = block["orientation_rad"][stat][i] / tol.target_orientation_error
         out[anchor_set] = {
             "at_radius_m": entry["radius_m"][i],
             "position_component": max(("x", "y", "z"), key=lambda c: comps[c]),

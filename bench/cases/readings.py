@@ -79,6 +79,7 @@ def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
     k = scenario.readings.screened_pairings
 
     def compute() -> dict[str, Any]:
+        print(f"{scenario.id}: screening the pairings", file=sys.stderr)
         flips_only = np.array([permutation_of_signs(f) for f in SIGN_FLIPS])
         out = screen(  # all 40 320 pairings, or only the sign flips when none is screened
             scenario.robot,
