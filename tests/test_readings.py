@@ -133,3 +133,21 @@ def test_conclusion_names_the_nearest_reading_and_what_moves_the_ratio() -> None
     assert "1 reading(s) give both radii within a factor 1.5" in text
     assert "in: near (3.67)" in text  # the ratio moved from 1 to 3.67
     assert "ratio kept, in: big (r x10)" in text  # both radii scaled by 10
+
+
+def test_common_frame_displacement_translates_the_closed_loop() -> None:
+    """One vector r for every frame anchor translates the whole frame: the closed loop, which
+    servoes lengths, ends on the nominal motion shifted by r itself, the orientation untouched.
+    Exact but for roundoff and the decay of the start's offset (4 s of PD settling, time
+    constants below 0.1 s): 1e-9 relative, 1e-12 rad."""
+    from bench.cases.tolerance import UnitSpec, run_unit
+
+    sc = load_scenario(ROOT / "bench" / "scenarios" / "tolerance" / "ats_assembly.toml")
+    assert sc.tolerance is not None
+    sc = replace(sc, tolerance=replace(sc.tolerance, displacement="common", error_metric="final"))
+    radius = 1e-4  # m
+    result = run_unit(UnitSpec(sc, 4, "fixed", radius, 0.0))
+    fixed, _ = draws(sc, 4)
+    shift = radius * np.linalg.norm(fixed[:, 0], axis=1)
+    np.testing.assert_allclose(result.induced_position, shift, rtol=1e-9)
+    assert np.all(result.induced_orientation < 1e-12)
