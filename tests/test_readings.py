@@ -118,6 +118,16 @@ def test_small_study_through_the_console_script(tmp_path: Path) -> None:
     assert len(rows) == len(summary["readings"]) >= 2
     assert rows[1]["mode"] == "directions" and float(rows[1]["kp_n_m"]) == 1e5
     assert all(float(r["peak_tension_n"]) > 0 for r in rows)
+    # stored per reading: a second run simulates nothing and writes the same table
+    units = sorted((folder / "readings").rglob("*.npz"))
+    stamps = [u.stat().st_mtime_ns for u in units]
+    table = (folder / "readings.csv").read_text()
+    again = subprocess.run(
+        [str(CLI), "run", str(path), "--out", str(out)], capture_output=True, text=True
+    )
+    assert again.returncode == 0, again.stderr
+    assert units and [u.stat().st_mtime_ns for u in units] == stamps
+    assert (folder / "readings.csv").read_text() == table
 
 
 def test_conclusion_names_the_nearest_reading_and_what_moves_the_ratio() -> None:
