@@ -101,7 +101,7 @@ def check_scenario(scenario: Scenario, file: str) -> None:
     grid = scenario.time
     samples = grid.duration / grid.sample_dt + 1
     columns = 1 + 13 + 3 * scenario.robot.n_cables
-    if scenario.kind == "tolerance":
+    if scenario.tolerance is not None:  # a tolerance study, or one per reading
         tol, pd = scenario.tolerance, scenario.pd
         assert tol is not None and pd is not None
         step = float(scenario.engine_settings["reference"].get("timestep", pd.control_period))
@@ -110,6 +110,9 @@ def check_scenario(scenario: Scenario, file: str) -> None:
 
         units = sum(len(tol.radii_fixed if s != "moving" else tol.radii_moving) for s in tol.which)
         units += BISECTIONS * len(tol.which)
+        if scenario.readings is not None:  # the table's, the sign flips' and the screened
+            table = scenario.readings
+            units *= len(table.readings) + 7 + 2 * table.screened_pairings
         draws = float(tol.samples) if tol.samples < 10**300 else math.inf  # beyond any float
         shown = f"{tol.samples}" if tol.samples < 10**12 else f"~1e{len(str(tol.samples)) - 1}"
         detail = f"{shown} draws of {grid.duration:g} s, {units} units"
