@@ -100,7 +100,6 @@ class ReferenceEngine(Engine):
         wr = np.ascontiguousarray(wrench, dtype=float)
         out = np.empty((t_out.size, 13))
         y = np.ascontiguousarray(self._y, dtype=float)
-        tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
         for k in range(t_out.size):
             h = (edges[k + 1] - edges[k]) / counts[k]
             y = rk4_run_numba(
@@ -208,6 +207,7 @@ class ReferenceEngine(Engine):
         clipped = np.zeros(self.robot.n_cables, dtype=np.int64)
         out = np.empty((t_out.size, 13))
         y = np.ascontiguousarray(self._y, dtype=float)
+        tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
         for k in range(t_out.size):
             h = (edges[k + 1] - edges[k]) / counts[k]
             l_k = np.ascontiguousarray(lengths_start + rate * (edges[k] - edges[0]))
