@@ -49,8 +49,11 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check cdrpm_ref bench tests
 	$(BIN)/mypy
 
+# Both cores, one test file per worker at a time (module fixtures and numba caches are shared).
+JOBS ?= 2
+
 test: lint system-deps
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(JOBS) --dist loadfile
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
