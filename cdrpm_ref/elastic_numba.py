@@ -22,6 +22,38 @@ from .rotation import Array
 _jit = njit(cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False)
 
 
+@njit(cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False, inline="always")
+def law_tension(
+    i: int,
+    length: float,
+    rate: float,
+    l0: Array,
+    l0_rate: Array,
+    ea: Array,
+    c: Array,
+    tension_max: Array,
+    tau: Array,
+    slack: Array,
+    clipped: Array,
+) -> None:
+    """The law of :func:`cdrpm_ref.elastic.cable_law` for cable i at distance ``length`` [m]
+    and rate ``rate`` [m/s]: ``tau[i]`` [N], adding 1 to ``slack[i]`` or ``clipped[i]``. The
+    one compiled form of the law, for every engine that carries it from its own kinematics."""
+    if length <= l0[i]:
+        tau[i] = 0.0
+        slack[i] += 1
+        return
+    raw = ea[i] / l0[i] * (length - l0[i]) + c[i] * (rate - l0_rate[i])
+    if raw < 0.0:
+        tau[i] = 0.0
+        clipped[i] += 1
+    elif raw > tension_max[i]:
+        tau[i] = tension_max[i]
+        clipped[i] += 1
+    else:
+        tau[i] = raw
+
+
 @_jit
 def law_at_state(
     fa: Array,
@@ -53,19 +85,7 @@ def law_at_state(
         vy = y[8] + wz * ex - wx * ez
         vz = y[9] + wx * ey - wy * ex
         rate = (sx * vx + sy * vy + sz * vz) / length
-        if length <= l0[i]:
-            tau[i] = 0.0
-            slack[i] += 1
-            continue
-        raw = ea[i] / l0[i] * (length - l0[i]) + c[i] * (rate - l0_rate[i])
-        if raw < 0.0:
-            tau[i] = 0.0
-            clipped[i] += 1
-        elif raw > tension_max[i]:
-            tau[i] = tension_max[i]
-            clipped[i] += 1
-        else:
-            tau[i] = raw
+        law_tension(i, length, rate, l0, l0_rate, ea, c, tension_max, tau, slack, clipped)
 
 
 @_jit

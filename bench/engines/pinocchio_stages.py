@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from cdrpm_ref.elastic_numba import law_tension
 from cdrpm_ref.rotation import Array
 
 #: Rows of the work array.
@@ -171,16 +172,4 @@ def elastic_tensions(
         by = vy + wz * ex - wx * ez
         bz = vz + wx * ey - wy * ex
         rate = (sx * bx + sy * by + sz * bz) / length
-        if length <= l0[i]:
-            inputs[i] = 0.0
-            slack[i] += 1
-            continue
-        raw = ea[i] / l0[i] * (length - l0[i]) + c[i] * (rate - l0_rate[i])
-        if raw < 0.0:
-            inputs[i] = 0.0
-            clipped[i] += 1
-        elif raw > tension_max[i]:
-            inputs[i] = tension_max[i]
-            clipped[i] += 1
-        else:
-            inputs[i] = raw
+        law_tension(i, length, rate, l0, l0_rate, ea, c, tension_max, inputs, slack, clipped)

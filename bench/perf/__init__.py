@@ -51,6 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]:
     """Every measurement of the benchmark; returns the result document."""
+    from cdrpm_ref.workspace_bench import benchmark_capacity_margin
+
     from .closed_loop import measure_closed_loop
     from .flops import flop_estimate
     from .markdown import NOTES
@@ -67,11 +69,13 @@ def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]
     closed_loop = measure_closed_loop(work, log)
     sweep, problem = measure_sweep(work, log)
     memory = measure_memory(work, problem)
+    workspace = benchmark_capacity_margin(work.workspace_poses, work.workspace_lp_poses)
+    log(f"workspace: {workspace['poses']} poses in {workspace['margin_seconds']:.2f} s")
     timings = {"micro": micro, "open_loop": open_loop, "closed_loop": closed_loop, "sweep": sweep}
     counts = flop_estimate(problem[0].n_cables)
     prov = provenance()
     mhz, flags = cpu_info()
-    rat = ratios(timings)
+    rat = ratios(timings, workspace)
     return {
         "mode": mode,
         "provenance": prov,
@@ -84,6 +88,7 @@ def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]
         "peak_rss_bytes": peak_rss_bytes(),
         "flops": counts,
         "limits": limits(timings, counts, mhz, flags),
+        "workspace": workspace,
         "notes": NOTES,
     }
 

@@ -17,11 +17,16 @@ TARGETS: dict[str, tuple[str, float]] = {
     "ida_time_vs_dop853": ("<=", 2.0),
     "reference_pd_time_vs_mujoco_pd": ("<=", 1.2),
     "rk4_engine_pinocchio_vs_mujoco": ("<=", 8.0),
+    # not a ratio: the capacity margin's time for 1e6 poses [s] (8 cables, 64-vertex box)
+    "workspace_margin_s_per_1e6_poses": ("<=", 60.0),
 }
 
 
-def ratio_values(timings: dict[str, Any]) -> dict[str, float]:
-    """Every ratio of the benchmark, by name, from the measured medians."""
+def ratio_values(
+    timings: dict[str, Any], workspace: dict[str, Any] | None = None
+) -> dict[str, float]:
+    """Every ratio of the benchmark, by name, from the measured medians, and the workspace
+    run's speed (:func:`cdrpm_ref.workspace_bench.benchmark_capacity_margin`) when given."""
     ol, sw, mi, cl = (
         timings["open_loop"],
         timings["sweep"],
@@ -47,6 +52,14 @@ def ratio_values(timings: dict[str, Any]) -> dict[str, float]:
         / ol["rk4_engine_mujoco"]["median_s"],
         "residual_time_vs_rhs": mi["reference_residual"]["median_s"]
         / mi["reference_rhs"]["median_s"],
+        **(
+            {}
+            if workspace is None
+            else {
+                "workspace_margin_speedup_vs_lp": workspace["speedup_vs_lp"],
+                "workspace_margin_s_per_1e6_poses": workspace["seconds_per_million_poses"],
+            }
+        ),
     }
 
 
@@ -59,9 +72,12 @@ def verdict(name: str, value: float) -> dict[str, Any]:
     return {"value": value, "target": f"{op} {bound:g}", "met": bool(met)}
 
 
-def ratios(timings: dict[str, Any]) -> dict[str, dict[str, Any]]:
+def ratios(
+    timings: dict[str, Any], workspace: dict[str, Any] | None = None
+) -> dict[str, dict[str, Any]]:
     """Every ratio by name: its value, its target and whether it is met."""
-    return {name: verdict(name, value) for name, value in ratio_values(timings).items()}
+    values = ratio_values(timings, workspace)
+    return {name: verdict(name, value) for name, value in values.items()}
 
 
 def limits(

@@ -42,6 +42,8 @@ class Workload:
         fresh_compile: whether to time numba's compile in a fresh cache (about a minute).
         pd_duration: length of the closed-loop runs through the engine interface [s]
             (at most the scenario's duration).
+        workspace_poses: poses of the capacity-margin workspace run (a cube of positions).
+        workspace_lp_poses: poses of the LP method measured beside it.
     """
 
     repeats: int
@@ -54,9 +56,11 @@ class Workload:
     memory_points: tuple[tuple[int, float], ...]
     fresh_compile: bool
     pd_duration: float
+    workspace_poses: int = 1_000_000
+    workspace_lp_poses: int = 1000
 
 
 FULL = Workload(
     3, 2000, 10.0, RTOL_GRID, 1000, 10.0, 50, ((1000, 10.0), (500, 10.0), (1000, 5.0)), True, 6.0
 )
-QUICK = Workload(2, 200, 1.0, RTOL_GRID[::2], 40, 0.5, 8, ((40, 0.5),), False, 0.5)
+QUICK = Workload(2, 200, 1.0, RTOL_GRID[::2], 40, 0.5, 8, ((40, 0.5),), False, 0.5, 10_000, 100)
