@@ -120,6 +120,7 @@ def _derivative_inline(
     rot: Array,
     inertia_a: Array,
     mm: Array,
+    weight: float,
 ) -> None:
     """Body of :func:`derivative`, inlined into the RK4 step."""
     n = fa.shape[0]
@@ -131,6 +132,7 @@ def _derivative_inline(
     kb = (kappa - 0.5) * rho
     rho3 = rho * third
     gx, gy, gz = y[0], y[1], y[2]
+    grx, gry, grz = gravity[0], gravity[1], gravity[2]
     vx, vy, vz = y[7], y[8], y[9]
     wx, wy, wz = y[10], y[11], y[12]
     # accumulators: mass matrix blocks and right-hand side
@@ -176,6 +178,13 @@ def _derivative_inline(
         bix = ta * ux + mt * cx + hr * px
         biy = ta * uy + mt * cy + hr * py
         biz = ta * uz + mt * cz + hr * pz
+        if weight != 0.0:
+            # minus the weight's part of F_Bi: (m / 2) (g + (g . u) u)
+            wm = 0.5 * weight * m
+            gu = grx * ux + gry * uy + grz * uz
+            bix -= wm * (grx + gu * ux)
+            biy -= wm * (gry + gu * uy)
+            biz -= wm * (grz + gu * uz)
         bx += bix
         by += biy
         bz += biz
@@ -282,6 +291,7 @@ def derivative(
     rot: Array,
     inertia_a: Array,
     mm: Array,
+    weight: float = 0.0,
 ) -> None:
     """Explicit right-hand side ``dy/dt`` (13,) of one plant state, as ``Model.derivative``.
 
@@ -300,10 +310,12 @@ def derivative(
         rot: (3, 3) scratch.
         inertia_a: (3, 3) scratch.
         mm: (6, 6) scratch.
+        weight: 1.0 when the cables' weight acts (``Robot.cable_weight``), 0.0 otherwise.
     """
     _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, dy, rot, inertia_a, mm
-    )
+        fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, dy, rot, inertia_a, mm,
+        weight,
+    )  # fmt: skip
 
 
 @_jit
@@ -323,30 +335,36 @@ def _rk4_step(
     rot: Array,
     inertia_a: Array,
     mm: Array,
+    weight: float,
 ) -> None:
-    """One RK4 step of ``y`` in place, quaternion renormalised; ``work`` is (3, 13) scratch."""
+    """One RK4 step of ``y`` in place, quaternion renormalised; ``work`` is (3, 13) scratch;
+    ``weight`` as in :func:`derivative`."""
     k, yt, acc = work[0], work[1], work[2]
     _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, k, rot, inertia_a, mm
-    )
+        fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, k, rot, inertia_a, mm,
+        weight,
+    )  # fmt: skip
     for j in range(STATE_SIZE):
         acc[j] = k[j]
         yt[j] = y[j] + 0.5 * h * k[j]
     _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm
-    )
+        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm,
+        weight,
+    )  # fmt: skip
     for j in range(STATE_SIZE):
         acc[j] += 2.0 * k[j]
         yt[j] = y[j] + 0.5 * h * k[j]
     _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm
-    )
+        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm,
+        weight,
+    )  # fmt: skip
     for j in range(STATE_SIZE):
         acc[j] += 2.0 * k[j]
         yt[j] = y[j] + h * k[j]
     _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm
-    )
+        fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm,
+        weight,
+    )  # fmt: skip
     for j in range(STATE_SIZE):
         y[j] = y[j] + (h / 6.0) * (acc[j] + k[j])
     norm = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
@@ -372,6 +390,7 @@ def rk4_step_numba(
     h: float,
     tensions: Array,
     wrench: Array,
+    weight: float = 0.0,
 ) -> Array:
     """One classical RK4 step of one plant state (cable inertia included), as
     ``cdrpm_ref.integrate.rk4_step`` followed by the quaternion's renormalisation.
@@ -388,11 +407,14 @@ def rk4_step_numba(
         h: step [s].
         tensions: (n,) held tensions [N].
         wrench: (6,) held disturbance at G in A [N; N m].
+        weight: 1.0 when the cables' weight acts (``Robot.cable_weight``), 0.0 otherwise.
 
     Returns:
         (13,) the state after the step.
     """
-    return rk4_run_numba(fa, pa, mass, inertia, rho, kappa, gravity, y, h, tensions, wrench, 1)
+    return rk4_run_numba(
+        fa, pa, mass, inertia, rho, kappa, gravity, y, h, tensions, wrench, 1, weight
+    )
 
 
 @_jit
@@ -409,6 +431,7 @@ def rk4_run_numba(
     tensions: Array,
     wrench: Array,
     steps: int,
+    weight: float = 0.0,
 ) -> Array:
     """``steps`` RK4 steps of :func:`rk4_step_numba` under held inputs (a fixed-step open-loop
     run without a call per step); returns the final (13,) state."""
@@ -431,5 +454,6 @@ def rk4_run_numba(
             rot,
             inertia_a,
             mm,
+            weight,
         )
     return out

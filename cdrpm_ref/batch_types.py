@@ -208,7 +208,15 @@ class BatchClosedLoop:
             cable_density: the plant's rho [kg/m]; the robot's if None.
             controller_cable_density: the controller model's rho [kg/m]; the robot's if None.
             feedforward: overrides ``gains.feedforward`` when given.
+
+        Raises:
+            CdrpmError: the robot's ``cable_weight`` is set (the batched loops carry the
+                cables' inertia but not their weight).
         """
+        if robot.cable_weight:
+            raise CdrpmError(
+                "robot.cable_weight: true, but the batched closed loops model no cable weight"
+            )
         return cls(
             mass=robot.mass,
             inertia=np.array(robot.inertia),

@@ -20,7 +20,15 @@ balance about A_i give the force of cable i on the platform,
     P_i = kappa u u^T + (1/3) (I - u u^T),    kappa = 1/2 (stretching) or 1 (inextensible),
     h_i = [(1 - kappa) rho Ldot^2 + (kappa - 1/2) rho |sdot_perp|^2] u + (rho/3) Ldot sdot_perp,
 
-with ``d2s/dt2 = a_G + alpha x E + omega x (omega x E)``. The platform obeys
+with ``d2s/dt2 = a_G + alpha x E + omega x (omega x E)``. When the robot's ``cable_weight`` is
+set, each cable's weight rho L_i g also acts on it, and F_Bi gains
+
+    W_i = (rho L_i / 2) (g + (g . u_i) u_i),
+
+the whole axial component of the weight (the drive imposes the tension at A_i) and half its
+transverse one (moments about the pivot A_i): minus the gradient over B_i of the potential
+energy ``-(rho / 2) L_i g . s_i`` of the cable and of the mass it paid out at A_i's height.
+The platform obeys
 
     M a_G = F_D + M g + sum F_Bi,
     I_A alpha + omega x I_A omega = tau_D + sum E_i x F_Bi,
@@ -164,6 +172,14 @@ class Model:
         h = axial[:, None] * cs.u + (rho / 3.0) * cs.rate[:, None] * cs.sdot_perp
         return mp, h
 
+    def _cable_weight(self, cs: CableState) -> Array:
+        """(n, 3) W_i, the weight's part of F_Bi in A [N]; zeros without ``cable_weight``."""
+        if not self.robot.cable_weight:
+            return np.zeros_like(cs.u)
+        m = self.robot.cable_density * cs.length
+        gu = cs.u @ self.gravity
+        return 0.5 * m[:, None] * (self.gravity[None, :] + gu[:, None] * cs.u)
+
     # -------------------------------------------------------- explicit form
     def mass_matrix(self, y: Array) -> Array:
         """(6, 6) symmetric mass matrix of ``[a_G; alpha]`` with the cables' inertia [kg, kg m,
@@ -191,6 +207,7 @@ class Model:
         w = y[10:13]
         inertia = self.inertia_world(y)
         b = np.asarray(tensions)[:, None] * cs.u + np.einsum("nij,nj->ni", mp, cs.centripetal) + h
+        b -= self._cable_weight(cs)
         wd = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
         rhs = np.empty(6)
         rhs[:3] = wd[:3] + self.robot.mass * self.gravity - b.sum(axis=0)
@@ -213,10 +230,12 @@ class Model:
         sdd = accel[:3] + cross(accel[3:], cs.E) + cs.centripetal
         inertial = -np.einsum("nij,nj->ni", mp, sdd) - h
         tau_u = np.asarray(tensions)[:, None] * cs.u
-        on_platform = -tau_u + inertial
+        weight = self._cable_weight(cs)
+        on_platform = -tau_u + inertial + weight
         axial = np.einsum("ij,ij->i", inertial, cs.u)
         radial = np.linalg.norm(inertial - axial[:, None] * cs.u, axis=1)
-        # pivot reaction from the cable's momentum balance: dp/dt = -F_B - tau u + R + flux
+        # pivot reaction from the cable's momentum balance:
+        # dp/dt = -F_B - tau u + R + flux (+ rho L g with cable_weight)
         rho, k = self.robot.cable_density, self.kappa
         m = rho * cs.length
         udot = cs.sdot_perp / cs.length[:, None]
@@ -228,6 +247,8 @@ class Model:
         dp = rho * cs.rate[:, None] * q_sdot + m[:, None] * (dq_sdot + q_sdd)
         flux = (2 * k - 1) * rho * (cs.rate**2)[:, None] * cs.u
         pivot = dp + on_platform + tau_u - flux
+        if self.robot.cable_weight:
+            pivot -= m[:, None] * self.gravity[None, :]
         return CableForces(on_platform, inertial, axial, radial, pivot)
 
     def residual(self, y: Array, yp: Array, tensions: Array, wrench: Array | None = None) -> Array:
@@ -271,14 +292,26 @@ class Model:
 
     # ---------------------------------------------------- energy and momenta
     def energy(self, y: Array, tensions: Array) -> float:
-        """Platform energy under constant tensions [J]: kinetic + gravity + sum tau_i L_i.
+        """Platform energy under constant tensions [J]: kinetic + gravity + sum tau_i L_i,
+        plus the cables' potential energy ``-(rho / 2) sum L_i g . s_i`` with
+        ``cable_weight`` (:meth:`cable_potential`).
 
         Conserved when rho = 0 and the tensions are constant.
         """
         g, _, v, w = split_state(y)
         kinetic = 0.5 * self.robot.mass * v @ v + 0.5 * w @ self.inertia_world(y) @ w
         lengths = self.cable_state(y).length
-        return float(kinetic - self.robot.mass * self.gravity @ g + np.dot(tensions, lengths))
+        potential = self.cable_potential(y) if self.robot.cable_weight else 0.0
+        return float(
+            kinetic - self.robot.mass * self.gravity @ g + np.dot(tensions, lengths) + potential
+        )
+
+    def cable_potential(self, y: Array) -> float:
+        """Potential energy [J] of the cables' weight, counting the mass each winch paid out
+        at its pivot A_i's height: ``-rho L_i g . (A_i + s_i / 2) + rho L_i g . A_i`` summed,
+        ``-(rho / 2) sum L_i g . s_i`` (whether or not ``cable_weight`` is set)."""
+        cs = self.cable_state(y)
+        return float(-0.5 * self.robot.cable_density * np.sum(cs.length * (cs.s @ self.gravity)))
 
     def cable_momenta(self, y: Array) -> tuple[Array, Array]:
         """Each cable's linear momentum [kg m/s] and angular momentum about A_i [kg m^2/s],

@@ -79,6 +79,9 @@ class Robot:
         home_rotation_vector: (3,) orientation of B relative to A at the home pose, axis times
             angle [rad] (aligned with A by default).
         name: a label for messages and files.
+        cable_weight: whether the cables' weight acts (rho g per unit length on the straight
+            bar, :mod:`cdrpm_ref.dynamics`); False by default, the paper's model, which keeps
+            the cables' inertia but not their weight.
     """
 
     frame_anchors: Array
@@ -91,6 +94,7 @@ class Robot:
     home_position: Array = field(default_factory=lambda: np.zeros(3))
     home_rotation_vector: Array = field(default_factory=lambda: np.zeros(3))
     name: str = field(default="custom", compare=False)
+    cable_weight: bool = False
 
     def __post_init__(self) -> None:
         fa = _array("frame_anchors", self.frame_anchors)
@@ -122,6 +126,9 @@ class Robot:
                 "inertia: principal moments break the triangle inequality (no rigid body has "
                 f"them: {principal.tolist()})"
             )
+        if not isinstance(self.cable_weight, (bool, np.bool_)):
+            raise CdrpmError(f"cable_weight: {self.cable_weight!r}, expected true or false")
+        object.__setattr__(self, "cable_weight", bool(self.cable_weight))
         rho = float(_array("cable_density", self.cable_density, ()))
         if rho < 0:
             raise CdrpmError(f"cable_density: {rho} kg/m, must be >= 0")

@@ -26,7 +26,8 @@ class ReferenceEngine(Engine):
         cable_model: ``"stretching"`` (the paper's eq. 8, default) or ``"inextensible"``.
 
     Args:
-        robot: the robot; its ``cable_density`` is modelled.
+        robot: the robot; its ``cable_density`` is modelled, and the cables' weight when its
+            ``cable_weight`` is set.
         gravity: (3,) gravitational acceleration in A [m/s^2].
         settings: the settings above; None for the defaults.
     """
@@ -91,6 +92,7 @@ class ReferenceEngine(Engine):
         ):
             raise CdrpmError(f"reference.timestep: {dt} s does not divide every output interval")
         fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
+        weight = 1.0 if self.model.robot.cable_weight else 0.0
         tau = np.ascontiguousarray(tensions, dtype=float)
         wr = np.ascontiguousarray(wrench, dtype=float)
         out = np.empty((t_out.size, 13))
@@ -98,7 +100,7 @@ class ReferenceEngine(Engine):
         for k in range(t_out.size):
             h = (edges[k + 1] - edges[k]) / counts[k]
             y = rk4_run_numba(
-                fa, pa, mass, inertia, rho, kappa, gravity, y, h, tau, wr, int(counts[k])
+                fa, pa, mass, inertia, rho, kappa, gravity, y, h, tau, wr, int(counts[k]), weight
             )
             out[k] = y
         if not np.all(np.isfinite(y)):

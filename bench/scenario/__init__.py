@@ -179,6 +179,10 @@ def load_scenario(path: str | Path) -> Scenario:
                 "per-cable tension limits: the batched tolerance study takes one tension_min "
                 "and one tension_max for every cable",
             )
+        if robot.cable_weight:
+            raise top.error(
+                "robot.cable_weight", "true: the batched tolerance study models no cable weight"
+            )
     else:
         top.forbid("tolerance", 'only for kind = "tolerance"')
 

@@ -43,6 +43,7 @@ _ROBOT_KEYS = (
     "mass",
     "inertia",
     "cable_density",
+    "cable_weight",
     "tension_min",
     "tension_max",
     "home_position",
@@ -172,6 +173,8 @@ def _build_robot(table: Table) -> Robot:
             args["inertia"] = table.vector("inertia", 3)
     if table.has("cable_density"):
         args["cable_density"] = table.number("cable_density", unit="kg/m")
+    if table.has("cable_weight"):
+        args["cable_weight"] = table.boolean("cable_weight", False)
     for k in ("tension_min", "tension_max"):
         if table.has(k):
             raw = table.data[k]
