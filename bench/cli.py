@@ -13,6 +13,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from bench.exits import exit_status, running
 from bench.limits import check_scenario
@@ -37,7 +38,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--fresh", action="store_true", help="ignore stored runs, simulate again")
     run.add_argument("--samples", type=int, help="override a tolerance scenario's sample count")
     run.add_argument(
-        "--scheduler", help="Dask scheduler address tcp://HOST:PORT for tolerance sweeps"
+        "--scheduler",
+        help="Dask scheduler address tcp://HOST:PORT for tolerance sweeps and workspaces",
     )
     run.add_argument(
         "--wait",
@@ -127,6 +129,9 @@ def _run(
         done.append(scenario.id)
         verdict = "PASS" if summary["passed"] else "FAIL"
         failed |= not summary["passed"]
+        if scenario.kind == "workspace":
+            print(f"{verdict} {scenario.id}  " + _workspace_line(summary))
+            continue
         parts = [
             f"{name}: {c.get('max_position_error_m', float('nan')):.1e} m "
             f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"
@@ -136,6 +141,18 @@ def _run(
             parts.insert(0, _ats_line(summary))
         print(f"{verdict} {scenario.id}  " + "; ".join(parts))
     return 1 if failed else 0
+
+
+def _workspace_line(summary: dict[str, Any]) -> str:
+    """One line of a workspace run: poses, each criterion's volume fraction per orientation,
+    the disagreements between the two methods."""
+    fractions = summary["volume_fraction"]
+    shown = ", ".join(f"{c} " + "/".join(f"{f:.3f}" for f in fractions[c]) for c in fractions)
+    return (
+        f"{summary['workspace']['poses']} poses; volume fraction {shown}; "
+        f"{summary['disagreements']} disagreements, {summary['in_band']} in the band, "
+        f"{summary['rank_deficient']} rank-deficient"
+    )
 
 
 def _ats_line(summary: dict[str, object]) -> str:
@@ -171,9 +188,9 @@ def write_main_job(
         The record's path. The record holds the command, these figures and the provenance
         (commit, work-tree state, libraries, CPU, date) of the run.
     """
+    from bench.provenance import provenance
     from bench.report.sections.header import MAIN_JOB_FILE
     from bench.results import write_atomic
-    from bench.run import provenance
 
     record = {
         "command": "cdrpm-bench all" + (" --fresh" if fresh else ""),
