@@ -8,7 +8,7 @@ kind's name. A new kind adds a module and a line here (and its sections to the s
 
 from __future__ import annotations
 
-from bench.cases import open_loop, pd, tolerance, workspace
+from bench.cases import cable_effects, open_loop, pd, tolerance, workspace
 from bench.cases.options import CaseEntry, RunOptions
 
 #: Entry point of each scenario kind.
@@ -17,6 +17,7 @@ CASES: dict[str, CaseEntry] = {
     "pd": pd.run,
     "tolerance": tolerance.run,
     "workspace": workspace.run,
+    "cable_effects": cable_effects.run,
 }
 
 __all__ = ["CASES", "CaseEntry", "RunOptions"]

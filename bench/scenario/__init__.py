@@ -29,6 +29,7 @@ from bench.inputs import read_toml
 from bench.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
+from .cable_effects import load_cable_effects
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -143,6 +144,8 @@ def load_scenario(path: str | Path) -> Scenario:
     file = _display(p)
     data = read_toml(p, file)  # UTF-8 TOML from a regular file, refused on one line otherwise
     top = Table(file, "", data)
+    if data.get("kind") == "cable_effects":
+        return load_cable_effects(p, top, scenario_id(p), load_scenario)
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)

@@ -26,7 +26,7 @@ from cdrpm_ref.workspace import PoseGrid, WorkspaceProblem
 SCENARIO_ROOT: Path = Path(__file__).resolve().parents[1] / "scenarios"
 
 #: Scenario kinds (each is run by its case module in ``bench/cases/``).
-KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance", "workspace")
+KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance", "workspace", "cable_effects")
 
 #: Engines a scenario may name, in the default order (the engine registry's).
 ENGINES: tuple[str, ...] = tuple(_ENGINE_CLASSES)
@@ -163,6 +163,28 @@ class ToleranceStudy:
 
 
 @dataclass(frozen=True)
+class CableEffectsStudy:
+    """Which cable model a robot needs (``docs/cable_effects.md``): each cable effect's pose
+    error against rigid massless cables, on a PD scenario's robot, gains and trajectory.
+
+    Attributes:
+        pd_scenario: the PD scenario file it reads (robot, gains, trajectory, pretension).
+        density: rho of the cables [kg/m], > 0.
+        stiffness: EA of every cable [N], > 0.
+        start: start of the simulated window of the PD trajectory [s], >= 0.
+        duration: length of that window [s], > 0.
+        bead_chain: also store the MuJoCo bead chain's convergence table.
+    """
+
+    pd_scenario: Path
+    density: float
+    stiffness: float
+    start: float
+    duration: float
+    bead_chain: bool = False
+
+
+@dataclass(frozen=True)
 class WorkspaceStudy:
     """A workspace computation (``docs/workspace.md``): criteria over a pose grid.
 
@@ -236,6 +258,7 @@ class Scenario:
         tolerance: the tolerance study (tolerance kind), else None.
         allow_large: raise the size limits of :mod:`bench.limits` to their large values.
         workspace: the workspace study (workspace kind), else None.
+        cable_effects: the cable-effects study (cable_effects kind), else None.
     """
 
     id: str
@@ -259,6 +282,7 @@ class Scenario:
     tolerance: ToleranceStudy | None = None
     allow_large: bool = False
     workspace: WorkspaceStudy | None = None
+    cable_effects: CableEffectsStudy | None = None
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""
