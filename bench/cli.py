@@ -132,6 +132,16 @@ def _run(
         if scenario.kind == "workspace":
             print(f"{verdict} {scenario.id}  " + _workspace_line(summary))
             continue
+        if scenario.kind == "cable_effects":
+            effects = summary["effects"]
+            print(
+                f"{verdict} {scenario.id}  static / dynamic position: "
+                + "; ".join(
+                    f"{e} {v['static_position_m']:.1e} / {v['dynamic_position_m']:.1e} m"
+                    for e, v in effects.items()
+                )
+            )
+            continue
         parts = [
             f"{name}: {c.get('max_position_error_m', float('nan')):.1e} m "
             f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"

@@ -59,7 +59,14 @@ from cdrpm_ref.catenary_statics import (
     string_mode_frequencies,
 )
 from cdrpm_ref.force_distribution import distribute
-from cdrpm_ref.rotation import Array, orientation_error, quat_to_matrix, rotvec_to_quat
+from cdrpm_ref.rotation import (
+    Array,
+    orientation_error,
+    quat_multiply,
+    quat_to_matrix,
+    quat_to_rotvec,
+    rotvec_to_quat,
+)
 
 #: The effects, in the order of the table.
 EFFECTS = ("inertia", "weight", "elasticity", "sag")
@@ -191,6 +198,12 @@ def static_pose(
     return home + sol.x[:6], tau_ff + scale * sol.x[6:]
 
 
+def offset(pose: Array, home: Array) -> Array:
+    """``[position [m]; rotation vector [rad]]`` taking ``home`` to ``pose`` (rotation in A)."""
+    q = quat_multiply(rotvec_to_quat(pose[3:6]), rotvec_to_quat(home[3:6]) * [1, -1, -1, -1])
+    return np.concatenate([pose[:3] - home[:3], quat_to_rotvec(q)])
+
+
 def pose_difference(a: Array, b: Array) -> tuple[float, float]:
     """Position [m] and orientation [rad] difference of two ``[position; rotation vector]``."""
     qa, qb = rotvec_to_quat(a[3:6]), rotvec_to_quat(b[3:6])
@@ -205,9 +218,12 @@ def closed_loop(
     start: float,
     duration: float,
     law: PdLaw,
+    offset: Array | None = None,
 ) -> Array:
     """Plant states (K + 1, 13) at the control instants of ``[start, start + duration]`` [s]
-    under the scenario's PD law, from the desired state at ``start``.
+    under the scenario's PD law, from the desired state at ``start`` displaced by ``offset``
+    (``[position [m]; rotation vector [rad]]`` in A, e.g. the static offset of the same
+    cables at home, so that a run starts near its own equilibrium rather than settling to it).
 
     ``cables`` None: the plant's own cables (:class:`cdrpm_ref.Model`, its density and
     weight), the encoders reading the chord. Otherwise the plant is massless and the model's
@@ -223,6 +239,11 @@ def closed_loop(
     settings = {"method": "RK4", "timestep": min(1e-4, period)}
     engine = ReferenceEngine(plant, scenario.gravity, settings)
     y0, _ = desired(scenario.trajectory, start)
+    if offset is not None:
+        y0 = y0.copy()
+        y0[:3] += offset[:3]
+        q = quat_multiply(rotvec_to_quat(offset[3:6]), y0[3:7])
+        y0[3:7] = q / np.linalg.norm(q)
     engine.reset(start, y0)
     y = engine.state()
     states = np.empty((steps + 1, 13))
@@ -364,12 +385,15 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     controller = Model(massless, gravity, scenario.cable_model)  # type: ignore[arg-type]
     law = PdLaw(controller, pd.kp, pd.kd, pd.feedforward, pd.force_distribution, pd.pretension)
     args = (study.start, study.duration, law)
+    shift = {name: offset(statics[name][0], home6) for name in statics}
     rigid = closed_loop(scenario, massless, None, *args)
     inertia = closed_loop(scenario, heavy, None, *args)
-    weighted_bar = closed_loop(scenario, heavy.replace(cable_weight=True), None, *args)
-    elastic = closed_loop(scenario, massless, models["elasticity"], *args)
-    straight = closed_loop(scenario, massless, models["weight"], *args)
-    sag = closed_loop(scenario, massless, models["sag"], *args)
+    weighted_bar = closed_loop(
+        scenario, heavy.replace(cable_weight=True), None, *args, shift["weight"]
+    )
+    elastic = closed_loop(scenario, massless, models["elasticity"], *args, shift["elasticity"])
+    straight = closed_loop(scenario, massless, models["weight"], *args, shift["weight"])
+    sag = closed_loop(scenario, massless, models["sag"], *args, shift["sag"])
     dynamic = {
         "inertia": largest_difference(inertia, rigid),
         "weight": largest_difference(weighted_bar, inertia),
@@ -389,6 +413,13 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
         }
         rows.append(row)
     write_atomic(options.folder / "effects.csv", _csv(rows, EFFECT_COLUMNS))
+    # the sag's reading depends on the held tension: kp |dl/dtau| > 1 makes the law's update
+    # of the tensions from one period to the next diverge (a period-2 oscillation)
+    p_home, r_home = _pose(home6)
+    step = 1e-3 * tau_ff
+    up = models["sag"].measured(p_home, r_home, tau_ff + step)[0]
+    down = models["sag"].measured(p_home, r_home, tau_ff - step)[0]
+    sag_gain = float(np.max(np.abs(pd.kp * (up - down) / (2 * step))))
     modes = frequencies(
         heavy, gravity, home6, tau_ff, study.stiffness, pd.kp,
         float(np.max(scenario.trajectory.frequency)),
@@ -412,6 +443,7 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
             "tracking_orientation_rad": TRACKING_ORIENTATION_RAD,
         },
         "frequencies": modes,
+        "sag_loop_gain": sag_gain,
         "statics_s": static_s,
         "dynamics_s": dynamic_s,
     }
@@ -442,5 +474,10 @@ def _bead_chain(options: RunOptions) -> dict[str, Any]:
     ]
     columns = tuple(rows[0]) if rows else ("case",)
     write_atomic(options.folder / "bead_chain.csv", _csv(rows, columns))
-    worst = max((r["richardson_relative"] for r in rows if np.isfinite(r["richardson_relative"])), default=float("nan"))
-    return {"rows": len(rows), "worst_richardson_relative": worst, "seconds": time.perf_counter() - tick}
+    finite = [r.relative_richardson for r in table if np.isfinite(r.relative_richardson)]
+    worst = max(finite, default=float("nan"))
+    return {
+        "rows": len(rows),
+        "worst_richardson_relative": worst,
+        "seconds": time.perf_counter() - tick,
+    }

@@ -25,6 +25,7 @@ from bench.report.chromium import print_pdf
 from bench.report.load import Inputs, collect
 from bench.report.page import Report
 from bench.report.sections.ats import ats_radii
+from bench.report.sections.cable_effects import cable_effects
 from bench.report.sections.cable_mass import cable_mass
 from bench.report.sections.fig4 import fig4
 from bench.report.sections.fig6 import fig6
@@ -71,7 +72,7 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
     scenarios = [scenario_section(report, s) for s in inputs.scenarios]
     scenarios += [workspace_section(report, s) for s in inputs.workspace]
     paper = [fig4(report), fig6(report), tracking(report), fig9(report), ats_radii(report)]
-    extras = [integrators(report), cable_mass(report), perf(report)]
+    extras = [integrators(report), cable_mass(report), cable_effects(report), perf(report)]
     report.pictures.draw()
     robot = head["robot"]
     if not robot.get("uri"):

@@ -122,6 +122,7 @@ class Inputs:
         scenarios: scenario folders (open loop, PD), sorted by id.
         tolerance: tolerance-study summaries (kind ``tolerance``), sorted by id.
         workspace: workspace analyses (kind ``workspace``), sorted by id.
+        cable_effects: cable-effect studies (kind ``cable_effects``), sorted by id.
         demo: the reference model's demo figures (``reference_demo.json``), or None.
         perf: the performance results (``perf/perf.json``), or None.
         sources: the paths the report was asked to read.
@@ -135,6 +136,7 @@ class Inputs:
     demo_path: Path | None = None
     perf_path: Path | None = None
     workspace: list[ScenarioResults] = field(default_factory=list)
+    cable_effects: list[ScenarioResults] = field(default_factory=list)
 
 
 def _read_json(path: Path) -> Any:
@@ -195,6 +197,7 @@ def collect(paths: list[Path]) -> Inputs:
     scenarios: list[ScenarioResults] = []
     tolerance: list[ScenarioResults] = []
     workspace: list[ScenarioResults] = []
+    effects: list[ScenarioResults] = []
     for file in summaries:
         summary = read_summary(file)  # verified; a damaged one is reported and skipped
         if summary is None:
@@ -203,11 +206,11 @@ def collect(paths: list[Path]) -> Inputs:
         if item.id in seen:
             continue
         seen.add(item.id)
-        groups = {"tolerance": tolerance, "workspace": workspace}
+        groups = {"tolerance": tolerance, "workspace": workspace, "cable_effects": effects}
         groups.get(item.kind, scenarios).append(item)
     demo = _read_json(demo_path) if demo_path else None
     perf = _read_json(perf_path) if perf_path else None
-    if not scenarios and not tolerance and not workspace and demo is None and perf is None:
+    if not (scenarios or tolerance or workspace or effects) and demo is None and perf is None:
         shown = ", ".join(str(p) for p in paths)
         raise ReportError(f"no results under {shown} (no summary.json, {DEMO_FILE} or perf.json)")
     return Inputs(
@@ -219,6 +222,7 @@ def collect(paths: list[Path]) -> Inputs:
         demo_path=demo_path if isinstance(demo, dict) else None,
         perf_path=perf_path if isinstance(perf, dict | list) else None,
         workspace=sorted(workspace, key=lambda s: s.id),
+        cable_effects=sorted(effects, key=lambda s: s.id),
     )
 
 
