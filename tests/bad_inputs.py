@@ -240,6 +240,13 @@ CASES: list[Case] = [
     ("density negative", "open_loop", {"robot.cable_density": -0.1}, [], "cable_density"),
     ("cable_weight a number", "open_loop", {"robot.cable_weight": 1}, [], "robot.cable_weight"),
     ("cable_weight batched", "tolerance", {"robot.cable_weight": True}, [], "robot.cable_weight"),
+    (
+        "catenary with rigid cables",
+        "pd",
+        {"engines.reference.cable_model": "catenary"},
+        [],
+        "engines.reference.cable_model",
+    ),
     ("tension_min negative", "open_loop", {"robot.tension_min": -1.0}, [], "tension_min"),
     ("tension_max below min", "open_loop", {"robot.tension_max": 0.0}, [], "tension_max"),
     ("inertia triangle", "open_loop", {"robot.inertia": [0.01, 0.01, 0.05]}, [], "inertia"),

@@ -8,6 +8,8 @@ from typing import ClassVar
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Model, Robot, simulate
+from cdrpm_ref.elastic import ElasticCables
+from cdrpm_ref.quasi_static import QuasiStaticCatenary
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .base import Choice, Engine, Positive, Setting
@@ -23,13 +25,21 @@ class ReferenceEngine(Engine):
         timestep: RK4 step [s] (1e-4); every output interval must be a whole number of steps.
             RK4 runs in the compiled kernel of :mod:`cdrpm_ref.batch_numba` (the same
             equations as :class:`cdrpm_ref.Model`, to roundoff), a call per output interval.
-        cable_model: ``"stretching"`` (the paper's eq. 8, default) or ``"inextensible"``.
+        cable_model: ``"stretching"`` (the paper's eq. 8, default), ``"inextensible"``, or
+            ``"catenary"``: quasi-static elastic catenaries at the drives' tensions, cable
+            inertia neglected (:class:`cdrpm_ref.quasi_static.QuasiStaticCatenary`; needs the
+            cables' EA, valid while their string modes are well above the platform's modes);
+            RK4 then runs in numpy, the catenaries solved at every stage.
 
     Args:
         robot: the robot; its ``cable_density`` is modelled, and the cables' weight when its
             ``cable_weight`` is set.
         gravity: (3,) gravitational acceleration in A [m/s^2].
         settings: the settings above; None for the defaults.
+        cables: elastic cables (their EA [N]) for ``cable_model = "catenary"``, else unused.
+
+    Raises:
+        CdrpmError: ``cable_model = "catenary"`` with rigid cables (no ``cables``).
     """
 
     name: ClassVar[str] = "reference"
@@ -38,7 +48,9 @@ class ReferenceEngine(Engine):
         "rtol": Positive(1e-10, "", "relative tolerance (DOP853, IDA)"),
         "atol": Positive(1e-12, "", "absolute tolerance (DOP853, IDA), state units"),
         "timestep": Positive(1e-4, "s", "RK4 step"),
-        "cable_model": Choice("stretching", ("stretching", "inextensible"), "cable velocity field"),
+        "cable_model": Choice(
+            "stretching", ("stretching", "inextensible", "catenary"), "cable velocity field"
+        ),
     }
     cable_mass: ClassVar[bool] = True
 
@@ -49,10 +61,26 @@ class ReferenceEngine(Engine):
         return float(resolved["timestep"]) if resolved["method"] == "RK4" else None
 
     def __init__(
-        self, robot: Robot, gravity: Array, settings: Mapping[str, object] | None = None
+        self,
+        robot: Robot,
+        gravity: Array,
+        settings: Mapping[str, object] | None = None,
+        cables: ElasticCables | None = None,
     ) -> None:
         super().__init__(robot, gravity, settings)
-        self.model = Model(robot, self.gravity, str(self.settings["cable_model"]))  # type: ignore[arg-type]
+        self.catenary = self.settings["cable_model"] == "catenary"
+        if self.catenary:
+            if cables is None:
+                raise CdrpmError(
+                    'reference.cable_model: "catenary" needs elastic cables (their EA), '
+                    "the cables are rigid"
+                )
+            ea, _ = cables.per_cable(robot.n_cables)
+            if not np.all(ea == ea[0]):
+                raise CdrpmError("reference.cable_model: the catenary takes one EA for every cable")
+            self.model: Model = QuasiStaticCatenary(robot, self.gravity, stiffness=float(ea[0]))
+        else:
+            self.model = Model(robot, self.gravity, str(self.settings["cable_model"]))  # type: ignore[arg-type]
         self._y = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)])
 
     def _reset(self, state: Array) -> None:
@@ -60,7 +88,7 @@ class ReferenceEngine(Engine):
 
     def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
         s = self.settings
-        if s["method"] == "RK4":
+        if s["method"] == "RK4" and not self.catenary:
             return self._advance_rk4(t_out, tensions, wrench)
         traj = simulate(
             self.model,
@@ -71,6 +99,7 @@ class ReferenceEngine(Engine):
             method=str(s["method"]),  # type: ignore[arg-type]
             rtol=float(s["rtol"]),
             atol=float(s["atol"]),
+            dt=float(s["timestep"]),
         )
         self._y = traj.y[-1].copy()
         return traj.y[1:].copy()

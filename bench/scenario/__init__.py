@@ -159,6 +159,12 @@ def load_scenario(path: str | Path) -> Scenario:
     engines, engine_settings = read_engines(top)
     gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
     robot = read_robot(top, p.parent)
+    if "reference" in engines and engine_settings["reference"]["cable_model"] == "catenary":
+        # the catenary needs the cables' EA; a scenario's cables are rigid (no EA is read)
+        raise top.error(
+            "engines.reference.cable_model",
+            '"catenary" needs elastic cables (their EA): the robot\'s cables are rigid',
+        )
     grid = read_time(top)
     check_steps(
         top, engines, engine_settings, grid.sample_dt, f"time.sample_dt = {grid.sample_dt:g} s"

@@ -295,5 +295,8 @@ class Scenario:
 
     @property
     def cable_model(self) -> str:
-        """The reference engine's cable model, ``"stretching"`` or ``"inextensible"``."""
-        return str(self.engine_settings["reference"]["cable_model"])
+        """The reference engine's cable velocity field, ``"stretching"`` or
+        ``"inextensible"`` (``"stretching"`` under the quasi-static catenary, whose cables
+        have no inertia): the controller's model takes it."""
+        model = str(self.engine_settings["reference"]["cable_model"])
+        return "stretching" if model == "catenary" else model
