@@ -70,9 +70,10 @@ class QuasiStaticCatenary(Model):
         )
         geo = self.robot.geometry(y[0:3], rot)
         straight = -tau[:, None] * geo.u
-        return wrench - np.concatenate(
+        out: Array = wrench - np.concatenate(
             [straight.sum(axis=0), np.cross(geo.E, straight).sum(axis=0)]
         )
+        return out
 
     def _with_correction(self, y: Array, tensions: Array, wrench: Array | None) -> Array:
         wd = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)

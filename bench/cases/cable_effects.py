@@ -382,7 +382,7 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
 
     # dynamics, the controller's model rigid and massless
     tick = time.perf_counter()
-    controller = Model(massless, gravity, scenario.cable_model)  # type: ignore[arg-type]
+    controller = Model(massless, gravity, scenario.cable_model)
     law = PdLaw(controller, pd.kp, pd.kd, pd.feedforward, pd.force_distribution, pd.pretension)
     args = (study.start, study.duration, law)
     shift = {name: offset(statics[name][0], home6) for name in statics}

@@ -73,9 +73,7 @@ def load_cable_effects(
     assert base.pd is not None
     steps = duration / base.pd.control_period
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
-        raise window.error(
-            "duration", f"{duration:g} s is not a whole number of control periods"
-        )
+        raise window.error("duration", f"{duration:g} s is not a whole number of control periods")
     study = CableEffectsStudy(pd_path, density, stiffness, start, duration, bead_chain)
     return dataclasses.replace(
         base,
