@@ -7,7 +7,7 @@ import pytest
 from conftest import random_robot, random_state
 
 from bench.engines import make_engine
-from cdrpm_ref import CdrpmError, Model, Robot, simulate
+from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref import batch_numba as bn
 from cdrpm_ref.batch import BatchClosedLoop
 from cdrpm_ref.dynamics import make_state
@@ -154,58 +154,3 @@ def test_batched_loops_refuse_the_weight() -> None:
     robot = Robot.kntu_cdrpm(cable_weight=True)
     with pytest.raises(CdrpmError, match="cable_weight"):
         BatchClosedLoop.for_robot(robot, GRAVITY, None, None, None, None)  # type: ignore[arg-type]
-
-
-def test_momentum_balances_with_weight() -> None:
-    """Each cable's Euler equation about A_i and its Newton equation, gravity on the cable
-    included, against fourth-order central differences of its momenta (as in
-    tests/test_dynamics.py, which checks them without weight)."""
-    robot = Robot.kntu_cdrpm("plain", cable_density=0.5, cable_weight=True)
-    for cable_model in ("stretching", "inextensible"):
-        model = Model(robot, GRAVITY, cable_model)  # type: ignore[arg-type]
-        tau = np.array([100, 140, 80, 120, 110, 90, 130, 70.0])
-        y0 = make_state([0.02, -0.03, 0.01], [1, 0.02, -0.01, 0.03], [0.3, -0.2, 0.4], [1, -2, 0.5])
-        h = 1e-3
-        t = np.arange(0.0, 0.3 + h / 2, h)
-        traj = simulate(model, y0, t, tau, rtol=1e-13, atol=1e-15)
-        momenta = [model.cable_momenta(y) for y in traj.y]
-        rho = robot.cable_density
-        for k in range(50, t.size - 2, 70):
-            dp, dh = (
-                (
-                    -momenta[k + 2][j]
-                    + 8 * momenta[k + 1][j]
-                    - 8 * momenta[k - 1][j]
-                    + momenta[k - 2][j]
-                )
-                / (12 * h)
-                for j in (0, 1)
-            )
-            y = traj.y[k]
-            forces = model.cable_forces(y, model.accelerations(y, tau), tau)
-            cs = model.cable_state(y)
-            m = rho * cs.length
-            # Euler about A_i: dH/dt = s_i x (-F_Bi) + (s_i / 2) x rho L_i g
-            euler = (
-                dh
-                - np.cross(cs.s, -forces.on_platform)
-                - np.cross(0.5 * cs.s, m[:, None] * GRAVITY)
-            )
-            v0 = 0.0 if cable_model == "stretching" else 1.0
-            flux = rho * cs.rate[:, None] * (v0 * cs.rate[:, None] * cs.u)
-            newton = dp - (
-                -forces.on_platform
-                - tau[:, None] * cs.u
-                + forces.pivot_reaction
-                + flux
-                + m[:, None] * GRAVITY
-            )
-            # as in the test without weight: fourth order at h = 1e-3 s, ~1e-7 of the terms
-            scale = max(float(np.max(np.abs(dh))), float(np.max(np.abs(dp))))
-            assert np.max(np.abs(euler)) < 1e-6 * scale
-            assert np.max(np.abs(newton)) < 1e-6 * scale
-            # the pivot still carries only a transverse reaction
-            axial = np.einsum("ij,ij->i", forces.pivot_reaction, cs.u)
-            assert np.max(np.abs(axial)) < 1e-10
-            # and the weight's moment is a real part of the balance (rho L g ~ 10 N)
-            assert np.max(np.abs(np.cross(0.5 * cs.s, m[:, None] * GRAVITY))) > 1e-1 * scale

@@ -56,13 +56,16 @@ def test_gyroscopic_term_conserves_angular_momentum() -> None:
     assert np.max(np.abs(h - h[0])) < 1e-9
 
 
+@pytest.mark.parametrize("weight", [False, True], ids=["no weight", "weight"])
 @pytest.mark.parametrize("cable_model", ["stretching", "inextensible"])
-def test_cable_balances_against_finite_differences(cable_model: str) -> None:
+def test_cable_balances_against_finite_differences(cable_model: str, weight: bool) -> None:
     """Along a simulated trajectory, each cable's Euler equation about A_i, its axial Newton
     equation and its pivot reaction hold against central differences of its momentum and
-    angular momentum computed from the velocity field."""
-    robot = Robot.kntu_cdrpm("plain", cable_density=0.5)  # heavy cables: large terms
+    angular momentum computed from the velocity field; with ``cable_weight`` the weight
+    rho L_i g at the bar's midpoint enters both balances (``docs/cable_dynamics.md``)."""
+    robot = Robot.kntu_cdrpm("plain", cable_density=0.5, cable_weight=weight)  # heavy cables
     model = Model(robot, cable_model=cable_model)  # type: ignore[arg-type]
+    g = model.gravity if weight else np.zeros(3)
     tau = np.array([100, 140, 80, 120, 110, 90, 130, 70.0])
     y0 = make_state([0.02, -0.03, 0.01], [1, 0.02, -0.01, 0.03], [0.3, -0.2, 0.4], [1, -2, 0.5])
     h = 1e-3
@@ -80,12 +83,14 @@ def test_cable_balances_against_finite_differences(cable_model: str) -> None:
         acc = model.accelerations(y, tau)
         forces = model.cable_forces(y, acc, tau)
         cs = model.cable_state(y)
-        # Euler about A_i: dH/dt = s_i x (-F_Bi)
-        euler = dh - np.cross(cs.s, -forces.on_platform)
-        # Newton: dp/dt = -F_B - tau u + R + flux, flux = rho Ldot v(lambda = 0)
+        # the weight rho L g at the midpoint (zero without cable_weight)
+        w = (robot.cable_density * cs.length)[:, None] * g
+        # Euler about A_i: dH/dt = s_i x (-F_Bi) + (s_i / 2) x rho L g
+        euler = dh - np.cross(cs.s, -forces.on_platform) - np.cross(0.5 * cs.s, w)
+        # Newton: dp/dt = -F_B - tau u + R + flux + rho L g, flux = rho Ldot v(lambda = 0)
         v0 = 0.0 if cable_model == "stretching" else 1.0
         flux = robot.cable_density * cs.rate[:, None] * (v0 * cs.rate[:, None] * cs.u)
-        newton = dp - (-forces.on_platform - tau[:, None] * cs.u + forces.pivot_reaction + flux)
+        newton = dp - (-forces.on_platform - tau[:, None] * cs.u + forces.pivot_reaction + flux + w)
         # h = 1e-3 s, fourth order: truncation ~h^4 f^(5) / 30, measured up to 1.4e-7 of the
         # terms (~10 N); the second-order stencil gave 1.7e-3 at this h, falling as h^2 (a
         # model error would not fall); integration error at rtol 1e-13 is below 1e-10
@@ -97,3 +102,5 @@ def test_cable_balances_against_finite_differences(cable_model: str) -> None:
         assert np.max(np.abs(axial)) < 1e-10
         # and the inertial force is a real fraction of the motion: the test is not vacuous
         assert np.max(forces.radial_inertial) > 1e-2
+        if weight:  # nor is the weight's part of the balance (rho L g ~ 10 N here)
+            assert np.max(np.abs(np.cross(0.5 * cs.s, w))) > 1e-1 * scale
