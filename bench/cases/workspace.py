@@ -357,8 +357,8 @@ def run(
             "moment_length_m": problem.length,
             "wrench_min": None if study.wrench_min is None else study.wrench_min.tolist(),
             "wrench_max": None if study.wrench_max is None else study.wrench_max.tolist(),
-            "tension_min_N": scenario.robot.tension_min,
-            "tension_max_N": scenario.robot.tension_max,
+            "tension_min_N": scenario.robot.tension_min.tolist(),  # (n,): per-cable limits
+            "tension_max_N": scenario.robot.tension_max.tolist(),
             "gravity_m_s2": scenario.gravity.tolist(),
         },
         "volume_fraction": {c: _fractions(margins.flags(c), grid) for c in problem.criteria},

@@ -220,7 +220,8 @@ def workspace_section(report: Report, s: ScenarioResults) -> Section:
             + fmt(max(info["wrench_max"][3:]), "N m")
             + " on top of gravity"
         )
-        + f"; tensions in [{fmt(info['tension_min_N'], 'N')}, {fmt(info['tension_max_N'], 'N')}]"
+        + f"; tensions in [{fmt(np.min(info['tension_min_N']), 'N')}, "
+        + f"{fmt(np.max(info['tension_max_N']), 'N')}]"
         + f"; moment length {fmt(info['moment_length_m'], 'm', 3)}. "
         + f"{summary.get('disagreements', '—')} disagreements between the methods outside the "
         "tolerance band. Cable interference is not checked."
