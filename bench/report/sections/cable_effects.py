@@ -69,7 +69,8 @@ def _figure(items: list[ScenarioResults], bounds: dict[str, float]) -> str:
         ax.set_xlabel(f"{quantity} error against rigid massless cables [{unit}]")
     axes[0].set_yticks(y, labels, fontsize=7)
     axes[0].invert_yaxis()
-    axes[1].legend(loc="lower right", fontsize=7)
+    handles, names = axes[1].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=4, fontsize=7)
     fig.suptitle("Each cable effect: static offset at home, largest error along the PD window")
     return fg.to_uri(fig)
 
@@ -170,8 +171,11 @@ def cable_effects(report: Report) -> Section | None:
             f"(trajectory up to {fmt(freq.get('trajectory_max_hz'), 'Hz', 3)})"
         )
         if validity == "overlap":
-            modes += ": the bands overlap, so neither the straight bar nor the quasi-static "
-            modes += "catenary holds for the cables' transverse motion"
+            modes += (
+                ": the bands overlap, so neither the straight bar nor the quasi-static catenary "
+                "holds for the platform's vibration (only for motions well below the lowest "
+                "string mode, as the trajectory's)"
+            )
         elif validity == "close":
             modes += ": within a factor 3, at the edge of both models' validity"
         else:
