@@ -368,4 +368,6 @@ def warm_up() -> float:
     kappa = KAPPA["stretching"]
     rk4_step_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6))
     rk4_run_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6), 2)
+    # the reference engine passes the cable-weight factor: its own specialisation
+    rk4_run_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6), 2, 0.0)
     return time.perf_counter() - start
