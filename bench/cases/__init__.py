@@ -8,7 +8,7 @@ kind's name. A new kind adds a module and a line here (and its sections to the s
 
 from __future__ import annotations
 
-from bench.cases import open_loop, pd, readings, tolerance, workspace
+from bench.cases import cable_effects, open_loop, pd, readings, tolerance, workspace
 from bench.cases.options import CaseEntry, RunOptions
 
 #: Entry point of each scenario kind.
@@ -18,6 +18,7 @@ CASES: dict[str, CaseEntry] = {
     "tolerance": tolerance.run,
     "workspace": workspace.run,
     "tolerance_readings": readings.run,
+    "cable_effects": cable_effects.run,
 }
 
 __all__ = ["CASES", "CaseEntry", "RunOptions"]

@@ -26,6 +26,7 @@ from bench.report.chromium import print_pdf
 from bench.report.load import Inputs, collect
 from bench.report.page import Report
 from bench.report.sections.ats import ats_radii
+from bench.report.sections.cable_effects import cable_effects
 from bench.report.sections.cable_mass import cable_mass
 from bench.report.sections.claims import claims
 from bench.report.sections.elastic import elastic
@@ -82,7 +83,13 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
         ats_radii(report),
         readings_section(report),
     ]
-    extras = [integrators(report), cable_mass(report), elastic(report), perf(report)]
+    extras = [
+        integrators(report),
+        cable_mass(report),
+        elastic(report),
+        cable_effects(report),
+        perf(report),
+    ]
     report.pictures.draw()
     robot = head["robot"]
     if not robot.get("uri"):

@@ -29,6 +29,7 @@ from bench.inputs import read_toml
 from bench.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
+from .cable_effects import load_cable_effects
 from .elastic import check_elastic, read_cables
 from .schema import (
     DEFAULT_RADII,
@@ -145,6 +146,8 @@ def load_scenario(path: str | Path) -> Scenario:
     file = _display(p)
     data = read_toml(p, file)  # UTF-8 TOML from a regular file, refused on one line otherwise
     top = Table(file, "", data)
+    if data.get("kind") == "cable_effects":
+        return load_cable_effects(p, top, scenario_id(p), load_scenario)
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)
@@ -169,6 +172,12 @@ def load_scenario(path: str | Path) -> Scenario:
     tensions: Array | None = None
     unstretched: Array | None = None
     cables = read_cables(top, robot)
+    catenary = "reference" in engines and engine_settings["reference"]["cable_model"] == "catenary"
+    if catenary and cables is None:  # the catenary needs the cables' EA
+        raise top.error(
+            "engines.reference.cable_model",
+            '"catenary" needs elastic cables (robot.cable_stiffness): the cables are rigid',
+        )
     if kind in _CLOSED_LOOP:
         top.forbid("open_loop", f'only for kind = "open_loop", not "{kind}"')
         trajectory = read_trajectory(top)
@@ -184,6 +193,13 @@ def load_scenario(path: str | Path) -> Scenario:
         for k in ("pd", "trajectory"):
             top.forbid(k, 'only for kind = "pd" or "tolerance"')
         tensions, unstretched = read_open_loop(top, robot)
+    winch_driven = unstretched is not None or (pd is not None and pd.winch == "position")
+    if catenary and winch_driven:  # the quasi-static catenary takes the drives' tensions
+        raise top.error(
+            "engines.reference.cable_model",
+            '"catenary" takes drive tensions: not with unstretched_lengths or pd.winch = '
+            '"position"',
+        )
     if kind in _STUDIES:
         tolerance = read_tolerance(top, grid)
         if not robot.uniform_limits:
@@ -191,6 +207,10 @@ def load_scenario(path: str | Path) -> Scenario:
                 "robot.tension_min",
                 "per-cable tension limits: the batched tolerance study takes one tension_min "
                 "and one tension_max for every cable",
+            )
+        if robot.cable_weight:
+            raise top.error(
+                "robot.cable_weight", "true: the batched tolerance study models no cable weight"
             )
     else:
         top.forbid("tolerance", 'only for kind = "tolerance"')

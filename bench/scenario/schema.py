@@ -28,7 +28,14 @@ from cdrpm_ref.workspace import PoseGrid, WorkspaceProblem
 SCENARIO_ROOT: Path = Path(__file__).resolve().parents[1] / "scenarios"
 
 #: Scenario kinds (each is run by its case module in ``bench/cases/``).
-KINDS: tuple[str, ...] = ("open_loop", "pd", "tolerance", "tolerance_readings", "workspace")
+KINDS: tuple[str, ...] = (
+    "open_loop",
+    "pd",
+    "tolerance",
+    "tolerance_readings",
+    "workspace",
+    "cable_effects",
+)
 
 #: Engines a scenario may name, in the default order (the engine registry's).
 ENGINES: tuple[str, ...] = tuple(_ENGINE_CLASSES)
@@ -180,6 +187,28 @@ class ToleranceStudy:
 
 
 @dataclass(frozen=True)
+class CableEffectsStudy:
+    """Which cable model a robot needs (``docs/cable_effects.md``): each cable effect's pose
+    error against rigid massless cables, on a PD scenario's robot, gains and trajectory.
+
+    Attributes:
+        pd_scenario: the PD scenario file it reads (robot, gains, trajectory, pretension).
+        density: rho of the cables [kg/m], > 0.
+        stiffness: EA of every cable [N], > 0.
+        start: start of the simulated window of the PD trajectory [s], >= 0.
+        duration: length of that window [s], > 0.
+        bead_chain: also store the MuJoCo bead chain's convergence table.
+    """
+
+    pd_scenario: Path
+    density: float
+    stiffness: float
+    start: float
+    duration: float
+    bead_chain: bool = False
+
+
+@dataclass(frozen=True)
 class WorkspaceStudy:
     """A workspace computation (``docs/workspace.md``): criteria over a pose grid.
 
@@ -262,6 +291,7 @@ class Scenario:
             ``sample_dt`` for the fastest elastic mode).
         readings: the readings of a ``tolerance_readings`` study
             (:class:`bench.scenario.readings.ReadingsTable`), else None.
+        cable_effects: the cable-effects study (cable_effects kind), else None.
     """
 
     id: str
@@ -301,6 +331,7 @@ class Scenario:
         )
 
     readings: Any = None
+    cable_effects: CableEffectsStudy | None = None
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""
@@ -313,8 +344,12 @@ class Scenario:
 
     @property
     def cable_model(self) -> CableModel:
-        """The reference engine's cable model, ``"stretching"`` or ``"inextensible"``."""
+        """The reference engine's cable velocity field, ``"stretching"`` or
+        ``"inextensible"`` (``"stretching"`` under the quasi-static catenary, whose cables
+        have no inertia): the controller's model takes it."""
         value = self.engine_settings["reference"]["cable_model"]
+        if value == "catenary":
+            return "stretching"
         if value not in get_args(CableModel):  # checked by the engine's settings already
             raise CdrpmError(f"engines.reference.cable_model: {value!r}")
         return cast(CableModel, value)
