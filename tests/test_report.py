@@ -375,7 +375,8 @@ class _Page:
 @pytest.fixture
 def browser(report: tuple[Path, Path]) -> Iterator[_Page]:
     """Headless Chromium with DevTools on a free loopback port, on about:blank."""
-    with tempfile.TemporaryDirectory(prefix="cdrpm-cdp-") as profile:
+    # chromium's helper processes may still be writing the profile as it is removed
+    with tempfile.TemporaryDirectory(prefix="cdrpm-cdp-", ignore_cleanup_errors=True) as profile:
         proc = subprocess.Popen(
             command(Path(profile), "--remote-debugging-port=0", "--window-size=1280,900")
             + ["about:blank"],

@@ -77,7 +77,9 @@ def command(profile: Path, *extra: str) -> list[str]:
 
 
 def _run(extra: list[str], target: Path, timeout: float) -> None:
-    with tempfile.TemporaryDirectory(prefix="cdrpm-chromium-") as profile:
+    # chromium's helper processes may still be writing the profile as it is removed
+    temporary = tempfile.TemporaryDirectory(prefix="cdrpm-chromium-", ignore_cleanup_errors=True)
+    with temporary as profile:
         cmd = command(Path(profile), *extra, target.resolve().as_uri())
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
