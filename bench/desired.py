@@ -57,7 +57,7 @@ def _ramp_derivative(ramp: str, order: int) -> np.polynomial.Polynomial:
 
 @dataclass(frozen=True)
 class SinusoidTrajectory:
-    """Desired pose, per component ``k`` of ``x = [x, y, z, rx, ry, rz]``:
+    """Desired pose: each component ``k`` of ``x = [x, y, z, rx, ry, rz]`` a ramped sinusoid.
 
     ``x_k(t) = centre_k + r(t) * amplitude_k * sin(2 pi frequency_k t + phase_k)``,
 

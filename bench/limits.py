@@ -103,7 +103,8 @@ def check_scenario(scenario: Scenario, file: str) -> None:
     columns = 1 + 13 + 3 * scenario.robot.n_cables
     if scenario.tolerance is not None:  # a tolerance study, or one per reading
         tol, pd = scenario.tolerance, scenario.pd
-        assert tol is not None and pd is not None
+        assert tol is not None
+        assert pd is not None
         step = float(scenario.engine_settings["reference"].get("timestep", pd.control_period))
         steps = grid.duration / min(step, pd.control_period)
         from bench.cases.tolerance import BISECTIONS

@@ -106,6 +106,8 @@ class DaskExecutor:
     def __call__(
         self, specs: list[UnitSpec]
     ) -> Iterator[tuple[UnitSpec, UnitResult | BaseException]]:
+        """Submit every unit to the cluster; yield each with its result, or the exception it
+        raised, in the order they complete."""
         from distributed import as_completed
 
         futures = {self.client.submit(run_unit, spec, pure=False): spec for spec in specs}

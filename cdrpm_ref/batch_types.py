@@ -202,7 +202,9 @@ class BatchClosedLoop:
             gravity: (3,) gravitational acceleration in A [m/s^2].
             gains: ``kp`` [N/m], ``kd`` [N s/m], ``control_period`` [s], ``feedforward``,
                 ``pretension`` [N] (e.g. a scenario's ``PdController``).
-            force, measure, control: the three geometries (see the class).
+            force: the plant's force geometry (``force_geometry`` of the class).
+            measure: the plant's measurement geometry (``measure_geometry``).
+            control: the controller's geometry (``control_geometry``).
             substeps: RK4 steps per control period.
             cable_model: ``"stretching"`` or ``"inextensible"``.
             cable_density: the plant's rho [kg/m]; the robot's if None.

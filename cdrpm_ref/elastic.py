@@ -238,6 +238,8 @@ class ElasticTensions:
         return cable_law(lengths, rates, l0, l0_rate, self._ea, self._c, self.robot.tension_max)
 
     def __call__(self, t: float, y: Array) -> Array:
+        """The tensions (n,) [N] at time t [s] and state y (13,); the call adds to
+        ``evaluations``, ``slack`` and ``clipped``."""
         result = self.law(t, y)
         self.evaluations += 1
         self.slack += result.slack
@@ -269,7 +271,7 @@ def slack_events(slack: Array) -> Array:
 
 
 def unstretched_lengths(lengths: Array, tensions: Array, stiffness: Array) -> Array:
-    """l = L / (1 + tau / EA) [m]: the unstretched length that carries tension tau [N] over
+    """The unstretched length l = L / (1 + tau / EA) [m] that carries tension tau [N] over
     the distance L [m] (the law without damping, inverted).
 
     Two uses: what the encoder of a force-controlled winch reads, from the true length L and

@@ -112,8 +112,13 @@ def rk4_elastic_run(
     """``steps`` RK4 steps of h [s] from y (13,) under the elastic law at every stage.
 
     Args:
-        fa, pa, mass, inertia, rho, kappa, gravity: the plant, as
-            :func:`cdrpm_ref.batch_numba.derivative` takes it.
+        fa: (n, 3) frame anchors a_i in A [m].
+        pa: (n, 3) platform anchors e_i in B about G [m].
+        mass: platform mass [kg].
+        inertia: (3, 3) inertia about G in B [kg m^2].
+        rho: cable density [kg/m].
+        kappa: axial effective-mass factor (1/2 stretching, 1 inextensible).
+        gravity: (3,) [m/s^2] in A.
         y: (13,) start state (not changed).
         h: step [s].
         steps: number of steps.

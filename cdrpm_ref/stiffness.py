@@ -76,6 +76,8 @@ def vertical_equilibrium(model: Model, tensions: Array, bracket: float = 0.9) ->
     """z0 [m] where the net vertical force vanishes, platform level on the z axis.
 
     Args:
+        model: the robot (anchors, mass [kg]) and gravity in A [m/s^2].
+        tensions: (n,) constant cable tensions [N].
         bracket: search z in [-bracket, bracket] x the smallest |z| of a frame anchor [m].
     """
     zmax = bracket * float(np.min(np.abs(model.robot.frame_anchors[:, 2])))

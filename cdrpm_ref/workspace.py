@@ -18,7 +18,6 @@ distance of a platform anchor from G), i.e. ``[F; M]`` [N; N m] is measured as
 ``[F; M / moment_length]`` [N]. Every margin is in N in that metric.
 
 Methods:
-
 * geometric (:func:`compute_margins`, compiled kernel :mod:`cdrpm_ref.workspace_kernel`):
   capacity margin by hyperplane shifting for ``static`` and ``wrench_feasible``, the
   hyperplane test for ``wrench_closure``; a pose is in a workspace when its margin is > 0;

@@ -218,7 +218,12 @@ def pose_margins(
         want_closure: compute the closure margin (else return +inf).
         combo_rtol: threshold of a set that spans no hyperplane (see above).
         out_sets: (S,) output, capacity margins [N] (+inf if no 5 columns span a hyperplane).
-        vs, betas, rs, x, q5, q6: scratch of shapes (4, 6), (4,), (4,), (6,), (6,), (6,).
+        vs: (4, 6) scratch.
+        betas: (4,) scratch.
+        rs: (4,) scratch.
+        x: (6,) scratch.
+        q5: (6,) scratch.
+        q6: (6,) scratch.
 
     Returns:
         The closure margin [N] (+inf if no 5 columns span a hyperplane).

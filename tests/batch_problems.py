@@ -31,7 +31,8 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 SCENARIO = load_scenario(ROOT / "bench/scenarios/tolerance/ats_assembly.toml")
 ROBOT = SCENARIO.robot  # crossed preset, rho = 0.007 kg/m
 PD = SCENARIO.pd
-assert PD is not None and SCENARIO.trajectory is not None
+assert PD is not None
+assert SCENARIO.trajectory is not None
 TRAJ = SCENARIO.trajectory
 
 

@@ -87,7 +87,8 @@ def test_the_stored_problems_reach_every_path() -> None:
     """The stored runs clip, count infeasible updates and leave the trajectory: a check that
     the problems exercise the paths they are there for, not only the quiet one."""
     stored = np.load(REFERENCE)
-    assert np.all(stored["clipped/clips"] > 0) and np.all(stored["clipped/infeasible"] > 0)
+    assert np.all(stored["clipped/clips"] > 0)
+    assert np.all(stored["clipped/infeasible"] > 0)
     assert np.any(stored["own_controller/clips"] > 0)
     assert np.any(stored["rank_deficient/infeasible"] > 0)
 
@@ -237,7 +238,8 @@ def test_each_sample_matches_the_model_pd_loop(name: str) -> None:
         assert err <= ENGINE_POSITION_TOL, _max_error(run_.states[:, :3], got.states[s, :, :3])
         # tensions: kp x 1e-9 m would be 3.5e-5 N; they agree to ~1e-10 N
         assert np.abs(run_.tensions - got.tensions[s]).max() <= 1e-6
-        assert run_.clips == got.clips[s] and run_.infeasible == got.infeasible[s]
+        assert run_.clips == got.clips[s]
+        assert run_.infeasible == got.infeasible[s]
 
 
 # ------------------------------------------------------------------------ counters
@@ -253,7 +255,8 @@ def test_clipping_and_infeasibility_are_counted() -> None:
     out = run_batch(loop, ys, ad, ys[0], np.zeros(6), 5)
     assert out.states.shape == (2, 5, 13)
     assert np.all(out.infeasible == 21)
-    assert np.all(out.clips > 0) and np.all(out.tensions <= 10.0)
+    assert np.all(out.clips > 0)
+    assert np.all(out.tensions <= 10.0)
 
 
 def test_bad_inputs_raise() -> None:
@@ -283,7 +286,8 @@ def test_the_data_classes_are_one() -> None:
 def test_nominal_loop_tracks_the_sinusoid() -> None:
     """The tolerance scenarios' 4 s six-DOF sinusoid with the nominal robot: the batch keeps
     every sample within the paper's 0.1 mm (the scenario's bound) with no clip."""
-    assert PD is not None and PD.position_error_bound is not None
+    assert PD is not None
+    assert PD.position_error_bound is not None
     S = bn.LANES + 3
     geo = BatchGeometry.tile(ROBOT.frame_anchors, ROBOT.platform_anchors, S)
     loop = make_loop(geo, geo, geo)
@@ -293,7 +297,8 @@ def test_nominal_loop_tracks_the_sinusoid() -> None:
     out = run_batch(loop, ys, ad, ys[0], np.zeros(6), every)
     err = np.linalg.norm(out.states[..., :3] - ys[::every, :3], axis=-1)
     assert err.max() <= PD.position_error_bound, f"tracking error {err.max():.3g} m"
-    assert np.all(out.clips == 0) and np.all(out.infeasible == 0)
+    assert np.all(out.clips == 0)
+    assert np.all(out.infeasible == 0)
     # identical samples give identical loops (no cross-talk between lanes or blocks)
     assert np.all(out.states == out.states[:1])
     rot = quat_to_matrix(out.states[0, -1, 3:7])

@@ -31,7 +31,9 @@ def test_weight_statics_hold_the_reference_model_at_rest() -> None:
     (its own formula for the weight's wrench against the model's), and the rigid cables hold
     home exactly: the law's feedforward balances the platform there."""
     sc = load_scenario(KNTU)
-    assert sc.cable_effects is not None and sc.pd is not None and sc.trajectory is not None
+    assert sc.cable_effects is not None
+    assert sc.pd is not None
+    assert sc.trajectory is not None
     robot = sc.robot.replace(cable_density=sc.cable_effects.density)
     home = np.zeros(6)
     tau_ff = ce._home_feedforward(robot.replace(cable_density=0.0), sc.gravity, home, 100.0)
@@ -75,13 +77,15 @@ def test_a_short_study_through_the_command_line(tmp_path: Path) -> None:
     # weight: static 13 um below home on the preset, under the 15 um target; the
     # uncompensated stretch (EA = 1e5 N, 100 N): 0.67 mm, far above it
     weight = summary["effects"]["weight"]
-    assert 5e-6 < weight["static_position_m"] < 1.5e-5 and weight["exceeds"] == []
+    assert 5e-6 < weight["static_position_m"] < 1.5e-5
+    assert weight["exceeds"] == []
     assert "target" in summary["effects"]["elasticity"]["exceeds"]
     assert summary["effects"]["inertia"]["static_position_m"] == 0.0
     section = cable_effects(Report(collect([out])))
     assert section is not None
     kinds = [b["kind"] for b in section.blocks]
-    assert "table" in kinds and "figure" in kinds
+    assert "table" in kinds
+    assert "figure" in kinds
 
 
 @pytest.mark.parametrize(
@@ -106,7 +110,9 @@ def test_bad_input_exits_2_naming_file_and_key(
     )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "bad.toml" in lines[0] and key in lines[0], proc.stderr
+    assert len(lines) == 1, proc.stderr
+    assert "bad.toml" in lines[0], proc.stderr
+    assert key in lines[0], proc.stderr
     assert not out.exists(), "nothing is written for bad input"
 
 
@@ -120,5 +126,6 @@ def test_a_pd_scenario_of_another_kind_is_refused(tmp_path: Path) -> None:
         capture_output=True,
         text=True,
     )
-    assert proc.returncode == 2 and "pd_scenario" in proc.stderr
+    assert proc.returncode == 2
+    assert "pd_scenario" in proc.stderr
     assert not (tmp_path / "out").exists()

@@ -216,7 +216,8 @@ def test_two_cable_sets_default_and_chosen(tmp_path: Path) -> None:
         tmp_path, bodies_xml(), cables_xml({"first": plain_set(), "second": other}, "first")
     )
     default = read_model(folder)
-    assert default.cable_set == "first" and default.cable_sets == ("first", "second")
+    assert default.cable_set == "first"
+    assert default.cable_sets == ("first", "second")
     chosen = read_model(folder, "second")
     assert chosen.cable_set == "second"
     assert chosen.cables[0].platform.tolist() == [0.3, 0.0, 0.0]
@@ -290,7 +291,8 @@ def test_unsupported_elements_are_refused_by_name(
     with pytest.raises(CasprError) as info:
         read_model(folder)
     message = str(info.value)
-    assert f"Test_Bot_{file}.xml" in message and element in message
+    assert f"Test_Bot_{file}.xml" in message
+    assert element in message
     assert "\n" not in message
 
 
@@ -325,7 +327,8 @@ def test_malformed_files_exit_2_and_write_nothing(tmp_path: Path, case: str) -> 
     done = cli("import-caspr", str(folder), "--out", str(out))
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0], done.stderr
+    assert len(lines) == 1, done.stderr
+    assert needle in lines[0], done.stderr
     assert str(folder.name) in lines[0]
     assert not out.exists()
 
@@ -385,7 +388,8 @@ def test_mjcf_command_writes_a_scenarios_robot(tmp_path: Path) -> None:
     assert model.ntendon == s.robot.n_cables
     assert xml.is_file()
     bad = cli("mjcf", str(tmp_path / "none.toml"))
-    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert bad.returncode == 2
+    assert len(bad.stderr.strip().splitlines()) == 1
 
 
 def test_a_suspended_six_cable_model_imports_with_its_balance(tmp_path: Path) -> None:
@@ -411,7 +415,8 @@ def test_a_suspended_six_cable_model_imports_with_its_balance(tmp_path: Path) ->
     )
     conv = convert(read_model(folder))
     assert conv.robot.n_cables == 6
-    assert conv.balance.held and conv.balance.margin > 0
+    assert conv.balance.held
+    assert conv.balance.margin > 0
     tau = conv.balance.tensions
     W = conv.robot.structure_matrix(conv.robot.home_position, conv.robot.home_rotation)
     # six cables, rank 6: the tensions are the unique solution of W tau = [0, 0, m g, 0, 0, 0]

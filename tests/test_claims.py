@@ -110,14 +110,16 @@ def test_ats_rules_read_the_radii() -> None:
     summary["sensitivity_ratio"] = 0.011 / 0.0028
     near = copy.copy(inputs)
     near.tolerance = [ScenarioResults(study.folder, summary)]
-    assert _status(near, "ats") == REPRODUCED and _status(near, "ratio") == REPRODUCED
+    assert _status(near, "ats") == REPRODUCED
+    assert _status(near, "ratio") == REPRODUCED
     summary = copy.deepcopy(summary)
     summary["ats"]["fixed"]["radius_m"] = 1.3e-5
     summary["ats"]["moving"]["radius_m"] = 1.2e-5
     summary["sensitivity_ratio"] = 1.3 / 1.2
     far = copy.copy(inputs)
     far.tolerance = [ScenarioResults(study.folder, summary)]
-    assert _status(far, "ats") == REFUTED and _status(far, "ratio") == REFUTED
+    assert _status(far, "ats") == REFUTED
+    assert _status(far, "ratio") == REFUTED
 
 
 def test_absent_results_make_a_claim_not_testable() -> None:
@@ -132,7 +134,8 @@ def test_absent_results_make_a_claim_not_testable() -> None:
 def test_section_lays_out_one_row_per_claim() -> None:
     sec = claims(Report(_committed_inputs()))
     tables = [b["table"] for b in sec.blocks if b["kind"] == "table"]
-    assert len(tables) == 1 and len(tables[0]["rows"]) == len(CLAIMS)
+    assert len(tables) == 1
+    assert len(tables[0]["rows"]) == len(CLAIMS)
     assert [r[0]["text"] for r in tables[0]["rows"]] == [f"C{k + 1}" for k in range(len(CLAIMS))]
     assert any(b["kind"] == "figure" and b["uri"].startswith("data:image/svg") for b in sec.blocks)
 
@@ -143,7 +146,8 @@ def test_pd_scenarios_call_the_gain_the_bench_s_choice() -> None:
     lines = [(f, ln) for f in files for ln in f.read_text().splitlines() if ln.startswith("kp")]
     assert lines, "no scenario sets kp"
     for f, ln in lines:
-        assert "this bench's choice" in ln and "as in the paper" not in ln, f"{f.name}: {ln}"
+        assert "this bench's choice" in ln, f"{f.name}: {ln}"
+        assert "as in the paper" not in ln, f"{f.name}: {ln}"
 
 
 @pytest.mark.slow
@@ -165,7 +169,8 @@ def test_pdf_of_the_committed_results_holds_the_paper_claims(tmp_path: Path) -> 
     start = text.find("Paper claims\n")
     # the section's heading (not the contents' entry) is followed by its count of claims
     heading = re.search(r"^\s*Paper claims\s*$\s*^\s*(\d+) claims of the paper", text, re.M)
-    assert start >= 0 and heading is not None, "no Paper claims section in the PDF"
+    assert start >= 0, "no Paper claims section in the PDF"
+    assert heading is not None, "no Paper claims section in the PDF"
     end = text.find("Verdicts", heading.end())
     assert end > heading.end(), "the claims section does not come before the verdicts"
     body = text[heading.start() : end]

@@ -48,7 +48,8 @@ def test_run_writes_results_and_resumes(tmp_path: Path, capsys: pytest.CaptureFi
         cmp = summary["comparisons"][f"{engine}_vs_reference"]
         # massless engines against the rho = 0 reference, 0.2 s at validation-grade settings
         assert cmp["against"] == "reference_massless"
-        assert cmp["passed"] and cmp["max_position_error_m"] < cmp["position_tolerance_m"]
+        assert cmp["passed"]
+        assert cmp["max_position_error_m"] < cmp["position_tolerance_m"]
     # the cable-mass effect is reported apart from the verdict, and is not zero
     assert summary["cable_mass_effect"]["max_position_error_m"] > 1e-7
     # a second run reuses the stored engine runs: same numbers, no simulation
@@ -112,7 +113,9 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path, edit: str, key: str) ->
     )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "bad.toml" in lines[0] and key in lines[0]
+    assert len(lines) == 1
+    assert "bad.toml" in lines[0]
+    assert key in lines[0]
     assert "Traceback" not in proc.stderr
     assert not out.exists(), "nothing is written for bad input"
 

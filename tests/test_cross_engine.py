@@ -162,7 +162,8 @@ def test_reference_ida_agrees() -> None:
     ida, wall = run("free_vibration", "reference", (("method", "IDA"),))
     errs = trajectory_errors(ida, run("free_vibration", "mujoco")[0])
     _report(f"free_vibration, reference IDA vs mujoco (IDA wall {wall:.2f} s)", {"IDA": errs})
-    assert errs["position_m"] < POSITION_TOL and errs["orientation_rad"] < ORIENTATION_TOL
+    assert errs["position_m"] < POSITION_TOL
+    assert errs["orientation_rad"] < ORIENTATION_TOL
 
 
 @pytest.mark.slow

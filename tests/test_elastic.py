@@ -99,14 +99,18 @@ def test_law_slack_taut_and_clips_are_told_apart() -> None:
     np.testing.assert_array_equal(law.clipped, [False, False, False, True])
     # shortening faster: damping would push, so the tension is clipped to 0 and counted
     push = cable_law(lengths[2:3], np.array([-2.0]), l0[:1], np.zeros(1), ea[:1], c[:1], 4000.0)
-    assert push.tensions[0] == 0.0 and push.clipped[0] and not push.slack[0]
+    assert push.tensions[0] == 0.0
+    assert push.clipped[0]
+    assert not push.slack[0]
     # exactly at the unstretched length the cable is slack (L <= l)
     at = cable_law(l0[:1], np.array([1.0]), l0[:1], np.zeros(1), ea[:1], c[:1], 4000.0)
-    assert at.tensions[0] == 0.0 and at.slack[0]
+    assert at.tensions[0] == 0.0
+    assert at.slack[0]
 
 
 def test_winch_rate_enters_the_damping_term() -> None:
-    """c (dL/dt - dl/dt): a winch paying out at the cable's own rate adds no damping."""
+    """The damping term c (dL/dt - dl/dt): a winch paying out at the cable's own rate adds no
+    damping."""
     args = (np.array([2.001]), np.array([0.3]), np.array([2.0]))
     moving = cable_law(*args, np.array([0.3]), np.array([1e5]), np.array([80.0]), 5000.0)
     held = cable_law(*args, np.array([0.0]), np.array([1e5]), np.array([80.0]), 5000.0)
@@ -130,7 +134,9 @@ def test_counters_count_every_slack_and_clip_evaluation() -> None:
     law(0.0, stretched)  # 1 cm down: the upper cables would carry > 150 N
     assert law.clipped.sum() > 0
     law.reset_counts()
-    assert law.evaluations == 0 and not law.slack.any() and not law.clipped.any()
+    assert law.evaluations == 0
+    assert not law.slack.any()
+    assert not law.clipped.any()
 
 
 def test_slack_events_count_transitions() -> None:
@@ -198,7 +204,8 @@ def test_law_drives_the_reference_integrator() -> None:
     law = ElasticTensions(model.robot, ElasticCables(EA), l0)
     y0 = make_state(np.zeros(3), [1.0, 0, 0, 0], np.zeros(3), np.zeros(3))
     traj = simulate(model, y0, np.linspace(0.0, 0.01, 3), law)
-    assert law.evaluations > 0 and traj.y[-1, 2] < 0.0
+    assert law.evaluations > 0
+    assert traj.y[-1, 2] < 0.0
 
 
 # ----------------------------------------------------- (a) against independent figures
@@ -262,7 +269,8 @@ def test_equilibrium_and_frequencies_match_independent_figures(pairing: str) -> 
     assert np.all(np.abs(f - printed) <= tol), (
         f"{pairing}: frequencies {f} Hz, independent {printed} Hz, diff {f - printed}"
     )
-    assert modes.stable and modes.asymmetry < 1e-12
+    assert modes.stable
+    assert modes.asymmetry < 1e-12
 
 
 # --------------------------------------------- (b) stiffness against finite differences
@@ -413,7 +421,8 @@ def test_mujoco_agrees_while_taut(pairing: str, damping: float) -> None:
     assert not slack.any(), "the 1 mm case is meant to stay taut"
     errors = [pose_errors(mujoco_run(pairing, ref[0], damping, dt), ref) for dt in MUJOCO_STEPS[:2]]
     (pos, rot), (pos2, rot2) = errors
-    assert pos < 1e-8 and rot < 1e-8, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
+    assert pos < 1e-8, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
+    assert rot < 1e-8, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
     assert pos2 < pos / 8 or pos2 < 1e-12, f"no 4th-order convergence: {pos:.2e} -> {pos2:.2e}"
 
 
@@ -429,9 +438,11 @@ def test_mujoco_agrees_through_slack_events() -> None:
     assert not slack[-1].all()
     errors = [pose_errors(mujoco_run("crossed", ref[0], 0.0, dt), ref) for dt in MUJOCO_STEPS]
     pos, rot = errors[0]
-    assert pos < 1e-5 and rot < 1e-5, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
+    assert pos < 1e-5, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
+    assert rot < 1e-5, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
     (p0, r0), (p2, r2) = errors[0], errors[-1]
-    assert p2 <= p0 / 4 and r2 <= r0 / 4, f"errors over steps {MUJOCO_STEPS}: {errors}"
+    assert p2 <= p0 / 4, f"errors over steps {MUJOCO_STEPS}: {errors}"
+    assert r2 <= r0 / 4, f"errors over steps {MUJOCO_STEPS}: {errors}"
 
 
 def test_mujoco_elements_carry_the_law() -> None:
@@ -518,9 +529,11 @@ def test_rigid_mjcf_is_unchanged_and_bad_elastic_input_refused() -> None:
     with pytest.raises(CdrpmError, match="unstretched_lengths: given without"):
         mjcf.robot_mjcf(robot, unstretched_lengths=l0)
     spring = mjcf.robot_mjcf(robot, elastic=ElasticCables(EA), unstretched_lengths=l0)
-    assert spring.count("springlength=") == 8 and "_elastic" not in spring
+    assert spring.count("springlength=") == 8
+    assert "_elastic" not in spring
     damped = mjcf.robot_mjcf(robot, elastic=ElasticCables(EA, 5.0), unstretched_lengths=l0)
-    assert damped.count('biastype="affine"') == 8 and "springlength" not in damped
+    assert damped.count('biastype="affine"') == 8
+    assert "springlength" not in damped
 
 
 # --------------------------------------------- (d) frequencies measured from trajectories
@@ -568,7 +581,8 @@ def test_frequency_measurement_can_fail() -> None:
     """The fit finds a known 31.4 Hz tone in 2 s at 1 kHz to 1e-6 and tells 31.4 from 31.5."""
     t = np.arange(2001) * 1e-3
     got = measured_frequency(t, 1e-4 * np.cos(2 * np.pi * 31.4 * t + 0.3) + 2e-5)
-    assert abs(got / 31.4 - 1.0) < 1e-6 and abs(got / 31.5 - 1.0) > 2e-3
+    assert abs(got / 31.4 - 1.0) < 1e-6
+    assert abs(got / 31.5 - 1.0) > 2e-3
 
 
 # ------------------------------------------------------------------- (e) the fixed step
@@ -584,7 +598,8 @@ def test_rk4_limit_and_the_default_step() -> None:
     modes = modal_analysis(model, ElasticCables(EA), l0)
     omega_max = float(modes.angular_frequencies[-1])
     dt = default_step(omega_max, sample_dt=1e-3)
-    assert omega_max * dt <= ACCURACY and (1e-3 / dt) == pytest.approx(round(1e-3 / dt), 1e-9)
+    assert omega_max * dt <= ACCURACY
+    assert (1e-3 / dt) == pytest.approx(round(1e-3 / dt), 1e-9)
     limit = rk4_stability_limit(np.linalg.eigvals(modes.state_matrix()))
     assert limit == pytest.approx(RK4_IMAGINARY_LIMIT / omega_max, rel=1e-9)
     check_step(0.99 * limit, [1j * omega_max])
@@ -592,7 +607,8 @@ def test_rk4_limit_and_the_default_step() -> None:
         check_step(1.01 * limit, [1j * omega_max], field="scenario.toml: dt")
     assert sampling_warning(1e-3, 64.5) is None
     message = sampling_warning(5e-3, 64.5)
-    assert message is not None and "0.00387597" in message
+    assert message is not None
+    assert "0.00387597" in message
 
 
 @pytest.mark.parametrize(("factor", "grows"), [(0.98, False), (1.02, True)])
@@ -780,4 +796,5 @@ def test_rk4_with_the_law_at_every_stage_is_fourth_order() -> None:
         per = int(round(SAMPLE_DT / dt))
         y = rk4_staged(model, law, y0, 0.0, dt, per * (t.size - 1))[::per]
         errors.append(max(pose_errors(y, ref)))
-    assert errors[0] < 1e-10 and errors[1] < errors[0] / 8, f"errors {errors}"
+    assert errors[0] < 1e-10, f"errors {errors}"
+    assert errors[1] < errors[0] / 8, f"errors {errors}"

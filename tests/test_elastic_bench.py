@@ -81,7 +81,9 @@ def test_bad_elastic_input_exits_2_with_one_line(
     )
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2, proc.stderr
-    assert len(lines) == 1 and "bad.toml" in lines[0] and key in lines[0], lines
+    assert len(lines) == 1, lines
+    assert "bad.toml" in lines[0], lines
+    assert key in lines[0], lines
     assert words in lines[0]
     assert not out.exists(), "nothing is written for bad input"
 
@@ -118,19 +120,20 @@ def test_default_step_comes_from_accuracy_and_divides_the_samples() -> None:
         dt = float(s.engine_settings[name]["timestep"])
         assert omega.max() * dt <= ACCURACY * (1 + 1e-12)
         k = s.time.sample_dt / dt
-        assert (
-            abs(k - round(k)) < 1e-9 and omega.max() * s.time.sample_dt / (round(k) - 1) > ACCURACY
-        )
+        assert abs(k - round(k)) < 1e-9
+        assert omega.max() * s.time.sample_dt / (round(k) - 1) > ACCURACY
     # force-controlled winches: the plant is rigid, the engines keep their default steps
     assert load_scenario(FORCE).engine_settings["mujoco"]["timestep"] == 1e-4
-    assert not load_scenario(FORCE).elastic_plant and load_scenario(POSITION).elastic_plant
+    assert not load_scenario(FORCE).elastic_plant
+    assert load_scenario(POSITION).elastic_plant
 
 
 def test_coarse_samples_warn_but_load(tmp_path: Path) -> None:
     """sample_dt = 5 ms > 1/(4 f_max) = 3.9 ms for the 64.5 Hz mode: a warning, no error."""
     coarse = _edited(tmp_path, FREE, (r"^sample_dt = 0.001", "sample_dt = 0.005"))
     s = load_scenario(coarse)
-    assert len(s.warnings) == 1 and "1/(4 f_max)" in s.warnings[0]
+    assert len(s.warnings) == 1
+    assert "1/(4 f_max)" in s.warnings[0]
     assert load_scenario(FREE).warnings == ()
 
 
@@ -169,7 +172,8 @@ def test_every_engine_follows_the_law_while_taut(damping: float) -> None:
         )
         engine.reset(0.0, y0)
         runs[name] = engine.advance_winches(t, l0, np.zeros(8))
-        assert engine.slack_counts.sum() == 0 and engine.law_evaluations > 0
+        assert engine.slack_counts.sum() == 0
+        assert engine.law_evaluations > 0
     moved = np.abs(runs["reference"][:, :3] - y0[:3]).max()
     assert moved > 5e-4, "the platform vibrates"
     for name, y in runs.items():
@@ -193,7 +197,8 @@ def test_reference_dop853_on_winches_is_simulate_with_the_law() -> None:
     got = engine.advance_winches(t[1:], l0, np.zeros(8))
     law = ElasticTensions(robot, cables, l0)
     want = simulate(Model(robot), y0, t, law, rtol=1e-12, atol=1e-14).y[1:]
-    assert engine.slack_counts.sum() > 0 and law.slack.sum() > 0
+    assert engine.slack_counts.sum() > 0
+    assert law.slack.sum() > 0
     assert np.abs(got[:, :3] - want[:, :3]).max() < 1e-11
 
 
@@ -232,7 +237,8 @@ def test_force_winch_changes_only_the_measured_length() -> None:
     the loop servoes the stretch and the pose moves by about the stretch (tenths of a mm)
     within 0.3 s."""
     s = load_scenario(RIGID_PD)
-    assert s.pd is not None and s.trajectory is not None
+    assert s.pd is not None
+    assert s.trajectory is not None
     model = Model(s.robot, s.gravity)
     t = np.arange(301) * 1e-3
     ends = {}
@@ -256,7 +262,8 @@ def test_force_winch_encoder_makes_the_paper_gains_chatter_on_soft_cables() -> N
     period at EA = 1e5 N); with kd = 300 N s/m the 1 kHz loop then chatters into the tension
     limits within 0.5 s (clips counted), while at EA = 1e6 N (gain 0.083) no clip occurs."""
     s = load_scenario(RIGID_PD)
-    assert s.pd is not None and s.trajectory is not None
+    assert s.pd is not None
+    assert s.trajectory is not None
     t = np.arange(501) * 1e-3
     clips = {}
     for ea in (1e5, 1e6):
@@ -268,7 +275,8 @@ def test_force_winch_encoder_makes_the_paper_gains_chatter_on_soft_cables() -> N
         clips[ea] = run_closed_loop(
             engine, law, s.trajectory, t, 1e-3, s.disturbance, None, measure
         ).clips
-    assert clips[1e5] > 100 and clips[1e6] == 0, clips
+    assert clips[1e5] > 100, clips
+    assert clips[1e6] == 0, clips
 
 
 def test_position_winch_commands_invert_the_law() -> None:
@@ -314,7 +322,9 @@ def test_shipped_open_loops_agree_and_hold_their_modes(shipped: Path) -> None:
         assert len(modal["equilibrium"]["position_m"]) == 3
         assert len(modal["equilibrium"]["rotation_vector_rad"]) == 3
         f = np.array(modal["frequencies_hz"])
-        assert f.shape == (6,) and np.all(np.diff(f) > 0) and f[0] > 0
+        assert f.shape == (6,)
+        assert np.all(np.diff(f) > 0)
+        assert f[0] > 0
         assert set(s["comparisons"]) == {"mujoco_vs_reference", "pinocchio_vs_reference"}
     # through slack events RK4 is at least first order in the step: MuJoCo at 1/18 ms is at
     # least 2x closer to DOP853 than at 1/9 ms (measured 3.7x in position, 3.3x in rotation)
@@ -337,7 +347,8 @@ def test_shipped_closed_loops(shipped: Path) -> None:
     stretch (> 10 x the rigid loop's error); the convergence files give a log-log slope of
     -1 +- 0.1 in position (first order in 1/EA)."""
     pos = _summary(shipped, "pd.elastic_six_dof_position")
-    assert pos["passed"] and all(m["passed"] for m in pos["tracking"].values())
+    assert pos["passed"]
+    assert all(m["passed"] for m in pos["tracking"].values())
     force = _summary(shipped, "pd.elastic_six_dof_force")
     err = force["tracking"]["reference"]["max_tracking_position_error_m"]
     stretch = force["stretch"]["reference"]["max_stretch_m"]
@@ -362,9 +373,11 @@ def test_report_section_reads_the_stored_results(shipped: Path) -> None:
 
     report = Report(collect([shipped]))
     sec = elastic(report)
-    assert sec is not None and sec.title == "Elastic cables"
+    assert sec is not None
+    assert sec.title == "Elastic cables"
     kinds = [b["kind"] for b in sec.blocks]
-    assert kinds.count("figure") == 1 and kinds.count("table") >= 6
+    assert kinds.count("figure") == 1
+    assert kinds.count("table") >= 6
     headings = [b["text"] for b in sec.blocks if b["kind"] == "heading"]
     assert headings == [
         "Frequencies and mode shapes",
@@ -382,4 +395,5 @@ def test_report_without_elastic_runs_names_the_gap(tmp_path: Path) -> None:
     from bench.report.sections.elastic import elastic
 
     report = Report(Inputs([], [], None, None, []))
-    assert elastic(report) is None and any("elastic" in a for a in report.absent)
+    assert elastic(report) is None
+    assert any("elastic" in a for a in report.absent)

@@ -75,7 +75,8 @@ def test_pinocchio_compiled_stages_equal_its_accelerations(seed: int) -> None:
 
 def _pd_run(scenario_name: str, settings: dict[str, object] | None) -> tuple[np.ndarray, dict]:
     scenario = load_scenario(SCENARIO_ROOT / "pd" / f"{scenario_name}.toml")
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     pd = scenario.pd
     chosen = scenario.engine_settings["reference"] if settings is None else settings
     engine = make_engine("reference", scenario.robot, scenario.gravity, chosen)

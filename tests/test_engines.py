@@ -1,4 +1,4 @@
-"""The engine interface, and what each engine must equal:
+"""The engine interface, and what each engine must equal.
 
 1. MuJoCo's tendon lengths and Jacobian equal the reference IK and Jacobian (1e-10);
 2. Pinocchio's CRBA mass matrix, nonlinear effects, RNEA and ABA equal the reference platform
@@ -51,7 +51,8 @@ def test_registry() -> None:
     robot = Robot.kntu_cdrpm()
     for name in NAMES:
         engine = make_engine(name, robot, GRAVITY)
-        assert isinstance(engine, Engine) and engine.name == name
+        assert isinstance(engine, Engine)
+        assert engine.name == name
         assert set(engine.settings) == set(ENGINES[name].SETTINGS)
     with pytest.raises(CdrpmError, match="bullet"):
         make_engine("bullet", robot, GRAVITY)
@@ -106,7 +107,8 @@ def test_reset_state_and_advance_contract(name: str) -> None:
     np.testing.assert_allclose(engine.state(), y, atol=1e-15)
     tau = np.full(8, 100.0)
     out = engine.advance(np.array([0.51, 0.52]), tau)
-    assert out.shape == (2, 13) and engine.time == 0.52
+    assert out.shape == (2, 13)
+    assert engine.time == 0.52
     np.testing.assert_allclose(engine.state(), out[-1], atol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(out[:, 3:7], axis=1), 1.0, atol=1e-14)
     for bad_times in ([0.52], [0.53, 0.53], []):

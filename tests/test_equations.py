@@ -103,4 +103,5 @@ def test_the_checks_can_fail(tmp_path: Path) -> None:
     assert function_lines(source, "g") == (6, 7)
     with pytest.raises(LookupError):
         function_lines(source, "A.g")
-    assert ANCHOR.search("eq. (2)") is None and ANCHOR.search("Implements eq. (12), corrected")
+    assert ANCHOR.search("eq. (2)") is None
+    assert ANCHOR.search("Implements eq. (12), corrected")

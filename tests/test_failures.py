@@ -63,7 +63,8 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(case: Case, tmp_path
     lines = proc.stderr.splitlines()
     assert proc.returncode == 2, proc.stderr
     assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("cdrpm-bench: ") and case[4] in lines[0], lines[0]
+    assert lines[0].startswith("cdrpm-bench: "), lines[0]
+    assert case[4] in lines[0], lines[0]
     assert tree(tmp_path) == before, "nothing is written for bad input"
 
 
@@ -80,7 +81,9 @@ def test_a_runtime_error_is_not_bad_input(
     (tmp_path / "six.toml").write_text(changed("open_loop", {}))
     assert main(["run", str(tmp_path / "six.toml"), "--out", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and "error while running" in err[0] and "injected" in err[0]
+    assert len(err) == 1
+    assert "error while running" in err[0]
+    assert "injected" in err[0]
 
 
 # ------------------------------------------------------------------ damaged results
@@ -208,7 +211,8 @@ def test_a_rerun_reuses_the_cross_check(clean_tolerance: Path, tmp_path: Path) -
     shutil.copytree(clean_tolerance, folder)
     stamp = (folder / "mujoco_check.json").stat().st_mtime_ns
     proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
-    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == "", proc.stderr
     assert (folder / "mujoco_check.json").stat().st_mtime_ns == stamp
 
 
@@ -258,7 +262,8 @@ def test_two_runs_into_one_folder_give_a_single_runs_results(
     for p in procs.values():
         _, err = p.communicate()
         assert p.returncode == 0, err
-        assert "Traceback" not in err and "cdrpm-bench:" not in err, err
+        assert "Traceback" not in err, err
+        assert "cdrpm-bench:" not in err, err
     folder = tmp_path / "out" / "results" / "six"
     for csv in clean_open_loop.glob("*.csv"):
         assert (folder / csv.name).read_bytes() == csv.read_bytes(), csv.name
@@ -288,7 +293,8 @@ def test_two_files_with_one_id_leave_the_last_finished_runs_results(tmp_path: Pa
     digest = hashlib.sha256(last.read_bytes()).hexdigest()
     folder = tmp_path / "out" / "results" / "six"
     summary = json.loads((folder / "summary.json").read_text())
-    assert summary["path"] == str(last) and summary["scenario_sha256"] == digest
+    assert summary["path"] == str(last)
+    assert summary["scenario_sha256"] == digest
     for meta in folder.glob("*.json"):
         if meta.name != "summary.json":
             assert json.loads(meta.read_text())["scenario_sha256"] == digest, meta.name
@@ -308,7 +314,9 @@ def test_a_held_lock_is_a_run_conflict_exit_3(tmp_path: Path) -> None:
         proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"), "--wait", "0")
     lines = proc.stderr.splitlines()
     assert proc.returncode == 3, proc.stderr
-    assert len(lines) == 1 and "run conflict" in lines[0] and str(folder) in lines[0]
+    assert len(lines) == 1
+    assert "run conflict" in lines[0]
+    assert str(folder) in lines[0]
     assert sorted(p.name for p in folder.iterdir()) == [".lock"]
 
 
@@ -336,7 +344,9 @@ def test_ctrl_c_exits_130_says_what_is_stored_and_resumes(tmp_path: Path) -> Non
     _, err = proc.communicate(timeout=120)
     lines = err.splitlines()
     assert proc.returncode == 130, err
-    assert len(lines) == 1 and "interrupted" in lines[0] and "resume" in lines[0], err
+    assert len(lines) == 1, err
+    assert "interrupted" in lines[0], err
+    assert "resume" in lines[0], err
     assert str(tmp_path / "out" / "results") in lines[0]
     stamp = (folder / "reference.csv").stat().st_mtime_ns
     again = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
@@ -355,7 +365,8 @@ def test_open_loop_runs_a_degenerate_robot_with_a_warning(tmp_path: Path) -> Non
     proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
-    assert len(summary["warnings"]) == 1 and "rank 3" in summary["warnings"][0]
+    assert len(summary["warnings"]) == 1
+    assert "rank 3" in summary["warnings"][0]
 
 
 def test_open_loop_on_a_sound_robot_has_no_warning(tmp_path: Path) -> None:

@@ -122,7 +122,8 @@ def test_improved_closed_form_succeeds_where_closed_form_violates_limits() -> No
         assert_in_limits(cf, *TIGHT)
         assert_in_limits(icf, *TIGHT)
         if cf.feasible:
-            assert icf.feasible and icf.iterations == 1
+            assert icf.feasible
+            assert icf.iterations == 1
             assert np.abs(icf.tensions - cf.tensions).max() <= AGREE_TOL
         elif icf.feasible:
             rescued += 1
@@ -171,7 +172,9 @@ def test_per_cable_limits_and_at_pose() -> None:
     hi = lo + 2000.0
     for method in METHODS:
         d = distribute(W, w, lo, hi, method=method)
-        assert d.feasible and np.all(d.tensions >= lo) and np.all(d.tensions <= hi)
+        assert d.feasible
+        assert np.all(d.tensions >= lo)
+        assert np.all(d.tensions <= hi)
     position, rotation = np.array([0.1, -0.2, 0.05]), np.eye(3)
     a = distribute_at_pose(ROBOT, position, rotation, WEIGHT, method="qp")
     b = distribute(ROBOT.structure_matrix(position, rotation), WEIGHT, TMIN, TMAX, method="qp")
@@ -208,7 +211,8 @@ def test_wrench_outside_the_range_of_w_is_infeasible() -> None:
     # ...while the weight alone is in the range and every method handles the rank deficiency
     for method in METHODS:
         d = distribute(W, WEIGHT, TMIN, TMAX, method=method)
-        assert d.feasible and d.residual_norm <= RESIDUAL_TOL, f"{method}: {d.message}"
+        assert d.feasible, f"{method}: {d.message}"
+        assert d.residual_norm <= RESIDUAL_TOL, f"{method}: {d.message}"
 
 
 # ------------------------------------------------------------------ the LP check and margin
@@ -239,7 +243,8 @@ def test_margin_is_the_distance_to_the_limits() -> None:
         assert s <= 0.5 * (TIGHT[1] - TIGHT[0])
         inner = distribute(W, w, TIGHT[0] + 0.99 * s, TIGHT[1] - 0.99 * s, method="qp")
         outer = distribute(W, w, TIGHT[0] + 1.01 * s, TIGHT[1] - 1.01 * s, method="qp")
-        assert inner.feasible and not outer.feasible
+        assert inner.feasible
+        assert not outer.feasible
     assert count >= 10
 
 

@@ -46,7 +46,8 @@ def test_the_six_caspr_models_are_in_the_library() -> None:
     names = {p.name for p in IMPORTED}
     assert {"acrobot", "caroca", "cogiro", "ipanema_1", "ipanema_2", "segesta"} <= names
     for folder in IMPORTED:
-        assert (folder / "LICENSE").is_file() and (folder / "caspr" / "LICENSE").is_file()
+        assert (folder / "LICENSE").is_file()
+        assert (folder / "caspr" / "LICENSE").is_file()
 
 
 @pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
@@ -73,10 +74,12 @@ def test_model_loads_in_mujoco_and_pinocchio(folder: Path) -> None:
         mujoco.mj_step(model, data, 1000)  # 0.1 s at the file's 1e-4 s step
     finally:
         mujoco.set_mju_user_warning(previous)
-    assert not np.any(warning_counts(data)) and messages == []
+    assert not np.any(warning_counts(data))
+    assert messages == []
     assert np.all(np.isfinite(data.qpos))
     pmodel = build_model(xml.read_text())
-    assert pmodel.nq == 7 and pmodel.nv == 6
+    assert pmodel.nq == 7
+    assert pmodel.nv == 6
     assert pmodel.inertias[1].mass == robot.mass
     np.testing.assert_array_equal(pmodel.inertias[1].inertia, robot.inertia)
 
@@ -132,7 +135,8 @@ def test_pd_gain_rule_gives_the_papers_gains_on_the_kntu() -> None:
     # (to the rule's rounding to 3 significant digits, 5e-3 relative)
     kp1, kd1 = pd_gains(Robot.kntu_cdrpm(cable_density=0.0))
     kp2, kd2 = pd_gains(Robot.kntu_cdrpm(mass=10.0, inertia=[0.066] * 3, cable_density=0.0))
-    assert kp2 == pytest.approx(2 * kp1, rel=5e-3) and kd2 == pytest.approx(2 * kd1, rel=5e-3)
+    assert kp2 == pytest.approx(2 * kp1, rel=5e-3)
+    assert kd2 == pytest.approx(2 * kd1, rel=5e-3)
 
 
 @pytest.mark.slow

@@ -133,7 +133,8 @@ def test_home_keyframe() -> None:
     np.testing.assert_array_equal(data.ctrl, np.full(8, 100.0))
     # the scene adds only visual geometry: 1 platform box + 12 frame edges, none colliding
     assert model.ngeom == 13
-    assert np.all(model.geom_contype == 0) and np.all(model.geom_conaffinity == 0)
+    assert np.all(model.geom_contype == 0)
+    assert np.all(model.geom_conaffinity == 0)
     assert model.nlight >= 1
 
 
@@ -200,7 +201,8 @@ def test_pinocchio_and_mujoco_read_the_shipped_file_alike() -> None:
     pmodel = pin.buildModelFromMJCF(str(path))
     mmodel = mujoco.MjModel.from_xml_path(str(path))
     robot = Robot.kntu_cdrpm()
-    assert pmodel.nq == mmodel.nq == 7 and pmodel.nv == mmodel.nv == 6
+    assert pmodel.nq == mmodel.nq == 7
+    assert pmodel.nv == mmodel.nv == 6
     assert pmodel.inertias[1].mass == mmodel.body_mass[1] == robot.mass
     np.testing.assert_array_equal(pmodel.inertias[1].inertia, robot.inertia)
     for i, e in enumerate(robot.platform_anchors):

@@ -64,12 +64,14 @@ def test_one_table_per_controller_input() -> None:
     heavier = replace(scenario.robot, mass=scenario.robot.mass + 1.0)
     other = _law(scenario, model=Model(heavier, scenario.gravity))
     table = other.table(scenario.trajectory, grid)
-    assert table is not first and not np.array_equal(table.feedforward, first.feedforward)
+    assert table is not first
+    assert not np.array_equal(table.feedforward, first.feedforward)
 
 
 def test_closed_loop_equals_the_law_called_every_period() -> None:
     scenario = _scenario()
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     pd, traj = scenario.pd, scenario.trajectory
     t = 1e-3 * np.arange(51)
     settings = scenario.engine_settings["mujoco"]

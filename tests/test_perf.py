@@ -103,22 +103,29 @@ def test_quick_run_from_the_console_script(tmp_path: Path) -> None:
     for key in ("provenance", "ratios", "targets", "timings", "compile", "memory", "flops"):
         assert key in doc, key
     prov = doc["provenance"]
-    assert prov["commit"] and prov["cpu"] and "mujoco" in prov["versions"]
+    assert prov["commit"]
+    assert prov["cpu"]
+    assert "mujoco" in prov["versions"]
     assert "numba" in prov["versions"]
     ratios = doc["ratios"]
     assert set(results.TARGETS) <= set(ratios)
     for name, entry in ratios.items():
         value = entry["value"]
-        assert isinstance(value, float) and math.isfinite(value) and value > 0, (name, value)
+        assert isinstance(value, float), (name, value)
+        assert math.isfinite(value), (name, value)
+        assert value > 0, (name, value)
         if name in results.TARGETS:
             op, bound = results.TARGETS[name]
-            assert entry["target"] == f"{op} {bound:g}" and isinstance(entry["met"], bool)
+            assert entry["target"] == f"{op} {bound:g}"
+            assert isinstance(entry["met"], bool)
         else:
-            assert entry["target"] is None and entry["met"] is None
+            assert entry["target"] is None
+            assert entry["met"] is None
     for point in doc["memory"]["points"]:
         assert point["peak_rss_bytes"] >= point["baseline_peak_rss_bytes"] > 0
     sweep = doc["timings"]["sweep"]
-    assert sweep["batch_numba"]["finite"] and sweep["mujoco_rollout"]["finite"]
+    assert sweep["batch_numba"]["finite"]
+    assert sweep["mujoco_rollout"]["finite"]
     closed = doc["timings"]["closed_loop"]
     for name in ("reference", "mujoco", "pinocchio"):
         assert 0.0 < closed[name]["law_share"] < 1.0
@@ -128,5 +135,6 @@ def test_quick_run_from_the_console_script(tmp_path: Path) -> None:
         assert 0.0 < limits["sweep_achieved"]["fraction_of_peak"] < 1.0
     table = (out / "perf.md").read_text()
     assert table == markdown(doc)
-    assert table.startswith("# Performance") and "reference_pd_time_vs_mujoco_pd" in table
+    assert table.startswith("# Performance")
+    assert "reference_pd_time_vs_mujoco_pd" in table
     assert "vector peak" in table

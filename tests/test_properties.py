@@ -92,7 +92,8 @@ def test_force_distribution_stays_within_the_limits(
     W = robot.structure_matrix(position, rotation)
     result = distribute(W, wrench, lo, hi, method)  # type: ignore[arg-type]
     assert np.all(np.isfinite(result.tensions))
-    assert np.all(result.tensions >= lo) and np.all(result.tensions <= hi)
+    assert np.all(result.tensions >= lo)
+    assert np.all(result.tensions <= hi)
     if result.feasible:  # a feasible answer gives the wrench to the accepted DEFAULT_TOL
         assert np.all(np.abs(W @ result.tensions - wrench) <= DEFAULT_TOL)
 
@@ -142,7 +143,8 @@ def test_every_bad_scalar_is_a_cdrpm_error_naming_its_field(case: tuple[str, str
         with pytest.raises(CdrpmError) as err:
             load_scenario(path)
     message = str(err.value)
-    assert len(message.splitlines()) == 1 and "bad.toml" in message
+    assert len(message.splitlines()) == 1
+    assert "bad.toml" in message
     assert key in message, message
 
 

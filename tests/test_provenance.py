@@ -22,7 +22,8 @@ def test_generated_reports_do_not_make_the_tree_modified(tmp_path: Path) -> None
     _git(tmp_path, "add", ".")
     _git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "first")
     commit, modified = git_state(tmp_path)
-    assert len(commit) >= 7 and modified is False
+    assert len(commit) >= 7
+    assert modified is False
     (tmp_path / "reports" / "summary.json").write_text('{"rerun": true}\n')
     assert git_state(tmp_path)[1] is False
     (tmp_path / "code.py").write_text("x = 2\n")
@@ -38,4 +39,5 @@ def test_provenance_names_the_libraries_and_the_cpu() -> None:
     """Every summary's provenance holds the simulation libraries' versions and the CPU."""
     doc = provenance(("numba",))
     assert {"numpy", "mujoco", "pin", "scikit-sundae", "numba"} <= set(doc["versions"])
-    assert doc["cpu"] and doc["date"]
+    assert doc["cpu"]
+    assert doc["date"]

@@ -40,7 +40,8 @@ def _small(tmp_path: Path, readings: str) -> Path:
 
 def test_shipped_table_loads_with_at_least_40_readings() -> None:
     sc = load_scenario(STUDY)
-    assert sc.readings is not None and len(sc.readings.readings) >= 40
+    assert sc.readings is not None
+    assert len(sc.readings.readings) >= 40
 
 
 @pytest.mark.parametrize(
@@ -61,7 +62,9 @@ def test_bad_reading_exits_2_naming_file_and_key(tmp_path: Path, row: str, key: 
     )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "small.toml" in lines[0] and key in lines[0]
+    assert len(lines) == 1
+    assert "small.toml" in lines[0]
+    assert key in lines[0]
     assert not (out / "results").exists()
 
 
@@ -83,7 +86,8 @@ def test_pairing_screen_ranks_and_margins() -> None:
     assert flips[0].tolist() == list(range(8))  # the identity is the plain pairing
     out = screen(robot, GRAVITY, 1.5e-5, 8.7e-5, flips)
     assert out["rank"].tolist() == [5, 6]
-    assert out["margin"][0] == -np.inf and out["margin"][1] > 0
+    assert out["margin"][0] == -np.inf
+    assert out["margin"][1] > 0
     # the vertex enumeration against HiGHS on seeded pairings (LP tolerance 1e-7 relative
     # to the 5000 N limit: 1e-6 N)
     perms = np.random.default_rng(7).permuted(np.tile(np.arange(8), (6, 1)), axis=1)
@@ -116,7 +120,8 @@ def test_small_study_through_the_console_script(tmp_path: Path) -> None:
     # two readings of the table, then the sign-flip pairings that hold the platform
     assert [r["reading"] for r in rows[:2]] == ["assembly, common", "directions, kp 1e5"]
     assert len(rows) == len(summary["readings"]) >= 2
-    assert rows[1]["mode"] == "directions" and float(rows[1]["kp_n_m"]) == 1e5
+    assert rows[1]["mode"] == "directions"
+    assert float(rows[1]["kp_n_m"]) == 1e5
     assert all(float(r["peak_tension_n"]) > 0 for r in rows)
     # stored per reading: a second run simulates nothing and writes the same table
     units = sorted((folder / "readings").rglob("*.npz"))
@@ -126,7 +131,8 @@ def test_small_study_through_the_console_script(tmp_path: Path) -> None:
         [str(CLI), "run", str(path), "--out", str(out)], capture_output=True, text=True
     )
     assert again.returncode == 0, again.stderr
-    assert units and [u.stat().st_mtime_ns for u in units] == stamps
+    assert units
+    assert [u.stat().st_mtime_ns for u in units] == stamps
     assert (folder / "readings.csv").read_text() == table
 
 

@@ -102,7 +102,7 @@ def test_cable_mass_lengthens_the_period(pairing: str) -> None:
 
 @pytest.mark.slow
 def test_energy_is_conserved_without_cable_mass() -> None:
-    """rho = 0, constant non-symmetric tensions, gravity, the plain variant (bounded
+    """With rho = 0, constant non-symmetric tensions, gravity, the plain variant (bounded
     motion): E = 1/2 M v^2 + 1/2 w.I w - M g.x + sum tau L drifts < 1e-7 J over 10 s with
     DOP853 at rtol 1e-11 (E ~ 1e3 J, so ~1e-10 relative: the integrator's local error);
     IDA's drift at rtol 1e-8 is reported and bounded."""
@@ -140,7 +140,8 @@ def test_ida_agrees_with_explicit() -> None:
             orientation_error(a, b) for a, b in zip(other.y[:, 3:7], dop.y[:, 3:7], strict=True)
         )
         print(f"{other.method}: {pos:.2e} m, {ang:.2e} rad, {other.stats['wall_time_s']:.2f} s")
-        assert pos < tol and ang < tol
+        assert pos < tol
+        assert ang < tol
     # every degree of freedom moves: more than 1 cm and 5 mrad
     assert np.all(np.ptp(dop.y[:, :3], axis=0) > 1e-2)
     rv = np.array([2 * q[1:] for q in dop.y[:, 3:7]])
@@ -149,9 +150,9 @@ def test_ida_agrees_with_explicit() -> None:
 
 @pytest.mark.slow
 def test_cable_mass_effect_and_continuity() -> None:
-    """rho = 0.007 against rho = 0 on the six-DOF case: a real difference (mm over 2 s), and
-    continuity as rho -> 0: the difference scales linearly with rho (first order in the
-    added mass), so a tenth of rho gives a tenth of it within 2 %."""
+    """Cable density rho = 0.007 against rho = 0 on the six-DOF case: a real difference (mm
+    over 2 s), and continuity as rho -> 0: the difference scales linearly with rho (first
+    order in the added mass), so a tenth of rho gives a tenth of it within 2 %."""
     t = np.linspace(0.0, 2.0, 201)
     runs = {
         rho: simulate(Model(Robot.kntu_cdrpm("plain", cable_density=rho)), REST, t, SIX_DOF_TAU)

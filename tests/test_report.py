@@ -265,7 +265,8 @@ def test_html_is_self_contained(report: tuple[Path, Path]) -> None:
         "Performance",
     ):
         assert title in html, title
-    assert "1.2e−5 m" in html and "&gt; 0.01 m" in html, "ATS radii, found and beyond the radii"
+    assert "1.2e−5 m" in html, "ATS radii, found and beyond the radii"
+    assert "&gt; 0.01 m" in html, "ATS radii, found and beyond the radii"
     assert "Tension and radial inertial force of each cable against time" in html, (
         "Fig. 6 draws the stored cable forces"
     )
@@ -285,7 +286,8 @@ def test_the_workspace_section(report: tuple[Path, Path]) -> None:
     for criterion in ("wrench_feasible", "wrench_closure", "static"):
         assert f"{criterion}: margin [N] over x–y slices" in section, criterion
     assert section.count('<img src="data:image/svg+xml') == 3
-    assert "volume fraction (margin)" in section and "differ outside the band" in section
+    assert "volume fraction (margin)" in section
+    assert "differ outside the band" in section
     assert "pd.circle_xy" in section, "the PD run's path is shown against the workspace"
     assert re.search(r'<figure class="snap">\s*<img src="data:image/png;base64,', section)
     assert "capacity margin vs LP, static" in html, "the verdict table has the comparison"
@@ -307,7 +309,8 @@ def test_pdf_names_every_scenario_and_its_verdict(results: Path, report: tuple[P
         line = re.search(rf"^\s*{re.escape(s['id'])}\s+{s['kind']}\s+(PASS|FAIL)\b", text, re.M)
         assert line is not None, f"{s['id']}: no verdict line in the PDF"
         assert line.group(1) == want, s["id"]
-    assert "Fig. 9" in text and "Fig. 4" in text
+    assert "Fig. 9" in text
+    assert "Fig. 4" in text
 
 
 def test_fig6_reads_the_cable_forces_the_run_stored(results: Path) -> None:
@@ -334,7 +337,8 @@ def test_fig6_reads_the_cable_forces_the_run_stored(results: Path) -> None:
     section = fig6(Report(collect([alone.parent])))
     assert section is not None
     kinds = [block["kind"] for block in section.blocks]
-    assert "figure" in kinds and "missing" not in kinds, kinds
+    assert "figure" in kinds, kinds
+    assert "missing" not in kinds, kinds
 
 
 # ------------------------------------------------------------------------ the browser
@@ -435,7 +439,8 @@ def test_page_renders_without_error_and_every_figure_loads(
     images = browser.evaluate(_IMAGES)
     html_images = index.read_text().count("<img ")
     assert images["count"] == html_images >= 12
-    assert images["failed"] == [] and images["empty"] == [], images
+    assert images["failed"] == [], images
+    assert images["empty"] == [], images
     # a person reading on a phone: nothing wider than the screen, tables as cards
     browser.call(
         "Emulation.setDeviceMetricsOverride",
@@ -445,7 +450,8 @@ def test_page_renders_without_error_and_every_figure_loads(
         mobile=True,
     )
     layout = browser.evaluate(_OVERFLOW)
-    assert layout["scroll"] <= layout["width"] + 1 and layout["wide"] == [], layout
+    assert layout["scroll"] <= layout["width"] + 1, layout
+    assert layout["wide"] == [], layout
     shot = browser.call("Page.captureScreenshot", format="png")
     (tmp_path / "narrow.png").write_bytes(__import__("base64").b64decode(shot["data"]))
     errors = [
@@ -464,7 +470,8 @@ def test_page_renders_without_error_and_every_figure_loads(
         if e["method"] == "Network.requestWillBeSent"
     ]
     outside = [u for u in requests if not u.startswith(("file:", "data:"))]
-    assert requests and outside == [], outside
+    assert requests, outside
+    assert outside == [], outside
 
 
 # ------------------------------------------------------------------------ partial input
@@ -476,7 +483,8 @@ def test_single_open_loop_run_makes_a_shorter_report(results: Path, tmp_path: Pa
     index, pdf = build_report([alone], tmp_path / "out")
     html = index.read_text()
     assert pdf.stat().st_size > 0
-    assert "open_loop.free_vibration_plain" in html and "Not in these results" in html
+    assert "open_loop.free_vibration_plain" in html
+    assert "Not in these results" in html
     for absent in ("Closed-loop tracking errors", "Fig. 9: error", "ATS radii found"):
         assert absent not in html
     assert "Not measured yet" in html  # the performance table's place
@@ -493,9 +501,11 @@ def test_collect_reads_folders_at_any_level(results: Path) -> None:
     ]
     assert [s.id for s in whole.tolerance] == ["tolerance.synthetic"]
     # the side files are found beside and above the results folder
-    assert whole.demo is not None and whole.perf is not None
+    assert whole.demo is not None
+    assert whole.perf is not None
     one = collect([out / "pd.circle_xy"])
-    assert [s.id for s in one.scenarios] == ["pd.circle_xy"] and one.demo is not None
+    assert [s.id for s in one.scenarios] == ["pd.circle_xy"]
+    assert one.demo is not None
     assert one.scenarios[0].scenario is not None, "unchanged scenario file is loaded"
 
 
@@ -520,8 +530,10 @@ def test_fig9_curves_accept_any_percentile_and_drop_bad_sets() -> None:
             "bad": {"position_p95_m": [1]},  # no radii: dropped set
         }
     )
-    assert curves["fixed"]["position"] == [1, 2] and curves["fixed"]["orientation"] == [3, 4]
-    assert "position" not in curves["moving"] and "bad" not in curves
+    assert curves["fixed"]["position"] == [1, 2]
+    assert curves["fixed"]["orientation"] == [3, 4]
+    assert "position" not in curves["moving"]
+    assert "bad" not in curves
 
 
 # ------------------------------------------------------------------------ cells and perf
@@ -645,11 +657,13 @@ def test_perf_section_lays_out_keys_it_has_never_seen() -> None:
     assert {"500 ms", "900 ms", "group.samples", "pd.six_dof", "1.6 ms", "2.7", "0.084"} <= set(
         texts
     )
-    assert "abc1234 (clean work tree)" in texts and "x 1" in texts
+    assert "abc1234 (clean work tree)" in texts
+    assert "x 1" in texts
     headings = [b["text"] for b in blocks if b["kind"] == "heading"]
     assert {"Law share", "Vector peak", "Notes"} <= set(headings)
     assert any(b["kind"] == "list" for b in blocks)
-    assert parse_target(">= 20") == (">=", 20.0) and parse_target("fast") is None
+    assert parse_target(">= 20") == (">=", 20.0)
+    assert parse_target("fast") is None
 
 
 def test_all_takes_its_flags_and_records_the_main_job(tmp_path: Path) -> None:
@@ -657,15 +671,20 @@ def test_all_takes_its_flags_and_records_the_main_job(tmp_path: Path) -> None:
     and documented; the record it writes at the end is written and read back by the header."""
     shown = subprocess.run([CONSOLE, "all", "--help"], capture_output=True, text=True)
     assert shown.returncode == 0, shown.stderr
-    assert "--out" in shown.stdout and "--fresh" in shown.stdout and MAIN_JOB_FILE in shown.stdout
+    assert "--out" in shown.stdout
+    assert "--fresh" in shown.stdout
+    assert MAIN_JOB_FILE in shown.stdout
     bad = subprocess.run([CONSOLE, "all", "--samples", "3"], capture_output=True, text=True)
-    assert bad.returncode == 2 and "unrecognized arguments" in bad.stderr
+    assert bad.returncode == 2
+    assert "unrecognized arguments" in bad.stderr
     phases = {"scenarios": 100.0, "demo": 17.5, "report": 6.0}  # [s]
     path = write_main_job(tmp_path / "reports", 123.5, phases, 1, True)
     assert path == tmp_path / "reports" / MAIN_JOB_FILE
     record = json.loads(path.read_text())
-    assert record["wall_time_s"] == 123.5 and record["phases_s"] == phases
-    assert record["exit_status"] == 1 and record["command"] == "cdrpm-bench all --fresh"
+    assert record["wall_time_s"] == 123.5
+    assert record["phases_s"] == phases
+    assert record["exit_status"] == 1
+    assert record["command"] == "cdrpm-bench all --fresh"
     for key in ("commit", "worktree_modified", "versions", "cpu", "date"):
         assert key in record["provenance"], key
     text = main_job_text([tmp_path / "reports" / "results"])
@@ -708,7 +727,8 @@ def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Pat
     text = _pdf_text(pdf)
     found = SERIALISED.findall(text)
     assert found == [], f"printed containers in the PDF: {found[:5]}"
-    assert "median_s" not in text and "repeats_s" not in text
+    assert "median_s" not in text
+    assert "repeats_s" not in text
     doc = json.loads((reports / "perf" / "perf.json").read_text())
     # every ratio on one line with its value (4 significant digits: relative 5e-4)
     for name, entry in doc["ratios"].items():
@@ -732,7 +752,8 @@ def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Pat
     flat = re.sub(r"\s+", " ", text)
     prov = [json.loads(p.read_text()).get("provenance", {}) for p in reports.rglob("summary.json")]
     row = re.search(r"results: git commit (.*?) results: date", flat)
-    assert row is not None and row.group(1) == result_commits([p for p in prov if p])
+    assert row is not None
+    assert row.group(1) == result_commits([p for p in prov if p])
     if not any(p.get("worktree_modified") is False for p in prov):
         assert "clean" not in row.group(1)
     made = doc["provenance"]

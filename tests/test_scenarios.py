@@ -88,24 +88,32 @@ def test_every_shipped_file_loads(path: Path) -> None:
         assert s.kind == path.parent.name  # open_loop/, pd/, tolerance/ hold their own kind
     assert s.description
     if s.kind == "workspace":  # no engine, no time: tests/test_workspace_scenario.py
-        assert s.workspace is not None and s.engines == () and s.tolerance is None
+        assert s.workspace is not None
+        assert s.engines == ()
+        assert s.tolerance is None
         assert len(s.workspace.grid()) > 0
         return
     assert s.workspace is None
     assert set(s.engines) <= set(ENGINES)
     assert s.initial_state().shape == (13,)
     t = s.time.times()
-    assert t[0] == 0.0 and t[-1] == s.time.duration
+    assert t[0] == 0.0
+    assert t[-1] == s.time.duration
     np.testing.assert_allclose(np.diff(t), s.time.sample_dt, rtol=1e-9)
     assert 0 < s.comparison.compare_until <= s.time.duration
     if s.kind == "open_loop":
         # exactly one of the two: constant tensions, or winch lengths held still
         held = s.tensions if s.unstretched_lengths is None else s.unstretched_lengths
         assert (s.tensions is None) != (s.unstretched_lengths is None)
-        assert held is not None and held.shape == (s.robot.n_cables,)
-        assert s.pd is None and s.trajectory is None and s.tolerance is None
+        assert held is not None
+        assert held.shape == (s.robot.n_cables,)
+        assert s.pd is None
+        assert s.trajectory is None
+        assert s.tolerance is None
     else:
-        assert s.tensions is None and s.pd is not None and s.trajectory is not None
+        assert s.tensions is None
+        assert s.pd is not None
+        assert s.trajectory is not None
         # closed loop starts on the trajectory, at rest
         np.testing.assert_allclose(s.position, s.trajectory.centre[:3], atol=0)
         np.testing.assert_allclose(s.trajectory.components(0.0, 1), 0.0, atol=1e-15)
@@ -141,7 +149,8 @@ def test_shipped_physics_choices() -> None:
     assert crossed.comparison.compare_until < crossed.time.duration
     assert plain.comparison.compare_until == plain.time.duration
     six = load_scenario(SCENARIO_ROOT / "open_loop" / "six_dof.toml")
-    assert six.tensions is not None and np.ptp(six.tensions) > 0  # non-symmetric
+    assert six.tensions is not None
+    assert np.ptp(six.tensions) > 0
     dist = load_scenario(SCENARIO_ROOT / "open_loop" / "disturbance.toml")
     assert np.all(dist.disturbance != 0.0)
 
@@ -192,7 +201,8 @@ def test_defaults_are_applied(tmp_path: Path) -> None:
     for arr in (s.position, s.rotation_vector, s.velocity, s.angular_velocity, s.disturbance):
         np.testing.assert_array_equal(arr, 0.0)
     np.testing.assert_array_equal(s.initial_state(), [0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0])
-    assert s.time.sample_dt == 1e-3 and s.time.n_samples == 1001
+    assert s.time.sample_dt == 1e-3
+    assert s.time.n_samples == 1001
     assert s.comparison.position_tolerance == 1e-8
     assert s.comparison.orientation_tolerance == 1e-8
     assert s.comparison.compare_until == 1.0
@@ -209,16 +219,20 @@ def test_defaults_are_applied(tmp_path: Path) -> None:
 
 def test_closed_loop_defaults(tmp_path: Path) -> None:
     s = load_scenario(write(tmp_path, TOLERANCE))
-    assert s.pd is not None and s.trajectory is not None and s.tolerance is not None
+    assert s.pd is not None
+    assert s.trajectory is not None
+    assert s.tolerance is not None
     assert (s.pd.kp, s.pd.kd, s.pd.control_rate, s.pd.pretension) == (3.5e4, 300.0, 1e3, 100.0)
     assert s.pd.feedforward == "inverse_dynamics"
     assert s.pd.force_distribution == "closed_form"
     assert s.pd.control_period == pytest.approx(1e-3, rel=1e-15)
-    assert s.trajectory.ramp == "septic" and s.trajectory.ramp_time == 2.0
+    assert s.trajectory.ramp == "septic"
+    assert s.trajectory.ramp_time == 2.0
     tol = s.tolerance
     assert (tol.mode, tol.samples, tol.seed, tol.percentile) == ("assembly", 200, 0, 95.0)
     np.testing.assert_array_equal(tol.radii_fixed, DEFAULT_RADII)
-    assert tol.radii_fixed[0] == 1e-6 and tol.radii_fixed[-1] == pytest.approx(5e-2)
+    assert tol.radii_fixed[0] == 1e-6
+    assert tol.radii_fixed[-1] == pytest.approx(5e-2)
     assert tol.which == ("fixed", "moving")
     assert tol.target_position_error == 1.5e-5
     assert tol.target_orientation_error == pytest.approx(math.radians(0.005), rel=1e-15)
@@ -257,7 +271,8 @@ def test_a_robot_without_preset(tmp_path: Path) -> None:
         'mass = 5.0\ninertia = [0.033, 0.033, 0.033]\nname = "mine"',
     )
     s = load_scenario(write(tmp_path, text))
-    assert s.robot.name == "mine" and s.robot.cable_density == 0.0  # no preset: rho = 0
+    assert s.robot.name == "mine"
+    assert s.robot.cable_density == 0.0
     np.testing.assert_array_equal(s.robot.frame_anchors, preset.frame_anchors)
 
 
@@ -458,7 +473,8 @@ def test_bad_input_names_file_and_key(tmp_path: Path, text: str, key: str, probl
     assert err.key == key, message
     assert message.startswith(f"{path}: {key}: "), message
     assert problem in message, message
-    assert isinstance(err, CdrpmError) and isinstance(err, ValueError)
+    assert isinstance(err, CdrpmError)
+    assert isinstance(err, ValueError)
 
 
 def test_the_documented_message_format(tmp_path: Path) -> None:
@@ -475,7 +491,8 @@ def test_missing_file_and_bad_toml(tmp_path: Path) -> None:
     missing = tmp_path / "nope.toml"
     with pytest.raises(ScenarioError, match="no such file") as info:
         load_scenario(missing)
-    assert str(info.value).startswith(f"{missing}: ") and info.value.key is None
+    assert str(info.value).startswith(f"{missing}: ")
+    assert info.value.key is None
     broken = write(tmp_path, 'kind = "open_loop"\nengines = ["reference"]\n[engines.mujoco]\n')
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(broken)
@@ -512,7 +529,6 @@ def test_per_cable_limits_are_read_and_checked(tmp_path: Path) -> None:
 def test_tolerance_study_refuses_per_cable_limits(tmp_path: Path) -> None:
     """The batched closed loops take one limit pair: non-uniform limits are refused at load,
     naming the key, and by the batch's plant builder."""
-
     text = TOLERANCE.replace(
         'preset = "kntu_cdrpm"',
         'preset = "kntu_cdrpm"\ntension_max = [' + "5000.0, " * 7 + "4000.0]",

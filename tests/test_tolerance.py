@@ -47,7 +47,8 @@ def test_draws_are_reproducible_and_shared_by_radii(tmp_path: Path) -> None:
     sc = _small(tmp_path)
     a_fixed, a_moving = draws(sc, 6)
     b_fixed, b_moving = draws(sc, 6)
-    assert np.array_equal(a_fixed, b_fixed) and np.array_equal(a_moving, b_moving)
+    assert np.array_equal(a_fixed, b_fixed)
+    assert np.array_equal(a_moving, b_moving)
     assert not np.allclose(a_fixed, a_moving)  # independent streams for the two sets
     other = replace(sc, tolerance=replace(sc.tolerance, seed=sc.tolerance.seed + 1))
     assert not np.allclose(draws(other, 6)[0], a_fixed)
@@ -145,7 +146,8 @@ def test_interrupted_sweep_resumes_without_losing_units(tmp_path: Path) -> None:
     with pytest.raises(KeyboardInterrupt):
         sweep.search(Bar())
     kept = {p.stem for p in (folder / "sweep").glob("*.npz")}
-    assert kept == set(done) and len(kept) == 2
+    assert kept == set(done)
+    assert len(kept) == 2
     resumed = run_study(sc, folder, mujoco_subset=0)
     fresh = run_study(sc, tmp_path / "fresh", mujoco_subset=0)
     assert resumed["curves"] == fresh["curves"]
@@ -168,14 +170,16 @@ def test_failed_draws_are_recorded_not_dropped(
     result = run_unit(UnitSpec(sc, 4, "fixed", 0.0, 0.0))
     assert list(result.failures) == [1]
     assert "non-finite state at t =" in result.failures[1]
-    assert np.isinf(result.induced_position[1]) and result.induced_position.size == 4
+    assert np.isinf(result.induced_position[1])
+    assert result.induced_position.size == 4
 
 
 def test_bracket_ends_are_reported_as_such(tmp_path: Path) -> None:
     loose = _small(tmp_path, target_position_error="1.0", target_orientation_error="1.0")
     out = run_study(loose, tmp_path / "loose", mujoco_subset=0)
     assert out["ats"]["fixed"] == {"status": "above_bracket", "bound_m": 1e-2}
-    assert out["ats_radius_fixed_m"] is None and out["sensitivity_ratio"] is None
+    assert out["ats_radius_fixed_m"] is None
+    assert out["sensitivity_ratio"] is None
     tight = _small(tmp_path, target_position_error="1e-30")
     out = run_study(tight, tmp_path / "tight", mujoco_subset=0)
     assert out["ats"]["moving"] == {"status": "below_bracket", "bound_m": 1e-6}
@@ -183,7 +187,8 @@ def test_bracket_ends_are_reported_as_such(tmp_path: Path) -> None:
 
 def test_samples_override(tmp_path: Path) -> None:
     sc = with_samples(_small(tmp_path), 3)
-    assert sc.tolerance is not None and sc.tolerance.samples == 3
+    assert sc.tolerance is not None
+    assert sc.tolerance.samples == 3
     result = run_unit(UnitSpec(sc, sc.tolerance.samples, "both", 1e-4, 1e-4))
     assert result.induced_position.shape == (3,)
 

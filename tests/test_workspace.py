@@ -125,7 +125,7 @@ def test_symmetric_centre_columns_are_walsh_patterns() -> None:
     assert np.max(np.abs(Ws @ np.ones(8))) < 1e-15
 
 
-@pytest.mark.parametrize("factor, inside", [(1.0 - 1e-6, True), (1.0 + 1e-6, False)])
+@pytest.mark.parametrize(("factor", "inside"), [(1.0 - 1e-6, True), (1.0 + 1e-6, False)])
 def test_symmetric_centre_vertical_capacity(factor: float, inside: bool) -> None:
     """A weight of F_MAX (1 -+ 1e-6) at the centre is just inside / just outside, by both
     methods, and the margin is at most the distance to the known boundary point."""
@@ -170,10 +170,12 @@ def test_rank_deficient_centre_is_outside_for_both_methods() -> None:
     table = compute_margins(problem, poses, progress=False)
     lp = lp_workspace(problem, poses, progress=False)
     assert table.rank_ratio[0] < 1e-14  # round-off level: an exactly rank-5 matrix
-    assert bool(table.rank_deficient()[0]) and bool(lp.rank_deficient()[0])
+    assert bool(table.rank_deficient()[0])
+    assert bool(lp.rank_deficient()[0])
     for c in CRITERIA:
         assert table.margins[c][0] <= 0.0, c
-        assert not table.flags(c)[0] and not lp.flags[c][0], c
+        assert not table.flags(c)[0], c
+        assert not lp.flags[c][0], c
     agreement = compare(problem, table, lp)
     assert all(a.rank_deficient == 1 and a.disagree == 0 for a in agreement.values())
     # the plain pairing loses rank 6 off the centre too, at identity orientation
@@ -197,7 +199,8 @@ def test_near_rank_deficient_poses(angle: float) -> None:
     table = compute_margins(problem, poses, progress=False)
     lp = lp_workspace(problem, poses, progress=False)
     for c, a in compare(problem, table, lp).items():
-        assert a.disagree == 0 and a.rank_mismatch == 0, (c, a)
+        assert a.disagree == 0, (c, a)
+        assert a.rank_mismatch == 0, (c, a)
 
 
 def test_just_outside_the_feasible_region() -> None:
@@ -223,7 +226,7 @@ def test_just_outside_the_feasible_region() -> None:
         assert abs(margin) < 1e-2
 
 
-@pytest.mark.parametrize("factor, inside", [(1.0 - 1e-6, True), (1.0 + 1e-6, False)])
+@pytest.mark.parametrize(("factor", "inside"), [(1.0 - 1e-6, True), (1.0 + 1e-6, False)])
 def test_zero_width_box_at_the_symmetric_centre(factor: float, inside: bool) -> None:
     """A zero-width box (one vertex, one LP) pushing down with F_MAX (1 -+ 1e-6) minus the
     weight puts the cables' vertical force just inside / just outside the known capacity."""
@@ -393,7 +396,8 @@ def test_margin_is_the_lp_shift_to_failure() -> None:
             else:
                 assert not _lp_feasible_shifted(problem, c, p, R, 0.999 * m * facet.normal)
                 checked["outside"] += 1
-    assert checked["inside"] >= 5 and checked["outside"] >= 5, checked
+    assert checked["inside"] >= 5, checked
+    assert checked["outside"] >= 5, checked
 
 
 def _lp_feasible_inflated(
@@ -482,7 +486,9 @@ def test_resume_from_a_stored_partial_table(tmp_path) -> None:
     with pytest.raises(_Interrupt):
         compute_margins(problem, grid, chunk_size=50, on_chunk=save_then_stop, progress=False)
     partial = MarginTable.load(path, problem.digest() + grid.digest())
-    assert partial is not None and partial.done == 100 and not partial.complete
+    assert partial is not None
+    assert partial.done == 100
+    assert not partial.complete
     resumed_at: list[int] = []
     table = compute_margins(
         problem,
@@ -492,7 +498,8 @@ def test_resume_from_a_stored_partial_table(tmp_path) -> None:
         on_chunk=lambda t: resumed_at.append(t.done),
         progress=False,
     )
-    assert resumed_at[0] == 150 and table.complete
+    assert resumed_at[0] == 150
+    assert table.complete
     for c in CRITERIA:
         np.testing.assert_array_equal(table.margins[c], whole.margins[c])
     other = WorkspaceProblem(CROSSED)
@@ -517,7 +524,8 @@ def test_grid_order_and_orientations() -> None:
     """Pose k of a grid is (orientation, x, y, z) = unravel_index(k), z fastest."""
     grid = PoseGrid((0.0, 0.2, 3), (-0.1, 0.1, 2), (0.5, 0.5, 1), [[0, 0, 0], [0.1, 0, 0]])
     positions, rotations, index = grid.chunk(0, len(grid))
-    assert len(grid) == 12 and positions.shape == (12, 3)
+    assert len(grid) == 12
+    assert positions.shape == (12, 3)
     np.testing.assert_allclose(positions[1], [0.0, 0.1, 0.5], atol=1e-15)
     np.testing.assert_allclose(positions[2], [0.1, -0.1, 0.5], atol=1e-15)
     assert index.tolist() == [0] * 6 + [1] * 6
@@ -527,7 +535,7 @@ def test_grid_order_and_orientations() -> None:
 
 # ------------------------------------------------------------------------ bad input
 @pytest.mark.parametrize(
-    "kwargs, field",
+    ("kwargs", "field"),
     [
         ({"wrench_min": [1, 0, 0, 0, 0, 0], "wrench_max": np.zeros(6)}, "wrench_min"),
         ({"wrench_min": np.zeros(6)}, "wrench_max"),
@@ -542,11 +550,12 @@ def test_bad_problem(kwargs: dict, field: str) -> None:
     with pytest.raises(CdrpmError) as info:
         WorkspaceProblem(CROSSED, **kwargs)
     message = str(info.value)
-    assert message.startswith(field + ":") and "\n" not in message
+    assert message.startswith(field + ":")
+    assert "\n" not in message
 
 
 @pytest.mark.parametrize(
-    "axis, field",
+    ("axis", "field"),
     [
         ((0.0, 1.0, 0), "x"),
         ((1.0, 0.0, 5), "x"),
@@ -580,8 +589,11 @@ def test_bands_are_stated() -> None:
 def test_benchmark_reports_speed_and_agreement() -> None:
     """A small run of the benchmark: figures present, positive, methods agree."""
     out = benchmark_capacity_margin(n_poses=8000, lp_poses=20, seed=1)
-    assert out["poses"] == 8000 and out["lp_poses"] == 20 and out["box_vertices"] == 64
-    assert out["margin_poses_per_s"] > 0 and out["lp_poses_per_s"] > 0
+    assert out["poses"] == 8000
+    assert out["lp_poses"] == 20
+    assert out["box_vertices"] == 64
+    assert out["margin_poses_per_s"] > 0
+    assert out["lp_poses_per_s"] > 0
     assert out["speedup_vs_lp"] == pytest.approx(out["margin_poses_per_s"] / out["lp_poses_per_s"])
     assert out["seconds_per_million_poses"] == pytest.approx(1e6 / out["margin_poses_per_s"])
     assert out["threads"] >= 1

@@ -53,15 +53,19 @@ def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 # ------------------------------------------------------------------------------ schema
 def test_the_workspace_table_is_read(tmp_path: Path) -> None:
     s = load_scenario(write(tmp_path, SMALL + "moment_length = 0.25\n"))
-    assert s.kind == "workspace" and s.engines == () and s.workspace is not None
+    assert s.kind == "workspace"
+    assert s.engines == ()
+    assert s.workspace is not None
     study = s.workspace
     assert study.criteria == CRITERIA  # the default: every criterion
-    assert study.x == (-0.9, 0.9, 3) and study.y == (-1.9, 1.9, 5)
+    assert study.x == (-0.9, 0.9, 3)
+    assert study.y == (-1.9, 1.9, 5)
     np.testing.assert_array_equal(study.orientations, [[0, 0, 0], [0, 0, 0.2]])
     assert len(study.grid()) == 2 * 3 * 5 * 3
     problem = study.problem(s.robot, s.gravity)
     assert problem.length == 0.25
-    assert study.wrench_min is not None and not study.wrench_min.flags.writeable
+    assert study.wrench_min is not None
+    assert not study.wrench_min.flags.writeable
 
 
 def test_defaults_gravity_alone_and_the_robots_moment_length(tmp_path: Path) -> None:
@@ -70,7 +74,8 @@ def test_defaults_gravity_alone_and_the_robots_moment_length(tmp_path: Path) -> 
     text = text.replace("orientations = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.2]]\n", "")
     s = load_scenario(write(tmp_path, text))
     assert s.workspace is not None
-    assert s.workspace.wrench_min is None and s.workspace.wrench_max is None
+    assert s.workspace.wrench_min is None
+    assert s.workspace.wrench_max is None
     np.testing.assert_array_equal(s.workspace.orientations, [[0.0, 0.0, 0.0]])
     # the largest platform anchor distance from G: the KNTU platform's half diagonal [m]
     assert s.workspace.problem(s.robot, s.gravity).length == pytest.approx(0.1 * np.sqrt(3))
@@ -83,7 +88,8 @@ def test_a_large_grid_needs_allow_large(tmp_path: Path) -> None:
         load_scenario(write(tmp_path, text))
     assert info.value.key == "workspace.allow_large"
     s = load_scenario(write(tmp_path, text + "allow_large = true\n"))
-    assert s.workspace is not None and len(s.workspace.grid()) == 2 * 5000 * 5000 * 3
+    assert s.workspace is not None
+    assert len(s.workspace.grid()) == 2 * 5000 * 5000 * 3
 
 
 BAD = [
@@ -122,18 +128,19 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("text, key, problem", BAD, ids=[b[1] for b in BAD])
+@pytest.mark.parametrize(("text", "key", "problem"), BAD, ids=[b[1] for b in BAD])
 def test_bad_input_names_file_and_key(tmp_path: Path, text: str, key: str, problem: str) -> None:
     path = write(tmp_path, text)
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
     message = str(info.value)
     assert info.value.key == key, message
-    assert message.startswith(f"{path}: {key}: ") and problem in message, message
+    assert message.startswith(f"{path}: {key}: "), message
+    assert problem in message, message
 
 
 @pytest.mark.parametrize(
-    "text, key",
+    ("text", "key"),
     [(BAD[i][0], BAD[i][1]) for i in (0, 1, 4, 6, 7)],
     ids=["count", "stop", "wrench", "criterion", "large"],
 )
@@ -145,7 +152,8 @@ def test_bad_input_through_the_console_script(tmp_path: Path, text: str, key: st
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
     # the file as given, relative to the working folder
-    assert lines == [lines[0]] and lines[0].startswith(f"cdrpm-bench: ws.toml: {key}: "), lines
+    assert lines == [lines[0]], lines
+    assert lines[0].startswith(f"cdrpm-bench: ws.toml: {key}: "), lines
     assert not out.exists()
 
 
@@ -167,7 +175,8 @@ def test_a_run_writes_the_table_and_the_summary(tmp_path: Path) -> None:
     expected = ["x", "y", "z", "rx", "ry", "rz"]
     for c in CRITERIA:
         expected += [c, f"{c}_margin", f"{c}_lp"]
-    assert header == expected and len(rows) == 90
+    assert header == expected
+    assert len(rows) == 90
     table = np.array(rows, dtype=float)
     # grid order: orientation slowest, z fastest
     np.testing.assert_array_equal(table[:3, 2], [-0.9, 0.0, 0.9])
@@ -177,8 +186,10 @@ def test_a_run_writes_the_table_and_the_summary(tmp_path: Path) -> None:
         np.testing.assert_array_equal(flag, margin > 0)
         np.testing.assert_array_equal(flag, lp)  # no pose of this grid lies in the band
     summary = json.loads((folder / "summary.json").read_text())
-    assert summary["kind"] == "workspace" and summary["passed"] is True
-    assert summary["disagreements"] == 0 and summary["rank_deficient"] == 0
+    assert summary["kind"] == "workspace"
+    assert summary["passed"] is True
+    assert summary["disagreements"] == 0
+    assert summary["rank_deficient"] == 0
     for i, c in enumerate(CRITERIA):
         fractions = summary["volume_fraction"][c]
         flag = table[:, 6 + 3 * i].reshape(2, 45)
@@ -195,7 +206,8 @@ def test_rank_deficient_poses_are_counted(tmp_path: Path) -> None:
     folder = tmp_path / "out"
     folder.mkdir()
     summary = case.run(s, RunOptions(folder=folder))
-    assert summary["rank_deficient"] == 45 and summary["passed"]
+    assert summary["rank_deficient"] == 45
+    assert summary["passed"]
     assert summary["rank_deficient_by_orientation"] == [45]
     for c in CRITERIA:
         assert summary["volume_fraction"][c] == [0.0]
@@ -229,7 +241,8 @@ def test_an_interrupted_run_resumes_to_the_same_table(
         with pytest.raises(KeyboardInterrupt):
             case.run(s, options, chunk_size=16, lp_chunk_size=16)
     stored = MarginTable.load(folder / case.MARGIN_STORE)
-    assert stored is not None and stored.done == 32
+    assert stored is not None
+    assert stored.done == 32
     with monkeypatch.context() as m:  # then in the LP method
         _interrupt_after(m, case.LpStore, "save", 3)
         with pytest.raises(KeyboardInterrupt):
@@ -245,7 +258,8 @@ def test_an_interrupted_run_resumes_to_the_same_table(
     assert a == (tmp_path / "fresh" / "results" / "ws" / case.CSV_FILE).read_bytes()
     # --fresh drops the stores and computes again, to the same bytes
     again = cli("run", str(path), "--out", str(tmp_path), "--fresh", cwd=tmp_path)
-    assert again.returncode == 0 and (folder / case.CSV_FILE).read_bytes() == a
+    assert again.returncode == 0
+    assert (folder / case.CSV_FILE).read_bytes() == a
 
 
 @pytest.mark.slow
@@ -302,7 +316,8 @@ def test_the_shipped_workspace_scenarios() -> None:
         pairing = "plain" if "plain" in sid else "crossed"
         assert s.robot.name == f"kntu_cdrpm_{pairing}"
         if sid.endswith("_box"):
-            assert study.wrench_min is not None and study.wrench_max is not None
+            assert study.wrench_min is not None
+            assert study.wrench_max is not None
             np.testing.assert_array_equal(study.wrench_max, box)
             np.testing.assert_array_equal(study.wrench_min, -box)
         else:
@@ -322,8 +337,11 @@ def test_boundary_points_and_slices_of_the_report() -> None:
     inside = np.zeros((7, 7, 7), dtype=bool)
     inside[1:6, 1:6, 1:6] = True  # a 5^3 cube inside the grid: its 3^3 core is interior
     edge = boundary_points(inside)
-    assert edge.sum() == 5**3 - 3**3 and not edge[3, 3, 3] and edge[1, 3, 3]
+    assert edge.sum() == 5**3 - 3**3
+    assert not edge[3, 3, 3]
+    assert edge[1, 3, 3]
     full = np.ones((3, 3, 3), dtype=bool)
     assert boundary_points(full).sum() == 26  # every pose but the centre is on the edge
     assert slice_indices(11) == [2, 5, 8]
-    assert slice_indices(1) == [0] and slice_indices(2) == [1]
+    assert slice_indices(1) == [0]
+    assert slice_indices(2) == [1]

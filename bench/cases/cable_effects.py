@@ -230,7 +230,8 @@ def closed_loop(
     wrench, less the straight cables', is held over each period as a disturbance wrench; the
     encoders read its lengths.
     """
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     pd = scenario.pd
     period = pd.control_period
     steps = int(round(duration / period))
@@ -357,7 +358,9 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     ``effects.csv``, ``frequencies.csv`` (and ``bead_chain.csv``) and returns the summary's
     entries."""
     study = scenario.cable_effects
-    assert study is not None and scenario.pd is not None and scenario.trajectory is not None
+    assert study is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     begin = time.perf_counter()
     pd, gravity = scenario.pd, scenario.gravity
     heavy = scenario.robot.replace(cable_density=study.density, cable_weight=False)

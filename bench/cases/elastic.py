@@ -116,7 +116,8 @@ def modal_summary(scenario: Scenario, folder: Any, engines: dict[str, Any]) -> d
         folder: its results folder, where the engine runs are stored.
         engines: the summary's ``engines`` entry (names of the runs and their errors).
     """
-    assert scenario.cables is not None and scenario.unstretched_lengths is not None
+    assert scenario.cables is not None
+    assert scenario.unstretched_lengths is not None
     pose = np.concatenate([scenario.position, scenario.rotation_vector])
     l0 = np.asarray(scenario.unstretched_lengths)
     robot = scenario.robot

@@ -278,7 +278,8 @@ def run_closed_loop(
 def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulated:
     """One engine in the PD loop of the scenario, the controller holding the scenario's robot
     model (cable model of the reference engine's settings)."""
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     pd = scenario.pd
     controller = Model(scenario.robot, scenario.gravity, scenario.cable_model)
     law = PdLaw(controller, pd.kp, pd.kd, pd.feedforward, pd.force_distribution, pd.pretension)
@@ -306,7 +307,8 @@ def _position_winches(
     stored are the law's at the samples, and the clips the engine's count."""
     from bench.cases.elastic import law_counts, sampled_law
 
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     assert scenario.cables is not None
     pd = scenario.pd
     t = scenario.time.times()
@@ -326,7 +328,8 @@ def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
     """Tracking error of a stored run against the desired trajectory (largest position [m] and
     orientation [rad] errors over every sample), the peak tension [N], and the verdict against
     the scenario's error bounds when it sets both."""
-    assert scenario.trajectory is not None and scenario.pd is not None
+    assert scenario.trajectory is not None
+    assert scenario.pd is not None
     want = np.array([desired(scenario.trajectory, tk)[0] for tk in run.t])
     pos = float(np.max(np.linalg.norm(run.states[:, :3] - want[:, :3], axis=1)))
     ang = max(

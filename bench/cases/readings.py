@@ -75,7 +75,8 @@ COLUMNS = (
 def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
     """The screen's counts and the pairings to study, computed once and stored."""
     tol = scenario.tolerance
-    assert tol is not None and scenario.readings is not None
+    assert tol is not None
+    assert scenario.readings is not None
     k = scenario.readings.screened_pairings
 
     def compute() -> dict[str, Any]:
@@ -175,7 +176,8 @@ def row_of(
 ) -> dict[str, Any]:
     """One reading's row of ``readings.csv`` (SI units)."""
     tol, pd = sc.tolerance, sc.pd
-    assert tol is not None and pd is not None
+    assert tol is not None
+    assert pd is not None
     r, r_status = _radius(study["ats"].get("fixed"))
     s, s_status = _radius(study["ats"].get("moving"))
     ratio = r / s if r and s else None

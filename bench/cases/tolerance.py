@@ -161,7 +161,8 @@ def _trajectory_key(scenario: Scenario) -> bytes:
 def _desired_table(scenario: Scenario) -> tuple[Array, Array]:
     """Desired states (K+1, 13) and accelerations (K+1, 6) at the control instants, cached per
     scenario file content and time grid (a worker computes them once per study)."""
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     key = (
         hashlib.sha256(scenario.path.read_bytes() + _trajectory_key(scenario)).hexdigest(),
         scenario.time.duration,

@@ -28,7 +28,8 @@ AGREEMENT = 1e-9
 
 def _mujoco_loop(scenario: Scenario, plant: Robot, controller: Robot) -> Array:
     """One closed loop on MuJoCo: states (N, 13) at the sample times."""
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     pd = scenario.pd
     law = PdLaw(
         Model(controller, scenario.gravity, scenario.cable_model),
@@ -58,7 +59,8 @@ def mujoco_subset_check(
         massless and the heavy batch (the cable mass's share), and ``passed``.
     """
     tol = scenario.tolerance
-    assert tol is not None and scenario.trajectory is not None
+    assert tol is not None
+    assert scenario.trajectory is not None
     out: dict[str, Any] = {}
     robot = scenario.robot
     want = np.array([desired(scenario.trajectory, tk)[0] for tk in scenario.time.times()])

@@ -100,7 +100,8 @@ def stretch(scenario: Any, run: Any) -> dict[str, Any]:
     """The cables' stretch over a stored PD run on elastic cables: ``L - l`` with
     ``l = L / (1 + tau / EA)`` at every sample [m] (the encoder's length bias under force
     control; the stretch the commands make up for under position control), and the winch."""
-    assert scenario.cables is not None and scenario.pd is not None
+    assert scenario.cables is not None
+    assert scenario.pd is not None
     from cdrpm_ref.rotation import quat_to_matrix
 
     robot = scenario.robot

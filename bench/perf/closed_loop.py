@@ -34,7 +34,8 @@ def measure_closed_loop(work: Workload, log: Callable[[str], None]) -> dict[str,
         share of the run (feedback alone, and with the table build counted in).
     """
     scenario = load_scenario(SCENARIO_ROOT.joinpath(*PD_SCENARIO))
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     pd, traj = scenario.pd, scenario.trajectory
     times = scenario.time.times()
     t = times[times <= work.pd_duration + 1e-12]

@@ -33,7 +33,8 @@ def _sweep_problem(samples: int, duration: float) -> tuple[BatchClosedLoop, Arra
     from bench.desired import desired
 
     scenario = load_scenario(SCENARIO_ROOT / "tolerance" / "ats_assembly.toml")
-    assert scenario.pd is not None and scenario.trajectory is not None
+    assert scenario.pd is not None
+    assert scenario.trajectory is not None
     robot, pd = scenario.robot, scenario.pd
     rng = np.random.default_rng(SWEEP_SEED)
     n = robot.n_cables
@@ -281,7 +282,7 @@ def _warm_up_child(cache: str) -> float:
 
 
 def measure_compile(work: Workload) -> dict[str, Any]:
-    """numba's compile time in a fresh cache folder and its cache load time from it (each in
+    """Numba's compile time in a fresh cache folder and its cache load time from it (each in
     a child process), and the warm-up of this process (compile or load, by its own cache)."""
     from cdrpm_ref.batch_numba import warm_up
 

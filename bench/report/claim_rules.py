@@ -94,6 +94,8 @@ def _deg(rad: float) -> str:
 
 # ------------------------------------------------------------------------------- rules
 def table_i(_: Inputs) -> Verdict:
+    """Table I against the KNTU CDRPM preset: frame and platform half sizes [m], mass [kg],
+    inertia [kg m^2], cable density [kg/m]; reads no results."""
     robot = Robot.kntu_cdrpm()
     frame = tuple(float(v) for v in np.abs(robot.frame_anchors).max(axis=0))
     half = float(np.abs(robot.platform_anchors).max())
@@ -118,6 +120,8 @@ def table_i(_: Inputs) -> Verdict:
 
 
 def rank(inputs: Inputs) -> Verdict:
+    """Rank of the Jacobian at the centre for the crossed and plain pairings
+    (``reference_demo.json``)."""
     ranks = {p: _demo(inputs, p, "jacobian_rank_at_centre") for p in ("crossed", "plain")}
     if None in ranks.values():
         return _absent("reference_demo.json: <pairing>.jacobian_rank_at_centre")
@@ -131,6 +135,8 @@ def rank(inputs: Inputs) -> Verdict:
 
 
 def pairing(inputs: Inputs) -> Verdict:
+    """The paper names no pairing: reports each pairing's rank and smallest eigenvalue of
+    M⁻¹K [1/s²] from ``reference_demo.json``; always not testable."""
     parts = []
     for p in ("crossed", "plain"):
         lam = _demo(inputs, p, "smallest_eigenvalue_per_s2")
@@ -166,18 +172,25 @@ def _engines_agree(inputs: Inputs, what: str) -> Verdict:
 
 
 def eq2(inputs: Inputs) -> Verdict:
+    """Eq. (2), cable lengths [m]: the open-loop engine comparisons' worst position [m] and
+    orientation [rad] errors."""
     return _engines_agree(inputs, "L_i = |g + E_i − a_i|.")
 
 
 def eq6(inputs: Inputs) -> Verdict:
+    """Eq. (6), the Jacobian and wrench: the open-loop engine comparisons' worst errors
+    [m, rad]."""
     return _engines_agree(inputs, "rows of J = (Ŝ_iᵀ, (E_i × Ŝ_i)ᵀ), the wrench −Jᵀτ.")
 
 
 def eq11(inputs: Inputs) -> Verdict:
+    """Eq. (11), the translational balance: the open-loop engine comparisons' worst errors
+    [m, rad]."""
     return _engines_agree(inputs, "M a_G = F_D + M g + Σ F_Bi, as printed.")
 
 
 def eq7(_: Inputs) -> Verdict:
+    """Eq. (7)'s cable inertia ρL/3 has the units of a mass; refuted by dimensional analysis."""
     return Verdict(
         REFUTED,
         "printed I = ρL/3 is a mass, not a mass times a length squared. Corrected: I = ρL³/3 "
@@ -187,6 +200,8 @@ def eq7(_: Inputs) -> Verdict:
 
 
 def eq10(_: Inputs) -> Verdict:
+    """Eq. (10)'s cable force mixes a scalar with vectors and N m with N; refuted by
+    dimensional analysis."""
     return Verdict(
         REFUTED,
         "printed: a scalar ρ/2 (L̇² + L̈L) subtracted from a vector; ω × (ω × Ŝ) [1/s²] added to "
@@ -197,6 +212,8 @@ def eq10(_: Inputs) -> Verdict:
 
 
 def eq12(inputs: Inputs) -> Verdict:
+    """Eq. (12)'s moment sign: the six-DOF open-loop comparisons' worst orientation error [rad]
+    with the corrected sign."""
     rows = [r for r in _open_loop_comparisons(inputs) if r[0] == "open_loop.six_dof"]
     if not rows:
         return _absent("open_loop.six_dof/summary.json comparisons")
@@ -212,6 +229,8 @@ def eq12(inputs: Inputs) -> Verdict:
 
 
 def gyroscopic(_: Inputs) -> Verdict:
+    """Eq. (12) lacks ω × Iω: partly if the preset's inertia is isotropic (the term then
+    vanishes), refuted otherwise."""
     robot = Robot.kntu_cdrpm()
     isotropic = bool(np.allclose(robot.inertia, robot.inertia[0, 0] * np.eye(3)))
     return Verdict(
@@ -224,6 +243,8 @@ def gyroscopic(_: Inputs) -> Verdict:
 
 
 def runge_kutta(inputs: Inputs) -> Verdict:
+    """RK4 at 1 kHz against DOP853 over 5 s: position [m] and orientation [rad] errors from
+    ``reference_demo.json``."""
     p = _demo(inputs, "integrators", "RK4_position_error_m")
     a = _demo(inputs, "integrators", "RK4_orientation_error_rad")
     if p is None or a is None:
@@ -239,6 +260,8 @@ def runge_kutta(inputs: Inputs) -> Verdict:
 
 
 def implicit(inputs: Inputs) -> Verdict:
+    """The implicit form under IDA against the explicit form under DOP853 over 5 s: position
+    [m] and orientation [rad] errors from ``reference_demo.json``."""
     p = _demo(inputs, "integrators", "IDA_position_error_m")
     a = _demo(inputs, "integrators", "IDA_orientation_error_rad")
     if p is None or a is None:
@@ -251,6 +274,8 @@ def implicit(inputs: Inputs) -> Verdict:
 
 
 def static(inputs: Inputs) -> Verdict:
+    """Static balance, 100 N per cable without gravity: the platform's peak acceleration
+    [m/s²] in ``open_loop.static_balance``."""
     found = _prefixed(inputs, "open_loop.static_balance")
     if not found:
         return _absent("open_loop.static_balance/summary.json")
@@ -276,6 +301,8 @@ def static(inputs: Inputs) -> Verdict:
 
 
 def fig4(inputs: Inputs) -> Verdict:
+    """Fig. 4's vertical oscillation: measured and predicted periods [s] of each pairing from
+    ``reference_demo.json``, and the crossed run's peak x acceleration [m/s²]."""
     rows = []
     stable = []
     for p in ("crossed", "plain"):
@@ -306,6 +333,8 @@ def fig4(inputs: Inputs) -> Verdict:
 
 
 def eq18(inputs: Inputs) -> Verdict:
+    """Eq. (18)'s linear spring: its period [s] against the exact nonlinear one for each
+    pairing; reproduced within 1e-3 relative."""
     parts = []
     worst = 0.0
     for p in ("crossed", "plain"):
@@ -325,6 +354,8 @@ def eq18(inputs: Inputs) -> Verdict:
 
 
 def radial(inputs: Inputs) -> Verdict:
+    """Radial inertial force over tension in the PD runs, against the paper's 0.1 %, and the
+    largest over the runs of a run's smallest per-axis peak acceleration [m/s²]."""
     rows = _pd_entries(inputs, "cable_inertia")
     if not rows:
         return _absent("pd.*/summary.json cable_inertia")
@@ -347,6 +378,7 @@ def radial(inputs: Inputs) -> Verdict:
 
 
 def tension(inputs: Inputs) -> Verdict:
+    """Peak cable tension [N] over the PD runs against the paper's 340 N."""
     rows = _pd_entries(inputs, "cable_inertia")
     if not rows:
         return _absent("pd.*/summary.json cable_inertia.peak_tension_N")
@@ -361,6 +393,8 @@ def tension(inputs: Inputs) -> Verdict:
 
 
 def tracking(inputs: Inputs) -> Verdict:
+    """Worst PD tracking errors over every run and engine, position [m] and orientation [rad],
+    against the paper's 1e-4 m and 0.05 degree."""
     rows = _pd_entries(inputs, "tracking")
     values = [m for _, e in rows for m in e.values() if isinstance(m, dict)]
     if not values:
@@ -388,6 +422,8 @@ def _radius(s: ScenarioResults, which: str) -> float | None:
 
 
 def ats(inputs: Inputs) -> Verdict:
+    """The ATS radii [m] of the fixed (r) and moving (s) anchors against the paper's, each
+    within a factor :data:`ATS_FACTOR`."""
     studies = _studies(inputs)
     if not studies:
         return _absent("tolerance.*/summary.json ats")
@@ -406,6 +442,8 @@ def ats(inputs: Inputs) -> Verdict:
 
 
 def ratio(inputs: Inputs) -> Verdict:
+    """The sensitivity ratio r_ATS / s_ATS of each study against the paper's, reproduced within
+    :data:`RATIO_BAND`."""
     studies = [s for s in _studies(inputs) if s.summary.get("sensitivity_ratio") is not None]
     if not studies:
         return _absent("tolerance.*/summary.json sensitivity_ratio")
@@ -420,6 +458,8 @@ def ratio(inputs: Inputs) -> Verdict:
 
 
 def platform_more(inputs: Inputs) -> Verdict:
+    """The platform anchors are the more sensitive: s_ATS < r_ATS (ratio above 1) in every
+    study."""
     studies = [s for s in _studies(inputs) if s.summary.get("sensitivity_ratio") is not None]
     if not studies:
         return _absent("tolerance.*/summary.json sensitivity_ratio")
@@ -431,6 +471,8 @@ def platform_more(inputs: Inputs) -> Verdict:
 
 
 def component(inputs: Inputs) -> Verdict:
+    """At the found radii, the orientation error binds first and the rotation about z is the
+    largest rotation component."""
     found = []
     for s in _studies(inputs):
         for which, m in (s.summary.get("most_sensitive") or {}).items():
@@ -450,6 +492,8 @@ def component(inputs: Inputs) -> Verdict:
 
 
 def grows(inputs: Inputs) -> Verdict:
+    """The induced position error's percentile [m] rises with the anchor error radius [m] in
+    every stored curve."""
     checked = 0
     falling = []
     for s in _studies(inputs):
@@ -473,6 +517,8 @@ def grows(inputs: Inputs) -> Verdict:
 
 
 def cable_weight(inputs: Inputs) -> Verdict:
+    """Each cable's weight [N] at its platform anchor (catenary model, at the centre) against
+    the cables' largest inertial force [N] in the PD runs."""
     cw = _demo(inputs, "cable_weight")
     if not isinstance(cw, dict) or "downward_load_per_cable_N" not in cw:
         return _absent("reference_demo.json: cable_weight")

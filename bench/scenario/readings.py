@@ -136,7 +136,8 @@ def read_readings(top: Table, read_trajectory: Any) -> ReadingsTable:
 def apply_reading(scenario: Scenario, reading: Reading, index: int) -> Scenario:
     """The tolerance study of one reading: the file's scenario with the reading's overrides,
     each value checked by the file's own section readers (:mod:`bench.scenario.sections`)."""
-    assert scenario.readings is not None and scenario.tolerance is not None
+    assert scenario.readings is not None
+    assert scenario.tolerance is not None
     from bench.scenario import sections
 
     file = str(scenario.path)
