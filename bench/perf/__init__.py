@@ -61,6 +61,7 @@ def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]
     from .sweep import measure_compile, measure_memory, measure_sweep
     from .timing import cpu_info, peak_rss_bytes, provenance
 
+    prov = provenance()  # the code as it starts: what every measurement below runs
     compile_info = measure_compile(work)
     log(f"numba warm-up {compile_info}")
     micro = measure_micro(work)
@@ -73,7 +74,6 @@ def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]
     log(f"workspace: {workspace['poses']} poses in {workspace['margin_seconds']:.2f} s")
     timings = {"micro": micro, "open_loop": open_loop, "closed_loop": closed_loop, "sweep": sweep}
     counts = flop_estimate(problem[0].n_cables)
-    prov = provenance()
     mhz, flags = cpu_info()
     rat = ratios(timings, workspace)
     return {

@@ -286,7 +286,7 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
                 + ")",
             )
     gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
-    robot = read_robot(top)
+    robot = read_robot(top, path.parent)
     study = read_workspace(top, robot, gravity)
     top.finish()
     zero = np.zeros(3)
