@@ -143,18 +143,22 @@ def test_pd_gain_rule_gives_the_papers_gains_on_the_kntu() -> None:
 @pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
 def test_library_scenarios_pass_on_three_engines(folder: Path, tmp_path: Path) -> None:
     """Static balance, free vibration and the PD circle of each robot pass their comparisons
-    (about 5 s of CPU per robot)."""
+    on the three engines, and its two workspaces find no disagreement between the capacity
+    margin and the LP (about 8 s of CPU per robot)."""
     from bench.library import LIBRARY_ROOT
     from bench.run import run_scenario
     from bench.scenario import load_scenario
 
     paths = sorted((LIBRARY_ROOT / folder.name).glob("*.toml"))
-    assert len(paths) == 3
+    assert len(paths) == 5
     for path in paths:
         scenario = load_scenario(path)
-        assert scenario.engines == ("reference", "mujoco", "pinocchio")
         summary = run_scenario(scenario, tmp_path)
-        assert summary["passed"], (scenario.id, summary["comparisons"])
+        if scenario.kind == "workspace":  # no engine: the two methods, pose by pose
+            assert summary["disagreements"] == 0, (scenario.id, summary["agreement"])
+        else:
+            assert scenario.engines == ("reference", "mujoco", "pinocchio")
+        assert summary["passed"], (scenario.id, summary.get("comparisons"))
 
 
 def test_carocas_pulley_set_is_refused_and_its_other_sets_import() -> None:

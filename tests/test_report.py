@@ -745,7 +745,8 @@ def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Pat
             assert re.match(rf"{sign}\s*{bound:g}\s+{want}\b", line.group(2)), line.group(0)
     # every median in a time unit (3 significant digits: relative 5e-3)
     for path, median in _measurements(doc["timings"]):
-        line = re.search(rf"^\s*{re.escape(path)}\s+([\d.]+) (s|ms|µs|ns)\b", text, re.M)
+        # pdftotext -layout may close the space of a short cell ("6 s" read as "6s")
+        line = re.search(rf"^\s*{re.escape(path)}\s+([\d.]+) ?(s|ms|µs|ns)\b", text, re.M)
         assert line is not None, f"{path}: no median in the PDF"
         shown = float(line.group(1)) * TIME_UNITS[line.group(2)]
         assert shown == pytest.approx(median, rel=5e-3), path

@@ -80,8 +80,12 @@ def _open_loop_comparisons(inputs: Inputs) -> Iterator[tuple[str, str, dict[str,
 
 
 def _pd_entries(inputs: Inputs, key: str) -> list[tuple[str, dict[str, Any]]]:
+    """``(id, summary[key])`` of the PD runs of the paper's model: rigid cables only (a run
+    with elastic cables, whose summary holds ``cables``, is another model)."""
     out = []
     for s in _prefixed(inputs, "pd."):
+        if "cables" in s.summary:
+            continue
         entry = s.summary.get(key)
         if isinstance(entry, dict):
             out.append((s.id, entry))

@@ -102,5 +102,7 @@ class Report:
         self.absent: list[str] = []
 
     def all_results(self) -> list[ScenarioResults]:
-        """Scenario results, then tolerance studies, then workspace analyses."""
-        return self.inputs.scenarios + self.inputs.tolerance + self.inputs.workspace
+        """Scenario results, then tolerance studies, workspace analyses and cable-effect
+        studies: every summary the report read."""
+        inputs = self.inputs
+        return inputs.scenarios + inputs.tolerance + inputs.workspace + inputs.cable_effects
