@@ -500,85 +500,10 @@ def margins_kernel(
         )
 
 
-@_jit
-def margins_kernel_serial(
-    frame_anchors: Array,
-    platform_anchors: Array,
-    positions: Array,
-    rotations: Array,
-    rotation_index: Array,
-    tension_min: Array,
-    tension_max: Array,
-    inv_moment_length: float,
-    set_centre: Array,
-    set_half: Array,
-    want_closure: bool,
-    rank_rtol: float,
-    combo_rtol: float,
-    out_sets: Array,
-    out_closure: Array,
-    out_rank: Array,
-) -> None:
-    """Hyperplane-shifting margins at many poses, one thread: :func:`margins_kernel` for
-    a few poses, where starting the thread pool costs more than the work.
-
-    For every 5-column set spanning a hyperplane with unit normal ``d`` (scaled wrench
-    space), with ``a_j = d . w~_j``, ``c = W~ mid`` and a required box of centre ``b`` and
-    half widths ``r``:
-
-    * capacity margin ``min_d  sum_j half_j |a_j| - |d . (b - c)| - sum_i |d_i| r_i`` [N]:
-      the distance from the box's worst vertex to the nearer of the two parallel facets of
-      the available wrench zonotope with that normal;
-    * closure margin ``min_d  min(max_j a_j top_j, max_j -a_j top_j)`` over the columns j not
-      in the set [N]: how far the columns reach, at tension_max, across the hyperplane on its
-      weaker side.
-
-    A pose whose rank ratio is below ``rank_rtol`` has rank < 6: both margins are then
-    clipped to at most 0 (infeasible by convention).
-
-    Args:
-        frame_anchors: (n, 3) a_j in A [m].
-        platform_anchors: (n, 3) e_j in B, relative to G [m].
-        positions: (N, 3) positions of G in A [m].
-        rotations: (K, 3, 3) rotations B -> A.
-        rotation_index: (N,) int, the rotation of each pose.
-        tension_min: (n,) lowest tensions [N].
-        tension_max: (n,) highest tensions [N].
-        inv_moment_length: 1 / moment_length [1/m].
-        set_centre: (S, 6) required cable wrench box centres, scaled [N].
-        set_half: (S, 6) their half widths, scaled [N].
-        want_closure: compute the closure margin.
-        rank_rtol: rank threshold on the rank ratio.
-        combo_rtol: 5 columns span no hyperplane when ``min_k |r_kk|`` of their QR is below
-            this times the largest column norm (see :func:`pose_margins`).
-        out_sets: (N, S) output, capacity margins [N].
-        out_closure: (N,) output, closure margins [N] (+inf when not wanted).
-        out_rank: (N,) output, rank ratios (dimensionless).
-    """
-    n_poses = positions.shape[0]
-    mid = 0.5 * (tension_min + tension_max)
-    half = 0.5 * (tension_max - tension_min)
-    for p in range(n_poses):
-        _one_pose(
-            p,
-            frame_anchors,
-            platform_anchors,
-            positions,
-            rotations,
-            rotation_index,
-            mid,
-            half,
-            tension_max,
-            inv_moment_length,
-            set_centre,
-            set_half,
-            want_closure,
-            rank_rtol,
-            combo_rtol,
-            out_sets,
-            out_closure,
-            out_rank,
-        )
+#: :func:`margins_kernel` on one thread, for a few poses, where starting the thread pool costs
+#: more than the work: the same body compiled without ``parallel`` (``prange`` runs as
+#: ``range``).
+margins_kernel_serial = _jit(margins_kernel.py_func)
 
 
 def warm_up() -> float:
