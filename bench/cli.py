@@ -10,17 +10,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
-from bench.exits import exit_status, running
-from bench.limits import check_scenario
-from bench.plan import check_out, interrupted_line, selected
-from bench.scenario import ENGINES, SCENARIO_ROOT, Scenario, find_scenarios, load_scenario
-from bench.storage import DEFAULT_WAIT_S, scenario_lock
-from cdrpm_ref import CdrpmError
+from bench.exits import RuntimeFailure, exit_status, running
+from bench.jobs import run_scenarios
+from bench.plan import check_out
+from bench.provenance import available_cpus
+from bench.scenario import ENGINES, SCENARIO_ROOT, find_scenarios, load_scenario
+from bench.storage import DEFAULT_WAIT_S
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -47,6 +47,9 @@ def _parser() -> argparse.ArgumentParser:
         default=DEFAULT_WAIT_S,
         help="seconds to wait for another run writing the same scenario (exit 3 after)",
     )
+    run.add_argument(
+        "--jobs", type=int, default=1, help="worker processes running scenarios (default 1)"
+    )
     report = sub.add_parser(
         "report",
         help="build the HTML and PDF report",
@@ -56,6 +59,12 @@ def _parser() -> argparse.ArgumentParser:
         "results", nargs="+", type=Path, help="results folders (scenario folders or their parents)"
     )
     report.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
+    report.add_argument(
+        "--jobs",
+        type=int,
+        default=available_cpus(),
+        help="worker processes saving the figures (default: the CPUs this process may use)",
+    )
     perf = sub.add_parser(
         "perf",
         help="run the performance benchmark",
@@ -73,6 +82,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     everything.add_argument("--out", type=Path, default=Path("reports"), help="output folder")
     everything.add_argument("--fresh", action="store_true", help="simulate again")
+    everything.add_argument(
+        "--jobs",
+        type=int,
+        default=available_cpus(),
+        help="worker processes running scenarios (default: the CPUs this process may use)",
+    )
     caspr = sub.add_parser(
         "import-caspr",
         help="import a CASPR robot model into a model folder",
@@ -92,98 +107,39 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _load(paths: list[Path]) -> list[Scenario]:
-    files = find_scenarios(paths)
-    if not files:
-        raise CdrpmError(f"{', '.join(map(str, paths))}: no scenario found (no .toml file)")
-    return [load_scenario(p) for p in files]
+def _start_demo(out: Path, alongside: bool) -> subprocess.Popen[str] | None:
+    """Start the reference demo (``python -m cdrpm_ref.demo``) in a child process, or None
+    when it is to run after the scenarios."""
+    if not alongside:
+        return None
+    command = [sys.executable, "-m", "cdrpm_ref.demo", "--out", str(out)]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def _run(
-    paths: list[Path],
-    out: Path,
-    engines: list[str] | None,
-    fresh: bool,
-    samples: int | None = None,
-    scheduler: str | None = None,
-    wait: float = DEFAULT_WAIT_S,
-) -> int:
-    from bench.cases.tolerance import with_samples
-    from bench.run import run_scenario
+def _finish_demo(child: subprocess.Popen[str] | None, out: Path) -> None:
+    """Wait for the demo started by :func:`_start_demo` and print what it printed, or run it
+    here; a failed demo is a runtime failure (exit 1) with its last line."""
+    from cdrpm_ref.demo import main as demo
 
-    if samples is not None and samples < 1:
-        raise CdrpmError(f"--samples: {samples}, expected at least 1")
-    if not wait >= 0:
-        raise CdrpmError(f"--wait: {wait:g} s, expected >= 0")
-    check_out(out)
-    scenarios = _load(paths)  # every file is validated before anything runs
-    scenarios = [with_samples(s, samples) if s.tolerance is not None else s for s in scenarios]
-    for s in scenarios:
-        check_scenario(s, str(s.path))  # --samples may have raised the size
-    scenarios = selected(scenarios, engines)
-    failed, done = False, list[str]()
-    for scenario in scenarios:
-        folder = out / "results" / scenario.id
-        with running(lambda: interrupted_line(out, done)), scenario_lock(folder, wait):
-            summary = run_scenario(scenario, out / "results", engines, fresh, scheduler)
-        done.append(scenario.id)
-        verdict = "PASS" if summary["passed"] else "FAIL"
-        failed |= not summary["passed"]
-        if scenario.kind == "workspace":
-            print(f"{verdict} {scenario.id}  " + _workspace_line(summary))
-            continue
-        if scenario.kind == "cable_effects":
-            effects = summary["effects"]
-            print(
-                f"{verdict} {scenario.id}  static / dynamic position: "
-                + "; ".join(
-                    f"{e} {v['static_position_m']:.1e} / {v['dynamic_position_m']:.1e} m"
-                    for e, v in effects.items()
-                )
-            )
-            continue
-        parts = [
-            f"{name}: {c.get('max_position_error_m', float('nan')):.1e} m "
-            f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"
-            for name, c in summary["comparisons"].items()
-        ]
-        if scenario.kind == "tolerance":
-            parts.insert(0, _ats_line(summary))
-        print(f"{verdict} {scenario.id}  " + "; ".join(parts))
-    return 1 if failed else 0
-
-
-def _workspace_line(summary: dict[str, Any]) -> str:
-    """One line of a workspace run: poses, each criterion's volume fraction per orientation,
-    the disagreements between the two methods."""
-    fractions = summary["volume_fraction"]
-    shown = ", ".join(f"{c} " + "/".join(f"{f:.3f}" for f in fractions[c]) for c in fractions)
-    return (
-        f"{summary['workspace']['poses']} poses; volume fraction {shown}; "
-        f"{summary['disagreements']} disagreements, {summary['in_band']} in the band, "
-        f"{summary['rank_deficient']} rank-deficient"
-    )
-
-
-def _ats_line(summary: dict[str, object]) -> str:
-    """One line of a tolerance study's radii."""
-    ats = summary.get("ats", {})
-    assert isinstance(ats, dict)
-    bits = []
-    for name, entry in ats.items():
-        if entry["status"] == "found":
-            bits.append(f"ATS {name} {entry['radius_m']:.3g} m")
-        else:
-            side = "<" if entry["status"] == "below_bracket" else ">"
-            bits.append(f"ATS {name} {side} {entry['bound_m']:.3g} m (outside the bracket)")
-    ratio = summary.get("sensitivity_ratio")
-    if isinstance(ratio, float):
-        bits.append(f"ratio {ratio:.3g}")
-    return ", ".join(bits)
+    if child is None:
+        with running(lambda: "the demo was interrupted; run the same command again"):
+            demo(["--out", str(out)])
+        return
+    stdout, stderr = child.communicate()
+    print(stdout, end="")
+    if child.returncode != 0:
+        lines = [ln for ln in stderr.splitlines() if ln.strip()]
+        raise RuntimeFailure(f"the demo failed: {lines[-1] if lines else child.returncode}")
 
 
 def write_main_job(
-    out: Path, wall: float, phases: dict[str, float], status: int, fresh: bool
+    out: Path,
+    wall: float,
+    phases: dict[str, float],
+    status: int,
+    fresh: bool,
+    scenarios: dict[str, float],
+    jobs: int,
 ) -> Path:
     """Record the main job (``cdrpm-bench all``) in ``<out>/main_job.json``.
 
@@ -193,6 +149,8 @@ def write_main_job(
         phases: wall time of each phase [s], in order (scenarios, demo, report).
         status: the run's exit status (0: every comparison passed).
         fresh: whether stored runs were ignored (``--fresh``).
+        scenarios: each scenario's wall time [s], by id (the next run's order).
+        jobs: the worker processes that ran the scenarios.
 
     Returns:
         The record's path. The record holds the command, these figures and the provenance
@@ -203,11 +161,13 @@ def write_main_job(
     from bench.results import write_atomic
 
     record = {
-        "command": "cdrpm-bench all" + (" --fresh" if fresh else ""),
+        "command": "cdrpm-bench all" + (" --fresh" if fresh else "") + f" --jobs {jobs}",
         "out": str(out),
         "exit_status": status,
         "wall_time_s": wall,
         "phases_s": phases,
+        "jobs": jobs,
+        "scenarios_s": dict(sorted(scenarios.items(), key=lambda item: -item[1])),
         "provenance": provenance(("numba", "matplotlib", "jinja2")),
     }
     out.mkdir(parents=True, exist_ok=True)
@@ -227,11 +187,14 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "run":
             a = args
-            return _run(a.paths, a.out, a.engine, a.fresh, a.samples, a.scheduler, a.wait)
+            status, _ = run_scenarios(
+                a.paths, a.out, a.engine, a.fresh, a.samples, a.scheduler, a.wait, a.jobs
+            )
+            return status
         if args.command == "report":
             from bench.report.build import build_report
 
-            html, pdf = build_report(args.results, args.out)
+            html, pdf = build_report(args.results, args.out, args.jobs)
             print(f"written {html}\nwritten {pdf}")
             return 0
         if args.command == "perf":
@@ -240,18 +203,22 @@ def main(argv: list[str] | None = None) -> int:
             return perf_execute(args)
         if args.command == "all":
             from bench.report.build import build_report
-            from cdrpm_ref.demo import main as demo
 
             start = time.perf_counter()
-            status = _run([SCENARIO_ROOT], args.out, None, args.fresh)
+            check_out(args.out)
+            # the demo alongside the scenarios on a spare process when there are several CPUs
+            demo = _start_demo(args.out, alongside=args.jobs > 1)
+            status, each = run_scenarios(
+                [SCENARIO_ROOT], args.out, None, args.fresh, jobs=args.jobs
+            )
             phases = {"scenarios": time.perf_counter() - start}
-            demo(["--out", str(args.out)])
+            _finish_demo(demo, args.out)
             phases["demo"] = time.perf_counter() - start - sum(phases.values())
-            html, pdf = build_report([args.out / "results"], args.out)
+            html, pdf = build_report([args.out / "results"], args.out, args.jobs)
             phases["report"] = time.perf_counter() - start - sum(phases.values())
             print(f"written {html}\nwritten {pdf}")
             wall = time.perf_counter() - start
-            record = write_main_job(args.out, wall, phases, status, args.fresh)
+            record = write_main_job(args.out, wall, phases, status, args.fresh, each, args.jobs)
             shown = ", ".join(f"{name} {t:.1f} s" for name, t in phases.items())
             print(f"main job: {wall:.1f} s wall ({shown}); recorded in {record}")
             return status

@@ -21,9 +21,8 @@ from typing import Protocol
 
 import numpy as np
 
-from cdrpm_ref.dynamics import make_state
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.rotation import Array, rotvec_to_quat, skew
+from cdrpm_ref.rotation import Array, rotvecs_to_quats, skew
 
 #: Trajectory types a scenario may name.
 TRAJECTORY_TYPES: tuple[str, ...] = ("sinusoid",)
@@ -126,13 +125,34 @@ def left_jacobian(theta: Array) -> Array:
     return np.eye(3) + a * k + b * (k @ k)
 
 
+def angular_velocities(theta: Array, theta_dot: Array) -> Array:
+    """``omega_A = J_l(theta) theta_dot`` [rad/s] over the last axis of (..., 3) stacks of
+    rotation vectors [rad] and their rates [rad/s] (:func:`left_jacobian` applied without
+    forming the matrix)."""
+    phi = np.linalg.norm(theta, axis=-1, keepdims=True)
+    small = phi < 1e-4
+    safe = np.where(small, 1.0, phi)
+    a = np.where(small, 0.5 - phi**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    b = np.where(small, 1.0 / 6.0 - phi**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    k_dot = np.cross(theta, theta_dot)
+    return theta_dot + a * k_dot + b * np.cross(theta, k_dot)
+
+
+def desired_many(traj: Trajectory, times: Array) -> tuple[Array, Array]:
+    """Desired states (N, 13) and accelerations ``[a_G; alpha]`` (N, 6) in A at (N,) times
+    [s]; the same numbers as :func:`desired` at each time, computed for all at once."""
+    t = np.atleast_1d(np.asarray(times, dtype=float))
+    around = t[:, None] + _OFFSETS  # (N, 5): the point and its four neighbours
+    xs, dxs = traj.components(around, 0), traj.components(around, 1)  # (N, 5, 6)
+    ddx = traj.components(t, 2)
+    w = angular_velocities(xs[..., 3:], dxs[..., 3:])  # (N, 5, 3)
+    alpha = (w[:, 1] - 8.0 * w[:, 2] + 8.0 * w[:, 3] - w[:, 4]) / (12.0 * _H)
+    x, dx = xs[:, 0], dxs[:, 0]
+    states = np.concatenate([x[:, :3], rotvecs_to_quats(x[:, 3:]), dx[:, :3], w[:, 0]], axis=1)
+    return states, np.concatenate([ddx[:, :3], alpha], axis=1)
+
+
 def desired(traj: Trajectory, t: float) -> tuple[Array, Array]:
     """Desired state (13,) and acceleration ``[a_G; alpha]`` (6,) in A at time t [s]."""
-    times = t + _OFFSETS
-    xs, dxs = traj.components(times, 0), traj.components(times, 1)
-    ddx = traj.components(t, 2)
-    w = [left_jacobian(xs[k, 3:]) @ dxs[k, 3:] for k in range(5)]
-    x, dx, omega = xs[0], dxs[0], w[0]
-    alpha = (w[1] - 8.0 * w[2] + 8.0 * w[3] - w[4]) / (12.0 * _H)
-    y = make_state(x[:3], rotvec_to_quat(x[3:]), dx[:3], omega)
-    return y, np.concatenate([ddx[:3], alpha])
+    states, accels = desired_many(traj, np.array([t]))
+    return states[0], accels[0]

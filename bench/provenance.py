@@ -7,6 +7,7 @@ a run of committed code into ``reports/`` is still a run of a clean tree.
 
 from __future__ import annotations
 
+import os
 import platform
 import subprocess
 import time
@@ -46,6 +47,14 @@ def git_state(root: Path = ROOT) -> tuple[str, bool | None]:
     if commit is None or dirty is None:
         return commit or "unknown", None
     return commit, bool(dirty)
+
+
+def available_cpus() -> int:
+    """The CPUs this process may run on (its affinity; all of them where that is unknown)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
 
 
 def _cpu() -> str:

@@ -12,8 +12,6 @@ inertial forces (normal to the cable) [N]; ``axial1..axialn`` axial inertial for
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +21,7 @@ import numpy as np
 
 from bench.storage import sha256, write_bytes_atomic, write_text_atomic
 from cdrpm_ref import Robot
-from cdrpm_ref.rotation import Array, orientation_error, quat_to_matrix
+from cdrpm_ref.rotation import Array, orientation_errors, quats_to_matrices
 
 STATE_COLUMNS = ["t", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
 
@@ -66,14 +64,24 @@ def columns(n: int) -> list[str]:
 
 
 def cable_table(robot: Robot, states: Array) -> tuple[Array, Array]:
-    """Cable lengths [m] and rates [m/s], (N, n) each, along states."""
-    lengths = np.empty((states.shape[0], robot.n_cables))
-    rates = np.empty_like(lengths)
-    for k, y in enumerate(states):
-        jac = robot.jacobian(y[:3], quat_to_matrix(y[3:7]))
-        lengths[k] = robot.cable_lengths(y[:3], quat_to_matrix(y[3:7]))
-        rates[k] = jac @ y[7:13]
+    """Cable lengths [m] and rates [m/s], (N, n) each, along (N, 13) states: eq. (2) and
+    ``dL/dt = J [v_G; omega]`` (eq. 6) at every sample at once."""
+    rot = quats_to_matrices(states[:, 3:7])  # (N, 3, 3), B -> A
+    arm = np.einsum("nij,kj->nki", rot, robot.platform_anchors)  # E_i in A, (N, n, 3)
+    s = states[:, None, :3] + arm - robot.frame_anchors  # A_i -> B_i
+    lengths = np.linalg.norm(s, axis=2)
+    u = s / lengths[..., None]
+    twist_v, twist_w = states[:, None, 7:10], states[:, None, 10:13]
+    rates = np.sum(u * twist_v, axis=2) + np.sum(np.cross(arm, u) * twist_w, axis=2)
     return lengths, rates
+
+
+def csv_bytes(header: list[str], table: Array) -> bytes:
+    """A CSV of a header and a 2-D table of numbers, each written as the shortest text that
+    reads back to the same double (``repr``), rows ended by CRLF as :mod:`csv` writes them."""
+    lines = [",".join(header)]
+    lines += [",".join(map(repr, row)) for row in np.asarray(table, dtype=float).tolist()]
+    return ("\r\n".join(lines) + "\r\n").encode()
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -86,11 +94,7 @@ def write_run(folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str =
     SHA-256 of the CSV and of the scenario file it was run from, checked when read back)."""
     lengths, rates = cable_table(robot, run.states)
     table = np.column_stack([run.t, run.states, lengths, rates, run.tensions])
-    text = io.StringIO(newline="")
-    writer = csv.writer(text)
-    writer.writerow(columns(robot.n_cables))
-    writer.writerows([[repr(float(v)) for v in row] for row in table])
-    data = text.getvalue().encode()
+    data = csv_bytes(columns(robot.n_cables), table)
     write_bytes_atomic(folder / f"{run.engine}.csv", data)
     meta = {
         "engine": run.engine,
@@ -153,11 +157,7 @@ def write_cable_inertia(folder: Path, series: CableInertia) -> None:
         + [f"axial{i + 1}" for i in range(n)]
     )
     table = np.column_stack([series.t, series.tension, series.radial, series.axial])
-    text = io.StringIO(newline="")
-    writer = csv.writer(text)
-    writer.writerow(header)
-    writer.writerows([[repr(float(v)) for v in row] for row in table])
-    write_bytes_atomic(folder / CABLE_INERTIA_FILE, text.getvalue().encode())
+    write_bytes_atomic(folder / CABLE_INERTIA_FILE, csv_bytes(header, table))
 
 
 def read_cable_inertia(folder: Path) -> CableInertia:
@@ -191,10 +191,7 @@ def compare(
         return {"passed": False, "error": run.error or reference.error}
     keep = reference.t <= until + 1e-12
     pos = float(np.max(np.linalg.norm(run.states[keep, :3] - reference.states[keep, :3], axis=1)))
-    ang = max(
-        orientation_error(a, b)
-        for a, b in zip(run.states[keep, 3:7], reference.states[keep, 3:7], strict=True)
-    )
+    ang = float(np.max(orientation_errors(run.states[keep, 3:7], reference.states[keep, 3:7])))
     return {
         "against": reference.engine,
         "max_position_error_m": pos,

@@ -35,13 +35,15 @@ from .batch_control import _control_block, _tables
 from .batch_lanes import _ROWS, LANES, L, _derivative_block, _measure_pd_block, _rk4_block
 from .batch_sample import _jit, _jit_parallel, derivative, rk4_run_numba, rk4_step_numba
 from .batch_types import BatchClosedLoop, BatchGeometry, BatchResult
-from .dynamics import KAPPA, STATE_SIZE
+from .dynamics import KAPPA, STATE_SIZE, Model
+from .errors import CdrpmError
 from .rotation import Array
 
 __all__ = [
     "LANES",
     "block_derivatives",
     "derivative",
+    "law_table",
     "rk4_run_numba",
     "rk4_step_numba",
     "run_batch_numba",
@@ -329,6 +331,65 @@ def run_batch_numba(
         infeasible,
     )
     return BatchResult(states, tensions, clips, infeasible)
+
+
+def law_table(
+    model: Model,
+    feedforward: str,
+    pretension: float,
+    desired_states: Array,
+    desired_accels: Array,
+) -> tuple[Array, Array, Array, Array]:
+    """The PD law's time-only terms on a control grid, compiled: the closed form of
+    :func:`cdrpm_ref.force_distribution.distribute` (``method="closed_form"``) on the
+    controller's model, as :func:`_tables` computes them for a shared control geometry.
+
+    Args:
+        model: the controller's model: its robot's anchors (A, B [m]), mass [kg], inertia
+            about G in B [kg m^2], one tension_min and one tension_max [N], rho [kg/m] (no
+            cable weight), its gravity in A [m/s^2] and cable model.
+        feedforward: ``"inverse_dynamics"`` or ``"none"`` (then ``pretension`` everywhere).
+        pretension: the tension the closed form stays nearest to [N].
+        desired_states: (K + 1, 13) desired states (reference layout).
+        desired_accels: (K + 1, 6) desired ``[a_G; alpha]`` in A [m/s^2; rad/s^2].
+
+    Returns:
+        (K + 1, n) desired lengths [m], (K + 1, n) their rates [m/s], (K + 1, n) feedforward
+        tensions clipped to the limits [N], and (K + 1,) booleans: the feedforward wrench was
+        feasible.
+
+    Raises:
+        CdrpmError: per-cable tension limits, or cable weight (which the kernel has not).
+    """
+    robot = model.robot
+    if robot.cable_weight:
+        raise CdrpmError("robot.cable_weight: true, but the compiled law table has no cable weight")
+    tmin, tmax = robot.scalar_limits("robot.tension_min")
+    ys = np.ascontiguousarray(desired_states, dtype=float)
+    ad = np.ascontiguousarray(desired_accels, dtype=float)
+    rows, n = ys.shape[0], robot.n_cables
+    lengths, rates, tau_ff = (np.empty((rows, n)) for _ in range(3))
+    infeasible = np.zeros(rows, dtype=np.int64)
+    _tables(
+        _blocks(np.asarray(robot.frame_anchors, dtype=float)[None])[0],
+        _blocks(np.asarray(robot.platform_anchors, dtype=float)[None])[0],
+        float(robot.mass),
+        np.array(robot.inertia, dtype=float),
+        float(robot.cable_density),
+        float(model.kappa),
+        np.array(model.gravity, dtype=float),
+        1 if feedforward == "inverse_dynamics" else 0,
+        float(pretension),
+        tmin,
+        tmax,
+        ys,
+        ad,
+        lengths,
+        rates,
+        tau_ff,
+        infeasible,
+    )
+    return lengths, rates, tau_ff, infeasible == 0
 
 
 def warm_up() -> float:

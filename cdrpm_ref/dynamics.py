@@ -229,8 +229,11 @@ class Model:
         return dy
 
     # -------------------------------------------------------- implicit form
-    def cable_forces(self, y: Array, accel: Array, tensions: Array) -> CableForces:
-        """Forces of the cables at a state and platform acceleration ``[a_G; alpha]`` in A.
+    def cable_forces(
+        self, y: Array, accel: Array, tensions: Array, cs: CableState | None = None
+    ) -> CableForces:
+        """Forces of the cables at a state and platform acceleration ``[a_G; alpha]`` in A
+        (``cs``: the state's :meth:`cable_state`, when the caller has it).
 
         Implements eq. (9): the cable's momentum balance, with the momentum that enters at
         A_i, and its angular momentum balance about A_i.
@@ -239,7 +242,7 @@ class Model:
         one along ``u_i`` (printed with a scalar term, a ``rho L^2 / 2`` prefactor and a
         bracket of mixed units); see docs/cable_dynamics.md.
         """
-        cs = self.cable_state(y)
+        cs = self.cable_state(y) if cs is None else cs
         mp, h = self._cable_terms(cs)
         sdd = accel[:3] + cross(accel[3:], cs.E) + cs.centripetal
         inertial = -np.einsum("nij,nj->ni", mp, sdd) - h

@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .compiled_model import CompiledModel
 from .dynamics import Model
 from .integrate import Trajectory
 from .rotation import Array
@@ -52,6 +53,13 @@ def sample_outputs(
         "radial_inertial": np.empty((count, n)),
     }
     tau_rows = np.asarray(tensions) if not callable(tensions) else None
+    # the accelerations by the compiled explicit form where the model is the plain Model
+    # (equal to round-off); the cable forces by the model's own equations
+    explicit = (
+        CompiledModel(model.robot, model.gravity, model.cable_model)
+        if type(model) is Model
+        else model
+    )
     for k, (t, y) in enumerate(zip(traj.t, traj.y, strict=True)):
         if callable(tensions):
             tau = tensions(t, y)
@@ -60,9 +68,9 @@ def sample_outputs(
         else:
             tau = np.asarray(tau_rows)
         wr = wrench(t, y) if callable(wrench) else wrench
-        acc = model.accelerations(y, tau, wr)
+        acc = explicit.derivative(y, tau, wr)[7:13]
         cs = model.cable_state(y)
-        forces = model.cable_forces(y, acc, tau)
+        forces = model.cable_forces(y, acc, tau, cs)
         out["acceleration"][k] = acc
         out["length"][k] = cs.length
         out["rate"][k] = cs.rate

@@ -7,6 +7,7 @@ otherwise.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,11 @@ def cross(a: Array, b: Array) -> Array:
 
 def quat_to_matrix(q: Array) -> Array:
     """Rotation matrix of a quaternion ``[w, x, y, z]`` (normalised here), B to A."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    w, x, y, z = np.asarray(q, dtype=float).tolist()  # Python floats: no array per entry
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not 0.0 < norm < math.inf:  # a zero or non-finite quaternion: no rotation (NaNs)
+        return np.full((3, 3), np.nan)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -126,3 +131,37 @@ def quats_to_rotvecs(q: Array) -> Array:
     # angle / s -> 2 as s -> 0 (q = [1, 0, 0, 0] + small)
     scale = np.where(s > 1e-300, angle / np.maximum(s, 1e-300), 2.0)
     return q[..., 1:] * scale
+
+
+def rotvecs_to_quats(rv: Array) -> Array:
+    """Unit quaternions ``[w, x, y, z]`` of (..., 3) stacks of rotation vectors [rad]."""
+    rv = np.asarray(rv, dtype=float)
+    angle = np.linalg.norm(rv, axis=-1, keepdims=True)
+    # sin(angle / 2) / angle -> 1/2 as angle -> 0
+    scale = np.where(angle > 1e-300, np.sin(0.5 * angle) / np.maximum(angle, 1e-300), 0.5)
+    return np.concatenate([np.cos(0.5 * angle), scale * rv], axis=-1)
+
+
+def orientation_errors(q_a: Array, q_b: Array) -> Array:
+    """(...,) angles [rad] of the rotations between two (..., 4) stacks of quaternions
+    ``[w, x, y, z]``, in [0, pi]: :func:`orientation_error` over a stack."""
+    qa = np.asarray(q_a, dtype=float)
+    qb = np.asarray(q_b, dtype=float)
+    qa = qa / np.linalg.norm(qa, axis=-1, keepdims=True)
+    qb = qb / np.linalg.norm(qb, axis=-1, keepdims=True)
+    d = quat_product(qa * np.array([1.0, -1.0, -1.0, -1.0]), qb)
+    return np.asarray(2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0])))
+
+
+def quats_to_matrices(q: Array) -> Array:
+    """(..., 3, 3) rotation matrices (B to A) of (..., 4) quaternions ``[w, x, y, z]``
+    (normalised here): :func:`quat_to_matrix` over a stack."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = (q[..., k] for k in range(4))
+    rows = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)

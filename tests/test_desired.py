@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.desired import RAMPS, SinusoidTrajectory, desired, left_jacobian
+from bench.desired import RAMPS, SinusoidTrajectory, desired, desired_many, left_jacobian
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import quat_multiply, rotvec_to_quat
 
@@ -126,3 +126,26 @@ def test_left_jacobian_maps_rotation_vector_rates_to_angular_velocity(angle: flo
         2.0 * step[1:] * np.sign(step[0]), left_jacobian(theta) @ d, rtol=0, atol=1e-13
     )
     np.testing.assert_array_equal(left_jacobian(np.zeros(3)), np.eye(3))
+
+
+def test_desired_many_equals_desired_at_each_time() -> None:
+    traj = SinusoidTrajectory(
+        "sinusoid",
+        np.array([0.0, 0.0, 0.0, 1e-6, 0.0, 0.0]),  # through the small-angle branch near 0
+        np.array([0.05, 0.08, 0.035, 0.05, 0.05, 0.05]),
+        np.array([0.5, 0.4, 0.6, 0.3, 0.35, 0.25]),
+        np.array([1.57, 0.0, 0.785, 0.0, 1.57, 0.785]),
+        "septic",
+        2.0,
+    )
+    times = np.linspace(0.0, 3.0, 61)
+    states, accels = desired_many(traj, times)
+    assert states.shape == (61, 13)
+    assert accels.shape == (61, 6)
+    for k, t in enumerate(times):
+        y, a = desired(traj, float(t))
+        np.testing.assert_array_equal(states[k], y)
+        np.testing.assert_array_equal(accels[k], a)
+        theta, theta_dot = traj.components(t, 0)[3:], traj.components(t, 1)[3:]
+        np.testing.assert_allclose(y[10:13], left_jacobian(theta) @ theta_dot, atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(states[:, 3:7], axis=1), 1.0, rtol=0, atol=1e-15)

@@ -31,13 +31,14 @@ from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions
 from bench.cases.winch import Measure, encoder, run_position_winches, stretch
-from bench.desired import Trajectory, desired
+from bench.desired import Trajectory, desired, desired_many
 from bench.engines.base import Engine
 from bench.results import EngineRun
 from bench.scenario import Scenario
 from cdrpm_ref import Model, Robot
+from cdrpm_ref.batch_numba import law_table
 from cdrpm_ref.force_distribution import distribute
-from cdrpm_ref.rotation import Array, orientation_error, quat_to_matrix
+from cdrpm_ref.rotation import Array, orientation_errors, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,8 @@ class PdLaw:
         feedforward: ``"inverse_dynamics"`` or ``"none"``.
         distribution: force-distribution method for the feedforward.
         pretension: tension the distribution stays near, and the feedforward of ``"none"`` [N].
+        compiled_table: let :meth:`table` take the compiled closed form where it applies
+            (:attr:`compiled`); False tables the readable :meth:`terms` at every instant.
     """
 
     model: Model
@@ -85,14 +88,21 @@ class PdLaw:
     feedforward: str = "inverse_dynamics"
     distribution: str = "qp"
     pretension: float = 100.0
+    compiled_table: bool = True
     clips: int = field(default=0, init=False)
     infeasible: int = field(default=0, init=False)
 
     def reference_terms(self, t: float, traj: Trajectory) -> tuple[Array, Array, Array, bool]:
         """The time-only terms at t [s]: ``L_d`` [m], ``dL_d/dt`` [m/s], ``tau_ff`` [N]
-        (before clipping) and whether the feedforward wrench was feasible."""
-        robot: Robot = self.model.robot
+        (within the limits) and whether the feedforward wrench was feasible."""
         y_d, a_d = desired(traj, t)
+        return self.terms(y_d, a_d)
+
+    def terms(self, y_d: Array, a_d: Array) -> tuple[Array, Array, Array, bool]:
+        """The time-only terms at a desired state (13,) and acceleration (6,) in A: ``L_d``
+        [m], ``dL_d/dt`` [m/s], ``tau_ff`` [N] (within the limits) and whether the feedforward
+        wrench was feasible."""
+        robot: Robot = self.model.robot
         rot_d = quat_to_matrix(y_d[3:7])
         geo_d = robot.geometry(y_d[:3], rot_d)
         jac_d = np.hstack([geo_d.u, np.cross(geo_d.E, geo_d.u)])
@@ -113,6 +123,19 @@ class PdLaw:
         else:
             tau_ff = np.full(robot.n_cables, self.pretension)
         return geo_d.length, rates_d, tau_ff, feasible
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`table` takes the compiled closed form
+        (:func:`cdrpm_ref.batch_numba.law_table`): the closed-form distribution, one tension
+        limit pair for every cable, no cable weight."""
+        robot = self.model.robot
+        return (
+            self.compiled_table
+            and self.distribution == "closed_form"
+            and robot.uniform_limits
+            and not robot.cable_weight
+        )
 
     def feedback(
         self,
@@ -145,6 +168,7 @@ class PdLaw:
             self.feedforward,
             self.distribution,
             float(self.pretension),
+            self.compiled,
             traj,
             np.asarray(grid, dtype=float).tobytes(),
         )
@@ -163,10 +187,16 @@ class PdLaw:
             return _TABLES[key]
         start = time.perf_counter()
         n = self.model.robot.n_cables
-        lengths, rates, tau_ff = (np.empty((grid.size, n)) for _ in range(3))
-        feasible = np.empty(grid.size, dtype=bool)
-        for k, t_k in enumerate(grid):
-            lengths[k], rates[k], tau_ff[k], feasible[k] = self.reference_terms(float(t_k), traj)
+        states, accels = desired_many(traj, grid)
+        if self.compiled:
+            lengths, rates, tau_ff, feasible = law_table(
+                self.model, self.feedforward, self.pretension, states, accels
+            )
+        else:
+            lengths, rates, tau_ff = (np.empty((grid.size, n)) for _ in range(3))
+            feasible = np.empty(grid.size, dtype=bool)
+            for k in range(grid.size):
+                lengths[k], rates[k], tau_ff[k], feasible[k] = self.terms(states[k], accels[k])
         for a in (lengths, rates, tau_ff, feasible):
             a.setflags(write=False)
         out = LawTable(
@@ -330,11 +360,9 @@ def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
     the scenario's error bounds when it sets both."""
     assert scenario.trajectory is not None
     assert scenario.pd is not None
-    want = np.array([desired(scenario.trajectory, tk)[0] for tk in run.t])
+    want, _ = desired_many(scenario.trajectory, run.t)
     pos = float(np.max(np.linalg.norm(run.states[:, :3] - want[:, :3], axis=1)))
-    ang = max(
-        orientation_error(a, b) for a, b in zip(run.states[:, 3:7], want[:, 3:7], strict=True)
-    )
+    ang = float(np.max(orientation_errors(run.states[:, 3:7], want[:, 3:7])))
     out: dict[str, Any] = {
         "max_tracking_position_error_m": pos,
         "max_tracking_orientation_error_rad": ang,

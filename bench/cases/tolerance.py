@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from bench.cases.options import RunOptions
-from bench.desired import desired
+from bench.desired import desired_many
 from bench.scenario import Scenario
 from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
 from cdrpm_ref.rotation import Array, quat_product, quats_to_rotvecs
@@ -171,9 +171,8 @@ def _desired_table(scenario: Scenario) -> tuple[Array, Array]:
     if key not in _DESIRED:
         steps = int(round(scenario.time.duration / scenario.pd.control_period))
         t = scenario.pd.control_period * np.arange(steps + 1)
-        pairs = [desired(scenario.trajectory, tk) for tk in t]
         _DESIRED.clear()
-        _DESIRED[key] = (np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs]))
+        _DESIRED[key] = desired_many(scenario.trajectory, t)
     return _DESIRED[key]
 
 

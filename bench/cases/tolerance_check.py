@@ -15,7 +15,7 @@ import numpy as np
 
 from bench.cases.pd import PdLaw, run_closed_loop
 from bench.cases.tolerance import draws, errors, radii_of, run_unit, spec_for
-from bench.desired import desired
+from bench.desired import desired_many
 from bench.engines import make_engine
 from bench.scenario import Scenario
 from cdrpm_ref import Model, Robot
@@ -63,7 +63,7 @@ def mujoco_subset_check(
     assert scenario.trajectory is not None
     out: dict[str, Any] = {}
     robot = scenario.robot
-    want = np.array([desired(scenario.trajectory, tk)[0] for tk in scenario.time.times()])
+    want, _ = desired_many(scenario.trajectory, scenario.time.times())
     unit_fixed, unit_moving = draws(scenario, subset)
     for anchor_set in tol.which:
         pair = (

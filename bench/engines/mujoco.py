@@ -26,7 +26,7 @@ _INTEGRATORS = {
 
 def warning_counts(data: mujoco.MjData) -> Array:
     """(mjNWARNING,) MuJoCo's warning counters of a data object (all zero when clean)."""
-    return np.array([w.number for w in data.warning], dtype=int)
+    return np.array(data.warning.number, dtype=int)
 
 
 def dense_tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> Array:
@@ -133,8 +133,8 @@ class MujocoEngine(Engine):
         self.data.xfrc_applied[self._body] = cv.reference_to_mujoco_wrench(wrench)
 
     def _check_warnings(self, what: str) -> None:
-        counts = warning_counts(self.data)
-        if np.any(counts):
+        if self.data.warning.number.any():  # the cheap look, at every advance
+            counts = warning_counts(self.data)
             names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts)]
             raise IntegrationError(f"mujoco: {what} raised warnings {names}")
 

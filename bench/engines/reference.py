@@ -8,6 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Model, Robot, simulate
+from cdrpm_ref.compiled_model import CompiledModel
 from cdrpm_ref.elastic import ElasticCables, ElasticTensions, WinchLengths
 from cdrpm_ref.quasi_static import QuasiStaticCatenary
 from cdrpm_ref.rotation import Array, quat_to_matrix
@@ -20,6 +21,9 @@ class ReferenceEngine(Engine):
 
     Settings:
         method: ``"DOP853"`` (default), ``"RK4"`` (fixed step) or ``"IDA"`` (implicit form).
+            DOP853 evaluates the explicit form in the compiled kernel
+            (:class:`cdrpm_ref.compiled_model.CompiledModel`: ``Model``'s equations, equal to
+            round-off); IDA integrates ``Model``'s own implicit residual.
         rtol: relative tolerance of DOP853 and IDA (1e-10).
         atol: absolute tolerance of DOP853 and IDA, in state units (1e-12).
         timestep: RK4 step [s] (1e-4); every output interval must be a whole number of steps.
@@ -81,6 +85,12 @@ class ReferenceEngine(Engine):
             self.model: Model = QuasiStaticCatenary(robot, self.gravity, stiffness=float(ea[0]))
         else:
             self.model = Model(robot, self.gravity, str(self.settings["cable_model"]))  # type: ignore[arg-type]
+        # DOP853 evaluates the explicit form compiled; IDA integrates Model's implicit residual
+        self.explicit: Model = (
+            self.model
+            if self.catenary
+            else CompiledModel(robot, self.gravity, self.model.cable_model)
+        )
         self._y = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)])
 
     def _reset(self, state: Array) -> None:
@@ -91,7 +101,7 @@ class ReferenceEngine(Engine):
         if s["method"] == "RK4" and not self.catenary:
             return self._advance_rk4(t_out, tensions, wrench)
         traj = simulate(
-            self.model,
+            self.explicit if s["method"] == "DOP853" else self.model,
             self._y,
             np.concatenate([[self._t], t_out]),
             tensions,
@@ -156,7 +166,7 @@ class ReferenceEngine(Engine):
         law = ElasticTensions(self.robot, self.cables, winch)
         s = self.settings
         traj = simulate(
-            self.model,
+            self.explicit if s["method"] == "DOP853" else self.model,
             self._y,
             np.concatenate([[t0], t_out]),
             law,

@@ -30,7 +30,7 @@ from .workload import STEP, SWEEP_RADII, SWEEP_SAMPLE_EVERY, SWEEP_SEED, THREADS
 def _sweep_problem(samples: int, duration: float) -> tuple[BatchClosedLoop, Array, Array, Array]:
     """The assembly sweep: plant anchors perturbed in balls, nominal controller; desired
     trajectory of the tolerance scenarios, computed once (returned)."""
-    from bench.desired import desired
+    from bench.desired import desired_many
 
     scenario = load_scenario(SCENARIO_ROOT / "tolerance" / "ats_assembly.toml")
     assert scenario.pd is not None
@@ -50,9 +50,7 @@ def _sweep_problem(samples: int, duration: float) -> tuple[BatchClosedLoop, Arra
     nominal = BatchGeometry.tile(robot.frame_anchors, robot.platform_anchors, samples)
     loop = _batch_loop(robot, scenario.gravity, pd, plant, nominal, 1)
     steps = int(round(duration / pd.control_period))
-    pairs = [desired(scenario.trajectory, k * pd.control_period) for k in range(steps + 1)]
-    ys = np.array([p[0] for p in pairs])
-    ad = np.array([p[1] for p in pairs])
+    ys, ad = desired_many(scenario.trajectory, pd.control_period * np.arange(steps + 1))
     return loop, ys, ad, ys[0]
 
 

@@ -19,11 +19,14 @@ table.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from bench.provenance import available_cpus
+from bench.report import figures as fg
 from bench.report.chromium import print_pdf
-from bench.report.load import Inputs, collect
+from bench.report.load import Inputs, ReportError, collect
 from bench.report.page import Report
 from bench.report.sections.ats import ats_radii
 from bench.report.sections.cable_effects import cable_effects
@@ -67,9 +70,34 @@ def render_html(context: dict[str, Any]) -> str:
     return env.get_template("report.html.j2").render(**context).lstrip()
 
 
-def build_context(inputs: Inputs) -> dict[str, Any]:
-    """Every section of the page, pictures drawn."""
+def build_context(inputs: Inputs, jobs: int = 1) -> dict[str, Any]:
+    """Every section of the page, pictures drawn and figures saved (on ``jobs`` worker
+    processes, while MuJoCo's children draw the pictures)."""
     start = time.perf_counter()
+    with fg.deferred(jobs) as batch:
+        context = _sections(inputs, start)
+        with ThreadPoolExecutor(1) as drawing:
+            shots = context.pop("_pictures")
+            pictures = drawing.submit(shots.draw)
+            uris = batch.resolve()
+            pictures.result()
+    context = fg.substitute(context, uris)
+    robot = context["robot"]
+    if not robot.get("uri"):
+        robot["reason"] = shots.failure or "not rendered"
+    for sec in context["scenarios"]:
+        for block in sec.blocks:
+            if block["kind"] == "gallery" and not all(i.get("uri") for i in block["pictures"]):
+                block.update(kind="missing", text=f"Snapshots not drawn: {shots.failure}")
+    context["footer"] = (
+        f"Made by `cdrpm-bench report` in {time.perf_counter() - start:.1f} s (before "
+        "printing). The PDF is Chromium's print of this page."
+    )
+    return context
+
+
+def _sections(inputs: Inputs, start: float) -> dict[str, Any]:
+    """Every section of the page; its pictures queued (``_pictures``), not yet drawn."""
     report = Report(inputs)
     head = header(report)
     overall, detail, line = verdicts(report)
@@ -90,14 +118,6 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
         cable_effects(report),
         perf(report),
     ]
-    report.pictures.draw()
-    robot = head["robot"]
-    if not robot.get("uri"):
-        robot["reason"] = report.pictures.failure or "not rendered"
-    for sec in scenarios:
-        for block in sec.blocks:
-            if block["kind"] == "gallery" and not all(i.get("uri") for i in block["pictures"]):
-                block.update(kind="missing", text=f"Snapshots not drawn: {report.pictures.failure}")
     n = len(inputs.scenarios)
     return {
         "title": "cdrpm-bench: KNTU CDRPM dynamics, three engines",
@@ -109,7 +129,7 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
             + "); nothing is simulated. SI units, angles in radians."
         ),
         "front": [claims(report)],
-        "robot": robot,
+        "robot": head["robot"],
         "provenance": head["provenance"],
         "wall_times": head["wall_times"],
         "verdict_line": line,
@@ -119,14 +139,11 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
         "scenarios": scenarios,
         "paper": [p for p in paper if p is not None],
         "extras": [e for e in extras if e is not None],
-        "footer": (
-            f"Made by `cdrpm-bench report` in {time.perf_counter() - start:.1f} s (before "
-            "printing). The PDF is Chromium's print of this page."
-        ),
+        "_pictures": report.pictures,
     }
 
 
-def build_report(results: list[Path], out: Path) -> tuple[Path, Path]:
+def build_report(results: list[Path], out: Path, jobs: int | None = None) -> tuple[Path, Path]:
     """Build ``index.html`` and ``report.pdf`` from stored results.
 
     Args:
@@ -135,6 +152,7 @@ def build_report(results: list[Path], out: Path) -> tuple[Path, Path]:
             ``reference_demo.json`` and ``perf/perf.json`` are also looked for beside and above
             each folder.
         out: output folder, created if needed.
+        jobs: worker processes saving the figures; None for the CPUs this process may use.
 
     Returns:
         The paths of ``index.html`` and ``report.pdf``.
@@ -145,7 +163,9 @@ def build_report(results: list[Path], out: Path) -> tuple[Path, Path]:
     """
     inputs = collect([Path(p) for p in results])
     out.mkdir(parents=True, exist_ok=True)
-    html = render_html(build_context(inputs))
+    if jobs is not None and jobs < 1:
+        raise ReportError(f"--jobs: {jobs}, expected at least 1")
+    html = render_html(build_context(inputs, available_cpus() if jobs is None else jobs))
     index = out / "index.html"
     write_atomic(index, html)
     pdf = print_pdf(index, out / "report.pdf")

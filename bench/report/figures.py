@@ -8,9 +8,12 @@ unit; times are in s, positions in m, angles in rad, forces in N.
 from __future__ import annotations
 
 import base64
+import contextlib
+import dataclasses
 import io
 import math
-from collections.abc import Mapping, Sequence
+import pickle
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import matplotlib
@@ -85,17 +88,108 @@ def _power_of_ten(value: float, _pos: int | None = None) -> str:
 _POWER_OF_TEN = FuncFormatter(_power_of_ten)
 
 
-def to_uri(fig: Figure) -> str:
-    """Close a figure and return it as an SVG data URI."""
-    buf = io.BytesIO()
+def _prepared(fig: Figure) -> Figure:
+    """Log axes labelled ``10⁻⁸`` (no minor labels): the figure as it is saved."""
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "log":
                 axis.set_major_formatter(_POWER_OF_TEN)
                 axis.set_minor_formatter(NullFormatter())
-    fig.savefig(buf, format="svg", metadata={"Date": None})
-    plt.close(fig)
+    return fig
+
+
+def svg_uri(fig: Figure) -> str:
+    """A figure saved as an SVG data URI (the figure is left open)."""
+    buf = io.BytesIO()
+    _prepared(fig).savefig(buf, format="svg", metadata={"Date": None})
     return "data:image/svg+xml;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _save_pickled(blob: bytes) -> str:
+    """A pickled figure saved as an SVG data URI (in a worker process)."""
+    fig = pickle.loads(blob)
+    try:
+        return svg_uri(fig)
+    finally:
+        plt.close(fig)
+
+
+class FigureBatch:
+    """Figures saved together at the end, on worker processes: while a batch is open
+    (:func:`deferred`), :func:`to_uri` pickles each figure and returns a placeholder, and
+    :meth:`resolve` saves them all and gives each placeholder its data URI. A figure that
+    cannot be pickled is saved at once."""
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = jobs
+        self._blobs: dict[str, bytes] = {}
+
+    def add(self, fig: Figure) -> str:
+        """Queue a figure; returns its placeholder (a string no figure URI can equal)."""
+        _prepared(fig)
+        try:
+            blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            return svg_uri(fig)
+        token = f"cdrpm-figure:{len(self._blobs)}"
+        self._blobs[token] = blob
+        return token
+
+    def resolve(self) -> dict[str, str]:
+        """Save every queued figure; placeholder -> data URI."""
+        tokens, blobs = list(self._blobs), list(self._blobs.values())
+        if self.jobs <= 1 or len(blobs) < 2:
+            uris = [_save_pickled(b) for b in blobs]
+        else:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(min(self.jobs, len(blobs)), context) as pool:
+                uris = list(pool.map(_save_pickled, blobs, chunksize=4))
+        self._blobs.clear()
+        return dict(zip(tokens, uris, strict=True))
+
+
+_BATCH: list[FigureBatch] = []
+
+
+@contextlib.contextmanager
+def deferred(jobs: int) -> Iterator[FigureBatch]:
+    """Open a :class:`FigureBatch` for the figures made inside the block."""
+    batch = FigureBatch(jobs)
+    _BATCH.append(batch)
+    try:
+        yield batch
+    finally:
+        _BATCH.remove(batch)
+
+
+def substitute(value: Any, uris: Mapping[str, str]) -> Any:
+    """``value`` with every placeholder replaced by its URI: strings are returned replaced;
+    dicts, lists and dataclass objects (a page's sections) are changed in place."""
+    if isinstance(value, str):
+        return uris.get(value, value)
+    if isinstance(value, dict):
+        for k, v in value.items():
+            value[k] = substitute(v, uris)
+    elif isinstance(value, list):
+        value[:] = [substitute(v, uris) for v in value]
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for f in dataclasses.fields(value):
+            replaced = substitute(getattr(value, f.name), uris)
+            if isinstance(replaced, str):
+                object.__setattr__(value, f.name, replaced)
+    return value
+
+
+def to_uri(fig: Figure) -> str:
+    """Close a figure and return it as an SVG data URI, or, inside :func:`deferred`, as a
+    placeholder that the batch resolves."""
+    try:
+        return _BATCH[-1].add(fig) if _BATCH else svg_uri(fig)
+    finally:
+        plt.close(fig)
 
 
 def png_uri(png: bytes) -> str:

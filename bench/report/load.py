@@ -23,7 +23,7 @@ from bench.results import CableInertia, EngineRun, read_cable_inertia
 from bench.scenario import Scenario, load_scenario
 from bench.storage import read_run_for_report, read_summary
 from cdrpm_ref import CdrpmError
-from cdrpm_ref.rotation import Array, quat_product
+from cdrpm_ref.rotation import Array, orientation_errors, rotvecs_to_quats
 
 #: Repository root, against which a summary's relative scenario path is also tried.
 ROOT = Path(__file__).resolve().parents[2]
@@ -226,24 +226,6 @@ def collect(paths: list[Path]) -> Inputs:
     )
 
 
-def angle_between(qa: Array, qb: Array) -> Array:
-    """(N,) angle [rad] of the rotation between two (N, 4) stacks of quaternions ``wxyz``.
-
-    Same formula as :func:`cdrpm_ref.rotation.orientation_error`, over a stack.
-    """
-    qa = qa / np.linalg.norm(qa, axis=1, keepdims=True)
-    qb = qb / np.linalg.norm(qb, axis=1, keepdims=True)
-    d = quat_product(qa * np.array([1.0, -1.0, -1.0, -1.0]), qb)
-    return np.asarray(2.0 * np.arctan2(np.linalg.norm(d[:, 1:], axis=1), np.abs(d[:, 0])))
-
-
-def rotvecs_to_quats(rv: Array) -> Array:
-    """(N, 4) quaternions ``wxyz`` of (N, 3) rotation vectors [rad]."""
-    angle = np.linalg.norm(rv, axis=1, keepdims=True)
-    scale = np.where(angle > 1e-12, np.sin(angle / 2) / np.maximum(angle, 1e-300), 0.5)
-    return np.concatenate([np.cos(angle / 2), rv * scale], axis=1)
-
-
 def differences(run: EngineRun, against: EngineRun) -> tuple[Array, Array, Array] | None:
     """Per-sample |position difference| [m] and orientation angle [rad] of two runs on the
     same time grid, or None if their grids differ."""
@@ -251,7 +233,7 @@ def differences(run: EngineRun, against: EngineRun) -> tuple[Array, Array, Array
     if count < 2 or not np.allclose(run.t[:count], against.t[:count], rtol=0, atol=1e-9):
         return None
     pos = np.linalg.norm(run.states[:count, :3] - against.states[:count, :3], axis=1)
-    ang = angle_between(run.states[:count, 3:7], against.states[:count, 3:7])
+    ang = orientation_errors(run.states[:count, 3:7], against.states[:count, 3:7])
     return run.t[:count], pos, ang
 
 
@@ -262,5 +244,5 @@ def tracking_errors(scenario: Scenario, run: EngineRun) -> tuple[Array, Array, A
         return None
     want = scenario.trajectory.components(run.t, 0)
     pos = np.linalg.norm(run.states[:, :3] - want[:, :3], axis=1)
-    ang = angle_between(run.states[:, 3:7], rotvecs_to_quats(want[:, 3:]))
+    ang = orientation_errors(run.states[:, 3:7], rotvecs_to_quats(want[:, 3:]))
     return run.t, pos, ang

@@ -76,15 +76,23 @@ class Pictures:
         self._jobs.setdefault(model, []).append((view, item))
 
     def draw(self) -> None:
-        """Draw every queued view; on failure, leave the URIs empty and keep the reason."""
-        for model, jobs in self._jobs.items():
+        """Draw every queued view, one child process per model, the children at once; on
+        failure, leave the URIs empty and keep the reason."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        def one(model: tuple[str, str, str]) -> None:
+            jobs = self._jobs[model]
             try:
                 pngs = render(*model, [view for view, _ in jobs])
             except (RenderError, OSError) as exc:
                 self.failure = str(exc)
-                continue
+                return
             for (_, item), png in zip(jobs, pngs, strict=True):
                 item["uri"] = fg.png_uri(png)
+
+        if self._jobs:
+            with ThreadPoolExecutor(len(self._jobs)) as pool:  # threads wait on children
+                list(pool.map(one, list(self._jobs)))
 
 
 class Report:

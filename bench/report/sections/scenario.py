@@ -7,11 +7,11 @@ import numpy as np
 
 from bench.report import figures as fg
 from bench.report.cells import anchor, cell, fmt, num, table, verdict
-from bench.report.load import ScenarioResults, differences, rotvecs_to_quats
+from bench.report.load import ScenarioResults, differences
 from bench.report.page import Report, Section
 from bench.report.render import View, shipped_model
 from bench.results import EngineRun
-from cdrpm_ref.rotation import Array, quats_to_rotvecs
+from cdrpm_ref.rotation import Array, quats_to_rotvecs, rotvecs_to_quats
 
 
 def _pose(run: EngineRun) -> Array:

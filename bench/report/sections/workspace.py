@@ -262,7 +262,13 @@ def workspace_section(report: Report, s: ScenarioResults) -> Section:
             "not drawn here."
         )
     rows = [(_orientation_text(orientations[k]), k) for k in full_rank]
-    for c, block in margins.items():
+    drawn = margins if robot.startswith("kntu_cdrpm") else dict(list(margins.items())[:1])
+    if len(drawn) < len(margins) and rows:
+        sec.text(
+            f"Slices are drawn for the {next(iter(drawn))} margin; the other criteria's "
+            "workspaces are in the volume table above."
+        )
+    for c, block in drawn.items():
         if not rows:
             break
         sec.figure(
