@@ -1,6 +1,7 @@
 """Scenarios for every robot of the library, generated from templates.
 
-For each model folder ``models/<robot>/`` with a ``robot.toml``, five scenarios under
+For each model folder ``models/<robot>/`` imported from CASPR (its ``robot.toml`` beside a
+``caspr/`` folder), five scenarios under
 ``bench/scenarios/library/<robot>/``:
 
 * ``static_balance`` (open loop): the platform at rest at the home pose under gravity, held by
@@ -11,8 +12,8 @@ For each model folder ``models/<robot>/`` with a ``robot.toml``, five scenarios 
   eigenvalues of ``M^-1 K`` there and the stability verdict under constant tensions;
 * ``pd_circle`` (pd): the joint-space PD tracks, over its 0.5 s ramp, a horizontal circle
   about home whose radius is 1 % of the frame's size and whose peak acceleration is
-  0.5 m/s^2 (the KNTU's ``pd.circle_xy``: 0.05 m at 0.5 Hz), with gains from the robot's own
-  ``M^-1 J^T J`` at home (see :func:`pd_gains`);
+  0.5 m/s^2 (the KNTU's ``pd.circle_xy``: 0.05 m at 0.5 Hz), with the schema's default
+  gains for the robot (from its own ``M^-1 J^T J`` at home);
 * ``workspace_gravity`` and ``workspace_box`` (workspace): the three workspaces over the
   robot's own box of positions (``[workspace]`` of its ``robot.toml``), at the home
   orientation, under gravity alone and with a wrench box of +-10 % of the platform's weight
@@ -20,11 +21,15 @@ For each model folder ``models/<robot>/`` with a ``robot.toml``, five scenarios 
   KNTU's +-10 N / +-1 N m, relative to the robot), on a grid of
   :data:`WORKSPACE_POINTS` cubed positions.
 
-Every default that depended on the KNTU CDRPM's size is relative to the robot: the comparison
-tolerances scale with the frame's size, the compared window with the growth rate of an
-unstable equilibrium, MuJoCo's step with the fastest mode, the PD gains with the robot's
-inertia and geometry. Regenerate with ``python -m bench.library``; ``tests/test_library.py``
-fails if the shipped files drift.
+Every setting that would depend on the KNTU CDRPM's size is relative to the robot: the PD
+gains are the schema's own defaults (:func:`bench.scenario.defaults.pd_gains`, from the
+robot's ``M^-1 J^T J`` at home), so the files leave them out; the comparison tolerances are
+written, 5e-10 m (open loop) and 2e-9 m (PD) per metre of frame and 1e-9 rad and 4e-9 rad,
+because they are tighter than the schema's defaults (1e-8 m for the preset's 4.9 m frame, i.e.
+2.04e-9 m per metre, and 1e-8 rad); the compared window scales with the growth rate of an
+unstable equilibrium and MuJoCo's step with the fastest mode, which no default knows.
+Regenerate with ``python -m bench.library``; ``tests/test_library.py`` fails if the shipped
+files drift.
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import matrix_to_quat
 from cdrpm_ref.stiffness import modes
 
+from .scenario.defaults import pd_gains
 from .scenario.schema import SCENARIO_ROOT
 from .scenario.sections import read_robot
 from .scenario.table import Table
@@ -62,12 +68,6 @@ GROWTH = 1e4
 #: MuJoCo RK4 steps per radian of the fastest mode (omega dt <= 0.02: RK4's phase error
 #: ~(omega dt)^4 / 120 per step, far below the tolerances over a run).
 STEPS_PER_RADIAN = 50.0
-#: PD gains relative to the robot, from the KNTU preset's (kd = 300 N s/m, kp = 3.5e4 N/m at
-#: 1 kHz): with lambda the eigenvalues of M^-1 J^T J at home [1/kg, 1/(kg m^2)], the fastest
-#: mode's kd lambda_max dt is 1.1205 (< 2: the zero-order hold stays stable) and the slowest
-#: mode's damping ratio kd lambda_min / (2 sqrt(kp lambda_min)) is 0.38287.
-KD_STEP = 1.1205
-ZETA = 0.38287
 CONTROL_RATE = 1000.0  # [Hz]
 CIRCLE_RADIUS = 0.01  # [m per m of frame size]
 CIRCLE_ACCELERATION = 0.5  # [m/s^2] peak
@@ -114,19 +114,6 @@ def home_tensions(robot: Robot) -> np.ndarray:
 
 def _sig(x: float, digits: int = 3) -> float:
     return float(f"{x:.{digits}g}")
-
-
-def pd_gains(robot: Robot) -> tuple[float, float]:
-    """``(kp [N/m], kd [N s/m])`` for the robot at home: ``kd = KD_STEP / (lambda_max dt)``,
-    ``kp = lambda_min (kd / (2 ZETA))^2``, lambda the eigenvalues of ``M^-1 J^T J`` (M with
-    the cables' inertia at rest), dt the control period; 3 significant digits."""
-    model = Model(robot, np.array([0.0, 0.0, -GRAVITY]))
-    y = np.concatenate([robot.home_position, matrix_to_quat(robot.home_rotation), np.zeros(6)])
-    jac = robot.jacobian(robot.home_position, robot.home_rotation)
-    lam = np.sort(np.linalg.eigvals(np.linalg.solve(model.mass_matrix(y), jac.T @ jac)).real)
-    kd = KD_STEP * CONTROL_RATE / float(lam[-1])
-    kp = float(lam[0]) * (kd / (2.0 * ZETA)) ** 2
-    return _sig(kp), _sig(kd)
 
 
 def scenarios(folder: Path) -> dict[str, str]:
@@ -205,6 +192,7 @@ def scenarios(folder: Path) -> dict[str, str]:
         ]
     )
     kp, kd = pd_gains(robot)
+    assert kp is not None  # the robot's Jacobian has rank 6 at home (Robot and the importer)
     radius = CIRCLE_RADIUS * size
     freq = math.sqrt(CIRCLE_ACCELERATION / radius) / (2.0 * math.pi)
     lo, hi = robot.tension_min, robot.tension_max
@@ -221,8 +209,9 @@ def scenarios(folder: Path) -> dict[str, str]:
             'description = """',
             f"Closed loop on {name}: G tracks a horizontal circle of radius {radius:.3g} m about",
             f"home at {freq:.3g} Hz (peak acceleration {CIRCLE_ACCELERATION:g} m/s^2), PD at",
-            f"{CONTROL_RATE:g} Hz with inverse-dynamics feedforward; gains kp = {kp:g} N/m,",
-            f'kd = {kd:g} N s/m from the robot\'s M^-1 J^T J at home."""',
+            f"{CONTROL_RATE:g} Hz with inverse-dynamics feedforward; gains kp = {kp:.3g} N/m,",
+            f"kd = {kd:.3g} N s/m, the schema's defaults for this robot (from its M^-1 J^T J",
+            'at home)."""',
             "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
             "",
             "[engines.reference]                        # the defaults but MuJoCo's step",
@@ -243,8 +232,8 @@ def scenarios(folder: Path) -> dict[str, str]:
             f"phase = {_list([math.pi / 2, 0, 0, 0, 0, 0])}   # rad",
             "",
             "[pd]",
-            f"kp = {_num(kp)}  # N/m, this bench's choice (the paper gives no gain): see pd_gains",
-            f"kd = {_num(kd)}                             # N s/m",
+            "# kp, kd: the schema's defaults for this robot (docs/scenarios.md, defaults",
+            f"# relative to the robot): kp = {kp:.6g} N/m, kd = {kd:.6g} N s/m",
             f"control_rate = {_num(CONTROL_RATE)}                   # Hz",
             'feedforward = "inverse_dynamics"',
             'force_distribution = "closed_form"',
@@ -319,8 +308,10 @@ def workspace_scenarios(folder: Path, robot: Robot, rel: str) -> dict[str, str]:
 
 
 def library_folders(root: Path = MODELS_ROOT) -> list[Path]:
-    """Model folders with a ``robot.toml``, sorted."""
-    return sorted(p.parent for p in root.glob("*/robot.toml"))
+    """Model folders imported from CASPR (a ``robot.toml`` beside a ``caspr/`` folder of
+    sources), sorted. The preset's folder (``kntu_cdrpm``) has a ``robot.toml`` too, but its
+    scenarios are the paper's (``open_loop``, ``pd``, ``workspace``, ``tolerance``)."""
+    return sorted(p.parent for p in root.glob("*/robot.toml") if (p.parent / "caspr").is_dir())
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -39,7 +39,8 @@ Cables are numbered from 0 in the robot's order. Contacts are disabled; MuJoCo's
 damping, armature and friction loss are left at zero. Cable mass (``Robot.cable_density``)
 cannot be expressed in MJCF: the tendons are massless.
 
-Regenerate the shipped preset with ``python -m bench.mjcf models/kntu_cdrpm``.
+Regenerate the shipped preset (its MJCF, scene and ``robot.toml``) with
+``python -m bench.mjcf models/kntu_cdrpm``.
 """
 
 from __future__ import annotations
@@ -436,15 +437,23 @@ def write_model(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: write the preset's model into a folder (``models/kntu_cdrpm``)."""
+    """Command line: write the preset's model into a folder (``models/kntu_cdrpm``): its
+    MJCF, its scene and its ``robot.toml`` (by the importer's writer,
+    :func:`bench.caspr.write.preset_robot_toml`)."""
+    from bench.caspr.write import preset_robot_toml
+
     parser = argparse.ArgumentParser(
         prog="python -m bench.mjcf",
-        description="Write the MJCF model of the KNTU CDRPM preset (crossed pairing).",
+        description="Write the MJCF model and robot.toml of the KNTU CDRPM preset (crossed "
+        "pairing).",
     )
     parser.add_argument("folder", type=Path, help="output folder, e.g. models/kntu_cdrpm")
     parser.add_argument("--pairing", default="crossed", help="crossed (the preset) or plain")
     args = parser.parse_args(argv)
-    for path in write_model(Robot.kntu_cdrpm(pairing=args.pairing), args.folder):
+    paths = write_model(Robot.kntu_cdrpm(pairing=args.pairing), args.folder)
+    toml = args.folder / "robot.toml"
+    toml.write_text(preset_robot_toml(args.pairing))
+    for path in [*paths, toml]:
         print(path)
     return 0
 

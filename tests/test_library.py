@@ -125,20 +125,6 @@ def test_library_scenarios_are_the_generators_output() -> None:
             assert path.read_text() == text, f"{path} drifted; run `python -m bench.library`"
 
 
-def test_pd_gain_rule_gives_the_papers_gains_on_the_kntu() -> None:
-    """The library's PD gains are the KNTU's scaled by the robot's own M^-1 J^T J: on the
-    preset itself the rule gives back the paper's kp = 3.5e4 N/m and kd = 300 N s/m."""
-    from bench.library import pd_gains
-
-    assert pd_gains(Robot.kntu_cdrpm()) == (3.5e4, 300.0)
-    # massless cables, and a platform twice as heavy with the same geometry: both gains double
-    # (to the rule's rounding to 3 significant digits, 5e-3 relative)
-    kp1, kd1 = pd_gains(Robot.kntu_cdrpm(cable_density=0.0))
-    kp2, kd2 = pd_gains(Robot.kntu_cdrpm(mass=10.0, inertia=[0.066] * 3, cable_density=0.0))
-    assert kp2 == pytest.approx(2 * kp1, rel=5e-3)
-    assert kd2 == pytest.approx(2 * kd1, rel=5e-3)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
 def test_library_scenarios_pass_on_three_engines(folder: Path, tmp_path: Path) -> None:

@@ -3,6 +3,8 @@ generator's output; names, keyframe and the inertia are what the README says."""
 
 from __future__ import annotations
 
+import dataclasses
+import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -81,6 +83,30 @@ def test_committed_preset_matches_the_generator() -> None:
             f"{path.relative_to(ROOT)} drifted from bench.mjcf; "
             "regenerate with `python -m bench.mjcf models/kntu_cdrpm`"
         )
+
+
+def test_preset_robot_file_is_the_importers_writer_on_the_preset(tmp_path: Path) -> None:
+    """``models/kntu_cdrpm/robot.toml`` is what the importer's writer makes of the preset, and
+    reading it back (as a scenario's ``[robot] file`` does) gives the preset's robot, every
+    field equal, its name included; ``python -m bench.mjcf`` writes it and the README names
+    it."""
+    from bench.caspr.write import preset_robot_toml
+    from bench.scenario.sections import read_robot
+    from bench.scenario.table import Table
+
+    path = PRESET / "robot.toml"
+    assert path.read_text() == preset_robot_toml(), (
+        "models/kntu_cdrpm/robot.toml drifted from the preset; regenerate with "
+        "`python -m bench.mjcf models/kntu_cdrpm`"
+    )
+    loaded = read_robot(Table(str(path), "", tomllib.loads(path.read_text())), PRESET)
+    preset = Robot.kntu_cdrpm()
+    for f in dataclasses.fields(Robot):
+        np.testing.assert_array_equal(getattr(loaded, f.name), getattr(preset, f.name), f.name)
+    assert loaded.name == preset.name == "kntu_cdrpm_crossed"
+    assert mjcf.main([str(tmp_path / "kntu_cdrpm")]) == 0
+    assert (tmp_path / "kntu_cdrpm" / "robot.toml").read_text() == path.read_text()
+    assert "`robot.toml`" in (PRESET / "README.md").read_text()
 
 
 def test_write_model_round_trips(tmp_path: Path) -> None:

@@ -12,8 +12,8 @@ snapshots at the extremes of each PD trajectory), then one per workspace analysi
 slices with the boundary, volumes, the methods' agreement, the paper's paths, the boundary
 drawn around the robot); the paper's figures redone beside the
 paper's claim (Fig. 4, Fig. 6, the closed-loop tracking errors, Fig. 9, the ATS radii); then
-IDA against explicit integration, the cable-mass effect, elastic cables and the performance
-table.
+IDA against explicit integration, the cable-mass effect, elastic cables, the cable effects,
+one section per library robot and the performance table.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from bench.report.sections.header import header
 from bench.report.sections.integrators import integrators
 from bench.report.sections.perf import perf
 from bench.report.sections.readings import readings_section
+from bench.report.sections.robots import robot_sections
 from bench.report.sections.scenario import scenario_section
 from bench.report.sections.tracking import tracking
 from bench.report.sections.verdicts import verdicts
@@ -88,16 +89,19 @@ def build_context(inputs: Inputs) -> dict[str, Any]:
         cable_mass(report),
         elastic(report),
         cable_effects(report),
+        *robot_sections(report),
         perf(report),
     ]
     report.pictures.draw()
     robot = head["robot"]
     if not robot.get("uri"):
         robot["reason"] = report.pictures.failure or "not rendered"
-    for sec in scenarios:
+    for sec in [*scenarios, *(e for e in extras if e is not None)]:
         for block in sec.blocks:
             if block["kind"] == "gallery" and not all(i.get("uri") for i in block["pictures"]):
                 block.update(kind="missing", text=f"Snapshots not drawn: {report.pictures.failure}")
+            if block["kind"] == "figure" and block.get("uri") == "":  # a queued picture
+                block.update(kind="missing", text=f"Picture not drawn: {report.pictures.failure}")
     n = len(inputs.scenarios)
     return {
         "title": "cdrpm-bench: KNTU CDRPM dynamics, three engines",

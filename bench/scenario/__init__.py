@@ -30,6 +30,7 @@ from bench.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
 from .cable_effects import load_cable_effects
+from .defaults import ORIENTATION_TOLERANCE, position_tolerance
 from .elastic import check_elastic, read_cables
 from .schema import (
     DEFAULT_RADII,
@@ -201,7 +202,7 @@ def load_scenario(path: str | Path) -> Scenario:
             '"position"',
         )
     if kind in _STUDIES:
-        tolerance = read_tolerance(top, grid)
+        tolerance = read_tolerance(top, grid, robot)
         if not robot.uniform_limits:
             raise top.error(
                 "robot.tension_min",
@@ -229,7 +230,7 @@ def load_scenario(path: str | Path) -> Scenario:
     )
     position, rotation_vector, velocity, angular_velocity = read_initial(top, start)
     disturbance = read_disturbance(top)
-    comparison = read_comparison(top, grid)
+    comparison = read_comparison(top, grid, robot)
     top.finish()
     if cables is not None and kind in _STUDIES:
         raise top.error("robot.cable_stiffness", f'not for kind = "{kind}" (rigid cables only)')
@@ -307,7 +308,7 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
         tensions=None,
         time=TimeGrid(0.0, 1.0),
         engine_settings={},
-        comparison=Comparison(1e-8, 1e-8, 0.0, True),
+        comparison=Comparison(position_tolerance(robot), ORIENTATION_TOLERANCE, 0.0, True),
         workspace=study,
     )
 

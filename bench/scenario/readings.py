@@ -154,7 +154,7 @@ def apply_reading(scenario: Scenario, reading: Reading, index: int) -> Scenario:
 
     try:
         top = Table(file, "", merged("tolerance", scenario.tolerance, reading.tolerance))
-        tolerance = sections.read_tolerance(top, scenario.time)
+        tolerance = sections.read_tolerance(top, scenario.time, scenario.robot)
         trajectory = (
             scenario.trajectory
             if reading.trajectory == "file"

@@ -24,6 +24,8 @@ from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
 from cdrpm_ref.workspace import PoseGrid, WorkspaceProblem
 
+from .defaults import RADII_PRESET
+
 #: The folder of the shipped scenarios; ids are paths relative to it.
 SCENARIO_ROOT: Path = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -40,10 +42,9 @@ KINDS: tuple[str, ...] = (
 #: Engines a scenario may name, in the default order (the engine registry's).
 ENGINES: tuple[str, ...] = tuple(_ENGINE_CLASSES)
 
-#: The 1-2-5 series from 1e-6 m to 5e-2 m: the default tolerance-sphere radii [m].
-DEFAULT_RADII: tuple[float, ...] = tuple(
-    m * 10.0**e for e in range(-6, -1) for m in (1.0, 2.0, 5.0)
-)
+#: The 1-2-5 series from 1e-6 m to 5e-2 m: the default tolerance-sphere radii [m] of the KNTU
+#: preset; a scenario's default scales them with its robot (:mod:`bench.scenario.defaults`).
+DEFAULT_RADII: tuple[float, ...] = RADII_PRESET
 
 #: 0.005 degree [rad], the paper's orientation precision target.
 PAPER_ORIENTATION_TARGET = math.radians(0.005)

@@ -25,8 +25,8 @@ from cdrpm_ref.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
 from cdrpm_ref.workspace import CRITERIA
 
+from . import defaults
 from .schema import (
-    DEFAULT_RADII,
     ENGINES,
     PAPER_ORIENTATION_TARGET,
     Comparison,
@@ -215,14 +215,18 @@ def read_time(top: Table) -> TimeGrid:
     return TimeGrid(duration, sample_dt)
 
 
-def read_comparison(top: Table, grid: TimeGrid) -> Comparison:
-    """``[comparison]``: the engine-versus-reference tolerances [m, rad] and window [s]."""
+def read_comparison(top: Table, grid: TimeGrid, robot: Robot) -> Comparison:
+    """``[comparison]``: the engine-versus-reference tolerances [m, rad] and window [s]; the
+    position tolerance's default scales with the robot's frame
+    (:func:`bench.scenario.defaults.position_tolerance`)."""
     table = top.table("comparison")
     table.expect(*(f.name for f in dataclasses.fields(Comparison)))
     comparison = Comparison(
-        position_tolerance=table.number("position_tolerance", 1e-8, positive=True, unit="m"),
+        position_tolerance=table.number(
+            "position_tolerance", defaults.position_tolerance(robot), positive=True, unit="m"
+        ),
         orientation_tolerance=table.number(
-            "orientation_tolerance", 1e-8, positive=True, unit="rad"
+            "orientation_tolerance", defaults.ORIENTATION_TOLERANCE, positive=True, unit="rad"
         ),
         compare_until=table.number("compare_until", grid.duration, positive=True, unit="s"),
         massless_reference=table.boolean("massless_reference", True),
@@ -237,12 +241,20 @@ def read_comparison(top: Table, grid: TimeGrid) -> Comparison:
 
 
 def read_pd(top: Table, robot: Robot, grid: TimeGrid) -> PdController:
-    """``[pd]``: the controller, its gains [N/m, N s/m] and rate [Hz]."""
+    """``[pd]``: the controller, its gains [N/m, N s/m] and rate [Hz]; the gains' defaults
+    are relative to the robot (:func:`bench.scenario.defaults.pd_gains`)."""
     table = top.table("pd", required=True)
     table.expect(*(f.name for f in dataclasses.fields(PdController)))
+    kp0, kd0 = defaults.pd_gains(robot)
+    if kp0 is None and not table.has("kp"):
+        raise table.error(
+            "kp",
+            "missing, and no default for this robot: M^-1 J^T J is singular at its home pose "
+            "(Jacobian of rank < 6), so give pd.kp",
+        )
     pd = PdController(
-        kp=table.number("kp", 3.5e4, positive=True, unit="N/m"),
-        kd=table.number("kd", 300.0, minimum=0.0, unit="N s/m"),
+        kp=table.number("kp", kp0, positive=True, unit="N/m"),
+        kd=table.number("kd", kd0, minimum=0.0, unit="N s/m"),
         control_rate=table.number("control_rate", 1000.0, positive=True, unit="Hz"),
         feedforward=table.string("feedforward", "inverse_dynamics", ("inverse_dynamics", "none")),
         force_distribution=table.string(
@@ -298,9 +310,9 @@ def read_trajectory(top: Table) -> SinusoidTrajectory:
     return traj
 
 
-def _radii(table: Table, k: str) -> Array:
-    """A strictly increasing, non-empty list of radii > 0 [m]."""
-    radii = table.vector(k, None, np.array(DEFAULT_RADII))
+def _radii(table: Table, k: str, default: Array) -> Array:
+    """A strictly increasing, non-empty list of radii > 0 [m], ``default`` if absent."""
+    radii = table.vector(k, None, default)
     if radii.size == 0:
         raise table.error(k, "empty, expected at least one radius")
     if np.any(radii <= 0):
@@ -310,8 +322,9 @@ def _radii(table: Table, k: str) -> Array:
     return radii
 
 
-def read_tolerance(top: Table, grid: TimeGrid) -> ToleranceStudy:
-    """``[tolerance]``: the assembly-tolerance study."""
+def read_tolerance(top: Table, grid: TimeGrid, robot: Robot) -> ToleranceStudy:
+    """``[tolerance]``: the assembly-tolerance study; the radii's defaults scale with the
+    robot's frame and platform (:func:`bench.scenario.defaults.radii`)."""
     table = top.table("tolerance", required=True)
     table.expect(*(f.name for f in dataclasses.fields(ToleranceStudy)))
     mode = table.string("mode", "assembly", ("assembly", "model", "directions"))
@@ -319,8 +332,8 @@ def read_tolerance(top: Table, grid: TimeGrid) -> ToleranceStudy:
         mode=mode,
         samples=table.integer("samples", 200, minimum=1),
         seed=table.integer("seed", 0, minimum=0),
-        radii_fixed=_radii(table, "radii_fixed"),
-        radii_moving=_radii(table, "radii_moving"),
+        radii_fixed=_radii(table, "radii_fixed", defaults.radii(robot, "fixed")),
+        radii_moving=_radii(table, "radii_moving", defaults.radii(robot, "moving")),
         which=table.choices("which", ("fixed", "moving", "both"), ("fixed", "moving")),
         target_position_error=table.number("target_position_error", 1.5e-5, positive=True),
         target_orientation_error=table.number(
