@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from cdrpm_ref import Robot, make_state
@@ -84,3 +86,18 @@ def max_error_message(what: str, got: Array, want: Array) -> str:
     """A failure message with the largest and mean absolute differences."""
     diff = np.abs(np.asarray(got) - np.asarray(want))
     return f"{what}: max |diff| {diff.max():.3e}, mean {diff.mean():.3e}"
+
+
+_NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+
+
+def assert_same_text_to_roundoff(got: str, want: str, what: str, rtol: float = 1e-9) -> None:
+    """Two generated texts equal but for the last digits of their numbers: every non-number
+    piece is the same, and every number agrees to ``rtol`` relative (``rtol`` absolute near
+    zero). Numbers from a force distribution differ in their last digits between machines
+    whose linear-algebra library picks other kernels."""
+    parts_got, parts_want = _NUMBER.split(got), _NUMBER.split(want)
+    assert parts_got == parts_want, f"{what}: the text differs, not only its numbers"
+    for a, b in zip(_NUMBER.findall(got), _NUMBER.findall(want), strict=True):
+        x, y = float(a), float(b)
+        assert abs(x - y) <= rtol * max(1.0, abs(x), abs(y)), f"{what}: {a} against {b}"

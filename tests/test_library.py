@@ -15,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from engine_helpers import assert_same_text_to_roundoff
 from scipy.spatial.transform import Rotation
 
 from bench.caspr import build
@@ -54,9 +55,11 @@ def test_the_six_caspr_models_are_in_the_library() -> None:
 def test_model_folder_is_the_importers_output(folder: Path) -> None:
     imported = build(folder / "caspr")
     for name, text in imported.files.items():
-        assert (folder / name).read_text() == text, (
+        assert_same_text_to_roundoff(
+            (folder / name).read_text(),
+            text,
             f"models/{folder.name}/{name} drifted from the importer; regenerate with "
-            f"`cdrpm-bench import-caspr models/{folder.name}/caspr --out models/{folder.name}`"
+            f"`cdrpm-bench import-caspr models/{folder.name}/caspr --out models/{folder.name}`",
         )
 
 
@@ -122,7 +125,9 @@ def test_library_scenarios_are_the_generators_output() -> None:
     for folder in folders:
         for name, text in scenarios(folder).items():
             path = LIBRARY_ROOT / folder.name / name
-            assert path.read_text() == text, f"{path} drifted; run `python -m bench.library`"
+            assert_same_text_to_roundoff(
+                path.read_text(), text, f"{path} drifted; run `python -m bench.library`"
+            )
 
 
 @pytest.mark.slow
