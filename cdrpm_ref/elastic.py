@@ -14,12 +14,15 @@ Derivation, the two winches and the limits of the law: ``docs/elastic_cables.md`
 
 :class:`ElasticTensions` is a ``tensions`` callable ``f(t, y)`` for
 :func:`cdrpm_ref.integrate.simulate`; it counts every evaluation at which a cable is slack or
-its tension is clipped.
+its tension is clipped. :class:`LawCounts` holds what the bench's engines count instead, the
+same on every engine: the law at the end of each step, slack and clip events and times per
+cable.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -262,6 +265,95 @@ def tension_history(law: ElasticTensions, t: Array, y: Array) -> LawResult:
         np.array([r.slack for r in results]),
         np.array([r.clipped for r in results]),
     )
+
+
+#: Rows of :attr:`LawCounts.counts`.
+SLACK_INSTANTS, SLACK_EVENTS, CLIP_INSTANTS, CLIP_EVENTS = 0, 1, 2, 3
+#: Rows of :attr:`LawCounts.times` and :attr:`LawCounts.last`.
+SLACK, CLIPPED = 0, 1
+
+
+@dataclass
+class LawCounts:
+    """What the cable law did at the instants an engine counts it: the ends of its steps.
+
+    Every engine counts the same thing whatever its integrator: at the end of each step it
+    takes (a fixed step of RK4, an accepted step of DOP853; the output samples under IDA,
+    which shows no steps), the law at its own state says which cables are slack and which
+    tensions are clipped. Each such instant stands for the step that ends there: a cable
+    slack at it adds the step's length to its slack time. A transition from taut to slack
+    between two counted instants is a slack event, one from unclipped to clipped a clip
+    event; the first instant compared is the state the engine started from
+    (:meth:`start`).
+
+    Args:
+        n: number of cables.
+
+    Attributes:
+        counts: (4, n) per cable: the instants at which it was slack, its slack events, the
+            instants at which its tension was clipped (to 0 or ``tension_max``) and its clip
+            events (rows :data:`SLACK_INSTANTS`, :data:`SLACK_EVENTS`, :data:`CLIP_INSTANTS`,
+            :data:`CLIP_EVENTS`).
+        times: (2, n) per cable, the time it spent slack and clipped [s] (rows :data:`SLACK`,
+            :data:`CLIPPED`).
+        last: (2, n) the slack and clip masks (0 or 1) at the last instant counted.
+        instants: instants counted.
+        time_s: the time they stand for [s].
+        started: whether :attr:`last` holds a state (set by :meth:`start`).
+    """
+
+    n: int
+    counts: Array = field(init=False)
+    times: Array = field(init=False)
+    last: Array = field(init=False)
+    instants: int = field(default=0, init=False)
+    time_s: float = field(default=0.0, init=False)
+    started: bool = field(default=False, init=False)
+
+    def __post_init__(self) -> None:
+        self.counts = np.zeros((4, self.n), dtype=np.int64)
+        self.times = np.zeros((2, self.n))
+        self.last = np.zeros((2, self.n), dtype=np.int64)
+
+    def start(self, slack: Array, clipped: Array) -> None:
+        """The masks (n,) at the state the counted steps start from."""
+        self.last[SLACK] = np.asarray(slack, dtype=bool)
+        self.last[CLIPPED] = np.asarray(clipped, dtype=bool)
+        self.started = True
+
+    def restart(self) -> None:
+        """Forget the last state (the engine was put in a new one); the totals stay."""
+        self.started = False
+
+    def add(self, steps: Array, slack: Array, clipped: Array) -> None:
+        """Count instants: the steps (m,) [s] that end at them and the masks (m, n) there."""
+        if not self.started:
+            raise CdrpmError("LawCounts: start() first, at the state the steps start from")
+        h = np.atleast_1d(np.asarray(steps, dtype=float))
+        rows = ((SLACK, slack, SLACK_INSTANTS, SLACK_EVENTS), (CLIPPED, clipped, CLIP_INSTANTS,
+                                                               CLIP_EVENTS))  # fmt: skip
+        for row, given, instants_row, events_row in rows:
+            mask = np.atleast_2d(np.asarray(given, dtype=bool))
+            before = np.vstack([self.last[row].astype(bool), mask[:-1]])
+            self.counts[instants_row] += mask.sum(axis=0)
+            self.counts[events_row] += (mask & ~before).sum(axis=0)
+            self.times[row] += h @ mask
+            self.last[row] = mask[-1]
+        self.instants += h.size
+        self.time_s += float(h.sum())
+
+    def summary(self) -> dict[str, Any]:
+        """The counts as the summary stores them (per cable lists, SI units)."""
+        return {
+            "law_instants": int(self.instants),
+            "law_time_s": float(self.time_s),
+            "slack_events": self.counts[SLACK_EVENTS].tolist(),
+            "slack_instants": self.counts[SLACK_INSTANTS].tolist(),
+            "slack_time_s": self.times[SLACK].tolist(),
+            "clip_events": self.counts[CLIP_EVENTS].tolist(),
+            "clipped_instants": self.counts[CLIP_INSTANTS].tolist(),
+            "clipped_time_s": self.times[CLIPPED].tolist(),
+        }
 
 
 def slack_events(slack: Array) -> Array:

@@ -13,13 +13,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.cases.elastic import law_counts
+from bench.cases.elastic import law_counts, observed_order, pairwise_orders
 from bench.cases.pd import PdLaw, run_closed_loop
-from bench.cases.winch import commanded_lengths, encoder
+from bench.cases.winch import commanded_lengths, encoder, run_position_winches, winch_figures
 from bench.engines import ENGINES, make_engine
 from bench.scenario import SCENARIO_ROOT, load_scenario
 from cdrpm_ref import CdrpmError, Model, Robot
-from cdrpm_ref.elastic import ElasticCables, unstretched_lengths
+from cdrpm_ref.elastic import (
+    CLIP_EVENTS,
+    SLACK_EVENTS,
+    SLACK_INSTANTS,
+    ElasticCables,
+    LawCounts,
+    cable_law,
+    cable_lengths_and_rates,
+    unstretched_lengths,
+)
+from cdrpm_ref.elastic import SLACK as SLACK_ROW
 from cdrpm_ref.elastic_modal import modal_analysis
 from cdrpm_ref.elastic_step import ACCURACY, rk4_stability_limit
 
@@ -29,6 +39,8 @@ SLACK = SCENARIO_ROOT / "open_loop" / "elastic_slack.toml"
 DAMPED = SCENARIO_ROOT / "open_loop" / "elastic_damped.toml"
 FORCE = SCENARIO_ROOT / "pd" / "elastic_six_dof_force.toml"
 POSITION = SCENARIO_ROOT / "pd" / "elastic_six_dof_position.toml"
+CORRECTION = SCENARIO_ROOT / "pd" / "elastic_tension_correction.toml"
+STEPS = SCENARIO_ROOT / "open_loop" / "elastic_slack_steps.toml"
 RIGID_PD = SCENARIO_ROOT / "pd" / "six_dof.toml"
 EA = 1e5  # [N]
 
@@ -68,6 +80,21 @@ LENGTHS = r"^unstretched_lengths = \[[^\]]*\]"
         (FREE, [(r"^engines = .*$", 'engines = { mujoco = { timestep = 0.01 } }'),
                 (r"^sample_dt = 0.001", "sample_dt = 0.01")],
          "engines.mujoco.timestep", "stability limit"),
+        (CORRECTION, [(r"^tension_gain = 0.2", "tension_gain = 1.5")], "pd.tension_gain",
+         "[0, 1]"),
+        (CORRECTION, [(r"^tension_gain = 0.2", "tension_gain = -0.1")], "pd.tension_gain",
+         ">= 0"),
+        (FORCE, [(r"^winch = .*$", 'winch = "force"\ntension_gain = 0.2')], "pd.tension_gain",
+         'pd.winch = "position"'),
+        (CORRECTION, [(r"^controller_cable_stiffness = 8e4", "controller_cable_stiffness = 0.0")],
+         "pd.controller_cable_stiffness", "> 0"),
+        (CORRECTION, [(r"^controller_cable_stiffness = 8e4",
+                       "controller_cable_stiffness = [8e4, 8e4]")],
+         "pd.controller_cable_stiffness", "2 values"),
+        (STEPS, [(r"^step_divisions = .*$", "step_divisions = [1, 2]")],
+         "comparison.step_divisions", "at least 3"),
+        (STEPS, [(r"^engines = .*$", 'engines = { reference = { method = "RK4" }, mujoco = {} }')],
+         "comparison.step_divisions", "DOP853"),
     ],
 )  # fmt: skip
 def test_bad_elastic_input_exits_2_with_one_line(
@@ -86,6 +113,36 @@ def test_bad_elastic_input_exits_2_with_one_line(
     assert key in lines[0], lines
     assert words in lines[0]
     assert not out.exists(), "nothing is written for bad input"
+
+
+@pytest.mark.parametrize(
+    ("src", "edits", "key", "words"),
+    [
+        (CORRECTION, [(r"^tension_gain = 0.2", 'tension_gain = "high"')], "pd.tension_gain",
+         "expected a number"),
+        (FORCE, [(r"^winch = .*$", 'winch = "force"\ncontroller_cable_stiffness = 8e5')],
+         "pd.controller_cable_stiffness", 'pd.winch = "position"'),
+        (STEPS, [(r"^step_divisions = .*$", "step_divisions = [2, 3, 4]")],
+         "comparison.step_divisions", "start at 1"),
+        (STEPS, [(r"^step_divisions = .*$", "step_divisions = [1, 2, 2.5]")],
+         "comparison.step_divisions[2]", "integer"),
+        (POSITION, [(r"^\[comparison\]", "[comparison]\nstep_divisions = [1, 2, 4]")],
+         "comparison.step_divisions", "held winches"),
+    ],
+)  # fmt: skip
+def test_more_refusals_name_the_file_and_the_key(
+    tmp_path: Path, src: Path, edits: list[tuple[str, str]], key: str, words: str
+) -> None:
+    """Further refusals of the correction's and the step study's keys, in process (the exit
+    status and the single line are those of every ScenarioError, tested above)."""
+    from bench.scenario.table import ScenarioError
+
+    bad = _edited(tmp_path, src, *edits)
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(bad)
+    assert caught.value.key == key
+    assert "bad.toml" in str(caught.value)
+    assert words in caught.value.problem
 
 
 def test_the_refused_step_states_the_bound(tmp_path: Path) -> None:
@@ -172,8 +229,8 @@ def test_every_engine_follows_the_law_while_taut(damping: float) -> None:
         )
         engine.reset(0.0, y0)
         runs[name] = engine.advance_winches(t, l0, np.zeros(8))
-        assert engine.slack_counts.sum() == 0
-        assert engine.law_evaluations > 0
+        assert engine.law_counts.counts[SLACK_INSTANTS].sum() == 0
+        assert engine.law_counts.instants > 0
     moved = np.abs(runs["reference"][:, :3] - y0[:3]).max()
     assert moved > 5e-4, "the platform vibrates"
     for name, y in runs.items():
@@ -197,24 +254,84 @@ def test_reference_dop853_on_winches_is_simulate_with_the_law() -> None:
     got = engine.advance_winches(t[1:], l0, np.zeros(8))
     law = ElasticTensions(robot, cables, l0)
     want = simulate(Model(robot), y0, t, law, rtol=1e-12, atol=1e-14).y[1:]
-    assert engine.slack_counts.sum() > 0
+    assert engine.law_counts.counts[SLACK_INSTANTS].sum() > 0
     assert law.slack.sum() > 0
     assert np.abs(got[:, :3] - want[:, :3]).max() < 1e-11
 
 
-def test_slack_is_counted_by_every_engine() -> None:
-    """Released 4 mm above the equilibrium, the upper cables go slack within 0.2 s; every
-    engine counts slack evaluations and stops pulling: the law's tension there is 0."""
+def test_every_engine_counts_the_same_slack() -> None:
+    """Released 4 mm above the equilibrium, cables go slack and re-tension within 0.2 s. Every
+    engine counts the law at the same instants (its RK4 steps, or DOP853's grid of the same
+    timestep): the same slack events per cable, the same slack time (to one instant per
+    slack event's two ends), the same number of instants, and no clip."""
     robot, cables, l0, y0 = _hanging(4e-3)
     t = np.arange(1, 201) * 1e-3
+    dop853 = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-14, "timestep": STEP}
+    counted = {}
+    for name, settings in [
+        *RK4.items(),
+        ("reference DOP853", dop853),
+        ("pinocchio DOP853", dop853),
+    ]:
+        engine = make_engine(name.split()[0], robot, [0, 0, -9.81], settings, cables)
+        engine.reset(0.0, y0)
+        engine.advance_winches(t[:100], l0, np.zeros(8))  # two calls: transitions across them
+        engine.advance_winches(t[100:], l0, np.zeros(8))
+        counted[name] = law_counts(engine)
+    first = counted["reference"]
+    assert sum(first["slack_events"]) >= 2, first
+    for name, c in counted.items():
+        assert c["law_instants"] == int(round(0.2 / STEP)), name
+        assert c["slack_events"] == first["slack_events"], name
+        bound = 2 * np.array(first["slack_events"]) * STEP + 1e-12
+        assert np.all(np.abs(np.subtract(c["slack_time_s"], first["slack_time_s"])) <= bound), name
+        assert sum(c["clip_events"]) == 0, name
+        assert c["slack_instants"] == first["slack_instants"], name
+
+
+def test_law_counts_count_transitions_and_time() -> None:
+    """LawCounts: events are taut-to-slack (or into-clip) transitions from the start state on,
+    across calls; each instant stands for its step; a cable slack at the start is no event."""
+    counts = LawCounts(2)
+    counts.start([False, True], [False, False])
+    counts.add([0.1, 0.1, 0.2], [[True, True], [False, True], [True, False]],
+               [[False, False], [False, True], [False, True]])  # fmt: skip
+    counts.add([0.1], [[True, True]], [[True, False]])
+    np.testing.assert_array_equal(counts.counts[SLACK_EVENTS], [2, 1])
+    np.testing.assert_array_equal(counts.counts[SLACK_INSTANTS], [3, 3])
+    np.testing.assert_allclose(counts.times[SLACK_ROW], [0.4, 0.3])
+    np.testing.assert_array_equal(counts.counts[CLIP_EVENTS], [1, 1])
+    assert counts.instants == 4
+    assert counts.time_s == pytest.approx(0.5)
+    counts.restart()
+    with pytest.raises(CdrpmError, match="start"):
+        counts.add([0.1], [[True, True]], [[False, False]])
+
+
+def test_winch_tensions_are_each_engines_own_law() -> None:
+    """The force sensor of every engine reads the law at its own state: the same tensions as
+    the law from the reference kinematics (to 1e-9 N), slack cables at zero."""
+    robot, cables, l0, y0 = _hanging(4e-3)
+    rate = np.linspace(-1e-3, 1e-3, 8)
+    distances, speeds = cable_lengths_and_rates(robot, y0)
+    want = cable_law(distances, speeds, l0, rate, EA, 0.0, robot.tension_max)
+    assert want.slack.any()
+    assert not want.slack.all()
     for name, settings in RK4.items():
         engine = make_engine(name, robot, [0, 0, -9.81], settings, cables)
         engine.reset(0.0, y0)
-        engine.advance_winches(t, l0, np.zeros(8))
-        counts = law_counts(engine)
-        assert sum(counts["slack_evaluations"]) > 0, name
-        steps = int(round(0.2 / STEP))  # MuJoCo counts per step, the others per RK stage
-        assert counts["law_evaluations"] == steps * (1 if name == "mujoco" else 4), name
+        np.testing.assert_allclose(engine.winch_tensions(l0, rate), want.tensions, atol=1e-9)
+        rigid = make_engine(name, robot, [0, 0, -9.81], settings)
+        with pytest.raises(CdrpmError, match="elastic cables"):
+            rigid.winch_tensions(l0, rate)
+
+
+def test_observed_order_is_the_log_log_slope() -> None:
+    """The fitted order of e = C h^p is p; between steps it is p too."""
+    h = 1e-4 / np.array([1, 2, 3, 4, 6, 8])
+    assert observed_order(h, 3e3 * h**2) == pytest.approx(2.0, abs=1e-12)
+    np.testing.assert_allclose(pairwise_orders(h, 7.0 * h), 1.0, atol=1e-12)
+    assert np.isnan(observed_order(h, np.zeros(6)))
 
 
 def test_winches_need_elastic_cables() -> None:
@@ -291,6 +408,79 @@ def test_position_winch_commands_invert_the_law() -> None:
     np.testing.assert_allclose(EA / cmd * (lengths - cmd), tau, atol=1e-9)
 
 
+def _correction_inputs(duration: float) -> tuple[object, object, Robot, np.ndarray]:
+    """The corrected scenario's plant (massless), law table and start over ``duration`` [s]."""
+    from bench.cases.pd import LawTable
+
+    s = load_scenario(CORRECTION)
+    assert s.pd is not None
+    assert s.trajectory is not None
+    robot = s.robot.replace(cable_density=0.0)
+    law = PdLaw(Model(robot, s.gravity), s.pd.kp, s.pd.kd, s.pd.feedforward,
+                s.pd.force_distribution, s.pd.pretension)  # fmt: skip
+    grid = 1e-3 * np.arange(int(round(duration / 1e-3)) + 1)
+    table: LawTable = law.table(s.trajectory, grid)
+    return s, table, robot, grid
+
+
+def test_tension_correction_removes_the_tension_error() -> None:
+    """The controller believes EA = 8e4 N on cables of 1e5 N: without the correction the
+    tensions stay about 25 % above tau_ff; with the integral correction (gain 0.2: too much
+    tension, pay out more) the error over the second half of 0.1 s falls below 1 % of it. A
+    correction of the wrong sign would make it grow instead."""
+    s, table, robot, grid = _correction_inputs(0.1)
+    believed = ElasticCables(8e4)
+    errors = {}
+    for gain in (0.0, 0.2):
+        engine = make_engine("reference", robot, s.gravity, RK4["reference"], s.cables)
+        engine.reset(0.0, s.initial_state())
+        run = run_position_winches(engine, table, believed, grid, 1e-3, np.zeros(6), None, gain)
+        want = np.array([s.initial_state()] * grid.size)  # figures: only the tensions matter
+        errors[gain] = winch_figures(grid, run.tension_errors, grid, run.states, want)
+    off, on = errors[0.0], errors[0.2]
+    assert off["tension_error_second_half_N"] > 15.0, off
+    assert on["tension_error_second_half_N"] < 1e-2 * off["tension_error_second_half_N"], on
+    # the start is the same: the correction acts from the first instant on
+    assert on["tension_error_N"] == pytest.approx(off["tension_error_N"], rel=0.2)
+
+
+def test_gain_zero_is_the_uncorrected_loop_to_the_bit() -> None:
+    """With gain 0 the loop pays out l_cmd = L_d / (1 + tau_ff / EA) alone, exactly the
+    commands precomputed and interpolated linearly, as before the correction existed."""
+    s, table, robot, grid = _correction_inputs(0.02)
+    believed = ElasticCables(8e4)
+    for name in ("reference", "mujoco", "pinocchio"):
+        engine = make_engine(name, robot, s.gravity, RK4[name], s.cables)
+        engine.reset(0.0, s.initial_state())
+        run = run_position_winches(engine, table, believed, grid, 1e-3, np.zeros(6), None, 0.0)
+        plain = make_engine(name, robot, s.gravity, RK4[name], s.cables)
+        plain.reset(0.0, s.initial_state())
+        commands = commanded_lengths(believed, np.asarray(table.lengths),
+                                     np.asarray(table.feedforward))  # fmt: skip
+        states = [plain.state()]
+        for k in range(grid.size - 1):
+            rate = (commands[k + 1] - commands[k]) / (grid[k + 1] - grid[k])
+            states.append(plain.advance_winches(grid[k + 1 : k + 2], commands[k], rate)[0])
+        np.testing.assert_array_equal(run.states, np.array(states), err_msg=name)
+        np.testing.assert_array_equal(run.winch.lengths, commands, err_msg=name)
+
+
+def test_the_controller_takes_its_own_stiffness() -> None:
+    """controller_cable_stiffness is the controller's EA (8e4 N in the shipped file), the
+    plant keeps the file's (1e5 N); without the key the controller takes the plant's."""
+    from bench.cases.pd import controller_cables
+
+    s = load_scenario(CORRECTION)
+    assert s.pd is not None
+    assert s.pd.tension_gain == 0.2
+    np.testing.assert_array_equal(controller_cables(s).per_cable(8)[0], np.full(8, 8e4))
+    np.testing.assert_array_equal(s.cables.per_cable(8)[0], np.full(8, 1e5))  # type: ignore[union-attr]
+    plain = load_scenario(POSITION)
+    assert controller_cables(plain) is plain.cables
+    assert plain.pd is not None
+    assert plain.pd.tension_gain == 0.0
+
+
 # --------------------------------------------------------------- shipped scenarios, e2e
 @pytest.fixture(scope="module")
 def shipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
@@ -326,18 +516,82 @@ def test_shipped_open_loops_agree_and_hold_their_modes(shipped: Path) -> None:
         assert np.all(np.diff(f) > 0)
         assert f[0] > 0
         assert set(s["comparisons"]) == {"mujoco_vs_reference", "pinocchio_vs_reference"}
-    # through slack events RK4 is at least first order in the step: MuJoCo at 1/18 ms is at
-    # least 2x closer to DOP853 than at 1/9 ms (measured 3.7x in position, 3.3x in rotation)
-    full = _summary(shipped, "open_loop.elastic_slack")["comparisons"]["mujoco_vs_reference"]
-    half = _summary(shipped, "open_loop.elastic_slack_half_step")["comparisons"]
-    for key in ("max_position_error_m", "max_orientation_error_rad"):
-        assert half["mujoco_vs_reference"][key] <= full[key] / 2, key
     free = _summary(shipped, "open_loop.elastic_free_vibration")["modal"]["measured"]
     assert all(m["checked"] and m["largest_relative_gap"] < 2e-3 for m in free.values())
-    slack = _summary(shipped, "open_loop.elastic_slack")
-    for name in ("reference", "mujoco", "pinocchio"):
-        assert sum(slack["engines"][name]["slack_events"]) > 0, name
-        assert sum(slack["engines"][name]["slack_evaluations"]) > 0, name
+
+
+@pytest.mark.slow
+def test_slack_counts_agree_across_engines(shipped: Path) -> None:
+    """On open_loop.elastic_slack (2 s, cables slacken and re-tension) the engines of one plant
+    (MuJoCo, Pinocchio, the massless reference by DOP853) count the same slack events per
+    cable, at the same instants (the grid of one step), the same slack time to one instant
+    per event's two ends, and no clip; the reference's plant, with cable mass, slackens
+    too."""
+    engines = _summary(shipped, "open_loop.elastic_slack")["engines"]
+    base = engines["reference_massless"]
+    step = base["settings"]["timestep"]
+    assert sum(base["slack_events"]) >= 10
+    for name in ("mujoco", "pinocchio"):
+        e = engines[name]
+        assert e["settings"]["timestep"] == step, name
+        assert e["law_instants"] == base["law_instants"], name
+        assert e["slack_events"] == base["slack_events"], name
+        bound = 2 * np.array(base["slack_events"]) * step + 1e-12
+        assert np.all(np.abs(np.subtract(e["slack_time_s"], base["slack_time_s"])) <= bound)
+        assert sum(e["clip_events"]) == 0, name
+    assert sum(engines["reference"]["slack_events"]) > 0
+
+
+@pytest.mark.slow
+def test_step_study_through_slack_is_second_order(shipped: Path) -> None:
+    """open_loop.elastic_slack_steps: the reference by RK4, MuJoCo and Pinocchio at dt / d,
+    d = 1, 2, 3, 4, 6, 8, each against DOP853. The undamped law is continuous with a kink
+    where a cable slackens: the step holding a kink errs by O(dt^2), so the fitted order is
+    about 2 (measured 2.0 to 2.4), far from RK4's 4 and from the first order a jump would
+    give. Every step sees the same slack events."""
+    s = _summary(shipped, "open_loop.elastic_slack_steps")
+    study = s["step_study"]
+    assert study["divisions"] == [1, 2, 3, 4, 6, 8]
+    assert set(study["engines"]) == {"reference", "mujoco", "pinocchio"}
+    for name, e in study["engines"].items():
+        assert 1.6 < e["order_position"] < 2.8, (name, e["order_position"])
+        assert 1.6 < e["order_orientation"] < 2.8, (name, e["order_orientation"])
+        assert len(e["pairwise_order_position"]) == 5
+        events = {r["slack_events"] for r in e["steps"]}
+        assert len(events) == 1, (name, events)
+        assert events.pop() >= 2
+        errors = [r["max_position_error_m"] for r in e["steps"]]
+        assert errors[-1] < errors[0] / 20, name
+    mujoco = study["engines"]["mujoco"]
+    assert mujoco["against"] == "reference_massless"
+    first = s["comparisons"]["mujoco_vs_reference"]
+    assert mujoco["steps"][0]["max_position_error_m"] == first["max_position_error_m"]
+
+
+@pytest.mark.slow
+def test_tension_correction_on_every_engine(shipped: Path) -> None:
+    """pd.elastic_tension_correction (controller EA 20 % low, gain 0.2): on every engine the
+    correction cuts the tension error over the second half below 1 % of the uncorrected run's
+    and the position error too; the engines agree on the corrected run (the file's bounds)
+    and on both runs' figures (MuJoCo and Pinocchio against the massless reference, 1e-3)."""
+    s = _summary(shipped, "pd.elastic_tension_correction")
+    assert s["passed"]
+    assert all(c["passed"] for c in s["comparisons"].values())
+    engines = s["engines"]
+    for name in ("reference", "mujoco", "pinocchio", "reference_massless"):
+        on = engines[name]["winch"]
+        off = on["without_correction"]
+        assert on["tension_gain"] == 0.2
+        assert on["controller_stiffness_N"] == [8e4] * 8
+        assert off["tension_error_second_half_N"] > 20.0, name
+        assert on["tension_error_second_half_N"] < 1e-2 * off["tension_error_second_half_N"]
+        assert on["position_error_second_half_m"] < off["position_error_second_half_m"], name
+    base = engines["reference_massless"]["winch"]
+    for name in ("mujoco", "pinocchio"):
+        on = engines[name]["winch"]
+        for got, want in ((on, base), (on["without_correction"], base["without_correction"])):
+            for key in ("tension_error_second_half_N", "position_error_m", "orientation_error_rad"):
+                assert got[key] == pytest.approx(want[key], rel=1e-3), (name, key)
 
 
 @pytest.mark.slow
@@ -377,13 +631,14 @@ def test_report_section_reads_the_stored_results(shipped: Path) -> None:
     assert sec.title == "Elastic cables"
     kinds = [b["kind"] for b in sec.blocks]
     assert kinds.count("figure") == 1
-    assert kinds.count("table") >= 6
+    assert kinds.count("table") >= 8
     headings = [b["text"] for b in sec.blocks if b["kind"] == "heading"]
     assert headings == [
         "Frequencies and mode shapes",
         "Engine agreement",
         "Slack and clips",
         "What the stretch does to the pose",
+        "Correction on measured tensions",
     ]
     assert elastic(Report(collect([shipped / "pd.elastic_six_dof_force"]))) is not None
 

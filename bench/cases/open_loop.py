@@ -28,10 +28,9 @@ def simulate(scenario: Scenario, engine: Engine, progress: Progress) -> Simulate
     t = scenario.time.times()
     if scenario.unstretched_lengths is not None:
         states, counts = elastic.held_winches(scenario, engine)
-        tensions, events = elastic.sampled_law(scenario, t, states, scenario.unstretched_lengths)
+        tensions = elastic.sampled_law(scenario, t, states, scenario.unstretched_lengths)
         progress.update(float(t[-1]))
-        counts["slack_events"] = [int(v) for v in events]
-        return Simulated(states, tensions, int(sum(counts["clipped_evaluations"])), counts)
+        return Simulated(states, tensions, int(sum(counts["clipped_instants"])), counts)
     assert scenario.tensions is not None
     tau, clips = engine.robot.clip_tensions(scenario.tensions)
     engine.reset(0.0, scenario.initial_state())
@@ -50,4 +49,6 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     if scenario.unstretched_lengths is not None:
         out["modal"] = elastic.modal_summary(scenario, options.folder, out["engines"])
         out["passed"] = bool(out["passed"] and out["modal"]["frequencies_passed"])
+    if scenario.comparison.step_divisions:
+        out["step_study"] = elastic.step_study(scenario, options.folder, out["engines"])
     return out

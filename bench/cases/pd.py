@@ -30,12 +30,13 @@ import numpy as np
 from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions
-from bench.cases.winch import Measure, encoder, run_position_winches, stretch
+from bench.cases.winch import Measure, encoder, run_position_winches, stretch, winch_figures
 from bench.desired import Trajectory, desired
 from bench.engines.base import Engine
 from bench.results import EngineRun
 from bench.scenario import Scenario
 from cdrpm_ref import Model, Robot
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.force_distribution import distribute
 from cdrpm_ref.rotation import Array, orientation_error, quat_to_matrix
 
@@ -304,8 +305,14 @@ def _position_winches(
     scenario: Scenario, engine: Engine, law: PdLaw, progress: Progress
 ) -> Simulated:
     """One engine on position-controlled winches (:mod:`bench.cases.winch`); the tensions
-    stored are the law's at the samples, and the clips the engine's count."""
+    stored are the law's at the samples, and the clips the engine's count (clipped instants).
+
+    With ``tension_gain > 0`` the same engine also runs once without the correction (a fresh
+    engine, the same commands otherwise), and its figures go beside the corrected run's in
+    the ``winch`` entry: tension error ``max |tau_meas - tau_ff|`` [N] and pose error against
+    the desired pose [m, rad], over the run and over its second half."""
     from bench.cases.elastic import law_counts, sampled_law
+    from bench.engines import make_engine
 
     assert scenario.pd is not None
     assert scenario.trajectory is not None
@@ -315,13 +322,76 @@ def _position_winches(
     steps = int(round(t[-1] / pd.control_period))
     grid = pd.control_period * np.arange(steps + 1)
     table = law.table(scenario.trajectory, grid)
-    states, winch, figures = run_position_winches(
-        engine, table, scenario.cables, t, pd.control_period, scenario.disturbance, progress
-    )
-    tensions, events = sampled_law(scenario, t, states, winch)
-    extra = {**law_counts(engine), "slack_events": [int(v) for v in events]}
-    extra["infeasible_feedforward"] = figures["infeasible_feedforward"]
-    return Simulated(states, tensions, int(engine.clip_counts.sum()), extra)
+    believed = controller_cables(scenario)
+    want = desired_states(scenario.trajectory, t)
+    runs: dict[float, tuple[Any, Engine]] = {}
+    for gain in (pd.tension_gain, 0.0) if pd.tension_gain > 0 else (0.0,):
+        if runs:  # the run without the correction, on a fresh engine of the same kind
+            engine_0 = engine
+            engine = make_engine(
+                engine_0.name, engine_0.robot, engine_0.gravity, engine_0.settings,
+                engine_0.cables,
+            )  # fmt: skip
+            engine.reset(0.0, scenario.initial_state())
+        run = run_position_winches(
+            engine, table, believed, t, pd.control_period, scenario.disturbance,
+            progress if not runs else None, gain,
+        )  # fmt: skip
+        runs[gain] = (run, engine)
+    run, engine = runs[pd.tension_gain]
+    tensions = sampled_law(scenario, t, run.states, run.winch)
+    figures = winch_figures(grid, run.tension_errors, t, run.states, want)
+    ea_c, _ = believed.per_cable(scenario.robot.n_cables)
+    winch: dict[str, Any] = {
+        "tension_gain": pd.tension_gain,
+        "controller_stiffness_N": ea_c.tolist(),
+        **figures,
+    }
+    if pd.tension_gain > 0:
+        plain, plain_engine = runs[0.0]
+        winch["without_correction"] = {
+            **winch_figures(grid, plain.tension_errors, t, plain.states, want),
+            **{k: law_counts(plain_engine)[k] for k in ("slack_events", "clip_events")},
+        }
+    extra = {**law_counts(engine), "winch": winch}
+    extra["infeasible_feedforward"] = run.infeasible_feedforward
+    return Simulated(run.states, tensions, int(engine.law_counts.counts[2].sum()), extra)
+
+
+def controller_cables(scenario: Scenario) -> ElasticCables:
+    """The cables as the controller of position winches believes them: EA_c [N] from
+    ``[pd] controller_cable_stiffness``, else the plant's (and the plant's damping)."""
+    assert scenario.cables is not None
+    assert scenario.pd is not None
+    believed = scenario.pd.controller_cable_stiffness
+    if believed is None:
+        return scenario.cables
+    return ElasticCables(np.asarray(believed, dtype=float), scenario.cables.damping)
+
+
+#: Desired states kept for reuse (every engine of a scenario is checked on the same grid).
+_DESIRED: OrderedDict[str, Array] = OrderedDict()
+
+
+def desired_states(traj: Trajectory, t: Array) -> Array:
+    """(N, 13) desired states at the times t (N,) [s], from a small cache keyed by the
+    trajectory and the times (:data:`TABLE_CACHE_SIZE` kept); read-only."""
+    try:
+        key = hashlib.sha256(
+            pickle.dumps((traj, np.asarray(t, dtype=float).tobytes()), pickle.HIGHEST_PROTOCOL)
+        ).hexdigest()
+    except (pickle.PicklingError, TypeError, AttributeError):
+        key = ""
+    if key and key in _DESIRED:
+        _DESIRED.move_to_end(key)
+        return _DESIRED[key]
+    out = np.array([desired(traj, float(tk))[0] for tk in t])
+    out.setflags(write=False)
+    if key:
+        _DESIRED[key] = out
+        while len(_DESIRED) > TABLE_CACHE_SIZE:
+            _DESIRED.popitem(last=False)
+    return out
 
 
 def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
@@ -330,7 +400,7 @@ def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
     the scenario's error bounds when it sets both."""
     assert scenario.trajectory is not None
     assert scenario.pd is not None
-    want = np.array([desired(scenario.trajectory, tk)[0] for tk in run.t])
+    want = desired_states(scenario.trajectory, run.t)
     pos = float(np.max(np.linalg.norm(run.states[:, :3] - want[:, :3], axis=1)))
     ang = max(
         orientation_error(a, b) for a, b in zip(run.states[:, 3:7], want[:, 3:7], strict=True)

@@ -15,9 +15,11 @@ times of that call.
 An engine given elastic cables (:class:`cdrpm_ref.elastic.ElasticCables`) at construction can
 instead be driven by its winches: :meth:`Engine.advance_winches` moves the unstretched lengths
 l_i [m] linearly over the call, and the tensions follow the cable law of
-:mod:`cdrpm_ref.elastic` inside the engine, from its own kinematics. Every evaluation of the law
-at which a cable is slack or its tension clipped is counted (:attr:`Engine.slack_counts`,
-:attr:`Engine.clip_counts`, out of :attr:`Engine.law_evaluations`).
+:mod:`cdrpm_ref.elastic` inside the engine, from its own kinematics. Every engine counts the law
+the same way, at the end of each of its steps (:attr:`Engine.law_counts`, a
+:class:`cdrpm_ref.elastic.LawCounts`: slack and clip events and times per cable), and
+:meth:`Engine.winch_tensions` reads the tensions at its current state, as a force sensor at
+each winch would.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from __future__ import annotations
 import math
 import numbers
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -33,7 +35,7 @@ import numpy as np
 
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.dynamics import STATE_SIZE
-from cdrpm_ref.elastic import ElasticCables
+from cdrpm_ref.elastic import ElasticCables, LawCounts, LawResult
 from cdrpm_ref.rotation import Array
 
 SettingValue = str | float
@@ -179,12 +181,8 @@ class Engine(ABC):
         n = robot.n_cables
         if cables is not None:
             self._ea, self._c = cables.per_cable(n)
-        #: (n,) law evaluations at which each cable was slack (``L_i <= l_i``).
-        self.slack_counts = np.zeros(n, dtype=np.int64)
-        #: (n,) law evaluations at which each cable's tension was clipped.
-        self.clip_counts = np.zeros(n, dtype=np.int64)
-        #: evaluations of the cable law (every stage or step at which the engine applies it).
-        self.law_evaluations = 0
+        #: the cable law counted at the end of every step of :meth:`advance_winches`.
+        self.law_counts = LawCounts(n)
 
     # --------------------------------------------------------------- settings
     @classmethod
@@ -231,6 +229,7 @@ class Engine(ABC):
             raise CdrpmError("state: the quaternion is zero")
         y[3:7] /= norm
         self._t = float(t)
+        self.law_counts.restart()
         self._reset(y)
 
     def advance(self, t_out: Array, tensions: Array, wrench: Array | None = None) -> Array:
@@ -296,15 +295,36 @@ class Engine(ABC):
         if np.any(l0 <= 0) or np.any(l0 + rate * (times[-1] - self._t) <= 0):
             raise CdrpmError("unstretched_lengths: every length must stay > 0 m")
         wr = self._check_wrench(wrench)
+        if not self.law_counts.started:
+            now = self._winch_law(l0, rate)
+            self.law_counts.start(now.slack, now.clipped)
         states = self._advance_winches(times, l0, rate, wr)
         self._t = float(times[-1])
         return states
 
-    def _count_law(self, slack: Array, clipped: Array, evaluations: int = 1) -> None:
-        """Add a law evaluation's slack and clip masks (or counts) to the counters."""
-        self.slack_counts += np.asarray(slack, dtype=np.int64)
-        self.clip_counts += np.asarray(clipped, dtype=np.int64)
-        self.law_evaluations += evaluations
+    def winch_tensions(self, lengths: Array, rates: Array) -> Array:
+        """(n,) tensions [N] of the cable law at the current state with the winches at
+        ``lengths`` (n,) [m] moving at ``rates`` (n,) [m/s]: what a force sensor at each winch
+        reads, from this engine's own state and kinematics.
+
+        Raises:
+            CdrpmError: the engine has no elastic cables, or bad inputs.
+        """
+        if self.cables is None:
+            raise CdrpmError(f"{self.name}: winch tensions need elastic cables (cable_stiffness)")
+        n = self.robot.n_cables
+        l0 = np.asarray(lengths, dtype=float)
+        rate = np.asarray(rates, dtype=float)
+        if l0.shape != (n,) or rate.shape != (n,) or not np.all(np.isfinite(l0 + rate)):
+            raise CdrpmError(f"unstretched_lengths: expected {n} finite lengths and rates")
+        if np.any(l0 <= 0):
+            raise CdrpmError("unstretched_lengths: every length must be > 0 m")
+        return self._winch_law(l0, rate).tensions
+
+    def _winch_law(self, lengths: Array, rates: Array) -> LawResult:
+        """The law at the current state for winch lengths (n,) [m] and rates (n,) [m/s]; inputs
+        already checked."""
+        raise CdrpmError(f"{self.name}: this engine cannot be driven by winch lengths")
 
     def _check_times(self, t_out: Array) -> Array:
         times = np.atleast_1d(np.asarray(t_out, dtype=float))
@@ -358,3 +378,73 @@ class Engine(ABC):
     def accelerations(self, tensions: Array, wrench: Array | None = None) -> Array:
         """``[a_G [m/s^2]; alpha [rad/s^2]]`` in A at the current state under tensions [N]
         and a disturbance wrench ``[F; torque]`` at G in A [N; N m]."""
+
+
+def count_grid(t0: float, t_end: float, step: float) -> Array:
+    """The counting instants ``t0 + k step`` (k = 1, 2, ...) up to ``t_end`` [s] (to 1e-9 of a
+    step): the fixed grid on which an adaptive method counts the cable law."""
+    count = int(np.floor((t_end - t0) / step + 1e-9))
+    return np.asarray(t0 + step * np.arange(1, count + 1))
+
+
+def dop853_counted(
+    fun: Callable[[float, Array], Array],
+    t0: float,
+    y0: Array,
+    t_out: Array,
+    rtol: float,
+    atol: float,
+    count_step: float,
+    count: Callable[[float, Array, float], None],
+) -> tuple[Array, int]:
+    """DOP853 (scipy) from ``(t0 [s], y0)`` through the output times ``t_out`` [s], calling
+    ``count(t, y, count_step)`` at every instant ``t0 + k count_step`` [s] of the counting
+    grid (:func:`count_grid`).
+
+    The steps and outputs are those of ``solve_ivp(fun, (t0, t_out[-1]), y0, "DOP853",
+    t_eval=t_out, rtol=rtol, atol=atol)``, to the bit: the same solver, the outputs from each
+    step's dense output. The states at the counting instants are the cubic Hermite
+    interpolant of the step holding them (its two ends and their derivatives, fourth order,
+    at no further evaluation of ``fun``).
+
+    Returns:
+        The states (k, len(y0)) at ``t_out`` and the number of right-hand-side evaluations.
+
+    Raises:
+        IntegrationError: the solver failed.
+    """
+    from scipy.integrate import DOP853
+
+    from cdrpm_ref import IntegrationError
+
+    solver = DOP853(fun, float(t0), np.asarray(y0, dtype=float), float(t_out[-1]), rtol=rtol,
+                    atol=atol)  # fmt: skip
+    grid = count_grid(float(t0), float(t_out[-1]), count_step)
+    out = np.empty((t_out.size, np.size(y0)))
+    done = counted = 0
+    y_old, f_old = solver.y.copy(), solver.f.copy()
+    while solver.status == "running":
+        message = solver.step()
+        if solver.status == "failed":
+            raise IntegrationError(f"DOP853: {message}")
+        t, t_old = float(solver.t), float(solver.t_old)
+        upto = int(np.searchsorted(t_out, t, side="right"))
+        if upto > done:
+            out[done:upto] = solver.dense_output()(t_out[done:upto]).T
+            done = upto
+        last = solver.status == "finished"
+        reach = grid.size if last else int(np.searchsorted(grid, t, side="right"))
+        if reach > counted:
+            h = t - t_old
+            x = ((grid[counted:reach] - t_old) / h)[:, None]
+            states = (
+                (1 + 2 * x) * (1 - x) ** 2 * y_old
+                + x * (1 - x) ** 2 * h * f_old
+                + x**2 * (3 - 2 * x) * solver.y
+                - x**2 * (1 - x) * h * solver.f
+            )
+            for t_k, y_k in zip(grid[counted:reach], states, strict=True):
+                count(float(t_k), y_k, count_step)
+            counted = reach
+        y_old, f_old = solver.y.copy(), solver.f.copy()
+    return out, int(solver.nfev)

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
-from cdrpm_ref.elastic import ElasticCables
+from cdrpm_ref.elastic import ElasticCables, LawResult
 from cdrpm_ref.rotation import Array
 
 from .. import mjcf
@@ -179,9 +179,9 @@ class MujocoEngine(Engine):
     ) -> Array:
         """MuJoCo's own elements carry the law (tendon springs with a dead band, or affine-bias
         actuators with damping); the winch lengths are written before every step at the
-        step's middle (second order; see ``docs/elastic_cables.md``). The law's masks are
-        counted once per step from MuJoCo's tendon lengths and velocities."""
-        from cdrpm_ref.elastic import cable_law
+        step's middle (second order; see ``docs/elastic_cables.md``). The law is counted at
+        the end of every step from MuJoCo's tendon lengths and velocities there."""
+        from cdrpm_ref.elastic_numba import count_instant
 
         dt = float(self.model.opt.timestep)
         t0 = self._t
@@ -193,35 +193,52 @@ class MujocoEngine(Engine):
         self._set_inputs(np.zeros(n), wrench)
         moving = bool(np.any(lengths_rate != 0.0))
         tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
+        rate = np.ascontiguousarray(lengths_rate, dtype=float)
         out = np.empty((t_out.size, 13))
         elapsed = 0.0
-        slack = np.zeros(n, dtype=np.int64)
-        clipped = np.zeros(n, dtype=np.int64)
-        steps = 0
+        law = self.law_counts
+        last, tally, times = law.last, law.counts, law.times
+        ea, c = self._ea, self._c
         if not moving:
             self._set_winches(lengths_start, lengths_rate)
+        held = np.ascontiguousarray(lengths_start, dtype=float)
         model, data, tendons = self.model, self.data, self._tendons
+        step, fwd_position, fwd_velocity = (
+            mujoco.mj_step, mujoco.mj_fwdPosition, mujoco.mj_fwdVelocity
+        )  # fmt: skip
         for k, (count, t_k) in enumerate(zip(counts, t_out, strict=True)):
             h = (float(t_k) - t0 - elapsed) / count if count else dt
             for j in range(int(count)):
                 s = elapsed + j * h
                 if moving:
                     self._set_winches(lengths_start + lengths_rate * (s + 0.5 * h), lengths_rate)
-                mujoco.mj_step(model, data)
-                law = cable_law(
-                    data.ten_length[tendons], data.ten_velocity[tendons],
-                    lengths_start + lengths_rate * s, lengths_rate, self._ea, self._c, tmax,
-                )  # fmt: skip
-                slack += law.slack
-                clipped += law.clipped
-                steps += 1
+                step(model, data)
+                # the tendons at the step's end (mj_step leaves those of its last stage)
+                fwd_position(model, data)
+                fwd_velocity(model, data)
+                l_end = lengths_start + lengths_rate * (s + h) if moving else held
+                count_instant(data.ten_length[tendons], data.ten_velocity[tendons], l_end,
+                              rate, ea, c, tmax, h, last, tally, times)  # fmt: skip
+            law.instants += int(count)
+            law.time_s += float(t_k) - t0 - elapsed
             elapsed = float(t_k) - t0
             self.data.time = float(t_k)
             out[k] = cv.mujoco_to_reference_state(self._qpos(), self._qvel())
-        self._count_law(slack, clipped, steps)
         self._check_warnings("advance_winches")
         mujoco.mj_forward(self.model, self.data)
         return out
+
+    def _winch_law(self, lengths: Array, rates: Array) -> LawResult:
+        """The law at the current state from MuJoCo's tendon lengths and velocities."""
+        from cdrpm_ref.elastic import cable_law
+
+        mujoco.mj_fwdPosition(self.model, self.data)
+        mujoco.mj_fwdVelocity(self.model, self.data)
+        return cable_law(
+            np.array(self.data.ten_length[self._tendons]),
+            np.array(self.data.ten_velocity[self._tendons]),
+            lengths, rates, self._ea, self._c, self.robot.tension_max,
+        )  # fmt: skip
 
     def state(self) -> Array:
         """(13,) current reference state, from ``qpos`` and ``qvel``."""

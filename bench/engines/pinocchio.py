@@ -14,13 +14,13 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
-from cdrpm_ref.elastic import ElasticCables
+from cdrpm_ref.elastic import ElasticCables, LawResult
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .. import mjcf
 from . import conventions as cv
 from . import pinocchio_stages as st
-from .base import Choice, Engine, Positive, Setting
+from .base import Choice, Engine, Positive, Setting, dop853_counted
 
 
 def _world_sites(xml: str) -> dict[str, Array]:
@@ -235,50 +235,63 @@ class PinocchioEngine(Engine):
     ) -> Array:
         """The elastic law from Pinocchio's own kinematics at every right-hand side
         (:func:`bench.engines.pinocchio_stages.elastic_tensions`), then ``pin.aba``: RK4 with
-        the law at every stage, or DOP853."""
+        the law at every stage, or DOP853; the law counted at the end of every RK4 step, or on
+        the grid of the ``timestep`` setting under DOP853 (from its dense output)."""
         n = self.robot.n_cables
         self._stage_setup(np.zeros(n), wrench)
         t0 = self._t
         tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
-        slack = np.zeros(n, dtype=np.int64)
-        clipped = np.zeros(n, dtype=np.int64)
         rate = np.ascontiguousarray(lengths_rate, dtype=float)
-        evaluations = 0
+        law = self.law_counts
+        anchors, ea, c, inputs = self._anchors, self._ea, self._c, self._inputs
 
         def rhs(t: float, x: Array) -> Array:
-            nonlocal evaluations
             l0 = lengths_start + rate * (t - t0)
-            st.elastic_tensions(
-                x, self._anchors, l0, rate, self._ea, self._c, tmax, self._inputs, slack, clipped
-            )
-            evaluations += 1
+            st.elastic_tensions(x, anchors, l0, rate, ea, c, tmax, inputs)
             return self._rhs(x)
 
+        def count(t: float, x: Array, h: float) -> None:
+            l0 = lengths_start + rate * (t - t0)
+            st.count_law(x, anchors, l0, rate, ea, c, tmax, h, law.last, law.counts, law.times)
+            law.instants += 1
+            law.time_s += h
+
         if self.settings["method"] == "DOP853":
-            sol = solve_ivp(
-                rhs,
-                (t0, float(t_out[-1])),
-                self._x,
-                method="DOP853",
-                t_eval=t_out,
-                rtol=float(self.settings["rtol"]),
-                atol=float(self.settings["atol"]),
-            )
-            if not sol.success:
-                raise IntegrationError(f"pinocchio DOP853: {sol.message}")
-            xs = np.array(sol.y.T)
+            xs, _ = dop853_counted(
+                rhs, t0, self._x, t_out, float(self.settings["rtol"]),
+                float(self.settings["atol"]), float(self.settings["timestep"]), count,
+            )  # fmt: skip
         else:
-            xs = self._rk4_law(t_out, rhs)
-        self._count_law(slack, clipped, evaluations)
+            xs = self._rk4_law(t_out, rhs, count)
         if not np.all(np.isfinite(xs)):
             raise IntegrationError(f"pinocchio {self.settings['method']}: non-finite state")
         xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
         self._x = xs[-1].copy()
         return np.array([cv.pinocchio_to_reference_state(x[0:7], x[7:13]) for x in xs])
 
-    def _rk4_law(self, t_out: Array, rhs: Callable[[float, Array], Array]) -> Array:
+    def _winch_law(self, lengths: Array, rates: Array) -> LawResult:
+        """The law at the current state from Pinocchio's coordinates
+        (:func:`bench.engines.pinocchio_stages.cable_kinematics`)."""
+        from cdrpm_ref.elastic import cable_law
+
+        n = self.robot.n_cables
+        if getattr(self, "_work", None) is None:  # the anchors' array, made on first use
+            self._stage_setup(np.zeros(n), np.zeros(6))
+        distances, speeds = np.empty(n), np.empty(n)
+        st.cable_kinematics(self._x, self._anchors, distances, speeds)
+        return cable_law(
+            distances, speeds, lengths, rates, self._ea, self._c, self.robot.tension_max
+        )
+
+    def _rk4_law(
+        self,
+        t_out: Array,
+        rhs: Callable[[float, Array], Array],
+        count: Callable[[float, Array, float], None],
+    ) -> Array:
         """Classical RK4 on Pinocchio's state with a time-dependent right-hand side
-        ``rhs(t, x)``, the quaternion renormalised after every step."""
+        ``rhs(t, x)``, the quaternion renormalised after every step, then ``count(t, x, h)``
+        at the step's end."""
         f = rhs
         dt = float(self.settings["timestep"])
         edges = np.concatenate([[self._t], t_out])
@@ -288,9 +301,9 @@ class PinocchioEngine(Engine):
             raise CdrpmError(f"pinocchio.timestep: {dt} s does not divide every output interval")
         x = self._x.copy()
         out = np.empty((t_out.size, 13))
-        for k, count in enumerate(counts):
-            h = (edges[k + 1] - edges[k]) / count
-            for j in range(int(count)):
+        for k, steps in enumerate(counts):
+            h = (edges[k + 1] - edges[k]) / steps
+            for j in range(int(steps)):
                 t = edges[k] + j * h
                 k1 = f(t, x)
                 k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
@@ -298,6 +311,7 @@ class PinocchioEngine(Engine):
                 k4 = f(t + h, x + h * k3)
                 x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                 x[3:7] /= np.linalg.norm(x[3:7])
+                count(t + h, x, h)
             out[k] = x
         return out
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from cdrpm_ref.elastic_numba import law_tension
+from cdrpm_ref.elastic_numba import count_instant, law_tension
 from cdrpm_ref.rotation import Array
 
 #: Rows of the work array.
@@ -134,24 +134,12 @@ def finish(w: Array, ddq: Array, h: float) -> None:
 
 
 @_jit
-def elastic_tensions(
-    x: Array,
-    anchors: Array,
-    l0: Array,
-    l0_rate: Array,
-    ea: Array,
-    c: Array,
-    tension_max: Array,
-    inputs: Array,
-    slack: Array,
-    clipped: Array,
-) -> None:
-    """The elastic cable law of :func:`cdrpm_ref.elastic.cable_law` at Pinocchio's state x
-    (13,), written as the tensions ``inputs[:n]`` [N]; adds 1 to ``slack[i]`` or
-    ``clipped[i]``.
+def cable_kinematics(x: Array, anchors: Array, lengths: Array, rates: Array) -> None:
+    """Distances A_i B_i ``lengths`` (n,) [m] and their rates ``rates`` (n,) [m/s] at
+    Pinocchio's state x (13,), written in place.
 
-    The distance A_i B_i and its rate come from Pinocchio's coordinates: the cable vector in
-    B is ``s_i = e_i - R^T (a_i - g)``, and the velocity of B_i in B is ``v + w x e_i``.
+    They come from Pinocchio's coordinates: the cable vector in B is
+    ``s_i = e_i - R^T (a_i - g)``, and the velocity of B_i in B is ``v + w x e_i``.
     """
     n = anchors.shape[0] // 2
     qx, qy, qz, qw = x[3], x[4], x[5], x[6]
@@ -171,5 +159,50 @@ def elastic_tensions(
         bx = vx + wy * ez - wz * ey
         by = vy + wz * ex - wx * ez
         bz = vz + wx * ey - wy * ex
-        rate = (sx * bx + sy * by + sz * bz) / length
-        law_tension(i, length, rate, l0, l0_rate, ea, c, tension_max, inputs, slack, clipped)
+        lengths[i] = length
+        rates[i] = (sx * bx + sy * by + sz * bz) / length
+
+
+@_jit
+def elastic_tensions(
+    x: Array,
+    anchors: Array,
+    l0: Array,
+    l0_rate: Array,
+    ea: Array,
+    c: Array,
+    tension_max: Array,
+    inputs: Array,
+) -> None:
+    """The elastic cable law of :func:`cdrpm_ref.elastic.cable_law` at Pinocchio's state x
+    (13,), from :func:`cable_kinematics`, written as the tensions ``inputs[:n]`` [N]."""
+    n = anchors.shape[0] // 2
+    lengths = np.empty(n)
+    rates = np.empty(n)
+    cable_kinematics(x, anchors, lengths, rates)
+    for i in range(n):
+        law_tension(i, lengths[i], rates[i], l0, l0_rate, ea, c, tension_max, inputs)
+
+
+@_jit
+def count_law(
+    x: Array,
+    anchors: Array,
+    l0: Array,
+    l0_rate: Array,
+    ea: Array,
+    c: Array,
+    tension_max: Array,
+    h: float,
+    last: Array,
+    counts: Array,
+    times: Array,
+) -> None:
+    """Count the law at Pinocchio's state x (13,), the end of a step of h [s]
+    (:func:`cdrpm_ref.elastic_numba.count_instant`; the arrays of a
+    :class:`cdrpm_ref.elastic.LawCounts`, updated in place)."""
+    n = anchors.shape[0] // 2
+    lengths = np.empty(n)
+    rates = np.empty(n)
+    cable_kinematics(x, anchors, lengths, rates)
+    count_instant(lengths, rates, l0, l0_rate, ea, c, tension_max, h, last, counts, times)

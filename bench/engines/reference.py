@@ -8,11 +8,19 @@ from typing import ClassVar
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Model, Robot, simulate
-from cdrpm_ref.elastic import ElasticCables, ElasticTensions, WinchLengths
+from cdrpm_ref.elastic import (
+    ElasticCables,
+    ElasticTensions,
+    LawResult,
+    WinchLengths,
+    cable_law,
+    cable_lengths_and_rates,
+    tension_history,
+)
 from cdrpm_ref.quasi_static import QuasiStaticCatenary
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
-from .base import Choice, Engine, Positive, Setting
+from .base import Choice, Engine, Positive, Setting, count_grid, dop853_counted
 
 
 class ReferenceEngine(Engine):
@@ -142,7 +150,8 @@ class ReferenceEngine(Engine):
     ) -> Array:
         """The elastic law at every stage: the compiled RK4 of :mod:`cdrpm_ref.elastic_numba`
         under ``method = "RK4"``, else ``simulate`` with :class:`ElasticTensions` (DOP853 and
-        IDA evaluate the law at every right-hand side)."""
+        IDA evaluate the law at every right-hand side). The law is counted at the end of every
+        RK4 step, and on the grid of the ``timestep`` setting under DOP853 and IDA."""
         assert self.cables is not None
         if self.settings["method"] == "RK4":
             return self._winches_rk4(t_out, lengths_start, lengths_rate, wrench)
@@ -155,60 +164,75 @@ class ReferenceEngine(Engine):
         )
         law = ElasticTensions(self.robot, self.cables, winch)
         s = self.settings
+        step = float(s["timestep"])
+        grid = count_grid(t0, float(t_out[-1]), step)
+        # the outputs and the counting grid in one increasing list (a grid instant within
+        # 1e-9 of a step of an output is that output)
+        above = np.clip(np.searchsorted(t_out, grid), 0, t_out.size - 1)
+        below = np.clip(above - 1, 0, t_out.size - 1)
+        nearest = np.where(np.abs(t_out[below] - grid) < np.abs(t_out[above] - grid), below, above)
+        instants = np.where(np.abs(t_out[nearest] - grid) <= 1e-9 * step, t_out[nearest], grid)
+        times = np.union1d(t_out, instants)
         traj = simulate(
             self.model,
             self._y,
-            np.concatenate([[t0], t_out]),
+            np.concatenate([[t0], times]),
             law,
             wrench,
             method=str(s["method"]),  # type: ignore[arg-type]
             rtol=float(s["rtol"]),
             atol=float(s["atol"]),
         )
-        self._count_law(law.slack, law.clipped, law.evaluations)
+        states = traj.y[1:]
+        if grid.size:
+            masks = tension_history(law, instants, states[np.searchsorted(times, instants)])
+            self.law_counts.add(np.full(grid.size, step), masks.slack, masks.clipped)
         self._y = traj.y[-1].copy()
-        return traj.y[1:].copy()
+        return states[np.searchsorted(times, t_out)].copy()
+
+    def _winch_law(self, lengths: Array, rates: Array) -> LawResult:
+        """The law at the current state, from the reference kinematics of the plant."""
+        assert self.cables is not None
+        distances, speeds = cable_lengths_and_rates(self.robot, self._y)
+        return cable_law(
+            distances, speeds, lengths, rates, self._ea, self._c, self.robot.tension_max
+        )
 
     def _winches_dop853(
         self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
     ) -> Array:
         """DOP853 (scipy) on the compiled right-hand side
         :func:`cdrpm_ref.elastic_numba.elastic_derivative` (the same equations as
-        ``simulate`` with :class:`ElasticTensions`, to roundoff), quaternions normalised at
-        the outputs."""
-        from scipy.integrate import solve_ivp
-
-        from cdrpm_ref.elastic_numba import elastic_derivative
+        ``simulate`` with :class:`ElasticTensions`, to roundoff), the law counted at the end
+        on the grid of the ``timestep`` setting (from the dense output), quaternions normalised
+        at the outputs."""
+        from cdrpm_ref.elastic_numba import count_at_state, elastic_derivative
 
         fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
-        n = self.robot.n_cables
-        slack = np.zeros(n, dtype=np.int64)
-        clipped = np.zeros(n, dtype=np.int64)
         rate = np.ascontiguousarray(lengths_rate, dtype=float)
         wr = np.ascontiguousarray(wrench, dtype=float)
         tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
         t0 = self._t
+        counts = self.law_counts
 
         def rhs(t: float, y: Array) -> Array:
             l0 = lengths_start + rate * (t - t0)
             return elastic_derivative(
                 fa, pa, mass, inertia, rho, kappa, gravity, y, l0, rate, self._ea, self._c,
-                tmax, wr, slack, clipped,
+                tmax, wr,
             )  # fmt: skip
 
-        sol = solve_ivp(
-            rhs,
-            (t0, float(t_out[-1])),
-            self._y,
-            method="DOP853",
-            t_eval=t_out,
-            rtol=float(self.settings["rtol"]),
-            atol=float(self.settings["atol"]),
-        )
-        if not sol.success:
-            raise IntegrationError(f"reference DOP853: {sol.message}")
-        self._count_law(slack, clipped, int(sol.nfev))
-        ys = np.array(sol.y.T)
+        def count(t: float, y: Array, h: float) -> None:
+            l0 = lengths_start + rate * (t - t0)
+            count_at_state(fa, pa, y, l0, rate, self._ea, self._c, tmax, h, counts.last,
+                           counts.counts, counts.times)  # fmt: skip
+            counts.instants += 1
+            counts.time_s += h
+
+        ys, _ = dop853_counted(
+            rhs, t0, self._y, t_out, float(self.settings["rtol"]), float(self.settings["atol"]),
+            float(self.settings["timestep"]), count,
+        )  # fmt: skip
         ys[:, 3:7] /= np.linalg.norm(ys[:, 3:7], axis=1, keepdims=True)
         self._y = ys[-1].copy()
         return ys
@@ -229,8 +253,7 @@ class ReferenceEngine(Engine):
         fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
         wr = np.ascontiguousarray(wrench, dtype=float)
         rate = np.ascontiguousarray(lengths_rate, dtype=float)
-        slack = np.zeros(self.robot.n_cables, dtype=np.int64)
-        clipped = np.zeros(self.robot.n_cables, dtype=np.int64)
+        law = self.law_counts
         out = np.empty((t_out.size, 13))
         y = np.ascontiguousarray(self._y, dtype=float)
         tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
@@ -239,10 +262,11 @@ class ReferenceEngine(Engine):
             l_k = np.ascontiguousarray(lengths_start + rate * (edges[k] - edges[0]))
             y = rk4_elastic_run(
                 fa, pa, mass, inertia, rho, kappa, gravity, y, h, int(counts[k]), l_k, rate,
-                self._ea, self._c, tmax, wr, slack, clipped,
+                self._ea, self._c, tmax, wr, law.last, law.counts, law.times,
             )  # fmt: skip
+            law.instants += int(counts[k])
+            law.time_s += float(edges[k + 1] - edges[k])
             out[k] = y
-        self._count_law(slack, clipped, 4 * int(counts.sum()))
         if not np.all(np.isfinite(y)):
             raise IntegrationError("reference RK4: non-finite state")
         self._y = y.copy()

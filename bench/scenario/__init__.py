@@ -30,7 +30,7 @@ from bench.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
 from .cable_effects import load_cable_effects
-from .elastic import check_elastic, read_cables
+from .elastic import check_elastic, check_step_study, read_cables
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -233,9 +233,11 @@ def load_scenario(path: str | Path) -> Scenario:
     top.finish()
     if cables is not None and kind in _STUDIES:
         raise top.error("robot.cable_stiffness", f'not for kind = "{kind}" (rigid cables only)')
+    check_step_study(top, comparison, kind, unstretched, engines, engine_settings)
     warnings = check_elastic(
         top, robot, gravity, cables, unstretched, pd, grid,
         np.concatenate([position, rotation_vector]), engines, engine_settings,
+        bool(comparison.step_divisions),
     )  # fmt: skip
 
     readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)

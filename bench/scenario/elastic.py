@@ -23,7 +23,7 @@ from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array
 
-from .schema import PdController, TimeGrid
+from .schema import Comparison, PdController, TimeGrid
 from .table import Table
 
 
@@ -110,12 +110,17 @@ def check_elastic(
     pose: Array,
     engines: tuple[str, ...],
     settings: dict[str, dict[str, Any]],
+    step_study: bool = False,
 ) -> tuple[str, ...]:
     """The checks of elastic cables against the rest of the file, and their fixed steps.
 
-    Fills in the accuracy default of every unset fixed step (in ``settings``, in place),
-    refuses a set step above RK4's stability limit for the stiffest mode, and returns the
-    warnings for the summary (a ``sample_dt`` coarser than ``1 / (4 f_max)``).
+    Fills in the accuracy default of every unset ``timestep`` (in ``settings``, in place):
+    the fixed step of an engine that steps at a fixed rate, and the counting grid of the
+    cable law of an adaptive one (:class:`cdrpm_ref.elastic.LawCounts`), so that every engine
+    counts at the same instants. Refuses a set step above RK4's stability limit for the
+    stiffest mode where RK4 takes it (a fixed-step engine; the reference of a step study,
+    ``step_study``), and returns the warnings for the summary (a ``sample_dt`` coarser than
+    ``1 / (4 f_max)``).
 
     Raises:
         ScenarioError: ``unstretched_lengths`` or ``winch = "position"`` with rigid cables,
@@ -154,11 +159,16 @@ def check_elastic(
     interval = grid.sample_dt if pd is None else min(grid.sample_dt, pd.control_period)
     given = top.data.get("engines")
     for name in engines:
-        if ENGINE_CLASSES[name].fixed_step(settings[name]) is None:
+        if "timestep" not in settings[name]:
             continue
+        rk4 = ENGINE_CLASSES[name].fixed_step(settings[name]) is not None or (
+            step_study and name == "reference"
+        )
         user = isinstance(given, dict) and "timestep" in given.get(name, {})
         if not user:
             settings[name] = {**settings[name], "timestep": default_step(omega_max, interval)}
+            continue
+        if not rk4:
             continue
         try:
             check_step(float(settings[name]["timestep"]), eigenvalues, "timestep")
@@ -167,3 +177,35 @@ def check_elastic(
     f_max = float(np.abs(eigenvalues.imag).max()) / (2.0 * np.pi)
     warning = sampling_warning(grid.sample_dt, f_max) if np.isfinite(f_max) else None
     return () if warning is None else (warning,)
+
+
+def check_step_study(
+    top: Table,
+    comparison: Comparison,
+    kind: str,
+    unstretched: Array | None,
+    engines: tuple[str, ...],
+    settings: dict[str, dict[str, Any]],
+) -> None:
+    """``comparison.step_divisions`` only on an open loop on held winches, with the reference
+    by an adaptive method (the run every step is measured against) and at least one other
+    engine or the reference's RK4 to study.
+
+    Raises:
+        ScenarioError: the study where it does not apply.
+    """
+    if not comparison.step_divisions:
+        return
+    key = "comparison.step_divisions"
+    if kind != "open_loop" or unstretched is None:
+        raise top.error(
+            key, "only for an open loop on held winches (open_loop.unstretched_lengths)"
+        )
+    if "reference" not in engines:
+        raise top.error(key, "needs the reference engine (the run every step is measured against)")
+    if ENGINE_CLASSES["reference"].fixed_step(settings["reference"]) is not None:
+        raise top.error(
+            key,
+            'needs engines.reference.method = "DOP853" or "IDA": the adaptive run every step '
+            "is measured against (the study runs the reference by RK4 itself)",
+        )

@@ -87,12 +87,17 @@ class Comparison:
         massless_reference: when the robot's cable density is > 0, engines that carry no cable
             mass are compared with a reference run of the same scenario with
             ``robot.cable_density = 0`` for the plant (the controller keeps its model).
+        step_divisions: the step study of an open loop on held winches, or ``()``: every
+            fixed-step engine again at ``timestep / d`` for each d (increasing, from 1), and the
+            reference by RK4 at its ``timestep / d``, each against the reference's adaptive
+            run; the observed order of convergence goes into the summary.
     """
 
     position_tolerance: float
     orientation_tolerance: float
     compare_until: float
     massless_reference: bool
+    step_divisions: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -117,6 +122,12 @@ class PdController:
         winch: ``"force"`` (the drive imposes the tensions; the encoder reads the unstretched
             length ``l = L / (1 + tau / EA)`` of elastic cables) or ``"position"`` (an ideal
             servo pays out ``l_cmd = L_d / (1 + tau_ff / EA)``; tensions follow the cable law).
+        tension_gain: position winches only: the integral gain g [-] per control period of the
+            correction on measured tensions, ``e_{k+1} = e_k + g (tau_meas,k - tau_ff,k) l_k /
+            EA_c`` [m] added to ``l_cmd``; 0 (the default) turns it off, at most 1.
+        controller_cable_stiffness: position winches only: the EA_c [N] per cable the
+            controller believes in (for ``l_cmd`` and the correction), or None for the
+            plant's.
     """
 
     kp: float
@@ -128,6 +139,8 @@ class PdController:
     position_error_bound: float | None
     orientation_error_bound: float | None
     winch: str = "force"
+    tension_gain: float = 0.0
+    controller_cable_stiffness: Array | None = None
 
     @property
     def control_period(self) -> float:

@@ -226,6 +226,7 @@ def read_comparison(top: Table, grid: TimeGrid) -> Comparison:
         ),
         compare_until=table.number("compare_until", grid.duration, positive=True, unit="s"),
         massless_reference=table.boolean("massless_reference", True),
+        step_divisions=read_divisions(table),
     )
     table.finish()
     if comparison.compare_until > grid.duration * (1 + 1e-12):
@@ -234,6 +235,47 @@ def read_comparison(top: Table, grid: TimeGrid) -> Comparison:
             f"{comparison.compare_until:g} s, beyond time.duration = {grid.duration:g} s",
         )
     return comparison
+
+
+#: Highest step division of a step study (``comparison.step_divisions``).
+MAX_DIVISION = 64
+#: Highest tension correction gain per control period (``pd.tension_gain``).
+MAX_TENSION_GAIN = 1.0
+
+
+def read_divisions(table: Table) -> tuple[int, ...]:
+    """``comparison.step_divisions``: at least three integers, 1 first, strictly increasing,
+    each at most :data:`MAX_DIVISION`; ``()`` when absent."""
+    value = table.get("step_divisions", None)
+    if value is None:
+        return ()
+    key = "step_divisions"
+    if not isinstance(value, list) or len(value) < 3:
+        raise table.error(key, f"{kind_of(value)}, expected a list of at least 3 integers")
+    for i, d in enumerate(value):
+        if not isinstance(d, int) or isinstance(d, bool) or not 1 <= d <= MAX_DIVISION:
+            raise table.error(f"{key}[{i}]", f"{d!r}, expected an integer from 1 to {MAX_DIVISION}")
+    if value[0] != 1 or any(b <= a for a, b in zip(value, value[1:], strict=False)):
+        raise table.error(key, f"{value}, must start at 1 and increase strictly")
+    return tuple(value)
+
+
+def read_controller_stiffness(table: Table, robot: Robot) -> Array | None:
+    """``pd.controller_cable_stiffness``: one EA [N] or one per cable, each finite and > 0;
+    None when absent."""
+    key = "controller_cable_stiffness"
+    if not table.has(key):
+        return None
+    raw = table.get(key, None)
+    n = robot.n_cables
+    arr = table.numbers(key, raw if isinstance(raw, list) else [raw])
+    if arr.size not in (1, n):
+        raise table.error(key, f"{arr.size} values, expected 1 or {n} (one per cable)")
+    if np.any(~(arr > 0)):
+        raise table.error(key, f"{arr.min():g} N, EA must be > 0")
+    out = arr if arr.size == n else np.full(n, float(arr[0]))
+    readonly(out)
+    return out
 
 
 def read_pd(top: Table, robot: Robot, grid: TimeGrid) -> PdController:
@@ -254,8 +296,25 @@ def read_pd(top: Table, robot: Robot, grid: TimeGrid) -> PdController:
             "orientation_error_bound", None, positive=True, unit="rad"
         ),
         winch=table.string("winch", "force", ("force", "position")),
+        tension_gain=table.number("tension_gain", 0.0, minimum=0.0),
+        controller_cable_stiffness=read_controller_stiffness(table, robot),
     )
     table.finish()
+    if pd.tension_gain > MAX_TENSION_GAIN:
+        raise table.error(
+            "tension_gain",
+            f"{pd.tension_gain:g}, must lie in [0, {MAX_TENSION_GAIN:g}] (a gain per control "
+            "period; above 2 EA_c / EA the correction diverges)",
+        )
+    if pd.winch != "position":
+        if pd.tension_gain > 0:
+            raise table.error(
+                "tension_gain", 'corrects position winches: needs pd.winch = "position"'
+            )
+        if pd.controller_cable_stiffness is not None:
+            raise table.error(
+                "controller_cable_stiffness", 'is for position winches: needs pd.winch = "position"'
+            )
     outside = np.flatnonzero(
         ~((robot.tension_min < pd.pretension) & (pd.pretension < robot.tension_max))
     )

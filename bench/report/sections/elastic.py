@@ -120,16 +120,19 @@ def _slack(sec: Section, items: list[ScenarioResults]) -> None:
     rows = []
     for s in items:
         for name, e in s.summary.get("engines", {}).items():
-            if "law_evaluations" not in e:
+            if "law_instants" not in e:
                 continue
+            step = e.get("settings", {}).get("timestep")
             rows.append(
                 [
                     cell(s.id),
                     cell(fg.engine_label(name)),
                     cell(str(sum(e.get("slack_events", [])))),
-                    cell(str(sum(e.get("slack_evaluations", [])))),
-                    cell(str(sum(e.get("clipped_evaluations", [])))),
-                    cell(str(e.get("law_evaluations"))),
+                    num(sum(e.get("slack_time_s", [])), "s", 4),
+                    cell(str(sum(e.get("clip_events", [])))),
+                    num(sum(e.get("clipped_time_s", [])), "s", 4),
+                    cell(str(e.get("law_instants"))),
+                    num(step, "s", 4),
                 ]
             )
     sec.table(
@@ -137,49 +140,149 @@ def _slack(sec: Section, items: list[ScenarioResults]) -> None:
             [
                 "scenario",
                 "engine",
-                "slack events (samples)",
-                "slack evaluations",
-                "clipped evaluations",
-                "law evaluations",
+                "slack events",
+                "slack time",
+                "clip events",
+                "clipped time",
+                "instants",
+                "every",
             ],
             rows,
-            "Slack events are taut-to-slack transitions between output samples; the evaluation "
-            "counts are the engine's own (per RK stage for the reference and Pinocchio, per "
-            "step for MuJoCo, whose integrator evaluates its elements internally).",
+            "The cable law as every engine counts it, at the end of each of its steps (the "
+            "grid of its timestep for the adaptive methods, from their dense output), summed "
+            "over the cables: taut-to-slack transitions, the time slack, transitions into a "
+            "clip (at 0 or tension_max) and the time clipped, each instant standing for the "
+            "step that ends there. MuJoCo and Pinocchio carry no cable mass: their counts are "
+            "those of the massless reference run, not of the reference's plant with cable mass.",
         )
     )
 
 
 def _slack_steps(sec: Section, items: list[ScenarioResults]) -> None:
-    """The difference to the reference through slack events against the fixed step."""
-    found = []
+    """The difference to the reference through slack events against the fixed step, and the
+    order of convergence observed (``step_study``)."""
+    rows = []
+    orders = []
     for s in items:
-        slackened = any(
-            sum(e.get("slack_events", [])) for e in s.summary.get("engines", {}).values()
-        )
-        if not slackened or not s.summary.get("modal"):
-            continue
-        for name, c in s.summary.get("comparisons", {}).items():
-            engine = name.removesuffix("_vs_reference")
-            step = s.summary["engines"].get(engine, {}).get("settings", {}).get("timestep")
-            found.append((engine, -float(step or 0.0), s.id, c))
-    rows = [
-        [
-            cell(sid),
-            cell(fg.engine_label(engine)),
-            num(-step, "s", 3),
-            num(c.get("max_position_error_m"), "m"),
-            num(c.get("max_orientation_error_rad"), "rad"),
-        ]
-        for engine, step, sid, c in sorted(found, key=lambda f: f[:2])
-    ]
+        study = s.summary.get("step_study") or {}
+        for engine, e in study.get("engines", {}).items():
+            label = fg.engine_label(engine) + (" (RK4)" if engine == "reference" else "")
+            for r in e.get("steps", []):
+                rows.append(
+                    [
+                        cell(s.id),
+                        cell(label),
+                        cell(f"dt/{r['division']}" if r["division"] > 1 else "dt"),
+                        num(r.get("timestep_s"), "s", 4),
+                        num(r.get("max_position_error_m"), "m"),
+                        num(r.get("max_orientation_error_rad"), "rad"),
+                        cell(str(r.get("slack_events"))),
+                        num(r.get("slack_time_s"), "s", 4),
+                    ]
+                )
+            pair_p = ", ".join(f"{v:.2f}" for v in e.get("pairwise_order_position", []))
+            pair_r = ", ".join(f"{v:.2f}" for v in e.get("pairwise_order_orientation", []))
+            orders.append(
+                [
+                    cell(s.id),
+                    cell(label),
+                    cell(fg.engine_label(e.get("against", ""))),
+                    cell(f"{e.get('order_position', math.nan):.2f}"),
+                    cell(f"{e.get('order_orientation', math.nan):.2f}"),
+                    cell(pair_p),
+                    cell(pair_r),
+                ]
+            )
+    if not rows:
+        return
     sec.table(
         table(
-            ["scenario", "engine", "step", "position", "orientation"],
+            [
+                "scenario",
+                "engine",
+                "step",
+                "length",
+                "position",
+                "orientation",
+                "slack events",
+                "slack time",
+            ],
             rows,
-            "Through slack events, each fixed-step engine against the adaptive reference "
-            "(DOP853): a slack instant falls inside a step, where the law has a kink, so RK4 "
-            "loses its fourth order there; the difference falls as the step shrinks.",
+            "Through slack events, each fixed-step engine (the reference by RK4) against the "
+            "reference's adaptive run (DOP853; at ρ = 0 for the engines without cable mass), "
+            "step by step from the accuracy default dt.",
+        )
+    )
+    sec.table(
+        table(
+            [
+                "scenario",
+                "engine",
+                "against",
+                "order, position",
+                "order, orientation",
+                "between steps, position",
+                "between steps, orientation",
+            ],
+            orders,
+            "Observed order of convergence: the least-squares slope of log(difference) "
+            "against log(step), and between consecutive steps. Without damping the law is "
+            "continuous and its slope jumps where a cable goes slack or re-tensions: the step "
+            "holding that kink has a local error of order dt² instead of dt⁵, and a fixed "
+            "number of such steps makes the whole run second order. The slope between two "
+            "steps scatters with where the kinks fall inside them, hence the six steps.",
+        )
+    )
+
+
+def _correction(sec: Section, items: list[ScenarioResults]) -> None:
+    """Position winches with the correction on measured tensions, beside the same without."""
+    rows = []
+    for s in items:
+        for name, e in s.summary.get("engines", {}).items():
+            winch = e.get("winch") or {}
+            plain = winch.get("without_correction")
+            if not plain:
+                continue
+            for what, w in ((f"gain {winch.get('tension_gain')}", winch), ("off", plain)):
+                rows.append(
+                    [
+                        cell(s.id),
+                        cell(fg.engine_label(name)),
+                        cell(what),
+                        num(w.get("tension_error_N"), "N"),
+                        num(w.get("tension_error_second_half_N"), "N"),
+                        num(w.get("position_error_m"), "m"),
+                        num(w.get("position_error_second_half_m"), "m"),
+                        num(w.get("orientation_error_rad"), "rad"),
+                        num(w.get("orientation_error_second_half_rad"), "rad"),
+                    ]
+                )
+    if not rows:
+        return
+    sec.heading("Correction on measured tensions")
+    sec.table(
+        table(
+            [
+                "scenario",
+                "engine",
+                "correction",
+                "tension error",
+                "second half",
+                "position",
+                "second half",
+                "orientation",
+                "second half",
+            ],
+            rows,
+            "Position winches whose controller believes a wrong EA, with the integral "
+            "correction on the tensions a force sensor at each winch measures (each engine's "
+            "own) and without it: the tension error max |τ − τ_ff| over the control instants, "
+            "and the pose error against the desired pose, over the run and over its second "
+            "half (after the start's transient). The correction has no pose feedback: what "
+            "the start's transient moved stays, and the rotation, which tension sources hold "
+            "only by the geometric stiffness, drifts. The engines' agreement on the corrected "
+            "run is in the table above.",
         )
     )
 
@@ -303,4 +406,5 @@ def elastic(report: Report) -> Section | None:
     sec.heading("What the stretch does to the pose")
     _pose(sec, report, items)
     _convergence(sec, items)
+    _correction(sec, items)
     return sec
