@@ -30,13 +30,14 @@ import numpy as np
 from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions
-from bench.cases.winch import Measure, encoder, run_position_winches, stretch
+from bench.cases.winch import Measure, encoder, run_position_winches, stretch, winch_figures
 from bench.desired import Trajectory, desired, desired_many
 from bench.engines.base import Engine
 from bench.results import EngineRun
 from bench.scenario import Scenario
 from cdrpm_ref import Model, Robot
 from cdrpm_ref.batch_numba import law_table
+from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.force_distribution import distribute
 from cdrpm_ref.rotation import Array, orientation_errors, quat_to_matrix
 
@@ -334,8 +335,14 @@ def _position_winches(
     scenario: Scenario, engine: Engine, law: PdLaw, progress: Progress
 ) -> Simulated:
     """One engine on position-controlled winches (:mod:`bench.cases.winch`); the tensions
-    stored are the law's at the samples, and the clips the engine's count."""
+    stored are the law's at the samples, and the clips the engine's count (clipped instants).
+
+    With ``tension_gain > 0`` the same engine also runs once without the correction (a fresh
+    engine, the same commands otherwise), and its figures go beside the corrected run's in
+    the ``winch`` entry: tension error ``max |tau_meas - tau_ff|`` [N] and pose error against
+    the desired pose [m, rad], over the run and over its second half."""
     from bench.cases.elastic import law_counts, sampled_law
+    from bench.engines import make_engine
 
     assert scenario.pd is not None
     assert scenario.trajectory is not None
@@ -345,13 +352,51 @@ def _position_winches(
     steps = int(round(t[-1] / pd.control_period))
     grid = pd.control_period * np.arange(steps + 1)
     table = law.table(scenario.trajectory, grid)
-    states, winch, figures = run_position_winches(
-        engine, table, scenario.cables, t, pd.control_period, scenario.disturbance, progress
-    )
-    tensions, events = sampled_law(scenario, t, states, winch)
-    extra = {**law_counts(engine), "slack_events": [int(v) for v in events]}
-    extra["infeasible_feedforward"] = figures["infeasible_feedforward"]
-    return Simulated(states, tensions, int(engine.clip_counts.sum()), extra)
+    believed = controller_cables(scenario)
+    want, _ = desired_many(scenario.trajectory, t)
+    runs: dict[float, tuple[Any, Engine]] = {}
+    for gain in (pd.tension_gain, 0.0) if pd.tension_gain > 0 else (0.0,):
+        if runs:  # the run without the correction, on a fresh engine of the same kind
+            engine_0 = engine
+            engine = make_engine(
+                engine_0.name, engine_0.robot, engine_0.gravity, engine_0.settings,
+                engine_0.cables,
+            )  # fmt: skip
+            engine.reset(0.0, scenario.initial_state())
+        run = run_position_winches(
+            engine, table, believed, t, pd.control_period, scenario.disturbance,
+            progress if not runs else None, gain,
+        )  # fmt: skip
+        runs[gain] = (run, engine)
+    run, engine = runs[pd.tension_gain]
+    tensions = sampled_law(scenario, t, run.states, run.winch)
+    figures = winch_figures(grid, run.tension_errors, t, run.states, want)
+    ea_c, _ = believed.per_cable(scenario.robot.n_cables)
+    winch: dict[str, Any] = {
+        "tension_gain": pd.tension_gain,
+        "controller_stiffness_N": ea_c.tolist(),
+        **figures,
+    }
+    if pd.tension_gain > 0:
+        plain, plain_engine = runs[0.0]
+        winch["without_correction"] = {
+            **winch_figures(grid, plain.tension_errors, t, plain.states, want),
+            **{k: law_counts(plain_engine)[k] for k in ("slack_events", "clip_events")},
+        }
+    extra = {**law_counts(engine), "winch": winch}
+    extra["infeasible_feedforward"] = run.infeasible_feedforward
+    return Simulated(run.states, tensions, int(engine.law_counts.counts[2].sum()), extra)
+
+
+def controller_cables(scenario: Scenario) -> ElasticCables:
+    """The cables as the controller of position winches believes them: EA_c [N] from
+    ``[pd] controller_cable_stiffness``, else the plant's (and the plant's damping)."""
+    assert scenario.cables is not None
+    assert scenario.pd is not None
+    believed = scenario.pd.controller_cable_stiffness
+    if believed is None:
+        return scenario.cables
+    return ElasticCables(np.asarray(believed, dtype=float), scenario.cables.damping)
 
 
 def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
