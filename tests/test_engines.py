@@ -123,6 +123,21 @@ def test_reset_state_and_advance_contract(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", NAMES)
+def test_measure_is_the_lengths_and_the_jacobian_rates_after_reset_and_advance(name: str) -> None:
+    robot = Robot.kntu_cdrpm(cable_density=0.0)
+    engine = make_engine(name, robot, GRAVITY)
+    y = random_state(np.random.default_rng(4), speed=0.3)
+    engine.reset(0.0, y)
+    for k in range(2):  # after the reset, then after an advance
+        lengths, rates = engine.measure()
+        np.testing.assert_allclose(lengths, engine.cable_lengths(), rtol=0, atol=1e-15)
+        want = engine.jacobian() @ engine.state()[7:13]
+        np.testing.assert_allclose(rates, want, rtol=0, atol=1e-14)
+        assert np.ptp(rates) > 1e-3  # a moving state: the rates are not all equal
+        engine.advance(np.array([0.01 * (k + 1)]), np.full(8, 100.0))
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_fixed_step_engines_refuse_a_grid_they_cannot_hit(name: str) -> None:
     key = "integrator" if name == "mujoco" else "method"
     engine = make_engine(name, Robot.kntu_cdrpm(), GRAVITY, {key: "RK4", "timestep": 1e-3})

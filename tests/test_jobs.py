@@ -83,3 +83,18 @@ def test_a_bad_jobs_count_is_refused_on_one_line(tmp_path: Path) -> None:
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == ["cdrpm-bench: --jobs: 0, expected at least 1"]
     assert not out.exists()
+
+
+def test_the_last_main_job_orders_the_pool_longest_first(tmp_path: Path) -> None:
+    from bench.jobs import _expected_costs
+    from bench.scenario import load_scenario
+
+    folder = _folder(tmp_path / "scenarios")
+    scenarios = [load_scenario(folder / f"{name}.toml") for name in SOURCES]
+    by_kind = _expected_costs(tmp_path, scenarios)  # no record: an estimate by kind
+    assert set(by_kind.values()) == {5.0}  # all open loops
+    (tmp_path / "main_job.json").write_text(
+        json.dumps({"scenarios_s": {"six": 9.0, "balance": 1.0}})
+    )
+    recorded = _expected_costs(tmp_path, scenarios)
+    assert recorded == {"balance": 1.0, "vibration": 5.0, "six": 9.0}

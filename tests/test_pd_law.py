@@ -119,7 +119,7 @@ def test_closed_loop_equals_the_law_called_every_period() -> None:
     y = engine.state()
     states, tensions = [y], []
     for k in range(t.size):
-        tau = law(float(t[k]), traj, engine.cable_lengths(), engine.jacobian() @ y[7:13])
+        tau = law(float(t[k]), traj, *engine.measure())
         tensions.append(tau)
         if k + 1 < t.size:
             y = engine.advance(t[k + 1 : k + 2], tau, scenario.disturbance)[0]

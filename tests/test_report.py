@@ -674,18 +674,22 @@ def test_all_takes_its_flags_and_records_the_main_job(tmp_path: Path) -> None:
     assert shown.returncode == 0, shown.stderr
     assert "--out" in shown.stdout
     assert "--fresh" in shown.stdout
+    assert "--jobs" in shown.stdout
     assert MAIN_JOB_FILE in shown.stdout
     bad = subprocess.run([CONSOLE, "all", "--samples", "3"], capture_output=True, text=True)
     assert bad.returncode == 2
     assert "unrecognized arguments" in bad.stderr
     phases = {"scenarios": 100.0, "demo": 17.5, "report": 6.0}  # [s]
-    path = write_main_job(tmp_path / "reports", 123.5, phases, 1, True)
+    each = {"pd.six_dof": 20.0, "tolerance.ats_model": 40.0}  # [s]
+    path = write_main_job(tmp_path / "reports", 123.5, phases, 1, True, each, 2)
     assert path == tmp_path / "reports" / MAIN_JOB_FILE
     record = json.loads(path.read_text())
     assert record["wall_time_s"] == 123.5
     assert record["phases_s"] == phases
     assert record["exit_status"] == 1
-    assert record["command"] == "cdrpm-bench all --fresh"
+    assert record["command"] == "cdrpm-bench all --fresh --jobs 2"
+    assert record["jobs"] == 2
+    assert list(record["scenarios_s"]) == ["tolerance.ats_model", "pd.six_dof"]  # longest first
     for key in ("commit", "worktree_modified", "versions", "cpu", "date"):
         assert key in record["provenance"], key
     text = main_job_text([tmp_path / "reports" / "results"])
@@ -723,7 +727,7 @@ def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Pat
     if (COMMITTED / "reference_demo.json").is_file():
         shutil.copy(COMMITTED / "reference_demo.json", reports)
     phases = {"scenarios": 300.0, "demo": 17.5, "report": 60.0}  # [s]
-    write_main_job(reports, 377.5, phases, 0, False)
+    write_main_job(reports, 377.5, phases, 0, False, {"pd.six_dof": 20.0}, 2)
     _, pdf = build_report([reports / "results"], tmp_path / "out")
     text = _pdf_text(pdf)
     found = SERIALISED.findall(text)

@@ -95,7 +95,10 @@ def statics(scenario: Scenario) -> dict[str, Any]:
         + float(np.abs(tau).sum())
         + float(np.linalg.norm(scenario.disturbance[:3]))
     )
-    moment_scale = force_scale * float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+    # moments over force times the platform's size (the frame's for a point platform) [m]
+    arm = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+    arm = arm if arm > 0.0 else float(np.max(np.linalg.norm(robot.frame_anchors, axis=1)))
+    moment_scale = force_scale * arm
 
     def net(position: Any, quat: Any) -> Any:
         """Net wrench [N; N m] at G in A on the platform at rest at a pose."""

@@ -280,8 +280,7 @@ def run_closed_loop(
     y = engine.state()
     held = np.asarray(table.feedforward[0])
     for k in range(steps + 1):
-        lengths = engine.cable_lengths()
-        rates = engine.jacobian() @ y[7:13]
+        lengths, rates = engine.measure()
         if measure is not None:
             lengths, rates = measure(lengths, rates, held)
         tick = clock()

@@ -370,6 +370,12 @@ class Engine(ABC):
     def jacobian(self) -> Array:
         """(n, 6) Jacobian at the current state: ``dL/dt = J @ [v; omega]``, both in A."""
 
+    def measure(self) -> tuple[Array, Array]:
+        """(n,) cable lengths [m] and (n,) their rates [m/s] at the current state, as the
+        engine computes them: what a controller's encoders read. By default
+        :meth:`cable_lengths` and ``jacobian() @ [v; omega]``."""
+        return self.cable_lengths(), self.jacobian() @ self.state()[7:13]
+
     @abstractmethod
     def mass_matrix(self) -> Array:
         """(6, 6) mass matrix of ``[a_G; alpha]`` in A at the current state [kg, kg m^2]."""

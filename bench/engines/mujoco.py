@@ -249,6 +249,14 @@ class MujocoEngine(Engine):
         mujoco.mj_fwdPosition(self.model, self.data)
         return np.array(self.data.ten_length[self._tendons])
 
+    def measure(self) -> tuple[Array, Array]:
+        """``ten_length`` [m] and ``ten_velocity`` [m/s] at the current state, MuJoCo's own
+        (``mj_forward`` has run at every reset and at the end of every advance)."""
+        return (
+            np.array(self.data.ten_length[self._tendons]),
+            np.array(self.data.ten_velocity[self._tendons]),
+        )
+
     def jacobian(self) -> Array:
         """(n, 6) ``ten_J`` at the current state, converted to act on ``[v; omega]`` in A."""
         mujoco.mj_fwdPosition(self.model, self.data)
