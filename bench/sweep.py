@@ -257,7 +257,7 @@ def run_study(
     folder: Path,
     scheduler: str | None = None,
     backend: str = "numba",
-    mujoco_subset: int = 20,
+    mujoco_subset: int | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) a tolerance study and return its summary entries.
 
@@ -267,7 +267,8 @@ def run_study(
         scheduler: a Dask scheduler address, or None for this machine.
         backend: the batch backend.
         mujoco_subset: draws rerun on MuJoCo to check the reference's per-draw errors, shared
-            out over the anchor sets (0 to skip; ``directions`` mode has no MuJoCo
+            out over the anchor sets (0 to skip; None for
+            :data:`bench.cases.tolerance_check.CHECK_DRAWS`; ``directions`` mode has no MuJoCo
             counterpart and skips it).
     """
     from tqdm import tqdm
@@ -318,6 +319,10 @@ def run_study(
         and ats.get("moving", {}).get("status") == "found"
     )
     out["sensitivity_ratio"] = fixed / moving if both_found and moving else None
+    if mujoco_subset is None:
+        from bench.cases.tolerance_check import CHECK_DRAWS
+
+        mujoco_subset = CHECK_DRAWS
     if mujoco_subset and tol.mode != "directions":
         from bench.cases.tolerance_check import mujoco_subset_check
 

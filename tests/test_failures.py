@@ -177,7 +177,7 @@ SWEEP_DAMAGES = {
 @pytest.mark.parametrize(
     "damage",
     [
-        # the cross-check reruns 20 draws on MuJoCo, one closed loop each: ~30 s
+        # the cross-check reruns 10 draws on MuJoCo, one closed loop each: ~15 s
         pytest.param(d, marks=pytest.mark.slow) if "cross-check" in d else d
         for d in sorted(SWEEP_DAMAGES)
     ],

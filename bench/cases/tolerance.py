@@ -442,7 +442,9 @@ def summarise(scenario: Scenario, results: dict[str, UnitResult]) -> dict[str, A
 
 
 # -------------------------------------------------------------- the tolerance kind's entry
-def run(scenario: Scenario, options: RunOptions, mujoco_subset: int = 20) -> dict[str, Any]:
+def run(
+    scenario: Scenario, options: RunOptions, mujoco_subset: int | None = None
+) -> dict[str, Any]:
     """The ``tolerance`` kind's entry point (:data:`bench.cases.CASES`): run (or resume) the
     study's sweep, stored under ``<folder>/sweep/``, and check a subset of draws on MuJoCo.
 
@@ -450,7 +452,8 @@ def run(scenario: Scenario, options: RunOptions, mujoco_subset: int = 20) -> dic
         scenario: the tolerance scenario, sample count already overridden if asked.
         options: the results folder, ``fresh`` (drop the stored sweep first) and the Dask
             scheduler.
-        mujoco_subset: draws rerun on MuJoCo against the batch (0 to skip).
+        mujoco_subset: draws rerun on MuJoCo against the batch (0 to skip; None for
+            :data:`bench.cases.tolerance_check.CHECK_DRAWS`).
     """
     # bench.sweep runs this module's units of work, so it is imported here, not at the top
     from bench.sweep import run_study

@@ -21,6 +21,12 @@ from bench.scenario import Scenario
 from cdrpm_ref import Model, Robot
 from cdrpm_ref.rotation import Array
 
+#: Draws rerun on MuJoCo against the batch, shared out over the anchor sets (five each for
+#: fixed and moving): each draw is compared with its batch twin to :data:`AGREEMENT`, draw by
+#: draw (not as a statistic), so each shows the two closed loops equal on one more plant or
+#: controller.
+CHECK_DRAWS = 10
+
 #: Agreement asked of MuJoCo and the batch on each draw's errors [m, rad]: both integrate RK4
 #: at the same step with the same controller, so they differ at roundoff, ~1e-13 m.
 AGREEMENT = 1e-9

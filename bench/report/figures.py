@@ -115,40 +115,48 @@ def _save_pickled(blob: bytes) -> str:
 
 
 class FigureBatch:
-    """Figures saved together at the end, on worker processes: while a batch is open
-    (:func:`deferred`), :func:`to_uri` pickles each figure and returns a placeholder, and
-    :meth:`resolve` saves them all and gives each placeholder its data URI. A figure that
-    cannot be pickled is saved at once."""
+    """Figures saved on worker processes while the page is built: while a batch is open
+    (:func:`deferred`), :func:`to_uri` pickles each figure, hands it to a worker at once and
+    returns a placeholder; :meth:`resolve` waits for them all and gives each placeholder its
+    data URI. With one job, or a figure that cannot be pickled, the figure is saved here."""
 
     def __init__(self, jobs: int) -> None:
         self.jobs = jobs
-        self._blobs: dict[str, bytes] = {}
+        self._pool: Any = None
+        self._pending: dict[str, Any] = {}
 
     def add(self, fig: Figure) -> str:
         """Queue a figure; returns its placeholder (a string no figure URI can equal)."""
         _prepared(fig)
+        if self.jobs <= 1:
+            return svg_uri(fig)
         try:
             blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError):
             return svg_uri(fig)
-        token = f"cdrpm-figure:{len(self._blobs)}"
-        self._blobs[token] = blob
-        return token
-
-    def resolve(self) -> dict[str, str]:
-        """Save every queued figure; placeholder -> data URI."""
-        tokens, blobs = list(self._blobs), list(self._blobs.values())
-        if self.jobs <= 1 or len(blobs) < 2:
-            uris = [_save_pickled(b) for b in blobs]
-        else:
+        if self._pool is None:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(min(self.jobs, len(blobs)), context) as pool:
-                uris = list(pool.map(_save_pickled, blobs, chunksize=4))
-        self._blobs.clear()
-        return dict(zip(tokens, uris, strict=True))
+            context = multiprocessing.get_context("spawn")  # no fork of a threaded parent
+            self._pool = ProcessPoolExecutor(self.jobs, context)
+        token = f"cdrpm-figure:{len(self._pending)}"
+        self._pending[token] = self._pool.submit(_save_pickled, blob)
+        return token
+
+    def resolve(self) -> dict[str, str]:
+        """Wait for every queued figure; placeholder -> data URI."""
+        try:
+            return {token: future.result() for token, future in self._pending.items()}
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the workers (queued figures not yet saved are dropped)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+        self._pending.clear()
 
 
 _BATCH: list[FigureBatch] = []
@@ -163,6 +171,7 @@ def deferred(jobs: int) -> Iterator[FigureBatch]:
         yield batch
     finally:
         _BATCH.remove(batch)
+        batch.close()
 
 
 def substitute(value: Any, uris: Mapping[str, str]) -> Any:
