@@ -227,6 +227,18 @@ def envelope(t: Array, y: Array, n: int = MAX_POINTS) -> tuple[Array, Array]:
     return tt, yy
 
 
+def _fixed_layout(fig: Figure, legend_rows: int, wspace: float) -> None:
+    """Margins set in inches, for a grid of axes with a title above and a legend of
+    ``legend_rows`` rows below: the figures drawn most often skip the constrained layout's
+    search, which doubles their drawing time."""
+    width, height = fig.get_size_inches()
+    bottom = 0.45 + 0.2 * legend_rows  # x label and tick labels, then the legend [in]
+    fig.subplots_adjust(
+        left=0.75 / width, right=1.0 - 0.15 / width, top=1.0 - 0.4 / height,
+        bottom=bottom / height, wspace=wspace, hspace=0.12,
+    )  # fmt: skip
+
+
 def _floor(y: Array) -> Array:
     return np.maximum(np.asarray(y, dtype=float), LOG_FLOOR)
 
@@ -238,8 +250,8 @@ def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
         runs: engine name -> (t (N,) [s], pose (N, 6): G in A [m], rotation vector [rad]).
         title: the figure's title.
     """
-    fig, axes = plt.subplots(3, 2, figsize=(7.6, 5.6), sharex=True, layout="constrained")
-    labels = ("x [m]", "y [m]", "z [m]", "r$_x$ [rad]", "r$_y$ [rad]", "r$_z$ [rad]")
+    fig, axes = plt.subplots(3, 2, figsize=(7.6, 5.6), sharex=True)
+    labels = ("x [m]", "y [m]", "z [m]", "rx [rad]", "ry [rad]", "rz [rad]")
     for k in range(6):
         ax = axes[k % 3, k // 3]
         for name, (t, pose) in runs.items():
@@ -251,8 +263,10 @@ def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
     handles, names = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="outside lower center", ncol=max(len(names), 1))
+    ncol = max(len(names), 1)
+    fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
+    _fixed_layout(fig, -(-len(names) // ncol), wspace=0.3)
     return to_uri(fig)
 
 
@@ -270,7 +284,7 @@ def differences(
         compare_until: end of the compared window [s], shaded after; None for all of it.
         title: the figure's title.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.0), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.0))
     for label, engine, t, pos, ang in curves:
         colour, style = engine_style(engine)
         for ax, y in zip(axes, (pos, ang), strict=True):
@@ -294,8 +308,10 @@ def differences(
     ):
         handles.append(plt.Rectangle((0, 0), 1, 1, color="#999999", alpha=0.3))
         names.append("not compared (unstable, see text)")
-    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 3))
+    ncol = max(min(len(names), 3), 1)
+    fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
+    _fixed_layout(fig, -(-len(names) // ncol), wspace=0.32)
     return to_uri(fig)
 
 
