@@ -20,28 +20,34 @@ from .batch_sample import derivative as _derivative
 from .dynamics import STATE_SIZE, Model
 from .rotation import Array
 
+#: A model as the compiled kernels take it: frame anchors (n, 3) in A [m], platform anchors
+#: (n, 3) in B [m], mass [kg], inertia (3, 3) about G in B [kg m^2], rho [kg/m], kappa and
+#: gravity (3,) in A [m/s^2], as contiguous float copies.
+KernelInputs = tuple[Array, Array, float, Array, float, float, Array]
+
+
+def kernel_inputs(model: Model) -> KernelInputs:
+    """A model's robot and cable model as the compiled kernels take them."""
+    robot = model.robot
+    return (
+        np.array(robot.frame_anchors, dtype=float, order="C"),
+        np.array(robot.platform_anchors, dtype=float, order="C"),
+        float(robot.mass),
+        np.array(robot.inertia, dtype=float, order="C"),
+        float(robot.cable_density),
+        float(model.kappa),
+        np.array(model.gravity, dtype=float, order="C"),
+    )
+
 
 @dataclass(frozen=True)
 class CompiledModel(Model):
     """:class:`Model` with the compiled explicit right-hand side (module docstring)."""
 
     @cached_property
-    def _kernel(
-        self,
-    ) -> tuple[tuple[Array, Array, float, Array, float, float, Array], tuple[Array, Array, Array]]:
-        """The kernel's model inputs (contiguous float copies) and its scratch arrays."""
-        robot = self.robot
-        inputs = (
-            np.array(robot.frame_anchors, dtype=float, order="C"),
-            np.array(robot.platform_anchors, dtype=float, order="C"),
-            float(robot.mass),
-            np.array(robot.inertia, dtype=float, order="C"),
-            float(robot.cable_density),
-            float(self.kappa),
-            np.array(self.gravity, dtype=float, order="C"),
-        )
-        scratch = (np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6)))
-        return inputs, scratch
+    def _kernel(self) -> tuple[KernelInputs, tuple[Array, Array, Array]]:
+        """The kernel's model inputs and its scratch arrays."""
+        return kernel_inputs(self), (np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6)))
 
     def derivative(self, y: Array, tensions: Array, wrench: Array | None = None) -> Array:
         """Explicit right-hand side ``dy/dt`` (13,), compiled: state in the reference layout,

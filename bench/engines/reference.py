@@ -8,7 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Model, Robot, simulate
-from cdrpm_ref.compiled_model import CompiledModel
+from cdrpm_ref.compiled_model import CompiledModel, KernelInputs, kernel_inputs
 from cdrpm_ref.elastic import (
     ElasticCables,
     ElasticTensions,
@@ -282,21 +282,11 @@ class ReferenceEngine(Engine):
         self._y = y.copy()
         return out
 
-    def _kernel_inputs(self) -> tuple[Array, Array, float, Array, float, float, Array]:
+    def _kernel_inputs(self) -> KernelInputs:
         """The robot and model as the compiled kernel takes them (contiguous float copies)."""
         cached = getattr(self, "_kernel_cache", None)
         if cached is None:
-            robot = self.model.robot
-            cached = (
-                np.array(robot.frame_anchors, dtype=float, order="C"),
-                np.array(robot.platform_anchors, dtype=float, order="C"),
-                float(robot.mass),
-                np.array(robot.inertia, dtype=float, order="C"),
-                float(robot.cable_density),
-                float(self.model.kappa),
-                np.array(self.gravity, dtype=float, order="C"),
-            )
-            self._kernel_cache = cached
+            cached = self._kernel_cache = kernel_inputs(self.model)
         return cached
 
     def state(self) -> Array:
