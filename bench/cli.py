@@ -208,9 +208,15 @@ def main(argv: list[str] | None = None) -> int:
             check_out(args.out)
             # the demo alongside the scenarios on a spare process when there are several CPUs
             demo = _start_demo(args.out, alongside=args.jobs > 1)
-            status, each = run_scenarios(
-                [SCENARIO_ROOT], args.out, None, args.fresh, jobs=args.jobs
-            )
+            try:
+                status, each = run_scenarios(
+                    [SCENARIO_ROOT], args.out, None, args.fresh, jobs=args.jobs
+                )
+            except BaseException:  # bad input or Ctrl-C: the demo writes nothing either
+                if demo is not None:
+                    demo.kill()
+                    demo.wait()
+                raise
             phases = {"scenarios": time.perf_counter() - start}
             _finish_demo(demo, args.out)
             phases["demo"] = time.perf_counter() - start - sum(phases.values())

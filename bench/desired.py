@@ -22,7 +22,7 @@ from typing import Protocol
 import numpy as np
 
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.rotation import Array, rotvecs_to_quats, skew
+from cdrpm_ref.rotation import Array, rotvecs_to_quats
 
 #: Trajectory types a scenario may name.
 TRAJECTORY_TYPES: tuple[str, ...] = ("sinusoid",)
@@ -114,21 +114,12 @@ class SinusoidTrajectory:
         return out
 
 
-def left_jacobian(theta: Array) -> Array:
-    """Left Jacobian of SO(3) at a rotation vector [rad]: ``omega_A = J_l(theta) theta_dot``."""
-    phi = float(np.linalg.norm(theta))
-    k = skew(theta)
-    if phi < 1e-4:
-        a, b = 0.5 - phi**2 / 24.0, 1.0 / 6.0 - phi**2 / 120.0
-    else:
-        a, b = (1.0 - np.cos(phi)) / phi**2, (phi - np.sin(phi)) / phi**3
-    return np.eye(3) + a * k + b * (k @ k)
-
-
 def angular_velocities(theta: Array, theta_dot: Array) -> Array:
     """``omega_A = J_l(theta) theta_dot`` [rad/s] over the last axis of (..., 3) stacks of
-    rotation vectors [rad] and their rates [rad/s] (:func:`left_jacobian` applied without
-    forming the matrix)."""
+    rotation vectors [rad] and their rates [rad/s], with ``J_l = I + a [theta]x + b
+    [theta]x^2`` the left Jacobian of SO(3) (``a = (1 - cos phi) / phi^2``, ``b = (phi -
+    sin phi) / phi^3``, ``phi = |theta|``; their series below phi = 1e-4 rad), applied without
+    forming the matrix."""
     phi = np.linalg.norm(theta, axis=-1, keepdims=True)
     small = phi < 1e-4
     safe = np.where(small, 1.0, phi)

@@ -71,22 +71,21 @@ def _prepared(scenario: Scenario, samples: int | None) -> Scenario:
 
 
 def run_one(
-    path: Path,
+    scenario: Scenario,
     out: Path,
     engines: list[str] | None,
     fresh: bool,
-    samples: int | None,
     scheduler: str | None,
     wait_s: float,
 ) -> Finished:
-    """Run one scenario file into ``out/results`` under its folder's lock.
+    """Run one scenario into ``out/results`` under its folder's lock.
 
     Args:
-        path: the scenario file (already validated by the caller).
+        scenario: the scenario, validated and with ``--samples`` applied by the caller
+            (handed to a worker process pickled).
         out: the output folder.
         engines: run only these engines, or None for the scenario's.
         fresh: ignore stored runs.
-        samples: ``--samples`` for a tolerance study, or None.
         scheduler: a Dask scheduler address for batched studies, or None.
         wait_s: seconds to wait for another run holding the folder's lock.
 
@@ -95,7 +94,6 @@ def run_one(
     """
     from bench.run import run_scenario
 
-    scenario = _prepared(load_scenario(path), samples)
     start = time.perf_counter()
     folder = out / "results" / scenario.id
     with scenario_lock(folder, wait_s):
@@ -226,12 +224,12 @@ def run_scenarios(
     for s in scenarios:
         check_scenario(s, str(s.path))  # --samples may have raised the size
     scenarios = selected(scenarios, engines)
-    args = (out, engines, fresh, samples, scheduler, wait_s)
+    args = (out, engines, fresh, scheduler, wait_s)
     done: list[Finished] = []
     if jobs == 1 or len(scenarios) == 1:
         for scenario in scenarios:
             with running(lambda: interrupted_line(out, [d.id for d in done])):
-                finished = run_one(scenario.path, *args)
+                finished = run_one(scenario, *args)
             done.append(finished)
             print(f"{finished.line}  [{finished.wall_s:.1f} s]", flush=True)
     else:
@@ -254,7 +252,7 @@ def _pool(scenarios: list[Scenario], args: tuple[Any, ...], jobs: int) -> list[F
                disable=not sys.stderr.isatty())  # fmt: skip
     try:
         with running(lambda: interrupted_line(out, [d.id for d in done])):
-            pending: set[Future[Finished]] = {pool.submit(run_one, s.path, *args) for s in order}
+            pending: set[Future[Finished]] = {pool.submit(run_one, s, *args) for s in order}
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for future in finished:

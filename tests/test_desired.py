@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.desired import RAMPS, SinusoidTrajectory, desired, desired_many, left_jacobian
+from bench.desired import RAMPS, SinusoidTrajectory, angular_velocities, desired, desired_many
 from cdrpm_ref import CdrpmError
-from cdrpm_ref.rotation import quat_multiply, rotvec_to_quat
+from cdrpm_ref.rotation import quat_multiply, rotvec_to_quat, skew
 
 H = 1e-5  # [s] finite-difference step, see the module docstring
 FD_TOL = 1e-7  # [m, rad] / s^order, finite differences at H (module docstring)
@@ -92,7 +92,7 @@ def test_ramp_starts_at_rest(seed: int, ramp: str) -> None:
     else:
         jerk = RAMPS[ramp].deriv(3)(0.0) / RAMP_TIME**3 * traj.amplitude[3:]
         jerk = jerk * np.sin(traj.phase[3:])
-        predicted = DESIRED_H / 6.0 * left_jacobian(traj.centre[3:]) @ jerk
+        predicted = DESIRED_H / 6.0 * angular_velocities(traj.centre[3:], jerk)
         np.testing.assert_allclose(acc[3:], predicted, rtol=1e-3, atol=1e-12)
 
 
@@ -112,7 +112,7 @@ def test_components_shapes_and_order_check() -> None:
 
 
 @pytest.mark.parametrize("angle", [0.0, 5e-5, 9.99e-5, 1.001e-4, 0.3, 2.5])
-def test_left_jacobian_maps_rotation_vector_rates_to_angular_velocity(angle: float) -> None:
+def test_the_left_jacobian_maps_rotation_vector_rates_to_angular_velocity(angle: float) -> None:
     """``exp(skew(theta + d)) = exp(skew(J_l d)) exp(skew(theta)) + O(|d|^2)``, on both sides
     of the series branch at |theta| = 1e-4 rad."""
     rng = np.random.default_rng(11)
@@ -123,9 +123,21 @@ def test_left_jacobian_maps_rotation_vector_rates_to_angular_velocity(angle: flo
     # rotation from theta to theta + d, expressed in A: q_moved q_theta^-1 = exp(J_l d / 2)
     step = quat_multiply(q_moved, q_theta * np.array([1.0, -1.0, -1.0, -1.0]))
     np.testing.assert_allclose(
-        2.0 * step[1:] * np.sign(step[0]), left_jacobian(theta) @ d, rtol=0, atol=1e-13
+        2.0 * step[1:] * np.sign(step[0]), angular_velocities(theta, d), rtol=0, atol=1e-13
     )
-    np.testing.assert_array_equal(left_jacobian(np.zeros(3)), np.eye(3))
+    np.testing.assert_array_equal(angular_velocities(np.zeros(3), d), d)  # J_l(0) = I
+
+
+def _left_jacobian(theta: np.ndarray) -> np.ndarray:
+    """``J_l(theta)`` as a matrix, ``I + a K + b K^2`` with K the skew matrix of theta, the
+    coefficients by their series below 1e-4 rad."""
+    phi = float(np.linalg.norm(theta))
+    k = skew(theta)
+    if phi < 1e-4:
+        a, b = 0.5 - phi**2 / 24.0, 1.0 / 6.0 - phi**2 / 120.0
+    else:
+        a, b = (1.0 - np.cos(phi)) / phi**2, (phi - np.sin(phi)) / phi**3
+    return np.eye(3) + a * k + b * (k @ k)
 
 
 def test_desired_many_equals_desired_at_each_time() -> None:
@@ -147,5 +159,5 @@ def test_desired_many_equals_desired_at_each_time() -> None:
         np.testing.assert_array_equal(states[k], y)
         np.testing.assert_array_equal(accels[k], a)
         theta, theta_dot = traj.components(t, 0)[3:], traj.components(t, 1)[3:]
-        np.testing.assert_allclose(y[10:13], left_jacobian(theta) @ theta_dot, atol=1e-15)
+        np.testing.assert_allclose(y[10:13], _left_jacobian(theta) @ theta_dot, atol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(states[:, 3:7], axis=1), 1.0, rtol=0, atol=1e-15)

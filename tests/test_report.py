@@ -768,3 +768,16 @@ def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Pat
     assert own is not None
     assert (own.group(2) == "clean") == (_git_clean() is True), own.group(0)
     assert re.search(r"main job: last recorded\s+378 s \(6\.3 min\) wall \(scenarios 300 s", text)
+
+
+def test_a_bad_jobs_count_is_refused_by_report_and_all(tmp_path: Path) -> None:
+    """``report --jobs 0`` and ``all --jobs 0`` through the console script: one line, exit 2,
+    nothing written (``all`` refuses before any scenario or the demo runs)."""
+    out = tmp_path / "out"
+    for args in (["report", str(COMMITTED), "--out", str(out)], ["all", "--out", str(out)]):
+        done = subprocess.run(
+            [CONSOLE, *args, "--jobs", "0"], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 2, done.stderr
+        assert done.stderr.strip().splitlines() == ["cdrpm-bench: --jobs: 0, expected at least 1"]
+        assert not out.exists()

@@ -76,7 +76,7 @@ def build_context(inputs: Inputs, jobs: int = 1) -> dict[str, Any]:
     processes, while MuJoCo's children draw the pictures)."""
     start = time.perf_counter()
     with fg.deferred(jobs) as batch:
-        context = _sections(inputs, start)
+        context = _sections(inputs)
         with ThreadPoolExecutor(1) as drawing:
             shots = context.pop("_pictures")
             pictures = drawing.submit(shots.draw)
@@ -99,7 +99,7 @@ def build_context(inputs: Inputs, jobs: int = 1) -> dict[str, Any]:
     return context
 
 
-def _sections(inputs: Inputs, start: float) -> dict[str, Any]:
+def _sections(inputs: Inputs) -> dict[str, Any]:
     """Every section of the page; its pictures queued (``_pictures``), not yet drawn."""
     report = Report(inputs)
     head = header(report)
@@ -162,13 +162,14 @@ def build_report(results: list[Path], out: Path, jobs: int | None = None) -> tup
         The paths of ``index.html`` and ``report.pdf``.
 
     Raises:
-        ReportError: no results under the paths, or a path that does not exist.
+        ReportError: no results under the paths, a path that does not exist, or ``jobs`` < 1
+            (nothing is written then).
         ChromiumError: Chromium is missing or fails to print (``index.html`` is written).
     """
-    inputs = collect([Path(p) for p in results])
-    out.mkdir(parents=True, exist_ok=True)
     if jobs is not None and jobs < 1:
         raise ReportError(f"--jobs: {jobs}, expected at least 1")
+    inputs = collect([Path(p) for p in results])
+    out.mkdir(parents=True, exist_ok=True)
     html = render_html(build_context(inputs, available_cpus() if jobs is None else jobs))
     index = out / "index.html"
     write_atomic(index, html)

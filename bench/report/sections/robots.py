@@ -169,6 +169,10 @@ def _not_run(what: str, sid: str) -> list[dict[str, Any]]:
     return _row(what, sid, "not run: no summary of this scenario in these results", _info("—"))
 
 
+def _not_stored(what: str, sid: str) -> list[dict[str, Any]]:
+    return _row(what, sid, "not stored in this summary (run before it kept them)", _info("—"))
+
+
 def _info(text: str) -> dict[str, Any]:
     return cell(text, "info")
 
@@ -193,7 +197,7 @@ def _statics_rows(s: ScenarioResults | None, sid: str) -> list[list[dict[str, An
         )
         first = _row(what, sid, text, verdict(bool(within and held)))
     else:
-        first = _row(what, sid, "not stored in this summary (run before it kept them)", _info("—"))
+        first = _not_stored(what, sid)
     return [first, _row("static balance: engines", sid, _comparison(s), verdict(s.passed))]
 
 
@@ -223,7 +227,7 @@ def _vibration_rows(s: ScenarioResults | None, sid: str) -> list[list[dict[str, 
         text = f"no equilibrium found near the start ({eq.get('iterations')} Newton steps)"
         first = _row(what, sid, text, _info("—"))
     else:
-        first = _row(what, sid, "not stored in this summary (run before it kept them)", _info("—"))
+        first = _not_stored(what, sid)
     return [first, _row("free vibration: engines", sid, _comparison(s), verdict(s.passed))]
 
 
