@@ -71,6 +71,9 @@ def draw(request: dict[str, Any]) -> None:
             camera.azimuth, camera.elevation = view["azimuth"], view["elevation"]
             renderer.update_scene(data, camera)
             scene = renderer.scene
+            # no shadows: in software (OSMesa) they are 85 % of a picture's drawing time, and
+            # at this size they barely show
+            scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
             if view["ghost"] is not None:
                 _add_ghost(scene, np.asarray(view["ghost"]), np.asarray(view["ghost_half"]))
             _add_trail(scene, np.asarray(view["trail"], dtype=float).reshape(-1, 3))

@@ -43,6 +43,9 @@ _EPS = float(np.finfo(float).eps)
 #: effect on the forces is then below 1e-250 of EA, far under round-off of any tension.
 _NEGLIGIBLE_WEIGHT = 1e-250
 
+#: Tension (H, V_B) at B [N] of a nearby solution, where a solve may start.
+Start = tuple[float, float]
+
 
 @dataclass(frozen=True, eq=False)  # arrays: compare fields explicitly
 class CableEnds:
@@ -227,19 +230,27 @@ def _guess(h: float, v: float, l0: float, ea: float, w: float) -> list[tuple[flo
 
 
 def _solve_plane(
-    h: float, v: float, l0: float, ea: float, w: float
+    h: float, v: float, l0: float, ea: float, w: float, start: Start | None = None
 ) -> tuple[float, float, _Plane, int]:
-    """Tension (H, V_B) at B for a horizontal reach h >= 0 and vertical reach v [m]."""
+    """Tension (H, V_B) at B for a horizontal reach h >= 0 and vertical reach v [m]; ``start``
+    (H, V_B) from a nearby solution joins the starting guesses (the one of least merit is
+    taken)."""
     vertical = h == 0.0
-    cands = [(g, _plane(g[0], g[1], l0, ea, w, h, v)) for g in _guess(h, v, l0, ea, w)]
+    guesses = _guess(h, v, l0, ea, w)
+    if start is not None and math.isfinite(start[0] + start[1]) and (vertical or start[0] > 0):
+        guesses.append((0.0, start[1]) if vertical else start)
+    cands = [(g, _plane(g[0], g[1], l0, ea, w, h, v)) for g in guesses]
     (h_t, vb), ev = min(cands, key=lambda c: c[1].merit)
+    # a start already within the tolerance still takes one Newton step: an outer Newton on
+    # the length would otherwise read back the same tension after a round-off change of l
+    warm = start is not None and (h_t, vb) == guesses[-1]
     scale = l0 + math.hypot(h, v)
     tol = 64.0 * _EPS * scale
     for it in range(MAX_ITERATIONS):
         rx, rz = ev.x - h, ev.z - v
         if vertical:
             rx = 0.0
-        if math.hypot(rx, rz) <= tol:
+        if math.hypot(rx, rz) <= tol and (it > 0 or not warm):
             return h_t, vb, ev, it
         if vertical:
             ph, pv = 0.0, -rz / ev.f_vv
@@ -298,41 +309,103 @@ def solve(
     l0 = _number("unstretched_length", unstretched_length, "m", positive=True)
     ea_ = _number("ea", ea, "N", positive=True)
     w = _number("weight_per_length", weight_per_length, "N/m", positive=False)
-    d = pb - pa
+    return _solve(pa, pb, l0, ea_, w)
+
+
+def _in_plane(
+    d: Array, l0: float, ea_: float, w: float, start: Start | None
+) -> tuple[float, float, float, _Plane, int]:
+    """The solution in the chord's vertical plane for ``d = b - a`` [m]: the horizontal reach
+    h [m], the tension (H, V_B) at B [N] and its evaluation (flexibilities in m/N, forces in
+    N), and the iterations. The weight must not be negligible (:func:`_straight` then)."""
     h = math.hypot(d[0], d[1])
     v = float(d[2])
-    if w * l0 <= _NEGLIGIBLE_WEIGHT * ea_:
-        return _straight(d, l0, ea_)
     # forces in units of S, the larger of the weight and the straight cable's tension, so
     # that no square of a force under- or overflows however small w is
     scale = max(w * l0, ea_ * max(math.hypot(h, v) - l0, 0.0) / l0)
+    guess = None if start is None else (start[0] / scale, start[1] / scale)
     try:
-        h_t, vb, ev, iterations = _solve_plane(h, v, l0, ea_ / scale, w / scale)
+        h_t, vb, ev, iterations = _solve_plane(h, v, l0, ea_ / scale, w / scale, guess)
     except _NoConvergence:
         raise CdrpmError(
             f"unstretched_length: the elastic catenary did not converge for l = {l0} m, "
             f"EA = {ea_} N, w = {w} N/m, b - a = {d.tolist()} m"
         ) from None
-    h_t, vb = h_t * scale, vb * scale
     ev.va, ev.ta = ev.va * scale, ev.ta * scale
     ev.f_hh, ev.f_hv, ev.f_vv, ev.f_pp = (f / scale for f in (ev.f_hh, ev.f_hv, ev.f_vv, ev.f_pp))
+    return h, h_t * scale, vb * scale, ev, iterations
+
+
+def _stiffness_2(ev: _Plane) -> tuple[float, float, float]:
+    """In-plane stiffness ``(k_hh, k_hv, k_vv)`` [N/m], the inverse of the flexibility
+    d(h, v)/d(H, V_B)."""
+    if math.isfinite(ev.f_hh):
+        det = ev.f_hh * ev.f_vv - ev.f_hv * ev.f_hv
+        return ev.f_vv / det, -ev.f_hv / det, ev.f_hh / det
+    return 0.0, 0.0, 1.0 / ev.f_vv  # a vertical cable folded through zero tension
+
+
+def _tension_rate_b(ev: _Plane, h_t: float, ea_: float) -> tuple[float, float]:
+    """``d(H, V_B)/dl`` [N/m] = ``-K grad g(T_A)``, ``grad g(T) = (T / |T|)(1 + |T| / EA)``."""
+    k_hh, k_hv, k_vv = _stiffness_2(ev)
+    grad = (1.0 + ev.ta / ea_) / ev.ta if ev.ta > 0.0 else 0.0
+    g_h, g_v = h_t * grad, ev.va * grad
+    return -(k_hh * g_h + k_hv * g_v), -(k_hv * g_h + k_vv * g_v)
+
+
+def _end_tension(
+    d: Array, l0: float, ea_: float, w: float, end: str, start: Start | None
+) -> tuple[float, float, Start]:
+    """The tension magnitude at an end [N], its derivative in the length [N/m] and the
+    tension (H, V_B) at B [N]: :func:`_solve`'s answer for the Newton on the length, in
+    floats."""
+    if w * l0 <= _NEGLIGIBLE_WEIGHT * ea_:
+        sol = _straight(d, l0, ea_)
+        force, per_length = (
+            (sol.force_a, sol.force_a_per_length)
+            if end == "A"
+            else (sol.force_b, sol.force_b_per_length)
+        )
+        tension = float(np.linalg.norm(force))
+        rate = float(force @ per_length) / tension if tension > 0.0 else 0.0
+        return tension, rate, (sol.horizontal_tension, -float(sol.force_b[2]))
+    _, h_t, vb, ev, _ = _in_plane(d, l0, ea_, w, start)
+    dh, dv = _tension_rate_b(ev, h_t, ea_)
+    if end == "A":  # force on A: (H, V_A); its rate (dH/dl, dV_B/dl - w)
+        tension = ev.ta
+        rate = (h_t * dh + ev.va * (dv - w)) / tension if tension > 0.0 else 0.0
+    else:  # force on B: -(H, V_B); its rate -(dH/dl, dV_B/dl)
+        tension = math.hypot(h_t, vb)
+        rate = (h_t * dh + vb * dv) / tension if tension > 0.0 else 0.0
+    return tension, rate, (h_t, vb)
+
+
+def _solve(
+    pa: Array, pb: Array, l0: float, ea_: float, w: float, start: Start | None = None
+) -> CableEnds:
+    """:func:`solve` on checked inputs; ``start``: the tension (H, V_B) at B [N] of a nearby
+    solution, which joins the starting guesses (the same answer to round-off, in fewer
+    iterations)."""
+    d = pb - pa
+    if w * l0 <= _NEGLIGIBLE_WEIGHT * ea_:
+        return _straight(d, l0, ea_)
+    h, h_t, vb, ev, iterations = _in_plane(d, l0, ea_, w, start)
     e_h = np.array([d[0] / h, d[1] / h, 0.0]) if h > 0.0 else np.array([1.0, 0.0, 0.0])
     e_p = np.array([-e_h[1], e_h[0], 0.0])
     e_z = np.array([0.0, 0.0, 1.0])
     tension_b = h_t * e_h + vb * e_z
     tension_a = h_t * e_h + ev.va * e_z
     # stiffness: the inverse of the flexibility d(b - a)/d(tension at B), block by block
-    if math.isfinite(ev.f_hh):
-        det = ev.f_hh * ev.f_vv - ev.f_hv * ev.f_hv
-        k2 = np.array([[ev.f_vv, -ev.f_hv], [-ev.f_hv, ev.f_hh]]) / det
-    else:  # a vertical cable folded through zero tension: no horizontal stiffness
-        k2 = np.array([[0.0, 0.0], [0.0, 1.0 / ev.f_vv]])
+    k_hh, k_hv, k_vv = _stiffness_2(ev)
     k_pp = 1.0 / ev.f_pp if math.isfinite(ev.f_pp) else 0.0
-    basis = np.stack([e_h, e_z], axis=1)
-    stiffness = basis @ k2 @ basis.T + k_pp * np.outer(e_p, e_p)
-    # d(tension at B)/dl = -K grad g(T_A), grad g(T) = (T / |T|) (1 + |T| / EA)
-    grad_a = tension_a / ev.ta * (1.0 + ev.ta / ea_) if ev.ta > 0.0 else np.zeros(3)
-    dtb_dl = -stiffness @ grad_a
+    stiffness = (
+        k_hh * np.outer(e_h, e_h)
+        + k_hv * (np.outer(e_h, e_z) + np.outer(e_z, e_h))
+        + k_vv * np.outer(e_z, e_z)
+        + k_pp * np.outer(e_p, e_p)
+    )
+    dh, dv = _tension_rate_b(ev, h_t, ea_)
+    dtb_dl = dh * e_h + dv * e_z  # d(tension at B)/dl
     return CableEnds(
         force_b=-tension_b,
         force_a=tension_a,
@@ -342,6 +415,21 @@ def solve(
         horizontal_tension=h_t,
         iterations=iterations,
     )
+
+
+def solve_near(
+    pa: Array, pb: Array, length: float, ea: float, w: float, near: Start | None
+) -> CableEnds:
+    """:func:`solve` on checked inputs (ends (3,) [m], l [m], EA [N], w [N/m]), starting
+    from ``near``, the tension (H, V_B) at B [N] of a nearby solution (None: the usual
+    guesses only)."""
+    return _solve(pa, pb, length, ea, w, near)
+
+
+def start_of(force_b: Array) -> Start:
+    """The tension (H, V_B) at B [N] of a solution, from its force on B (3,) [N] in A."""
+    f = np.asarray(force_b, dtype=float)
+    return math.hypot(f[0], f[1]), -float(f[2])
 
 
 def _straight(d: Array, l0: float, ea: float) -> CableEnds:
@@ -396,6 +484,7 @@ def unstretched_length(
     ea: float,
     weight_per_length: float,
     end: Literal["A", "B"] = "A",
+    guess: float | None = None,
 ) -> float:
     """The unstretched length that gives a wanted tension magnitude at one end.
 
@@ -410,6 +499,9 @@ def unstretched_length(
         ea: EA, axial stiffness [N], > 0 and finite.
         weight_per_length: w, weight per unit unstretched length [N/m], >= 0, along -z of A.
         end: ``"A"`` or ``"B"``, where the tension is wanted.
+        guess: a length [m] near the answer (a nearby pose's or tension's) for Newton's
+            method to start from; None starts from the straight elastic cable's. The answer is
+            the same to round-off.
 
     Returns:
         The unstretched length l [m].
@@ -424,17 +516,39 @@ def unstretched_length(
     w = _number("weight_per_length", weight_per_length, "N/m", positive=False)
     if end not in ("A", "B"):
         raise CdrpmError(f"end: {end!r}, expected 'A' or 'B'")
+    start = None if guess is None else _number("guess", guess, "m", positive=True)
+    return length_at_tension(pa, pb, tau, ea_, w, end, start)[0]
+
+
+def length_at_tension(
+    pa: Array,
+    pb: Array,
+    tau: float,
+    ea: float,
+    w: float,
+    end: str = "A",
+    guess: float | None = None,
+    near: Start | None = None,
+) -> tuple[float, Start | None]:
+    """:func:`unstretched_length` on checked inputs (``pa``, ``pb`` (3,) [m]; ``tau``, ``ea``
+    [N]; ``w`` [N/m]), with the tension (H, V_B) at B [N] of the last Newton iterate (None
+    when the length came from the closed form or the bracket). ``guess`` [m] and ``near``
+    (a nearby solution's tension at B) start Newton's method and its catenary solves; the
+    answer is the same to round-off."""
     chord = float(np.linalg.norm(pb - pa))
     if chord == 0.0:
         raise CdrpmError("b: coincides with a; the tension does not fix a length")
-    straight = chord / (1.0 + tau / ea_)
+    straight = chord / (1.0 + tau / ea)
     if w == 0.0:
-        return straight
-
-    newton = _newton_length(pa, pb, tau, ea_, w, end, straight)
+        return straight, None
+    if guess is not None:
+        warm = _newton_length(pa, pb, tau, ea, w, end, guess, near)
+        if warm is not None:
+            return warm
+    newton = _newton_length(pa, pb, tau, ea, w, end, straight, near)
     if newton is not None:
         return newton
-    return _bracketed_length(pa, pb, tau, ea_, w, end, straight)
+    return _bracketed_length(pa, pb, tau, ea, w, end, straight), None
 
 
 def _bracketed_length(
@@ -488,25 +602,29 @@ def _bracketed_length(
 
 
 def _newton_length(
-    pa: Array, pb: Array, tau: float, ea: float, w: float, end: str, start: float
-) -> float | None:
-    """Newton's method on the tension at an end as a function of the length, from the straight
-    cable's length, with the exact derivative. On the taut side the tension falls and is convex
-    in the length, so the iterates approach the root from the short side without overshoot
-    after at most one step; ``None`` (the caller brackets instead) if an iterate reaches the
-    side where the tension grows with the length, or does not settle."""
+    pa: Array,
+    pb: Array,
+    tau: float,
+    ea: float,
+    w: float,
+    end: str,
+    start: float,
+    near: Start | None = None,
+) -> tuple[float, Start] | None:
+    """Newton's method on the tension at an end as a function of the length, from ``start``
+    (the straight cable's length, or a nearby answer) [m], with the exact derivative; each
+    catenary solve starts from the last one's tension at B (the first from ``near``). On the
+    taut side the tension falls and is convex in the length, so the iterates approach the
+    root from the short side without overshoot after at most one step; ``None`` (the caller
+    brackets instead) if an iterate reaches the side where the tension grows with the
+    length, or does not settle. Returns the length and the last iterate's tension at B."""
+    d = pb - pa
     length = start
+    at_b = near
     for _ in range(40):
-        sol = solve(pa, pb, length, ea, w)
-        force, rate_vec = (
-            (sol.force_a, sol.force_a_per_length)
-            if end == "A"
-            else (sol.force_b, sol.force_b_per_length)
-        )
-        tension = float(np.linalg.norm(force))
+        tension, rate, at_b = _end_tension(d, length, ea, w, end, at_b)
         if tension == 0.0:
             return None
-        rate = float(force @ rate_vec) / tension  # d tension / d l [N/m]
         if not rate < 0.0:
             return None
         step = -(tension - tau) / rate
@@ -514,7 +632,7 @@ def _newton_length(
             return None
         length += step
         if abs(step) <= 4.0 * _EPS * length:
-            return length
+            return length, at_b
     return None
 
 

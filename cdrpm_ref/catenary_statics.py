@@ -309,16 +309,15 @@ def distribute_with_sag(
     points = p + arms
     lo, hi = robot.tension_min, robot.tension_max
 
-    def solve_all(tau: Array) -> tuple[Array, list[catenary.CableEnds]]:
-        return _at_tensions(robot, points, tau, ea_, w)
-
     dist = distribute(
         robot.structure_matrix(p, rot), wanted, lo, hi, method, pretension=pretension, tol=tol
     )
     dist.raise_if_infeasible()
     tau = dist.tensions
+    near = None  # each iteration's solves start from the last one's
     for it in range(1, MAX_ITERATIONS + 1):
-        lengths, sols = solve_all(tau)
+        lengths, sols = _at_tensions(robot, points, tau, ea_, w, near)
+        near = _result(p, rot, lengths, sols, it)
         fb = np.array([s.force_b for s in sols])
         actual = platform_wrench(arms, fb)
         columns = np.zeros((6, n))
@@ -345,18 +344,27 @@ def distribute_with_sag(
 
 
 def _at_tensions(
-    robot: Robot, points: Array, tau: Array, ea: Array, w: float
+    robot: Robot,
+    points: Array,
+    tau: Array,
+    ea: Array,
+    w: float,
+    near: SagStatics | None = None,
 ) -> tuple[Array, list[catenary.CableEnds]]:
-    lengths = np.array(
-        [
-            catenary.unstretched_length(robot.frame_anchors[i], points[i], tau[i], ea[i], w)
-            for i in range(robot.n_cables)
-        ]
-    )
-    sols = [
-        catenary.solve(robot.frame_anchors[i], points[i], lengths[i], ea[i], w)
-        for i in range(robot.n_cables)
-    ]
+    """Each cable's taut-side length for its tension at A and its solution there; ``near``
+    (the statics of a nearby pose or tensions) starts every solve (the same answer to
+    round-off, in fewer iterations)."""
+    lengths = np.empty(robot.n_cables)
+    sols = []
+    for i in range(robot.n_cables):
+        a, b = robot.frame_anchors[i], points[i]
+        guess, start = None, None
+        if near is not None:
+            guess = float(near.unstretched_lengths[i])
+            start = catenary.start_of(near.force_b[i])
+        lengths[i], last = catenary.length_at_tension(a, b, float(tau[i]), float(ea[i]), w,
+                                                      "A", guess, start)  # fmt: skip
+        sols.append(catenary.solve_near(a, b, lengths[i], float(ea[i]), w, last or start))
     return lengths, sols
 
 
@@ -367,6 +375,7 @@ def forces_at_tensions(
     tensions: Array,
     ea: float | Array,
     gravity: float | Array = 9.81,
+    near: SagStatics | None = None,
 ) -> tuple[Array, SagStatics]:
     """The catenaries' wrench on the platform when the drives hold given tensions at A.
 
@@ -383,6 +392,8 @@ def forces_at_tensions(
         tensions: (n,) tension magnitudes at the frame anchors [N], > 0.
         ea: EA [N], one number or (n,), > 0.
         gravity: g [m/s^2] along -z of A, or (0, 0, -g).
+        near: the statics of a nearby pose or tensions (the last control period's) to start
+            the solves from; the answer is the same to round-off, in fewer iterations.
 
     Returns:
         ``(wrench, statics)``: the (6,) wrench of the cables at G in A [N; N m] and a
@@ -399,7 +410,7 @@ def forces_at_tensions(
     p = np.asarray(position, dtype=float)
     rot = np.asarray(rotation, dtype=float)
     arms = robot.platform_anchors @ rot.T
-    lengths, sols = _at_tensions(robot, p + arms, tau, ea_, w)
+    lengths, sols = _at_tensions(robot, p + arms, tau, ea_, w, near)
     statics = _result(p, rot, lengths, sols, 0)
     return platform_wrench(arms, statics.force_b), statics
 

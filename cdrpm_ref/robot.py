@@ -273,7 +273,7 @@ class Robot:
         """Tensions [N] clipped to [tension_min, tension_max] cable by cable, and how many
         were clipped."""
         tau = np.asarray(tensions, dtype=float)
-        clipped = np.clip(tau, self.tension_min, self.tension_max)
+        clipped = np.minimum(np.maximum(tau, self.tension_min), self.tension_max)
         return clipped, int(np.count_nonzero(clipped != tau))
 
     def forward_kinematics(

@@ -10,7 +10,10 @@ from cdrpm_ref import CdrpmError
 from cdrpm_ref.catenary import (
     _bracketed_length,
     end_forces,
+    length_at_tension,
     solve,
+    solve_near,
+    start_of,
     string_mode_frequency,
     unstretched_length,
 )
@@ -199,6 +202,42 @@ def test_newton_and_bracketing_find_the_same_length(tension: float, w: float, en
     straight = CHORD / (1.0 + tension / 1e5)
     bracketed = _bracketed_length(A, B, tension, 1e5, w, end, straight)
     assert bracketed == pytest.approx(newton, rel=1e-13)
+
+
+@pytest.mark.parametrize(("factor", "w"), [(1.01, 5.0), (0.999, 0.0687), (1.2, 50.0)])
+def test_a_solve_started_near_its_answer_gives_it_in_one_step(factor: float, w: float) -> None:
+    # the tension at B read back from a solution starts the same solve at its answer: one
+    # Newton step (the one taken from a start within the tolerance), the same forces
+    length = factor * CHORD
+    cold = solve(A, B, length, 1e5, w)
+    assert start_of(cold.force_b) == pytest.approx((cold.horizontal_tension, -cold.force_b[2]))
+    warm = solve_near(A, B, length, 1e5, w, start_of(cold.force_b))
+    assert warm.iterations == 1 < cold.iterations
+    np.testing.assert_allclose(warm.force_b, cold.force_b, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(warm.stiffness_b, cold.stiffness_b, rtol=1e-10, atol=1e-6)
+    # a start far off (the tension of another cable) still ends at the same answer
+    other = solve(A, B, 1.3 * CHORD, 1e5, w)
+    far = solve_near(A, B, length, 1e5, w, start_of(other.force_b))
+    np.testing.assert_allclose(far.force_b, cold.force_b, rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("end", ["A", "B"])
+@pytest.mark.parametrize(("tension", "w"), [(100.0, 5.0), (1000.0, 5.0), (3000.0, 1e3)])
+def test_a_length_started_nearby_is_the_same(end: str, tension: float, w: float) -> None:
+    # the warm start a closed loop uses: the last period's length and tension at B, for a
+    # slightly moved end and tension; the answer is the cold one to round-off of the length
+    cold = unstretched_length(A, B, tension, 1e5, w, end=end)  # type: ignore[arg-type]
+    moved = B + [1e-4, -2e-4, 1e-4]
+    near = start_of(solve(A, moved, cold, 1e5, w).force_b)
+    want = unstretched_length(A, moved, 1.001 * tension, 1e5, w, end=end)  # type: ignore[arg-type]
+    got, at_b = length_at_tension(A, moved, 1.001 * tension, 1e5, w, end, cold, near)
+    assert got == pytest.approx(want, rel=1e-14)
+    assert at_b is not None
+    sol = solve(A, moved, got, 1e5, w)
+    np.testing.assert_allclose(at_b, start_of(sol.force_b), rtol=1e-12)
+    # a guess beyond the least tension (far on the slack side) falls back to the cold start
+    slack, _ = length_at_tension(A, moved, 1.001 * tension, 1e5, w, end, 3.0 * CHORD, near)
+    assert slack == pytest.approx(want, rel=1e-14)
 
 
 def test_unstretched_length_rejects_a_tension_below_the_least() -> None:

@@ -125,6 +125,20 @@ def test_forces_at_tensions_tend_to_the_straight_wrench() -> None:
     assert gaps[0] / gaps[1] == pytest.approx(100.0, rel=0.01), gaps
 
 
+def test_forces_at_tensions_started_from_a_nearby_pose_are_the_same() -> None:
+    # what a closed loop passes each period: the last period's statics as the start
+    robot = Robot.kntu_cdrpm().replace(cable_density=0.05)
+    position, rot = np.array([0.1, 0.1, -0.1]), quat_to_matrix(rotvec_to_quat([0.1, 0, 0]))
+    tensions = np.linspace(50.0, 120.0, robot.n_cables)
+    _, before = forces_at_tensions(robot, position, rot, tensions, EA)
+    moved, more = position + [2e-4, -1e-4, 3e-4], tensions * 1.002
+    cold_wrench, cold = forces_at_tensions(robot, moved, rot, more, EA)
+    warm_wrench, warm = forces_at_tensions(robot, moved, rot, more, EA, near=before)
+    np.testing.assert_allclose(warm_wrench, cold_wrench, rtol=1e-11, atol=1e-9)
+    np.testing.assert_allclose(warm.unstretched_lengths, cold.unstretched_lengths, rtol=1e-14)
+    np.testing.assert_allclose(warm.force_a, cold.force_a, rtol=1e-11, atol=1e-9)
+
+
 def test_distribution_with_sag_tends_to_straight_distribution() -> None:
     robot = Robot.kntu_cdrpm(cable_density=1e-9)
     position, rot = np.array([0.1, 0.1, -0.1]), np.eye(3)

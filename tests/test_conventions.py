@@ -91,6 +91,10 @@ def test_reference_state_from_mujoco(mj: MujocoEngine, seed: int) -> None:
     np.testing.assert_allclose(y[10:13], vel[0:3], atol=ROUNDOFF)
     back = cv.reference_to_mujoco_state(y)
     np.testing.assert_allclose(np.concatenate(back), np.concatenate([qpos, qvel]), atol=ROUNDOFF)
+    # an unnormalised quaternion (as integration leaves it) is normalised first
+    scaled = qpos.copy()
+    scaled[3:7] *= 1.7
+    np.testing.assert_allclose(cv.mujoco_to_reference_state(scaled, qvel), y, atol=ROUNDOFF)
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -781,3 +781,34 @@ def test_a_bad_jobs_count_is_refused_by_report_and_all(tmp_path: Path) -> None:
         assert done.returncode == 2, done.stderr
         assert done.stderr.strip().splitlines() == ["cdrpm-bench: --jobs: 0, expected at least 1"]
         assert not out.exists()
+
+
+def test_scenario_sections_built_on_workers_equal_those_built_here(results: Path) -> None:
+    # each scenario's section is built on a figure worker (tables read, figures drawn and
+    # saved there) and comes back with the pictures it queued; it must equal the section
+    # built in this process, and its gallery items must be the ones queued for drawing
+    from bench.report import figures as fg
+    from bench.report.sections.scenario import scenario_sections
+
+    inputs = collect([results / "results"])
+    assert any(s.kind == "pd" for s in inputs.scenarios)  # a PD run queues snapshots
+    built = {}
+    for jobs in (1, 2):
+        report = Report(inputs)
+        with fg.deferred(jobs) as batch:
+            sections = scenario_sections(report, inputs.scenarios)()
+            fg.substitute(sections, batch.resolve())
+        built[jobs] = (sections, report.pictures.queued())
+    here, apart = built[1], built[2]
+    assert [s.id for s in apart[0]] == [s.id for s in here[0]]
+    assert [vars(s) for s in apart[0]] == [vars(s) for s in here[0]]
+    assert [(m, v) for m, v, _ in apart[1]] == [(m, v) for m, v, _ in here[1]]
+    assert here[1]
+    shown = {
+        id(item)
+        for sec in apart[0]
+        for block in sec.blocks
+        if block["kind"] == "gallery"
+        for item in block["pictures"]
+    }
+    assert shown == {id(item) for _, _, item in apart[1]}

@@ -54,6 +54,7 @@ from bench.results import write_atomic
 from bench.scenario import Scenario
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.catenary_statics import (
+    SagStatics,
     forces_at_tensions,
     platform_frequencies,
     string_mode_frequencies,
@@ -133,12 +134,21 @@ def cable_models(robot: Robot, gravity: Array, ea: float) -> dict[str, Cables]:
         factor = 1.0 / (1.0 + tau / ea)
         return length * factor, factor
 
+    # the last statics each function solved: a closed loop calls them once a control period
+    # at a nearby pose and tensions, so every catenary solve starts there (same answers)
+    last: dict[str, SagStatics] = {}
+
+    def sag(key: str, p: Array, rot: Array, tau: Array) -> tuple[Array, SagStatics]:
+        wrench, statics = forces_at_tensions(robot, p, rot, tau, ea, g, last.get(key))
+        last[key] = statics
+        return wrench, statics
+
     def catenary_wrench(p: Array, rot: Array, tau: Array) -> Array:
-        return forces_at_tensions(robot, p, rot, tau, ea, g)[0]
+        return sag("wrench", p, rot, tau)[0]
 
     def catenary_lengths(p: Array, rot: Array, tau: Array) -> tuple[Array, Array]:
         # the winch's unstretched length, converted by the straight elastic cable's stretch
-        l0 = forces_at_tensions(robot, p, rot, tau, ea, g)[1].unstretched_lengths
+        l0 = sag("lengths", p, rot, tau)[1].unstretched_lengths
         read = l0 * (1.0 + tau / ea)
         return read, read / robot.cable_lengths(p, rot)
 

@@ -243,21 +243,13 @@ class Engine(ABC):
         Returns:
             (k, 13) reference states at ``t_out``; the engine ends at ``t_out[-1]``.
         """
-        times = np.atleast_1d(np.asarray(t_out, dtype=float))
-        if times.ndim != 1 or times.size == 0 or not np.all(np.isfinite(times)):
-            raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
-        if np.any(np.diff(times) <= 0) or times[0] <= self._t:
-            raise CdrpmError(
-                f"t_out: must increase strictly from after the current time {self._t} s"
-            )
+        times = self._check_times(t_out)
         tau = np.asarray(tensions, dtype=float)
-        if tau.shape != (self.robot.n_cables,) or not np.all(np.isfinite(tau)):
+        if tau.shape != (self.robot.n_cables,) or not np.isfinite(tau).all():
             raise CdrpmError(
                 f"tensions: expected {self.robot.n_cables} finite numbers, got shape {tau.shape}"
             )
-        wr = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
-        if wr.shape != (6,) or not np.all(np.isfinite(wr)):
-            raise CdrpmError(f"wrench: expected 6 finite numbers, got shape {wr.shape}")
+        wr = self._check_wrench(wrench)
         states = self._advance(times, tau, wr)
         self._t = float(times[-1])
         return states
@@ -327,10 +319,26 @@ class Engine(ABC):
         raise CdrpmError(f"{self.name}: this engine cannot be driven by winch lengths")
 
     def _check_times(self, t_out: Array) -> Array:
-        times = np.atleast_1d(np.asarray(t_out, dtype=float))
-        if times.ndim != 1 or times.size == 0 or not np.all(np.isfinite(times)):
+        """``t_out`` as a 1-D float array, checked: finite, increasing strictly from after
+        :attr:`time` (one output time, the closed loops' case, is checked without numpy's
+        reductions: they cost more than a MuJoCo step)."""
+        times = np.asarray(t_out, dtype=float)
+        if times.ndim == 0:
+            times = times.reshape(1)
+        if times.ndim != 1 or times.size == 0:
             raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
-        if np.any(np.diff(times) <= 0) or times[0] <= self._t:
+        if times.size == 1:
+            first = float(times[0])
+            if not math.isfinite(first):
+                raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
+            if first <= self._t:
+                raise CdrpmError(
+                    f"t_out: must increase strictly from after the current time {self._t} s"
+                )
+            return times
+        if not np.isfinite(times).all():
+            raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
+        if (np.diff(times) <= 0).any() or times[0] <= self._t:
             raise CdrpmError(
                 f"t_out: must increase strictly from after the current time {self._t} s"
             )
@@ -339,7 +347,7 @@ class Engine(ABC):
     @staticmethod
     def _check_wrench(wrench: Array | None) -> Array:
         wr = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
-        if wr.shape != (6,) or not np.all(np.isfinite(wr)):
+        if wr.shape != (6,) or not np.isfinite(wr).all():
             raise CdrpmError(f"wrench: expected 6 finite numbers, got shape {wr.shape}")
         return wr
 

@@ -17,6 +17,8 @@ returns plain arrays [SI units, rad]; none changes its inputs.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cdrpm_ref.rotation import Array, quat_to_matrix
@@ -68,13 +70,22 @@ def mujoco_to_reference_state(qpos: Array, qvel: Array) -> Array:
         qvel: ``[v [m/s] in A, omega [rad/s] in B]``.
 
     Returns:
-        ``[g [m], q wxyz, v [m/s], omega [rad/s]]``, all in A.
+        ``[g [m], q wxyz, v [m/s], omega [rad/s]]``, all in A (omega rotated by ``R``). In
+        Python floats: the engine calls this at every step, where numpy's per-call cost on
+        13 numbers is several MuJoCo steps'.
     """
-    qpos = np.asarray(qpos, dtype=float)
-    qvel = np.asarray(qvel, dtype=float)
-    quat = qpos[3:7] / np.linalg.norm(qpos[3:7])
-    rot = quat_to_matrix(quat)
-    return np.concatenate([qpos[0:3], quat, qvel[0:3], rot @ qvel[3:6]])
+    gx, gy, gz, w, x, y, z = np.asarray(qpos, dtype=float).tolist()
+    vx, vy, vz, a, b, c = np.asarray(qvel, dtype=float).tolist()
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    return np.array(
+        [
+            gx, gy, gz, w, x, y, z, vx, vy, vz,
+            (1 - 2 * (y * y + z * z)) * a + 2 * (x * y - w * z) * b + 2 * (x * z + w * y) * c,
+            2 * (x * y + w * z) * a + (1 - 2 * (x * x + z * z)) * b + 2 * (y * z - w * x) * c,
+            2 * (x * z - w * y) * a + 2 * (y * z + w * x) * b + (1 - 2 * (x * x + y * y)) * c,
+        ]
+    )  # fmt: skip
 
 
 def mujoco_to_reference_acceleration(qpos: Array, qacc: Array) -> Array:

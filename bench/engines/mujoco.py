@@ -147,21 +147,36 @@ class MujocoEngine(Engine):
         self.data.time = self._t
         mujoco.mj_forward(self.model, self.data)
 
-    def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
+    def _step_counts(self, t_out: Array) -> list[int]:
+        """Whole MuJoCo steps to each output time; refuses an interval that is not a whole
+        number of steps (one output time, the closed loops' case, in Python floats)."""
         dt = float(self.model.opt.timestep)
-        intervals = np.diff(np.concatenate([[self._t], t_out])) / dt
-        counts = np.rint(intervals).astype(int)
-        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
+        if t_out.size == 1:
+            interval = (float(t_out[0]) - self._t) / dt
+            count = round(interval)
+            bad = abs(interval - count) > 1e-9 * max(1.0, interval)
+            counts = [count]
+        else:
+            intervals = np.diff(np.concatenate([[self._t], t_out])) / dt
+            rounded = np.rint(intervals)
+            bad = bool((np.abs(intervals - rounded) > 1e-9 * np.maximum(1.0, intervals)).any())
+            counts = rounded.astype(int).tolist()
+        if bad:
             raise CdrpmError(f"mujoco.timestep: {dt} s does not divide every output interval")
+        return counts
+
+    def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
+        counts = self._step_counts(t_out)
         self._set_inputs(tensions, wrench)
         out = np.empty((t_out.size, 13))
-        for k, (count, t_k) in enumerate(zip(counts, t_out, strict=True)):
-            mujoco.mj_step(self.model, self.data, int(count))
-            self.data.time = float(t_k)  # no drift from summing dt
-            out[k] = cv.mujoco_to_reference_state(self._qpos(), self._qvel())
+        model, data = self.model, self.data
+        for k, (count, t_k) in enumerate(zip(counts, t_out.tolist(), strict=True)):
+            mujoco.mj_step(model, data, count)
+            data.time = t_k  # no drift from summing dt
+            out[k] = self.state()
         self._check_warnings("advance")
         # leave position-dependent quantities (ten_length, ten_J, ...) at the final state
-        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_forward(model, data)
         return out
 
     def _set_winches(self, lengths: Array, rates: Array) -> None:
@@ -185,10 +200,7 @@ class MujocoEngine(Engine):
 
         dt = float(self.model.opt.timestep)
         t0 = self._t
-        intervals = np.diff(np.concatenate([[t0], t_out])) / dt
-        counts = np.rint(intervals).astype(int)
-        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
-            raise CdrpmError(f"mujoco.timestep: {dt} s does not divide every output interval")
+        counts = self._step_counts(t_out)
         n = self.robot.n_cables
         self._set_inputs(np.zeros(n), wrench)
         moving = bool(np.any(lengths_rate != 0.0))

@@ -339,6 +339,26 @@ class PinocchioEngine(Engine):
         """(n,) cable lengths [m] from Pinocchio's frame placements (``oMf``)."""
         return np.linalg.norm(self._cable_vectors(), axis=1)
 
+    def measure(self) -> tuple[Array, Array]:
+        """Lengths [m] from Pinocchio's frame placements and rates [m/s] from its frame
+        velocities: ``u_i . v_Bi``, the LOCAL_WORLD_ALIGNED linear velocity of each platform
+        anchor (one forward pass, no Jacobian)."""
+        q, v = self._x[0:7], self._x[7:13]
+        pin.forwardKinematics(self.model, self.data, q, v)
+        pin.updateFramePlacements(self.model, self.data)
+        b = np.array([self.data.oMf[f].translation for f in self._platform_ids])
+        a = np.array([self.data.oMf[f].translation for f in self._frame_ids])
+        world = pin.LOCAL_WORLD_ALIGNED
+        vb = np.array(
+            [
+                pin.getFrameVelocity(self.model, self.data, f, world).linear
+                for f in self._platform_ids
+            ]
+        )
+        s = b - a
+        lengths = np.sqrt(np.einsum("ij,ij->i", s, s))
+        return lengths, np.einsum("ij,ij->i", s, vb) / lengths
+
     def jacobian(self) -> Array:
         """(n, 6) Jacobian on ``[v; omega]`` in A, from Pinocchio's frame Jacobians:
         row i is ``u_i^T J_Bi S`` with ``J_Bi`` the LOCAL_WORLD_ALIGNED linear Jacobian of

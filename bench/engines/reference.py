@@ -18,6 +18,7 @@ from cdrpm_ref.elastic import (
     cable_lengths_and_rates,
     tension_history,
 )
+from cdrpm_ref.kinematics import jacobian_from_geometry
 from cdrpm_ref.quasi_static import QuasiStaticCatenary
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
@@ -300,6 +301,12 @@ class ReferenceEngine(Engine):
     def jacobian(self) -> Array:
         """(n, 6) Jacobian of eq. (6) at the current state, on ``[v; omega]`` in A."""
         return self.robot.jacobian(self._y[0:3], quat_to_matrix(self._y[3:7]))
+
+    def measure(self) -> tuple[Array, Array]:
+        """Lengths [m] and ``J @ [v; omega]`` [m/s] from one cable geometry at the current
+        state (what :meth:`cable_lengths` and :meth:`jacobian` give, computed once)."""
+        geo = self.robot.geometry(self._y[0:3], quat_to_matrix(self._y[3:7]))
+        return geo.length, jacobian_from_geometry(geo) @ self._y[7:13]
 
     def mass_matrix(self) -> Array:
         """(6, 6) mass matrix of ``[a_G; alpha]`` in A with the cables' inertia."""

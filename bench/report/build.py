@@ -41,7 +41,7 @@ from bench.report.sections.integrators import integrators
 from bench.report.sections.perf import perf
 from bench.report.sections.readings import readings_section
 from bench.report.sections.robots import robot_sections
-from bench.report.sections.scenario import scenario_section
+from bench.report.sections.scenario import scenario_sections
 from bench.report.sections.tracking import tracking
 from bench.report.sections.verdicts import verdicts
 from bench.report.sections.workspace import workspace_section
@@ -104,8 +104,8 @@ def _sections(inputs: Inputs) -> dict[str, Any]:
     report = Report(inputs)
     head = header(report)
     overall, detail, line = verdicts(report)
-    scenarios = [scenario_section(report, s) for s in inputs.scenarios]
-    scenarios += [workspace_section(report, s) for s in inputs.workspace]
+    scenario_sections_done = scenario_sections(report, inputs.scenarios)  # on the workers
+    workspaces = [workspace_section(report, s) for s in inputs.workspace]
     paper = [
         fig4(report),
         fig6(report),
@@ -122,6 +122,7 @@ def _sections(inputs: Inputs) -> dict[str, Any]:
         *robot_sections(report),
         perf(report),
     ]
+    scenarios = scenario_sections_done() + workspaces
     n = len(inputs.scenarios)
     return {
         "title": "cdrpm-bench: KNTU CDRPM dynamics, three engines",

@@ -13,7 +13,7 @@ import dataclasses
 import io
 import math
 import pickle
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 import matplotlib
@@ -29,7 +29,7 @@ from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
 from cdrpm_ref.rotation import Array  # noqa: E402
 
 #: Points per plotted line; longer series are decimated (max envelope for errors).
-MAX_POINTS = 1200
+MAX_POINTS = 600
 
 #: Floor of the log-scale error plots [m or rad]: exact agreement (0) is drawn here.
 LOG_FLOOR = 1e-17
@@ -134,15 +134,25 @@ class FigureBatch:
             blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError):
             return svg_uri(fig)
+        token = f"cdrpm-figure:{len(self._pending)}"
+        self._pending[token] = self._workers().submit(_save_pickled, blob)
+        return token
+
+    def _workers(self) -> Any:
         if self._pool is None:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
             context = multiprocessing.get_context("spawn")  # no fork of a threaded parent
             self._pool = ProcessPoolExecutor(self.jobs, context)
-        token = f"cdrpm-figure:{len(self._pending)}"
-        self._pending[token] = self._pool.submit(_save_pickled, blob)
-        return token
+        return self._pool
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Run ``fn(*args)`` on one of the batch's workers (a picklable function and
+        arguments); returns its future, or None with one job (the caller runs it then)."""
+        if self.jobs <= 1:
+            return None
+        return self._workers().submit(fn, *args)
 
     def resolve(self) -> dict[str, str]:
         """Wait for every queued figure; placeholder -> data URI."""
@@ -190,6 +200,11 @@ def substitute(value: Any, uris: Mapping[str, str]) -> Any:
             if isinstance(replaced, str):
                 object.__setattr__(value, f.name, replaced)
     return value
+
+
+def current_batch() -> FigureBatch | None:
+    """The innermost open :func:`deferred` batch, if any."""
+    return _BATCH[-1] if _BATCH else None
 
 
 def to_uri(fig: Figure) -> str:
@@ -322,7 +337,8 @@ def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
         runs: engine name -> (t (N,) [s], tensions (N, n) [N]).
         title: the figure's title.
     """
-    fig, ax = plt.subplots(figsize=(7.6, 3.0), layout="constrained")
+    width, height = 7.6, 3.0
+    fig, ax = plt.subplots(figsize=(width, height))
     cmap = plt.get_cmap("tab10")
     n = 0
     for name, (t, tau) in runs.items():
@@ -338,9 +354,16 @@ def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
     styles = [
         Line2D([], [], color="black", ls=engine_style(e)[1], label=engine_label(e)) for e in runs
     ]
-    fig.legend(
-        handles=cables + styles, loc="outside right upper", fontsize=7.5, frameon=False, ncol=1
+    # margins in inches, the legend in the right one (no constrained layout: see
+    # _fixed_layout)
+    legend = 1.45
+    fig.subplots_adjust(
+        left=0.75 / width, right=1.0 - legend / width, top=1.0 - 0.4 / height, bottom=0.5 / height
     )
+    fig.legend(
+        handles=cables + styles, loc="upper left", bbox_to_anchor=(1.0 - (legend - 0.1) / width,
+        1.0 - 0.35 / height), fontsize=7.5, frameon=False, ncol=1,
+    )  # fmt: skip
     fig.suptitle(title)
     return to_uri(fig)
 
@@ -439,7 +462,7 @@ def tracking(
         bounds: position [m] and orientation [rad] bounds (the paper: 1e-4 m, 0.05 degree).
         title: the figure's title.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.0), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.0))
     for name, (t, pos, ang) in errors.items():
         colour, style = engine_style(name)
         for ax, y in zip(axes, (pos, ang), strict=True):
@@ -452,8 +475,10 @@ def tracking(
         ax.set_ylabel(unit)
         ax.set_xlabel("time t [s]")
     handles, names = axes[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="outside lower center", ncol=min(len(names), 5))
+    ncol = max(min(len(names), 5), 1)
+    fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
+    _fixed_layout(fig, -(-len(names) // ncol), wspace=0.32)
     return to_uri(fig)
 
 

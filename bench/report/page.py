@@ -75,6 +75,16 @@ class Pictures:
         item.update(width=view.width, height=view.height, uri="")
         self._jobs.setdefault(model, []).append((view, item))
 
+    def queued(self) -> list[tuple[tuple[str, str, str], View, dict[str, Any]]]:
+        """Every queued view as ``(model, view, item)``: to carry a worker's queue back."""
+        return [(model, view, item) for model, jobs in self._jobs.items() for view, item in jobs]
+
+    def take(self, queued: list[tuple[tuple[str, str, str], View, dict[str, Any]]]) -> None:
+        """Queue views another :class:`Pictures` queued (:meth:`queued`), items as they are
+        (the same objects as in the sections that show them)."""
+        for model, view, item in queued:
+            self._jobs.setdefault(model, []).append((view, item))
+
     def draw(self) -> None:
         """Draw every queued view, one child process per model, the children at once; on
         failure, leave the URIs empty and keep the reason."""

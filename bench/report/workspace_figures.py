@@ -52,13 +52,15 @@ def margin_slices(
     span = max(abs(low), abs(high), 1e-12)
     norm = TwoSlopeNorm(vcenter=0.0, vmin=min(low, -1e-3 * span), vmax=max(high, 1e-3 * span))
     ncols = len(z_picks) + 1
-    fig, grid = fg.plt.subplots(
-        len(rows),
-        ncols,
-        figsize=(2.1 * ncols + 0.9, 2.9 * len(rows) + 0.5),
-        squeeze=False,
-        constrained_layout=True,
-    )
+    width, height = 2.1 * ncols + 0.9, 2.9 * len(rows) + 0.5
+    fig, grid = fg.plt.subplots(len(rows), ncols, figsize=(width, height), squeeze=False)
+    # margins in inches (the constrained layout's search is most of this figure's cost):
+    # the title above, two-line panel titles, tick labels, the colour bar on the right
+    top, bottom, left, right = 0.95, 0.45, 0.55, 1.05
+    fig.subplots_adjust(
+        left=left / width, right=1.0 - right / width, top=1.0 - top / height,
+        bottom=bottom / height, wspace=0.42, hspace=0.62 * 2.9 / (2.9 - 0.62),
+    )  # fmt: skip
     mesh = None
     for r, (label, k) in enumerate(rows):
         block = margins[k]
@@ -85,7 +87,10 @@ def margin_slices(
     if paths and rows:
         grid[0][0].legend(loc="lower left", fontsize=6.5, framealpha=0.8)
     if mesh is not None:
-        fig.colorbar(mesh, ax=[a for row in grid for a in row], shrink=0.8, label="margin [N]")
+        span_y = (height - top - bottom) / height
+        bar = fig.add_axes((1.0 - 0.8 / width, bottom / height + 0.1 * span_y, 0.14 / width,
+                            0.8 * span_y))  # fmt: skip
+        fig.colorbar(mesh, cax=bar, label="margin [N]")
     fig.suptitle(title)
     return fg.to_uri(fig)
 

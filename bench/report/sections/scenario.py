@@ -3,11 +3,14 @@ scale, tensions, clips, and for PD runs snapshots at the extremes of the traject
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from bench.report import figures as fg
 from bench.report.cells import anchor, cell, fmt, num, table, verdict
-from bench.report.load import ScenarioResults, differences
+from bench.report.load import Inputs, ScenarioResults, differences
 from bench.report.page import Report, Section
 from bench.report.render import View, shipped_model
 from bench.results import EngineRun
@@ -96,6 +99,37 @@ def scenario_section(report: Report, s: ScenarioResults) -> Section:
     if s.kind == "pd":
         _snapshots(report, sec, s, runs)
     return sec
+
+
+def scenario_sections(
+    report: Report, scenarios: list[ScenarioResults]
+) -> Callable[[], list[Section]]:
+    """Start :func:`scenario_section` for every scenario, on the open figure batch's workers
+    when it has them (each loads its tables, draws and saves its figures there); returns the
+    function that waits for the sections, in order, their pictures queued on ``report``."""
+    batch = fg.current_batch()
+    futures = [batch.submit(section_apart, s) if batch else None for s in scenarios]
+    if not any(futures):
+        built = [scenario_section(report, s) for s in scenarios]
+        return lambda: built
+
+    def wait() -> list[Section]:
+        out = []
+        for future in futures:
+            sec, queued = future.result()
+            report.pictures.take(queued)
+            out.append(sec)
+        return out
+
+    return wait
+
+
+def section_apart(s: ScenarioResults) -> tuple[Section, list[Any]]:
+    """:func:`scenario_section` in a worker process: the section, its figures saved, and the
+    pictures it queued (:meth:`bench.report.page.Pictures.queued`)."""
+    report = Report(Inputs([s], [], None, None, []))
+    sec = scenario_section(report, s)
+    return sec, report.pictures.queued()
 
 
 def _difference_figure(sec: Section, s: ScenarioResults, runs: dict[str, EngineRun]) -> None:
