@@ -108,10 +108,10 @@ def scenario_sections(
     when it has them (each loads its tables, draws and saves its figures there); returns the
     function that waits for the sections, in order, their pictures queued on ``report``."""
     batch = fg.current_batch()
-    futures = [batch.submit(section_apart, s) if batch else None for s in scenarios]
-    if not any(futures):
+    if batch is None or batch.jobs <= 1 or not scenarios:
         built = [scenario_section(report, s) for s in scenarios]
         return lambda: built
+    futures = [batch.submit(section_apart, s) for s in scenarios]
 
     def wait() -> list[Section]:
         out = []
