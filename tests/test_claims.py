@@ -1,27 +1,19 @@
-"""The report's "Paper claims" section: its rules read the stored numbers, and the PDF built from
-the committed results holds every claim with a status.
+"""The report's "Paper claims" section: its rules read the stored numbers.
 
-The PDF check copies the committed results (``reports/results``, ``reports/perf``, the demo)
-into a temporary folder, builds the report there and reads its text back with ``pdftotext``
-(Chromium and poppler-utils come from ``make test``; without them the test skips locally and
-fails in CI). The rule checks feed the claims synthetic summaries on either side of the
-paper's bounds, so that a status that did not follow the numbers would fail.
+That the PDF built from the committed results holds every claim with a status is checked in
+``tests/test_report.py``, on the one report it builds from them. The rule checks feed the
+claims synthetic summaries on either side of the paper's bounds, so that a status that did not
+follow the numbers would fail.
 """
 
 from __future__ import annotations
 
 import copy
-import json
 import os
-import re
-import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 
-from bench.report.build import build_report
-from bench.report.chromium import find_chromium
 from bench.report.claims_table import CLAIMS, REFUTED, REPRODUCED, STATUSES
 from bench.report.load import Inputs, ScenarioResults, collect
 from bench.report.page import Report
@@ -29,7 +21,6 @@ from bench.report.sections.claims import claims, verdicts
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "reports"
-STATUS = "|".join(STATUSES)
 
 
 def _need(ok: bool, what: str) -> None:
@@ -148,39 +139,3 @@ def test_pd_scenarios_call_the_gain_the_bench_s_choice() -> None:
     for f, ln in lines:
         assert "this bench's choice" in ln, f"{f.name}: {ln}"
         assert "as in the paper" not in ln, f"{f.name}: {ln}"
-
-
-@pytest.mark.slow
-def test_pdf_of_the_committed_results_holds_the_paper_claims(tmp_path: Path) -> None:
-    """The PDF built from the committed results has a "Paper claims" section before the
-    verdicts with one row per claim, at least 15, each opened by its number and a status."""
-    _need(find_chromium() is not None, "chromium")
-    _need(shutil.which("pdftotext") is not None, "pdftotext (poppler-utils)")
-    reports = tmp_path / "reports"
-    for part in ("results", "perf"):
-        if not (COMMITTED / part).is_dir():
-            pytest.fail(f"{COMMITTED / part}: committed results missing")
-        shutil.copytree(COMMITTED / part, reports / part)
-    shutil.copy(COMMITTED / "reference_demo.json", reports)
-    _, pdf = build_report([reports / "results"], tmp_path / "out")
-    text = subprocess.run(
-        ["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True, check=True
-    ).stdout
-    start = text.find("Paper claims\n")
-    # the section's heading (not the contents' entry) is followed by its count of claims
-    heading = re.search(r"^\s*Paper claims\s*$\s*^\s*(\d+) claims of the paper", text, re.M)
-    assert start >= 0, "no Paper claims section in the PDF"
-    assert heading is not None, "no Paper claims section in the PDF"
-    end = text.find("Verdicts", heading.end())
-    assert end > heading.end(), "the claims section does not come before the verdicts"
-    body = text[heading.start() : end]
-    rows = re.findall(rf"^\s*C(\d+)\s+({STATUS})\b", body, re.M)
-    numbers = [int(n) for n, _ in rows]
-    assert numbers == list(range(1, len(CLAIMS) + 1)), numbers
-    assert len(rows) >= 15
-    assert int(heading.group(1)) == len(CLAIMS)
-    # the statuses printed are the rules' verdicts on the same results
-    want = [v.status for _, v in verdicts(Report(collect([reports / "results"])))]
-    assert [s for _, s in rows] == want
-    demo = json.loads((reports / "reference_demo.json").read_text())
-    assert f"{demo['cable_weight']['total_downward_load_N']:.3g} N" in re.sub(r"\s+", " ", body)

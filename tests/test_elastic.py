@@ -20,6 +20,7 @@ from scipy.optimize import least_squares
 from bench import mjcf
 from bench.engines import conventions as cv
 from cdrpm_ref import CdrpmError, Model, Robot, simulate
+from cdrpm_ref.compiled_model import CompiledModel
 from cdrpm_ref.dynamics import make_state
 from cdrpm_ref.elastic import (
     ElasticCables,
@@ -383,7 +384,8 @@ def reference_run(pairing: str, amplitude: float, damping: float) -> tuple[Array
     y0 = disturbed(eq.state(), amplitude)
     t = np.arange(int(round(DURATION / SAMPLE_DT)) + 1) * SAMPLE_DT
     law = ElasticTensions(model.robot, cables, l0)
-    traj = simulate(model, y0, t, law, rtol=1e-12, atol=1e-14)
+    fast = CompiledModel(model.robot, model.gravity)  # Model with its explicit form compiled
+    traj = simulate(fast, y0, t, law, rtol=1e-12, atol=1e-14)
     return traj.t, traj.y, tension_history(law, traj.t, traj.y).slack
 
 
@@ -673,7 +675,7 @@ def _position_run(
     so that the kinks of l(t) fall on step ends. Returns the winch schedule, the states
     (N, 13) at the command times and the desired states there (the rigid kinematics)."""
     robot = Robot.kntu_cdrpm(cable_density=0.0)
-    model = Model(robot, GRAVITY)
+    model = CompiledModel(robot, GRAVITY)  # Model with its explicit form compiled
     motion = _Motion()
     times = np.arange(int(round(motion.period / command_dt)) + 1) * command_dt
     commands = []
@@ -790,11 +792,12 @@ def test_rk4_with_the_law_at_every_stage_is_fourth_order() -> None:
     y0 = disturbed(eq.state(), 1e-3)
     t = np.arange(201) * SAMPLE_DT
     law = ElasticTensions(model.robot, cables, l0)
-    ref = simulate(model, y0, t, law, rtol=1e-12, atol=1e-14).y
+    fast = CompiledModel(model.robot, model.gravity)  # Model with its explicit form compiled
+    ref = simulate(fast, y0, t, law, rtol=1e-12, atol=1e-14).y
     errors = []
     for dt in (1e-4, 5e-5):
         per = int(round(SAMPLE_DT / dt))
-        y = rk4_staged(model, law, y0, 0.0, dt, per * (t.size - 1))[::per]
+        y = rk4_staged(fast, law, y0, 0.0, dt, per * (t.size - 1))[::per]
         errors.append(max(pose_errors(y, ref)))
     assert errors[0] < 1e-10, f"errors {errors}"
     assert errors[1] < errors[0] / 8, f"errors {errors}"

@@ -713,13 +713,13 @@ def _git_clean() -> bool | None:
     return not out.strip()
 
 
-@pytest.mark.slow
-def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Path) -> None:
-    """The report of the committed results, built in a temporary folder: its PDF text holds
-    no printed dict or list, shows every ratio with its target and verdict, every median in
-    its unit, the commits with their work-tree states and the recorded main job."""
+@pytest.fixture(scope="module")
+def committed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """The committed results copied to a temporary ``reports/`` (with a main job recorded
+    there) and the PDF text of the report built from them: ``(reports folder, text)``."""
     _need(find_chromium() is not None, "chromium")
-    reports = tmp_path / "reports"
+    root = tmp_path_factory.mktemp("committed")
+    reports = root / "reports"
     for part in ("results", "perf"):
         if not (COMMITTED / part).is_dir():
             pytest.fail(f"{COMMITTED / part}: committed results missing")
@@ -728,8 +728,18 @@ def test_committed_results_make_a_report_with_no_printed_container(tmp_path: Pat
         shutil.copy(COMMITTED / "reference_demo.json", reports)
     phases = {"scenarios": 300.0, "demo": 17.5, "report": 60.0}  # [s]
     write_main_job(reports, 377.5, phases, 0, False, {"pd.six_dof": 20.0}, 2)
-    _, pdf = build_report([reports / "results"], tmp_path / "out")
-    text = _pdf_text(pdf)
+    _, pdf = build_report([reports / "results"], root / "out")
+    return reports, _pdf_text(pdf)
+
+
+@pytest.mark.slow
+def test_committed_results_make_a_report_with_no_printed_container(
+    committed: tuple[Path, str],
+) -> None:
+    """The report of the committed results, built in a temporary folder: its PDF text holds
+    no printed dict or list, shows every ratio with its target and verdict, every median in
+    its unit, the commits with their work-tree states and the recorded main job."""
+    reports, text = committed
     found = SERIALISED.findall(text)
     assert found == [], f"printed containers in the PDF: {found[:5]}"
     assert "median_s" not in text
@@ -812,3 +822,32 @@ def test_scenario_sections_built_on_workers_equal_those_built_here(results: Path
         for item in block["pictures"]
     }
     assert shown == {id(item) for _, _, item in apart[1]}
+
+
+@pytest.mark.slow
+def test_pdf_of_the_committed_results_holds_the_paper_claims(committed: tuple[Path, str]) -> None:
+    """The PDF built from the committed results has a "Paper claims" section before the
+    verdicts with one row per claim, at least 15, each opened by its number and a status."""
+    from bench.report.claims_table import CLAIMS, STATUSES
+    from bench.report.sections.claims import verdicts
+
+    reports, text = committed
+    status = "|".join(STATUSES)
+    start = text.find("Paper claims\n")
+    # the section's heading (not the contents' entry) is followed by its count of claims
+    heading = re.search(r"^\s*Paper claims\s*$\s*^\s*(\d+) claims of the paper", text, re.M)
+    assert start >= 0, "no Paper claims section in the PDF"
+    assert heading is not None, "no Paper claims section in the PDF"
+    end = text.find("Verdicts", heading.end())
+    assert end > heading.end(), "the claims section does not come before the verdicts"
+    body = text[heading.start() : end]
+    rows = re.findall(rf"^\s*C(\d+)\s+({status})\b", body, re.M)
+    numbers = [int(n) for n, _ in rows]
+    assert numbers == list(range(1, len(CLAIMS) + 1)), numbers
+    assert len(rows) >= 15
+    assert int(heading.group(1)) == len(CLAIMS)
+    # the statuses printed are the rules' verdicts on the same results
+    want = [v.status for _, v in verdicts(Report(collect([reports / "results"])))]
+    assert [s for _, s in rows] == want
+    demo = json.loads((reports / "reference_demo.json").read_text())
+    assert f"{demo['cable_weight']['total_downward_load_N']:.3g} N" in re.sub(r"\s+", " ", body)
