@@ -3,6 +3,7 @@ scale, tensions, clips, and for PD runs snapshots at the extremes of the traject
 
 from __future__ import annotations
 
+import pickle
 from collections.abc import Callable
 from typing import Any
 
@@ -111,7 +112,12 @@ def scenario_sections(
     if batch is None or batch.jobs <= 1 or not scenarios:
         built = [scenario_section(report, s) for s in scenarios]
         return lambda: built
-    futures = [batch.submit(section_apart, s) for s in scenarios]
+    # each scenario pickled here, at once, as its folder and summary: the pool's feeder thread
+    # would pickle the objects themselves later, while other sections fill their caches
+    futures = [
+        batch.submit(section_apart, pickle.dumps(ScenarioResults(s.folder, s.summary)))
+        for s in scenarios
+    ]
 
     def wait() -> list[Section]:
         out = []
@@ -124,9 +130,11 @@ def scenario_sections(
     return wait
 
 
-def section_apart(s: ScenarioResults) -> tuple[Section, list[Any]]:
-    """:func:`scenario_section` in a worker process: the section, its figures saved, and the
-    pictures it queued (:meth:`bench.report.page.Pictures.queued`)."""
+def section_apart(blob: bytes) -> tuple[Section, list[Any]]:
+    """:func:`scenario_section` in a worker process, for a pickled :class:`ScenarioResults`:
+    the section, its figures saved, and the pictures it queued
+    (:meth:`bench.report.page.Pictures.queued`)."""
+    s = pickle.loads(blob)
     report = Report(Inputs([s], [], None, None, []))
     sec = scenario_section(report, s)
     return sec, report.pictures.queued()
