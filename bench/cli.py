@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -246,6 +247,10 @@ def main(argv: list[str] | None = None) -> int:
             for path in mjcf.write_model(robot, out, mjcf.model_name(robot.name)):
                 print(f"written {path}")
             return 0
+    except BrokenPipeError:  # the reader left (``cdrpm-bench list | head``): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # nothing left to flush at exit
+        return 0
     except (Exception, KeyboardInterrupt) as exc:  # one line and a status (bench/exits.py)
         return exit_status(exc)
     return 2

@@ -33,6 +33,18 @@ def test_list_names_every_shipped_scenario(capsys: pytest.CaptureFixture[str]) -
         assert sid in out
 
 
+def test_list_into_a_reader_that_stops_ends_quietly() -> None:
+    # `cdrpm-bench list | head`: the reader closes the pipe before the list is written
+    cli = Path(sys.executable).parent / "cdrpm-bench"
+    proc = subprocess.Popen([str(cli), "list"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None
+    assert proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 0
+    assert err == "", err
+
+
 def test_run_writes_results_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     scenario = _shortened(SIX_DOF, tmp_path / "six.toml", 0.2)
     out = tmp_path / "out"
