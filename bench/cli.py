@@ -247,10 +247,16 @@ def main(argv: list[str] | None = None) -> int:
             for path in mjcf.write_model(robot, out, mjcf.model_name(robot.name)):
                 print(f"written {path}")
             return 0
-    except BrokenPipeError:  # the reader left (``cdrpm-bench list | head``): stop quietly
+    except BrokenPipeError:  # the reader of standard output left (``list | head``)
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # nothing left to flush at exit
-        return 0
+        if args.command == "list":  # a listing the reader had enough of: done
+            return 0
+        print(
+            f"cdrpm-bench {args.command}: standard output closed; stopped before the end",
+            file=sys.stderr,
+        )
+        return 1
     except (Exception, KeyboardInterrupt) as exc:  # one line and a status (bench/exits.py)
         return exit_status(exc)
     return 2

@@ -237,13 +237,17 @@ def _solve_plane(
     taken)."""
     vertical = h == 0.0
     guesses = _guess(h, v, l0, ea, w)
-    if start is not None and math.isfinite(start[0] + start[1]) and (vertical or start[0] > 0):
+    accepted = (
+        start is not None and math.isfinite(start[0] + start[1]) and (vertical or start[0] > 0)
+    )
+    if accepted:
+        assert start is not None
         guesses.append((0.0, start[1]) if vertical else start)
     cands = [(g, _plane(g[0], g[1], l0, ea, w, h, v)) for g in guesses]
     (h_t, vb), ev = min(cands, key=lambda c: c[1].merit)
     # a start already within the tolerance still takes one Newton step: an outer Newton on
     # the length would otherwise read back the same tension after a round-off change of l
-    warm = start is not None and (h_t, vb) == guesses[-1]
+    warm = accepted and (h_t, vb) == guesses[-1]
     scale = l0 + math.hypot(h, v)
     tol = 64.0 * _EPS * scale
     for it in range(MAX_ITERATIONS):

@@ -409,6 +409,10 @@ def forces_at_tensions(
     w = robot.cable_density * _gravity(gravity)
     p = np.asarray(position, dtype=float)
     rot = np.asarray(rotation, dtype=float)
+    if p.shape != (3,) or not np.isfinite(p).all():
+        raise CdrpmError(f"position: expected 3 finite numbers [m], got {p.tolist()}")
+    if rot.shape != (3, 3) or not np.isfinite(rot).all():
+        raise CdrpmError("rotation: expected a finite (3, 3) rotation matrix")
     arms = robot.platform_anchors @ rot.T
     lengths, sols = _at_tensions(robot, p + arms, tau, ea_, w, near)
     statics = _result(p, rot, lengths, sols, 0)

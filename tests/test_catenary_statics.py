@@ -194,6 +194,19 @@ def test_bad_input_names_the_argument(kwargs: dict[str, object], field: str) -> 
         forward_statics(robot, **args)  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize(
+    ("position", "rotation", "field"),
+    [([np.inf, 0.0, 0.0], np.eye(3), "position"), ([0.0, 0.0], np.eye(3), "position"),
+     ([0.0, 0.0, 0.0], np.full((3, 3), np.nan), "rotation")],
+)  # fmt: skip
+def test_forces_at_tensions_name_a_bad_pose(
+    position: list[float], rotation: np.ndarray, field: str
+) -> None:
+    robot = Robot.kntu_cdrpm()
+    with pytest.raises(CdrpmError, match=f"^{field}: "):
+        forces_at_tensions(robot, np.array(position), rotation, np.full(8, 100.0), EA)
+
+
 def test_the_cables_weight_load_on_the_preset() -> None:
     """The load the paper neglects: at the centre with 100 N at every drive, each catenary
     pulls the platform by the taut-cable prediction ``-(W/2) (e_z + t_z t)`` beyond its chord

@@ -45,6 +45,20 @@ def test_list_into_a_reader_that_stops_ends_quietly() -> None:
     assert err == "", err
 
 
+def test_run_into_a_reader_that_stops_fails_on_one_line(tmp_path: Path) -> None:
+    # a run whose verdict lines cannot be written is cut short: not a pass
+    scenario = _shortened(SIX_DOF, tmp_path / "six.toml", 0.05)
+    cli = Path(sys.executable).parent / "cdrpm-bench"
+    command = [str(cli), "run", str(scenario), "--out", str(tmp_path / "out"), "--engine", "mujoco"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None
+    assert proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode().strip().splitlines()
+    assert proc.wait(timeout=300) == 1
+    assert err[-1] == "cdrpm-bench run: standard output closed; stopped before the end", err
+
+
 def test_run_writes_results_and_resumes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     scenario = _shortened(SIX_DOF, tmp_path / "six.toml", 0.2)
     out = tmp_path / "out"

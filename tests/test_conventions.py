@@ -95,6 +95,12 @@ def test_reference_state_from_mujoco(mj: MujocoEngine, seed: int) -> None:
     scaled = qpos.copy()
     scaled[3:7] *= 1.7
     np.testing.assert_allclose(cv.mujoco_to_reference_state(scaled, qvel), y, atol=ROUNDOFF)
+    # a zero quaternion gives no rotation to read: NaN there, the rest as it is
+    scaled[3:7] = 0.0
+    bad = cv.mujoco_to_reference_state(scaled, qvel)
+    assert np.isnan(bad[3:7]).all()
+    assert np.isnan(bad[10:13]).all()
+    np.testing.assert_array_equal(bad[[0, 1, 2, 7, 8, 9]], [*qpos[:3], *qvel[:3]])
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -77,6 +77,8 @@ def mujoco_to_reference_state(qpos: Array, qvel: Array) -> Array:
     gx, gy, gz, w, x, y, z = np.asarray(qpos, dtype=float).tolist()
     vx, vy, vz, a, b, c = np.asarray(qvel, dtype=float).tolist()
     norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not 0.0 < norm < math.inf:  # no rotation to read: NaN quaternion and rates
+        return np.array([gx, gy, gz, *[math.nan] * 4, vx, vy, vz, *[math.nan] * 3])
     w, x, y, z = w / norm, x / norm, y / norm, z / norm
     return np.array(
         [
