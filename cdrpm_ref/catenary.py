@@ -313,7 +313,7 @@ def solve(
     l0 = _number("unstretched_length", unstretched_length, "m", positive=True)
     ea_ = _number("ea", ea, "N", positive=True)
     w = _number("weight_per_length", weight_per_length, "N/m", positive=False)
-    return _solve(pa, pb, l0, ea_, w)
+    return solve_near(pa, pb, l0, ea_, w)
 
 
 def _in_plane(
@@ -361,7 +361,7 @@ def _end_tension(
     d: Array, l0: float, ea_: float, w: float, end: str, start: Start | None
 ) -> tuple[float, float, Start]:
     """The tension magnitude at an end [N], its derivative in the length [N/m] and the
-    tension (H, V_B) at B [N]: :func:`_solve`'s answer for the Newton on the length, in
+    tension (H, V_B) at B [N]: :func:`solve_near`'s answer for the Newton on the length, in
     floats."""
     if w * l0 <= _NEGLIGIBLE_WEIGHT * ea_:
         sol = _straight(d, l0, ea_)
@@ -384,12 +384,12 @@ def _end_tension(
     return tension, rate, (h_t, vb)
 
 
-def _solve(
+def solve_near(
     pa: Array, pb: Array, l0: float, ea_: float, w: float, start: Start | None = None
 ) -> CableEnds:
-    """:func:`solve` on checked inputs; ``start``: the tension (H, V_B) at B [N] of a nearby
-    solution, which joins the starting guesses (the same answer to round-off, in fewer
-    iterations)."""
+    """:func:`solve` on checked inputs (ends (3,) [m], l [m], EA [N], w [N/m]); ``start``:
+    the tension (H, V_B) at B [N] of a nearby solution, which joins the starting guesses (the
+    same answer to round-off, in fewer iterations)."""
     d = pb - pa
     if w * l0 <= _NEGLIGIBLE_WEIGHT * ea_:
         return _straight(d, l0, ea_)
@@ -419,15 +419,6 @@ def _solve(
         horizontal_tension=h_t,
         iterations=iterations,
     )
-
-
-def solve_near(
-    pa: Array, pb: Array, length: float, ea: float, w: float, near: Start | None
-) -> CableEnds:
-    """:func:`solve` on checked inputs (ends (3,) [m], l [m], EA [N], w [N/m]), starting
-    from ``near``, the tension (H, V_B) at B [N] of a nearby solution (None: the usual
-    guesses only)."""
-    return _solve(pa, pb, length, ea, w, near)
 
 
 def start_of(force_b: Array) -> Start:

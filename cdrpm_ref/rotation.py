@@ -46,13 +46,16 @@ def quat_to_matrix(q: Array) -> Array:
     norm = math.sqrt(w * w + x * x + y * y + z * z)
     if not 0.0 < norm < math.inf:  # a zero or non-finite quaternion: no rotation (NaNs)
         return np.full((3, 3), np.nan)
-    w, x, y, z = w / norm, x / norm, y / norm, z / norm
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
+    return np.array(unit_quat_rows(w / norm, x / norm, y / norm, z / norm))
+
+
+def unit_quat_rows(w: float, x: float, y: float, z: float) -> tuple[tuple[float, ...], ...]:
+    """The rows of the rotation matrix (B to A) of a unit quaternion ``[w, x, y, z]``, in
+    Python floats (for callers that work on one state at a time)."""
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
     )
 
 

@@ -320,25 +320,11 @@ class Engine(ABC):
 
     def _check_times(self, t_out: Array) -> Array:
         """``t_out`` as a 1-D float array, checked: finite, increasing strictly from after
-        :attr:`time` (one output time, the closed loops' case, is checked without numpy's
-        reductions: they cost more than a MuJoCo step)."""
-        times = np.asarray(t_out, dtype=float)
-        if times.ndim == 0:
-            times = times.reshape(1)
-        if times.ndim != 1 or times.size == 0:
+        :attr:`time` (no diff for one output time, the closed loops' case)."""
+        times = np.atleast_1d(np.asarray(t_out, dtype=float))
+        if times.ndim != 1 or times.size == 0 or not np.isfinite(times).all():
             raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
-        if times.size == 1:
-            first = float(times[0])
-            if not math.isfinite(first):
-                raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
-            if first <= self._t:
-                raise CdrpmError(
-                    f"t_out: must increase strictly from after the current time {self._t} s"
-                )
-            return times
-        if not np.isfinite(times).all():
-            raise CdrpmError("t_out: expected a non-empty 1-D array of finite times [s]")
-        if (np.diff(times) <= 0).any() or times[0] <= self._t:
+        if times[0] <= self._t or (times.size > 1 and (np.diff(times) <= 0).any()):
             raise CdrpmError(
                 f"t_out: must increase strictly from after the current time {self._t} s"
             )

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from cdrpm_ref.rotation import Array, quat_to_matrix
+from cdrpm_ref.rotation import Array, quat_to_matrix, unit_quat_rows
 
 # ------------------------------------------------------------------------ quaternions
 
@@ -80,14 +80,8 @@ def mujoco_to_reference_state(qpos: Array, qvel: Array) -> Array:
     if not 0.0 < norm < math.inf:  # no rotation to read: NaN quaternion and rates
         return np.array([gx, gy, gz, *[math.nan] * 4, vx, vy, vz, *[math.nan] * 3])
     w, x, y, z = w / norm, x / norm, y / norm, z / norm
-    return np.array(
-        [
-            gx, gy, gz, w, x, y, z, vx, vy, vz,
-            (1 - 2 * (y * y + z * z)) * a + 2 * (x * y - w * z) * b + 2 * (x * z + w * y) * c,
-            2 * (x * y + w * z) * a + (1 - 2 * (x * x + z * z)) * b + 2 * (y * z - w * x) * c,
-            2 * (x * z - w * y) * a + 2 * (y * z + w * x) * b + (1 - 2 * (x * x + y * y)) * c,
-        ]
-    )  # fmt: skip
+    omega = [r0 * a + r1 * b + r2 * c for r0, r1, r2 in unit_quat_rows(w, x, y, z)]
+    return np.array([gx, gy, gz, w, x, y, z, vx, vy, vz, *omega])
 
 
 def mujoco_to_reference_acceleration(qpos: Array, qacc: Array) -> Array:

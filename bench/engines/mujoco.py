@@ -148,21 +148,18 @@ class MujocoEngine(Engine):
         mujoco.mj_forward(self.model, self.data)
 
     def _step_counts(self, t_out: Array) -> list[int]:
-        """Whole MuJoCo steps to each output time; refuses an interval that is not a whole
-        number of steps (one output time, the closed loops' case, in Python floats)."""
+        """Whole MuJoCo steps to each output time, in Python floats (a closed loop asks for
+        one output time a period, where numpy's per-call cost is a fair part of a step);
+        refuses an interval that is not a whole number of steps."""
         dt = float(self.model.opt.timestep)
-        if t_out.size == 1:
-            interval = (float(t_out[0]) - self._t) / dt
+        counts, start = [], self._t
+        for t_k in t_out.tolist():
+            interval = (t_k - start) / dt
             count = round(interval)
-            bad = abs(interval - count) > 1e-9 * max(1.0, interval)
-            counts = [count]
-        else:
-            intervals = np.diff(np.concatenate([[self._t], t_out])) / dt
-            rounded = np.rint(intervals)
-            bad = bool((np.abs(intervals - rounded) > 1e-9 * np.maximum(1.0, intervals)).any())
-            counts = rounded.astype(int).tolist()
-        if bad:
-            raise CdrpmError(f"mujoco.timestep: {dt} s does not divide every output interval")
+            if abs(interval - count) > 1e-9 * max(1.0, interval):
+                raise CdrpmError(f"mujoco.timestep: {dt} s does not divide every output interval")
+            counts.append(count)
+            start = t_k
         return counts
 
     def _advance(self, t_out: Array, tensions: Array, wrench: Array) -> Array:

@@ -323,14 +323,17 @@ class PinocchioEngine(Engine):
         """Current ``(q (7,) [m, xyzw], v (6,) [m/s, rad/s] in B)`` in Pinocchio's layout."""
         return self._x[0:7].copy(), self._x[7:13].copy()
 
-    def _kinematics(self) -> Array:
+    def _kinematics(self, velocity: bool = False) -> Array:
         q = self._x[0:7]
-        pin.forwardKinematics(self.model, self.data, q)
+        if velocity:  # the frames' velocities too (getFrameVelocity)
+            pin.forwardKinematics(self.model, self.data, q, self._x[7:13])
+        else:
+            pin.forwardKinematics(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         return q
 
-    def _cable_vectors(self) -> Array:
-        self._kinematics()
+    def _cable_vectors(self, velocity: bool = False) -> Array:
+        self._kinematics(velocity)
         b = np.array([self.data.oMf[f].translation for f in self._platform_ids])
         a = np.array([self.data.oMf[f].translation for f in self._frame_ids])
         return b - a
@@ -343,11 +346,7 @@ class PinocchioEngine(Engine):
         """Lengths [m] from Pinocchio's frame placements and rates [m/s] from its frame
         velocities: ``u_i . v_Bi``, the LOCAL_WORLD_ALIGNED linear velocity of each platform
         anchor (one forward pass, no Jacobian)."""
-        q, v = self._x[0:7], self._x[7:13]
-        pin.forwardKinematics(self.model, self.data, q, v)
-        pin.updateFramePlacements(self.model, self.data)
-        b = np.array([self.data.oMf[f].translation for f in self._platform_ids])
-        a = np.array([self.data.oMf[f].translation for f in self._frame_ids])
+        s = self._cable_vectors(velocity=True)
         world = pin.LOCAL_WORLD_ALIGNED
         vb = np.array(
             [
@@ -355,8 +354,7 @@ class PinocchioEngine(Engine):
                 for f in self._platform_ids
             ]
         )
-        s = b - a
-        lengths = np.sqrt(np.einsum("ij,ij->i", s, s))
+        lengths = np.linalg.norm(s, axis=1)
         return lengths, np.einsum("ij,ij->i", s, vb) / lengths
 
     def jacobian(self) -> Array:
