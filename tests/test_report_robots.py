@@ -38,6 +38,16 @@ PIXEL = base64.b64decode(
 )
 
 
+def _page(results: Path) -> str:
+    """The report page of the results, MuJoCo's pictures replaced by one pixel."""
+    patch = pytest.MonkeyPatch()
+    patch.setattr(page, "render", lambda name, robot, scene, views: [PIXEL] * len(views))
+    try:
+        return render_html(build_context(collect([results])))
+    finally:
+        patch.undo()
+
+
 def _section(html: str, name: str) -> str:
     start = html.index(f'id="robot-{name}"')
     return unescape(html[start : html.index("</section>", start)])
@@ -108,12 +118,7 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, dict[str, dict
             (results / sid).mkdir(parents=True)
             (results / sid / "summary.json").write_text(json.dumps(summary))
             written[sid] = summary
-    patch = pytest.MonkeyPatch()
-    patch.setattr(page, "render", lambda name, robot, scene, views: [PIXEL] * len(views))
-    try:
-        html = render_html(build_context(collect([results])))
-    finally:
-        patch.undo()
+    html = _page(results)
     return html, written
 
 
@@ -178,12 +183,7 @@ def test_a_robot_without_results_reads_not_run(tmp_path: Path) -> None:
     """Only the preset's PD run: the other robots' sections say so, with no picture."""
     results = tmp_path / "results"
     shutil.copytree(COMMITTED / "pd.circle_xy", results / "pd.circle_xy")
-    patch = pytest.MonkeyPatch()
-    patch.setattr(page, "render", lambda name, robot, scene, views: [PIXEL] * len(views))
-    try:
-        html = render_html(build_context(collect([results])))
-    finally:
-        patch.undo()
+    html = _page(results)
     caroca = _section(html, "caroca")
     assert "Not run: none of caroca's scenarios" in caroca
     assert "<img" not in caroca
