@@ -657,4 +657,5 @@ def string_mode_frequency(tension: Array | float, density: float, length: Array 
         raise CdrpmError("length: must be finite and > 0 [m]")
     if rho == 0.0:
         return np.full(np.broadcast(tau, ell).shape, np.inf)
-    return np.sqrt(tau / rho) / (2.0 * ell)
+    frequency: Array = np.sqrt(tau / rho) / (2.0 * ell)
+    return frequency

@@ -158,7 +158,8 @@ class Model:
     def inertia_world(self, y: Array) -> Array:
         """Platform inertia about G in A [kg m^2]."""
         rot = quat_to_matrix(y[3:7])
-        return rot @ self.robot.inertia @ rot.T
+        inertia: Array = rot @ self.robot.inertia @ rot.T
+        return inertia
 
     # --------------------------------------------------------- cable inertia
     def _cable_terms(self, cs: CableState) -> tuple[Array, Array]:
