@@ -2,22 +2,29 @@
 #   make report   set up .venv, run every shipped scenario, build the report
 #   make test     set up .venv, lint, type-check, run the whole test suite
 #   make readings the readings study of the tolerance unknowns (docs/tolerance.md)
+#   make lock     re-resolve requirements.lock (UPGRADE=1: every package to its newest release)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+LOCK   := requirements.lock
+# uv installs the lock; its own version is the lock's, so the tool that installs is pinned too.
+UV_VERSION := $(shell sed -n 's/^uv==\([^ ]*\).*/\1/p' $(LOCK))
 
-.PHONY: setup system-deps report readings test lint clean
+.PHONY: setup system-deps report readings test lint lock clean
 
 # Debian packages the report and its tests need: chromium prints report.pdf and opens the page
 # in the test; poppler-utils gives pdftotext; libosmesa6 (and libegl-mesa0) let MuJoCo render
 # offscreen without GPU or display; the DejaVu fonts set the page and the figures.
 SYSTEM_DEPS := chromium poppler-utils libosmesa6 libegl-mesa0 fonts-dejavu-core
 
-$(STAMP): pyproject.toml
+# The venv holds exactly the lock's packages (sync removes others), then the project itself.
+$(STAMP): $(LOCK) pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/uv --version 2>/dev/null | grep -q "^uv $(UV_VERSION)\b" || \
+	    $(BIN)/python -m pip install --quiet --disable-pip-version-check "uv==$(UV_VERSION)"
+	$(BIN)/uv pip sync --quiet --python $(BIN)/python --require-hashes $(LOCK)
+	$(BIN)/uv pip install --quiet --python $(BIN)/python --no-deps -e .
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -54,6 +61,12 @@ JOBS ?= 2
 
 test: lint system-deps
 	$(BIN)/python -m pytest -n $(JOBS) --dist loadfile
+
+# Exact versions of every runtime and development package, with their hashes, for the Python
+# the project supports first (3.11). Without UPGRADE, packages already locked keep their versions.
+lock: $(STAMP)
+	$(BIN)/uv pip compile pyproject.toml --extra test --python-version 3.11 --generate-hashes \
+	    --quiet $(if $(UPGRADE),--upgrade) -o $(LOCK)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
