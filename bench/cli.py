@@ -18,10 +18,14 @@ from pathlib import Path
 
 from bench.exits import RuntimeFailure, exit_status, running
 from bench.jobs import run_scenarios
+from bench.outputs import check_out_folder
 from bench.plan import check_out
 from bench.provenance import available_cpus
 from bench.scenario import ENGINES, SCENARIO_ROOT, find_scenarios, load_scenario
 from bench.storage import DEFAULT_WAIT_S
+
+#: The files ``report`` writes into its ``--out`` folder.
+REPORT_FILES = ("index.html", "report.pdf")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -98,13 +102,23 @@ def _parser() -> argparse.ArgumentParser:
     caspr.add_argument("model_dir", type=Path, help="the CASPR model folder")
     caspr.add_argument("--out", type=Path, required=True, help="the model folder to write")
     caspr.add_argument("--cable-set", help="cable set id (default: the file's default)")
+    caspr.add_argument(
+        "--force",
+        action="store_true",
+        help="replace the files of an earlier import in --out (refused without it)",
+    )
     model = sub.add_parser(
         "mjcf",
         help="write the MJCF of a scenario's robot",
         description="Write <name>.xml (the robot) and scene.xml of a scenario's robot.",
     )
     model.add_argument("scenario", type=Path, help="a scenario file")
-    model.add_argument("--out", type=Path, help="output folder (default: mjcf/<robot name>)")
+    model.add_argument(
+        "--out",
+        type=Path,
+        help="output folder (default: mjcf/<model name>, the robot's name with every character "
+        "but letters, digits and _ made _)",
+    )
     return parser
 
 
@@ -195,6 +209,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "report":
             from bench.report.build import build_report
 
+            check_out_folder(args.out, REPORT_FILES)  # before the results are read
             html, pdf = build_report(args.results, args.out, args.jobs)
             print(f"written {html}\nwritten {pdf}")
             return 0
@@ -232,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "import-caspr":
             from bench.caspr import import_caspr
 
-            paths, warnings = import_caspr(args.model_dir, args.out, args.cable_set)
+            paths, warnings = import_caspr(args.model_dir, args.out, args.cable_set, args.force)
             for line in warnings:
                 print(f"cdrpm-bench: warning: {line}", file=sys.stderr)
             for path in paths:
@@ -243,8 +258,9 @@ def main(argv: list[str] | None = None) -> int:
 
             scenario = load_scenario(args.scenario)
             robot = scenario.robot
-            out = args.out if args.out is not None else Path("mjcf") / robot.name
-            for path in mjcf.write_model(robot, out, mjcf.model_name(robot.name)):
+            stem = mjcf.model_name(robot.name)
+            out = args.out if args.out is not None else Path("mjcf") / stem
+            for path in mjcf.write_model(robot, out, stem):
                 print(f"written {path}")
             return 0
     except BrokenPipeError:  # the reader of standard output left (``list | head``)

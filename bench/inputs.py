@@ -1,14 +1,21 @@
-"""Reading input files: UTF-8 TOML from a regular, readable file, refused on one line otherwise.
+"""Reading input files: UTF-8 TOML from a regular, readable file, refused on one line otherwise;
+and the character set of robot names.
 
 The file type is checked with ``stat`` before the file is opened, and the open is
-non-blocking, so a FIFO or a device named ``*.toml`` is refused at once instead of blocking the
-run. Every refusal is a :class:`bench.scenario.ScenarioError` naming the file: the command
-reports it as bad input (exit status 2) before anything is written.
+non-blocking, so a FIFO or a device named ``*.toml`` (or ``*_bodies.xml``, for the CASPR
+importer) is refused at once instead of blocking the run. Every refusal is a
+:class:`bench.scenario.ScenarioError` naming the file: the command reports it as bad input
+(exit status 2) before anything is written.
+
+Robot names (a robot file's or a scenario's ``[robot] name``, the name the CASPR importer
+derives from a model's file names) become folder and file names, MJCF attributes, XML
+comments and TOML strings: :func:`name_problem` holds them to :data:`NAME_RULE`.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import stat
 import tomllib
 from pathlib import Path
@@ -18,6 +25,18 @@ from cdrpm_ref.errors import CdrpmError
 
 #: Largest input file read [bytes]: a scenario file is a few kilobytes.
 MAX_INPUT_BYTES = 1 << 20
+#: What a regular scenario or robot file is called in messages.
+TOML_FILE = "a regular .toml file"
+
+#: Longest robot name [characters].
+NAME_MAX = 64
+#: The character set of robot names, as messages state it.
+NAME_RULE = (
+    f"a robot name is 1 to {NAME_MAX} ASCII letters, digits, '_', '.' and single '-', "
+    "starting with a letter, a digit or '_' and ending with a letter, a digit or '_'"
+)
+_NAME = re.compile(r"[A-Za-z0-9_](?:[A-Za-z0-9_.]|-(?!-))*")
+_NAME_END = re.compile(r"[A-Za-z0-9_]")
 
 _TYPES = (
     (stat.S_ISDIR, "a folder"),
@@ -34,9 +53,30 @@ def _refuse(file: str, problem: str) -> CdrpmError:
     return ScenarioError(file, None, problem)
 
 
-def file_type_problem(path: Path) -> str | None:
+def name_problem(name: str) -> str | None:
+    """Why ``name`` is not a robot name (see :data:`NAME_RULE`), or None when it is one.
+
+    The rule keeps a name inside its folder (no ``/``, no leading ``.``), out of the way of
+    XML comments (no ``--``, no trailing ``-``) and on one line (no control character), and
+    needs no escaping in XML, TOML, HTML or a shell.
+    """
+    if not name:
+        return f"empty; {NAME_RULE}"
+    if len(name) > NAME_MAX:
+        return f"{len(name)} characters; {NAME_RULE}"
+    if _NAME.fullmatch(name) is None or _NAME_END.fullmatch(name[-1]) is None:
+        return f"{name!r} is not a robot name; {NAME_RULE}"
+    return None
+
+
+def file_type_problem(path: Path, kind: str = TOML_FILE) -> str | None:
     """Why ``path`` cannot be read as an input file (it is missing, or not a regular file),
-    or None when it is a regular file. Follows symbolic links; never opens the file."""
+    or None when it is a regular file. Follows symbolic links; never opens the file.
+
+    Args:
+        path: the file.
+        kind: what the file should be, for the message (``"a regular .toml file"``).
+    """
     try:
         mode = os.stat(path).st_mode
     except FileNotFoundError:
@@ -49,24 +89,25 @@ def file_type_problem(path: Path) -> str | None:
         return f"cannot be read ({exc.strerror or exc})"
     for test, name in _TYPES:
         if test(mode):
-            return f"{name}, expected a regular .toml file"
+            return f"{name}, expected {kind}"
     if not stat.S_ISREG(mode):
-        return "not a regular file, expected a .toml file"
+        return f"not a regular file, expected {kind}"
     return None
 
 
-def read_bytes(path: Path, file: str) -> bytes:
+def read_bytes(path: Path, file: str, kind: str = TOML_FILE) -> bytes:
     """The whole content of a regular input file.
 
     Args:
         path: the file.
         file: the file's name as shown in messages.
+        kind: what the file should be, for messages (``"a regular .toml file"``).
 
     Raises:
         ScenarioError: missing, not a regular file, unreadable, or larger than
             :data:`MAX_INPUT_BYTES`.
     """
-    problem = file_type_problem(path)
+    problem = file_type_problem(path, kind)
     if problem is not None:
         raise _refuse(file, problem)
     try:
@@ -77,7 +118,7 @@ def read_bytes(path: Path, file: str) -> bytes:
         raise _refuse(file, f"cannot be read ({exc.strerror or exc})") from None
     try:
         if not stat.S_ISREG(os.fstat(fd).st_mode):  # replaced between stat and open
-            raise _refuse(file, "not a regular file, expected a .toml file")
+            raise _refuse(file, f"not a regular file, expected {kind}")
         with os.fdopen(fd, "rb", closefd=False) as fh:
             data = fh.read(MAX_INPUT_BYTES + 1)
     except OSError as exc:
@@ -85,12 +126,18 @@ def read_bytes(path: Path, file: str) -> bytes:
     finally:
         os.close(fd)
     if len(data) > MAX_INPUT_BYTES:
-        raise _refuse(file, f"larger than {MAX_INPUT_BYTES} bytes, not a scenario file")
+        raise _refuse(file, f"larger than {MAX_INPUT_BYTES} bytes, too large for an input file")
     return data
 
 
-def decode_text(data: bytes, file: str) -> str:
+def decode_text(data: bytes, file: str, kind: str = "TOML") -> str:
     """UTF-8 text of an input file: no byte-order mark, no NUL bytes.
+
+    Args:
+        data: the file's content.
+        file: the file's name as shown in messages.
+        kind: what the text should be, for the message about NUL bytes (``"TOML"``).
+
 
     Raises:
         ScenarioError: a BOM, a binary file, or bytes that are not UTF-8 (with the line).
@@ -100,7 +147,7 @@ def decode_text(data: bytes, file: str) -> str:
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         raise _refuse(file, "UTF-16 text, expected UTF-8 (save it as UTF-8)")
     if b"\x00" in data:
-        raise _refuse(file, "a binary file (it holds NUL bytes), expected UTF-8 TOML text")
+        raise _refuse(file, f"a binary file (it holds NUL bytes), expected UTF-8 {kind} text")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

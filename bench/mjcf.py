@@ -39,6 +39,10 @@ Cables are numbered from 0 in the robot's order. Contacts are disabled; MuJoCo's
 damping, armature and friction loss are left at zero. Cable mass (``Robot.cable_density``)
 cannot be expressed in MJCF: the tendons are massless.
 
+The XML is built with the standard library's :mod:`xml.etree.ElementTree`, which escapes
+every attribute value; the header comments are made safe by :func:`xml_comment` (no ``--``,
+no control character), so every file written is well-formed XML whatever the robot's name.
+
 Regenerate the shipped preset (its MJCF, scene and ``robot.toml``) with
 ``python -m bench.mjcf models/kntu_cdrpm``.
 """
@@ -48,12 +52,15 @@ from __future__ import annotations
 import argparse
 import itertools
 import sys
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bench.inputs import name_problem
+from bench.outputs import check_out_folder, one_line
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.rotation import Array, matrix_to_quat
@@ -95,9 +102,46 @@ def cable_names(robot: Robot) -> list[str]:
 
 
 def model_name(label: str) -> str:
-    """A file-safe model name (letters, digits, ``_``) from a robot's label."""
-    name = "".join(c if c.isalnum() or c == "_" else "_" for c in label).strip("_")
-    return name or "robot"
+    """A file-safe model name (ASCII letters, digits, ``_``) from a robot's label."""
+    name = "".join(c if (c.isascii() and c.isalnum()) or c == "_" else "_" for c in label)
+    return name.strip("_") or "robot"
+
+
+def xml_comment(lines: list[str]) -> str:
+    r"""An XML comment holding ``lines``, one per line, that is well-formed whatever they hold.
+
+    XML forbids ``--`` inside a comment and a ``-`` just before its end: every ``--`` becomes
+    ``- -`` and the text ends with a space. Control characters (line breaks inside a line
+    among them) are written as ``\uXXXX`` so that each line stays one line.
+    """
+
+    def safe(text: str) -> str:
+        text = one_line(text)
+        while "--" in text:
+            text = text.replace("--", "- -")
+        return text
+
+    return "<!-- " + "\n     ".join(safe(line) for line in lines) + " -->"
+
+
+def _document(comments: list[list[str]], root: ET.Element) -> str:
+    """The text of an XML document: its header comments, then ``root`` indented by two
+    spaces (attribute values escaped by ElementTree)."""
+    ET.indent(root, space="  ")
+    body = ET.tostring(root, encoding="unicode")
+    return "\n".join([*(xml_comment(c) for c in comments), body, ""])
+
+
+def _sub(parent: ET.Element, tag: str, attrs: dict[str, str]) -> ET.Element:
+    """A child element of ``parent`` with ``attrs`` in their given order."""
+    return ET.SubElement(parent, tag, attrs)
+
+
+def _check_name(name: str) -> None:
+    # the name becomes a file name and the included file's name: a robot name (bench.inputs)
+    problem = name_problem(name)
+    if problem is not None:
+        raise CdrpmError(f"name: {problem}")
 
 
 def _check_inertia(robot: Robot) -> None:
@@ -116,10 +160,10 @@ def _check_inertia(robot: Robot) -> None:
 class _Elements:
     """MJCF pieces that carry the elastic law (all empty or rigid for rigid cables)."""
 
-    header: list[str]
-    tendon: dict[str, str]
-    actuators: list[str]
-    sensors: list[str]
+    header: list[list[str]]
+    tendon: dict[str, dict[str, str]]
+    actuators: list[dict[str, str]]
+    sensors: list[dict[str, str]]
 
 
 def _winch_lengths(robot: Robot, lengths: Array | None) -> Array:
@@ -155,35 +199,40 @@ def _elastic_elements(
     if elastic is None:
         if lengths is not None:
             raise CdrpmError("unstretched_lengths: given without elastic cables")
-        return _Elements([], {c: 'stiffness="0"' for c in cables}, [], [])
+        return _Elements([], {c: {"stiffness": "0"} for c in cables}, [], [])
     l0 = _winch_lengths(robot, lengths)
     ea, damping = elastic.per_cable(robot.n_cables)
     if elastic.undamped:
         header = [
-            "<!-- Elastic cables: tendon springs with a dead band, stiffness EA/l and",
-            "     springlength [0, l] (l the winch length): exact while tension < tension_max. -->",
+            "Elastic cables: tendon springs with a dead band, stiffness EA/l and",
+            "springlength [0, l] (l the winch length): exact while tension < tension_max.",
         ]
         tendon = {
-            c: f'stiffness="{_num(e / w)}" springlength="0 {_num(w)}"'
+            c: {"stiffness": _num(e / w), "springlength": f"0 {_num(w)}"}
             for c, e, w in zip(cables, ea, l0, strict=True)
         }
-        return _Elements(header, tendon, [], [])
+        return _Elements([header], tendon, [], [])
     header = [
-        "<!-- Elastic cables: actuators cable_<i>_elastic with an affine bias (the tension law",
-        "     with damping) and forcerange [-tension_max, 0]; exact while taut, not while slack",
-        "     and shortening fast (the bias keeps its damping part). -->",
+        "Elastic cables: actuators cable_<i>_elastic with an affine bias (the tension law",
+        "with damping) and forcerange [-tension_max, 0]; exact while taut, not while slack",
+        "and shortening fast (the bias keeps its damping part).",
     ]
     bias = elastic_bias(ea, damping, l0, np.zeros(robot.n_cables))
     actuators = [
-        f'    <general name="{c}_elastic" tendon="{c}" gainprm="0" biastype="affine"'
-        f' biasprm="{_vec(b)}" ctrllimited="false" forcelimited="true"'
-        f' forcerange="{_num(-tmax)} 0"/>'
+        {
+            "name": f"{c}_elastic",
+            "tendon": c,
+            "gainprm": "0",
+            "biastype": "affine",
+            "biasprm": _vec(b),
+            "ctrllimited": "false",
+            "forcelimited": "true",
+            "forcerange": f"{_num(-tmax)} 0",
+        }
         for c, b, tmax in zip(cables, bias, robot.tension_max, strict=True)
     ]
-    sensors = [
-        f'    <actuatorfrc name="{c}_elastic_force" actuator="{c}_elastic"/>' for c in cables
-    ]
-    return _Elements(header, {c: 'stiffness="0"' for c in cables}, actuators, sensors)
+    sensors = [{"name": f"{c}_elastic_force", "actuator": f"{c}_elastic"} for c in cables]
+    return _Elements([header], {c: {"stiffness": "0"} for c in cables}, actuators, sensors)
 
 
 def set_unstretched_lengths(
@@ -253,9 +302,11 @@ def robot_mjcf(
         The XML text, deterministic for a given robot (so a test can detect drift).
 
     Raises:
-        CdrpmError: an integrator MuJoCo does not know, a non-positive time step, an inertia
-            MuJoCo cannot represent, or elastic cables without valid winch lengths.
+        CdrpmError: a name outside :data:`bench.inputs.NAME_RULE`, an integrator MuJoCo does
+            not know, a non-positive time step, an inertia MuJoCo cannot represent, or elastic
+            cables without valid winch lengths.
     """
+    _check_name(name)
     if integrator not in INTEGRATORS:
         raise CdrpmError(f"integrator: {integrator!r}, expected one of {list(INTEGRATORS)}")
     if not timestep > 0:
@@ -270,61 +321,97 @@ def robot_mjcf(
     uniform = robot.uniform_limits
     tmin, tmax = robot.tension_min[0], robot.tension_max[0]
     springs = _elastic_elements(robot, elastic, unstretched_lengths)
-    lines = [
-        f"<!-- {name}: generated by bench.mjcf from cdrpm_ref.Robot {robot.name!r}; do not edit.",
-        "     Regenerate with: python -m bench.mjcf <folder>. SI units, radians.",
-        f"     Cable density {_num(robot.cable_density)} kg/m is not representable in MJCF: the",
-        "     tendons are massless. ctrl = cable tension [N]; see README.md. -->",
-        *springs.header,
-        f'<mujoco model="{name}">',
-        '  <compiler angle="radian" autolimits="true" inertiafromgeom="false" boundmass="0"',
-        '            boundinertia="0" balanceinertia="false"/>',
-        f'  <option timestep="{_num(timestep)}" integrator="{integrator}" '
-        f'gravity="{_vec(np.asarray(gravity, dtype=float))}">',
-        '    <flag contact="disable"/>',
-        "  </option>",
-        "  <default>",
-        '    <site size="0.015" rgba="0.9 0.5 0.1 1"/>',
-        '    <tendon width="0.004" rgba="0.15 0.15 0.15 1"/>',
-        '    <general dyntype="none" gaintype="fixed" biastype="none" gainprm="-1"'
-        + (f' ctrllimited="true" ctrlrange="{_num(tmin)} {_num(tmax)}"/>' if uniform else "/>"),
-        "  </default>",
-        "  <worldbody>",
+    header = [
+        f"{name}: generated by bench.mjcf from cdrpm_ref.Robot {robot.name!r}; do not edit.",
+        "Regenerate with: python -m bench.mjcf <folder>. SI units, radians.",
+        f"Cable density {_num(robot.cable_density)} kg/m is not representable in MJCF: the",
+        "tendons are massless. ctrl = cable tension [N]; see README.md.",
     ]
+    root = ET.Element("mujoco", {"model": name})
+    _sub(
+        root,
+        "compiler",
+        {
+            "angle": "radian",
+            "autolimits": "true",
+            "inertiafromgeom": "false",
+            "boundmass": "0",
+            "boundinertia": "0",
+            "balanceinertia": "false",
+        },
+    )
+    option = _sub(
+        root,
+        "option",
+        {
+            "timestep": _num(timestep),
+            "integrator": integrator,
+            "gravity": _vec(np.asarray(gravity, dtype=float)),
+        },
+    )
+    _sub(option, "flag", {"contact": "disable"})
+    default = _sub(root, "default", {})
+    _sub(default, "site", {"size": "0.015", "rgba": "0.9 0.5 0.1 1"})
+    _sub(default, "tendon", {"width": "0.004", "rgba": "0.15 0.15 0.15 1"})
+    general = {"dyntype": "none", "gaintype": "fixed", "biastype": "none", "gainprm": "-1"}
+    if uniform:
+        general |= {"ctrllimited": "true", "ctrlrange": f"{_num(tmin)} {_num(tmax)}"}
+    _sub(default, "general", general)
+    world = _sub(root, "worldbody", {})
     for site, a in zip(frame_sites, robot.frame_anchors, strict=True):
-        lines.append(f'    <site name="{site}" pos="{_vec(a)}"/>')
-    lines += [
-        '    <body name="platform" pos="0 0 0">',
-        '      <freejoint name="platform"/>',
-        f'      <inertial pos="0 0 0" mass="{_num(robot.mass)}" fullinertia="{_vec(full)}"/>',
-        f'      <geom name="platform" type="box" size="{_vec(half)}" contype="0" conaffinity="0"'
-        ' rgba="0.3 0.5 0.8 0.6"/>',
-    ]
+        _sub(world, "site", {"name": site, "pos": _vec(a)})
+    body = _sub(world, "body", {"name": "platform", "pos": "0 0 0"})
+    _sub(body, "freejoint", {"name": "platform"})
+    _sub(body, "inertial", {"pos": "0 0 0", "mass": _num(robot.mass), "fullinertia": _vec(full)})
+    _sub(
+        body,
+        "geom",
+        {
+            "name": "platform",
+            "type": "box",
+            "size": _vec(half),
+            "contype": "0",
+            "conaffinity": "0",
+            "rgba": "0.3 0.5 0.8 0.6",
+        },
+    )
     for site, e in zip(platform_sites, robot.platform_anchors, strict=True):
-        lines.append(f'      <site name="{site}" pos="{_vec(e)}"/>')
-    lines += ["    </body>", "  </worldbody>", "  <tendon>"]
+        _sub(body, "site", {"name": site, "pos": _vec(e)})
+    tendons = _sub(root, "tendon", {})
     for cable, fs, ps in zip(cables, frame_sites, platform_sites, strict=True):
-        lines.append(
-            f'    <spatial name="{cable}" limited="false" {springs.tendon[cable]} damping="0"'
-            f' frictionloss="0"><site site="{fs}"/><site site="{ps}"/></spatial>'
+        spatial = _sub(
+            tendons,
+            "spatial",
+            {
+                "name": cable,
+                "limited": "false",
+                **springs.tendon[cable],
+                "damping": "0",
+                "frictionloss": "0",
+            },
         )
-    lines += ["  </tendon>", "  <actuator>"]
+        _sub(spatial, "site", {"site": fs})
+        _sub(spatial, "site", {"site": ps})
+    actuator = _sub(root, "actuator", {})
     for i, cable in enumerate(cables):
         limits = (
-            ""
+            {}
             if uniform
-            else f' ctrllimited="true" ctrlrange="{_num(robot.tension_min[i])} '
-            f'{_num(robot.tension_max[i])}"'
+            else {
+                "ctrllimited": "true",
+                "ctrlrange": f"{_num(robot.tension_min[i])} {_num(robot.tension_max[i])}",
+            }
         )
-        lines.append(f'    <general name="{cable}" tendon="{cable}"{limits}/>')
-    lines += springs.actuators
-    lines += ["  </actuator>", "  <sensor>"]
+        _sub(actuator, "general", {"name": cable, "tendon": cable, **limits})
+    for attrs in springs.actuators:
+        _sub(actuator, "general", attrs)
+    sensor = _sub(root, "sensor", {})
     for cable in cables:
-        lines.append(f'    <tendonpos name="{cable}_length" tendon="{cable}"/>')
-        lines.append(f'    <actuatorfrc name="{cable}_force" actuator="{cable}"/>')
-    lines += springs.sensors
-    lines += ["  </sensor>", "</mujoco>", ""]
-    return "\n".join(lines)
+        _sub(sensor, "tendonpos", {"name": f"{cable}_length", "tendon": cable})
+        _sub(sensor, "actuatorfrc", {"name": f"{cable}_force", "actuator": cable})
+    for attrs in springs.sensors:
+        _sub(sensor, "actuatorfrc", attrs)
+    return _document([header, *springs.header], root)
 
 
 def _box_edges(lo: Array, hi: Array) -> list[tuple[Array, Array]]:
@@ -360,7 +447,11 @@ def scene_mjcf(
 
     Returns:
         The XML text.
+
+    Raises:
+        CdrpmError: a name outside :data:`bench.inputs.NAME_RULE`.
     """
+    _check_name(name)
     lo = robot.frame_anchors.min(axis=0)
     hi = robot.frame_anchors.max(axis=0)
     centre = 0.5 * (lo + hi)
@@ -374,35 +465,46 @@ def scene_mjcf(
     if elastic is not None:
         home_ctrl = np.zeros(robot.n_cables * (1 if elastic.undamped else 2))
     home_qpos = np.concatenate([robot.home_position, matrix_to_quat(robot.home_rotation)])
-    lines = [
-        f"<!-- {name} scene: generated by bench.mjcf; do not edit. Open with",
-        "     python -m mujoco.viewer --mjcf=scene.xml -->",
-        f'<mujoco model="{name} scene">',
-        f'  <include file="{name}.xml"/>',
-        f'  <statistic center="{_vec(centre)}" extent="{_num(extent)}"/>',
-        "  <visual>",
-        '    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>',
-        '    <global azimuth="135" elevation="-20"/>',
-        "  </visual>",
-        "  <worldbody>",
-        f'    <light name="top" pos="{_vec(light)}" dir="0 0 -1" directional="true"/>',
+    header = [
+        f"{name} scene: generated by bench.mjcf; do not edit. Open it in MuJoCo's viewer",
+        "(python -m mujoco.viewer; README.md gives the command).",
     ]
+    root = ET.Element("mujoco", {"model": f"{name} scene"})
+    _sub(root, "include", {"file": f"{name}.xml"})
+    _sub(root, "statistic", {"center": _vec(centre), "extent": _num(extent)})
+    visual = _sub(root, "visual", {})
+    _sub(
+        visual,
+        "headlight",
+        {"diffuse": "0.6 0.6 0.6", "ambient": "0.3 0.3 0.3", "specular": "0 0 0"},
+    )
+    _sub(visual, "global", {"azimuth": "135", "elevation": "-20"})
+    world = _sub(root, "worldbody", {})
+    _sub(
+        world, "light", {"name": "top", "pos": _vec(light), "dir": "0 0 -1", "directional": "true"}
+    )
     for k, (p, q) in enumerate(_box_edges(lo, hi)):
-        lines.append(
-            f'    <geom name="frame_edge_{k}" type="capsule" size="0.02"'
-            f' fromto="{_vec(np.concatenate([p, q]))}" contype="0" conaffinity="0"'
-            ' group="1" rgba="0.6 0.6 0.6 1"/>'
+        _sub(
+            world,
+            "geom",
+            {
+                "name": f"frame_edge_{k}",
+                "type": "capsule",
+                "size": "0.02",
+                "fromto": _vec(np.concatenate([p, q])),
+                "contype": "0",
+                "conaffinity": "0",
+                "group": "1",
+                "rgba": "0.6 0.6 0.6 1",
+            },
         )
-    lines += [
-        "  </worldbody>",
-        "  <keyframe>",
-        f'    <key name="home" qpos="{_vec(home_qpos)}" qvel="0 0 0 0 0 0"'
-        f' ctrl="{_vec(home_ctrl)}"/>',
-        "  </keyframe>",
-        "</mujoco>",
-        "",
-    ]
-    return "\n".join(lines)
+    keyframe = _sub(root, "keyframe", {})
+    _sub(
+        keyframe,
+        "key",
+        {"name": "home", "qpos": _vec(home_qpos), "qvel": "0 0 0 0 0 0", "ctrl": _vec(home_ctrl)},
+    )
+    return _document([header], root)
 
 
 def write_model(
@@ -425,15 +527,28 @@ def write_model(
 
     Returns:
         The paths written.
+
+    Raises:
+        CdrpmError: a name outside :data:`bench.inputs.NAME_RULE`, or a robot MuJoCo cannot
+            hold (see :func:`robot_mjcf`); an :class:`bench.outputs.OutputError` when the
+            folder cannot take the two files (see :func:`bench.outputs.check_out_folder`).
+            Nothing is written then.
     """
     folder = Path(folder)
     stem = folder.name if name is None else name
+    texts = {
+        f"{stem}.xml": robot_mjcf(
+            robot, stem, elastic=elastic, unstretched_lengths=unstretched_lengths
+        ),
+        "scene.xml": scene_mjcf(robot, stem, home_tension, elastic=elastic),
+    }
+    check_out_folder(folder, texts)
     folder.mkdir(parents=True, exist_ok=True)
-    robot_path, scene_path = folder / f"{stem}.xml", folder / "scene.xml"
-    text = robot_mjcf(robot, stem, elastic=elastic, unstretched_lengths=unstretched_lengths)
-    robot_path.write_text(text)
-    scene_path.write_text(scene_mjcf(robot, stem, home_tension, elastic=elastic))
-    return [robot_path, scene_path]
+    paths = []
+    for file, text in texts.items():
+        (folder / file).write_text(text)
+        paths.append(folder / file)
+    return paths
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from bench.inputs import name_problem
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.force_distribution import distribute, feasibility_margin
 from cdrpm_ref.robot import Robot
@@ -88,8 +89,9 @@ class Converted:
 
 
 def robot_name(prefix: str) -> str:
-    """A file-safe lower-case name from the files' prefix (``IPAnema_1`` -> ``ipanema_1``)."""
-    name = "".join(c if c.isalnum() else "_" for c in prefix.lower()).strip("_")
+    """A file-safe lower-case name from the files' prefix (``IPAnema_1`` -> ``ipanema_1``):
+    every character but ASCII letters and digits becomes ``_``."""
+    name = "".join(c if c.isascii() and c.isalnum() else "_" for c in prefix.lower()).strip("_")
     return name or "caspr_robot"
 
 
@@ -112,9 +114,14 @@ def convert(model: CasprModel) -> Converted:
 
     Raises:
         CasprError: the model is not a robot the bench accepts (e.g. fewer than 6 cables, a
-            six-cable Jacobian of rank < 6 at home, limits out of order), naming the file.
+            six-cable Jacobian of rank < 6 at home, limits out of order, or files whose prefix
+            gives no robot name, see :data:`bench.inputs.NAME_RULE`), naming the file.
     """
     link = model.link
+    name = robot_name(model.prefix)
+    problem = name_problem(name)
+    if problem is not None:  # the robot's name, from the file's name
+        raise CasprError(model.bodies_file, "file name", problem)
     rot = euler_xyz_matrix(link.q_initial[3:6])
     offset = link.parent_location + rot @ link.com
     home = link.q_initial[0:3] + offset
@@ -133,7 +140,7 @@ def convert(model: CasprModel) -> Converted:
             tension_max=np.array([c.force_max for c in model.cables]),
             home_position=home,
             home_rotation_vector=Rotation.from_matrix(rot).as_rotvec(),
-            name=robot_name(model.prefix),
+            name=name,
         )
     except CdrpmError as exc:
         field, _, problem = str(exc).partition(": ")

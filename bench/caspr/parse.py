@@ -10,6 +10,11 @@ a missing or non-numeric value) is a :class:`CasprError` naming the file and the
 attribute: never a silent approximation. The conversion to the bench's robot is
 :mod:`bench.caspr.convert`.
 
+The files are read as input files are (:func:`bench.inputs.read_bytes`: regular files only, so
+a FIFO named ``*_bodies.xml`` is refused at once, and at most 1 MiB). CASPR's files name an
+external DTD, which is not loaded; a file that declares an entity (``<!ENTITY``, the means of
+the "billion laughs" and of external-entity reads) is refused before it is parsed.
+
 Units are CASPR's: SI (m, kg, kg m^2, N), angles in radians.
 """
 
@@ -18,9 +23,11 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from xml.parsers import expat
 
 import numpy as np
 
+from bench.inputs import read_bytes
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rotation import Array
 
@@ -134,13 +141,34 @@ def _one(folder: Path, suffix: str) -> Path:
     return found[0]
 
 
-def _root(path: Path, tag: str) -> ET.Element:
+#: What a CASPR file is called in messages about its type.
+XML_FILE = "a regular XML file"
+
+
+def _refuse_entities(path: Path, data: bytes) -> None:
+    """Refuse a document that declares an entity (internal or external), before ElementTree
+    sees it; a document that is not well-formed is left to ElementTree's message."""
+    scan = expat.ParserCreate()
+
+    def declared(name: str, *_: object) -> None:
+        raise CasprError(
+            path, f"<!ENTITY {name}>", "entity declarations are not supported in CASPR files"
+        )
+
+    scan.EntityDeclHandler = declared
     try:
-        root = ET.parse(path).getroot()
+        scan.Parse(data, True)
+    except expat.ExpatError:
+        pass
+
+
+def _root(path: Path, tag: str) -> ET.Element:
+    data = read_bytes(path, str(path), XML_FILE)
+    _refuse_entities(path, data)
+    try:
+        root = ET.fromstring(data)
     except ET.ParseError as exc:
         raise CasprError(path, "xml", f"not well-formed XML ({exc})") from None
-    except OSError as exc:
-        raise CasprError(path, "file", f"cannot be read ({exc.strerror})") from None
     if root.tag != tag:
         raise CasprError(path, f"<{root.tag}>", f"root element, expected <{tag}>")
     return root

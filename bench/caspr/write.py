@@ -3,8 +3,14 @@
 ``DIR/robot.toml`` (a ``[robot]`` table in the scenario schema, with the home pose, and a
 ``[workspace]`` table), ``DIR/<name>.xml`` and ``DIR/scene.xml`` (by :mod:`bench.mjcf`),
 ``DIR/README.md`` (source, licence, citation, what was converted and how) and ``DIR/LICENSE``
-(the licence found beside the CASPR files). Every text is built before anything is written, so
-a model that fails to read or convert leaves nothing behind.
+(the licence found beside the CASPR files). Every text is built, and the output folder
+checked (:func:`bench.outputs.check_out_folder`), before anything is written, so a model that
+fails to read or convert, or a folder that cannot take the files, leaves nothing behind. Files
+already in the folder are replaced only when asked (``--force``).
+
+Every string is escaped for its format: TOML strings by ``tomli_w``, and the names and labels
+taken from CASPR's files are kept on their line (:func:`bench.outputs.one_line`) in TOML
+comments and in the README.
 
 :func:`robot_file` is the one writer of a ``robot.toml``: the importer's
 (:func:`robot_toml`) and the KNTU preset's (:func:`preset_robot_toml`, written into
@@ -17,13 +23,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
 from bench import mjcf
+from bench.inputs import decode_text, read_bytes
+from bench.outputs import check_out_folder, one_line
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array
 
 from .convert import GRAVITY, Converted, Workspace, convert, robot_name
-from .parse import IGNORED, JOINT_TYPE, CasprError, CasprModel, read_model
+from .parse import IGNORED, JOINT_TYPE, CasprModel, read_model
 
 #: Folders searched for a LICENSE file: the model folder, then up to this many parents.
 LICENSE_DEPTH = 2
@@ -62,6 +71,16 @@ def _shown(values: Array) -> str:
     return "(" + ", ".join(f"{float(v):.6g}" for v in np.asarray(values).ravel()) + ")"
 
 
+def _string(key: str, value: str) -> str:
+    """A TOML line ``key = "value"``, the string escaped by ``tomli_w``."""
+    return tomli_w.dumps({key: value}).rstrip("\n")
+
+
+def _comment(line: str) -> str:
+    """A TOML comment line (``line`` starts with ``#``) kept on its line."""
+    return one_line(line)
+
+
 def _rows(values: Array) -> str:
     inner = ",\n".join(f"    {_list(row)}" for row in np.asarray(values, dtype=float))
     return "[\n" + inner + ",\n]"
@@ -82,9 +101,9 @@ def robot_file(robot: Robot, workspace: Workspace, header: list[str]) -> str:
     """
     r, ws = robot, workspace
     lines = [
-        *header,
+        *(_comment(line) for line in header),
         "[robot]",
-        f'name = "{r.name}"',
+        _string("name", r.name),
         f"frame_anchors = {_rows(r.frame_anchors)}",
         f"platform_anchors = {_rows(r.platform_anchors)}",
         f"mass = {_num(r.mass)}",
@@ -139,8 +158,15 @@ def _citation(folder: Path) -> str | None:
     readme = folder / "README.txt"
     if not readme.is_file():
         return None
-    text = readme.read_text(errors="replace").replace(_CITE_LEAD, "").strip()
-    return " ".join(text.split()) or None
+    data = read_bytes(readme, str(readme), "a regular text file")
+    text = data.decode("utf-8", errors="replace").replace(_CITE_LEAD, "").strip()
+    return one_line(" ".join(text.split())) or None
+
+
+def _label(text: str) -> str:
+    """A name or label from a CASPR file, for the README: on one line, no backquote (which
+    would end a code span)."""
+    return one_line(" ".join(text.split())).replace("`", "'")
 
 
 def find_license(folder: Path) -> Path | None:
@@ -182,14 +208,14 @@ def readme(conv: Converted, model: CasprModel, has_license: bool) -> str:
     )
     ignored = [f"`<{t}>`: {IGNORED[t]}" for t in model.ignored]
     lines = [
-        f"# {model.prefix} (MJCF, from CASPR)",
+        f"# {_label(model.prefix)} (MJCF, from CASPR)",
         "",
-        f"{link.name or model.prefix}: a 6-DOF platform held by {n} cables, converted from the "
-        "CASPR model files "
-        f"`{model.bodies_file.name}` and `{model.cables_file.name}` by "
-        "`cdrpm-bench import-caspr` (cable set "
-        f"`{model.cable_set}`; the file's sets: {', '.join(f'`{s}`' for s in model.cable_sets)}; "
-        f"default `{model.default_cable_set}`).",
+        f"{_label(link.name or model.prefix)}: a 6-DOF platform held by {n} cables, converted "
+        "from the CASPR model files "
+        f"`{_label(model.bodies_file.name)}` and `{_label(model.cables_file.name)}` by "
+        f"`cdrpm-bench import-caspr` (cable set `{_label(model.cable_set)}`; the file's sets: "
+        f"{', '.join(f'`{_label(s)}`' for s in model.cable_sets)}; "
+        f"default `{_label(model.default_cable_set)}`).",
         "",
         "## Source and licence",
         "",
@@ -282,7 +308,8 @@ def build(model_dir: str | Path, cable_set: str | None = None) -> Imported:
         "README.md": readme(conv, model, license_path is not None),
     }
     if license_path is not None:
-        files["LICENSE"] = license_path.read_text()
+        data = read_bytes(license_path, str(license_path), "a regular text file")
+        files["LICENSE"] = decode_text(data, str(license_path), "licence")
     warnings = []
     if not conv.balance.held:
         warnings.append(
@@ -290,15 +317,25 @@ def build(model_dir: str | Path, cable_set: str | None = None) -> Imported:
             f"(the limits would have to widen by {-conv.balance.margin:.4g} N)"
         )
     if license_path is None:
-        warnings.append(f"{name}: no LICENSE file beside {folder}; none copied")
+        warnings.append(f"{name}: no LICENSE file beside {one_line(str(folder))}; none copied")
     return Imported(name=name, files=files, warnings=tuple(warnings))
 
 
-def write(imported: Imported, out: str | Path) -> list[Path]:
-    """Write the files into ``out`` (created if needed); returns the paths written."""
+def write(imported: Imported, out: str | Path, force: bool = False) -> list[Path]:
+    """Write the files into ``out`` (created if needed); returns the paths written.
+
+    Args:
+        imported: the files' texts (:func:`build`).
+        out: the model folder.
+        force: replace files of the same names already in ``out`` (refused otherwise).
+
+    Raises:
+        OutputError: ``out`` cannot take the files (it or a parent is a file, one of the
+            files is a folder, it cannot be written into) or, without ``force``, one of them
+            exists (see :func:`bench.outputs.check_out_folder`); nothing is written then.
+    """
     folder = Path(out)
-    if folder.exists() and not folder.is_dir():
-        raise CasprError(folder, "--out", "exists and is not a folder")
+    check_out_folder(folder, imported.files, replace=force)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, text in imported.files.items():
@@ -309,7 +346,7 @@ def write(imported: Imported, out: str | Path) -> list[Path]:
 
 
 def import_caspr(
-    model_dir: str | Path, out: str | Path, cable_set: str | None = None
+    model_dir: str | Path, out: str | Path, cable_set: str | None = None, force: bool = False
 ) -> tuple[list[Path], tuple[str, ...]]:
     """Import a CASPR model folder into a library model folder.
 
@@ -317,9 +354,14 @@ def import_caspr(
         model_dir: the folder with one ``*_bodies.xml`` and one ``*_cables.xml``.
         out: the model folder to write.
         cable_set: a cable set id; the file's default if None.
+        force: replace the files of an earlier import in ``out``.
 
     Returns:
         The paths written and the warnings.
+
+    Raises:
+        CdrpmError: the model cannot be read or represented, or ``out`` cannot take it (see
+            :func:`write`); nothing is written then.
     """
     imported = build(model_dir, cable_set)
-    return write(imported, out), imported.warnings
+    return write(imported, out, force), imported.warnings

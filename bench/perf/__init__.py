@@ -33,9 +33,13 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from bench.outputs import check_out_folder
+
 from .workload import FULL, QUICK, Workload
 
 DEFAULT_OUT = Path("reports/perf")
+#: The files the benchmark writes into its ``--out`` folder.
+OUT_FILES = ("perf.json", "perf.md")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -109,9 +113,16 @@ def clean(value: Any) -> Any:
 
 
 def execute(args: argparse.Namespace) -> int:
-    """Run the benchmark with parsed options, write perf.json and perf.md; returns 0."""
+    """Run the benchmark with parsed options, write perf.json and perf.md; returns 0.
+
+    Raises:
+        OutputError: ``--out`` cannot take the two files (:func:`check_out_folder`), found
+            before any measurement.
+    """
     from .markdown import markdown
 
+    out: Path = args.out
+    check_out_folder(out, OUT_FILES)
     work, mode = (QUICK, "quick") if args.quick else (FULL, "full")
 
     def log(message: str) -> None:
@@ -119,7 +130,6 @@ def execute(args: argparse.Namespace) -> int:
 
     with contextlib.redirect_stdout(sys.stderr):  # stdout holds the result alone
         doc = clean(run(work, mode, log))
-    out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     text = json.dumps(doc, indent=2)
     (out / "perf.json").write_text(text + "\n")

@@ -19,7 +19,7 @@ import numpy as np
 from bench.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
 from bench.engines import ENGINES as ENGINE_CLASSES
 from bench.engines.base import SettingError
-from bench.inputs import read_toml
+from bench.inputs import name_problem, read_toml
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
@@ -190,6 +190,9 @@ def _build_robot(table: Table) -> Robot:
     table.used.update({"home_position", "home_rotation_vector"})
     if table.has("name"):
         args["name"] = table.string("name")
+        problem = name_problem(args["name"])
+        if problem is not None:
+            raise table.error("name", problem)
     table.used.update({"name", "cable_stiffness", "cable_damping"})  # read by read_cables
     table.finish()
     try:

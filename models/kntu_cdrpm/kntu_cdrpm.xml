@@ -3,75 +3,98 @@
      Cable density 0.007 kg/m is not representable in MJCF: the
      tendons are massless. ctrl = cable tension [N]; see README.md. -->
 <mujoco model="kntu_cdrpm">
-  <compiler angle="radian" autolimits="true" inertiafromgeom="false" boundmass="0"
-            boundinertia="0" balanceinertia="false"/>
+  <compiler angle="radian" autolimits="true" inertiafromgeom="false" boundmass="0" boundinertia="0" balanceinertia="false" />
   <option timestep="0.0001" integrator="RK4" gravity="0 0 -9.81">
-    <flag contact="disable"/>
+    <flag contact="disable" />
   </option>
   <default>
-    <site size="0.015" rgba="0.9 0.5 0.1 1"/>
-    <tendon width="0.004" rgba="0.15 0.15 0.15 1"/>
-    <general dyntype="none" gaintype="fixed" biastype="none" gainprm="-1" ctrllimited="true" ctrlrange="0 5000"/>
+    <site size="0.015" rgba="0.9 0.5 0.1 1" />
+    <tendon width="0.004" rgba="0.15 0.15 0.15 1" />
+    <general dyntype="none" gaintype="fixed" biastype="none" gainprm="-1" ctrllimited="true" ctrlrange="0 5000" />
   </default>
   <worldbody>
-    <site name="frame_anchor_0" pos="1 2 1"/>
-    <site name="frame_anchor_1" pos="1 2 -1"/>
-    <site name="frame_anchor_2" pos="1 -2 1"/>
-    <site name="frame_anchor_3" pos="1 -2 -1"/>
-    <site name="frame_anchor_4" pos="-1 2 1"/>
-    <site name="frame_anchor_5" pos="-1 2 -1"/>
-    <site name="frame_anchor_6" pos="-1 -2 1"/>
-    <site name="frame_anchor_7" pos="-1 -2 -1"/>
+    <site name="frame_anchor_0" pos="1 2 1" />
+    <site name="frame_anchor_1" pos="1 2 -1" />
+    <site name="frame_anchor_2" pos="1 -2 1" />
+    <site name="frame_anchor_3" pos="1 -2 -1" />
+    <site name="frame_anchor_4" pos="-1 2 1" />
+    <site name="frame_anchor_5" pos="-1 2 -1" />
+    <site name="frame_anchor_6" pos="-1 -2 1" />
+    <site name="frame_anchor_7" pos="-1 -2 -1" />
     <body name="platform" pos="0 0 0">
-      <freejoint name="platform"/>
-      <inertial pos="0 0 0" mass="5" fullinertia="0.033 0.033 0.033 0 0 0"/>
-      <geom name="platform" type="box" size="0.1 0.1 0.1" contype="0" conaffinity="0" rgba="0.3 0.5 0.8 0.6"/>
-      <site name="platform_anchor_0" pos="0.1 0.1 -0.1"/>
-      <site name="platform_anchor_1" pos="0.1 0.1 0.1"/>
-      <site name="platform_anchor_2" pos="0.1 -0.1 -0.1"/>
-      <site name="platform_anchor_3" pos="0.1 -0.1 0.1"/>
-      <site name="platform_anchor_4" pos="-0.1 0.1 -0.1"/>
-      <site name="platform_anchor_5" pos="-0.1 0.1 0.1"/>
-      <site name="platform_anchor_6" pos="-0.1 -0.1 -0.1"/>
-      <site name="platform_anchor_7" pos="-0.1 -0.1 0.1"/>
+      <freejoint name="platform" />
+      <inertial pos="0 0 0" mass="5" fullinertia="0.033 0.033 0.033 0 0 0" />
+      <geom name="platform" type="box" size="0.1 0.1 0.1" contype="0" conaffinity="0" rgba="0.3 0.5 0.8 0.6" />
+      <site name="platform_anchor_0" pos="0.1 0.1 -0.1" />
+      <site name="platform_anchor_1" pos="0.1 0.1 0.1" />
+      <site name="platform_anchor_2" pos="0.1 -0.1 -0.1" />
+      <site name="platform_anchor_3" pos="0.1 -0.1 0.1" />
+      <site name="platform_anchor_4" pos="-0.1 0.1 -0.1" />
+      <site name="platform_anchor_5" pos="-0.1 0.1 0.1" />
+      <site name="platform_anchor_6" pos="-0.1 -0.1 -0.1" />
+      <site name="platform_anchor_7" pos="-0.1 -0.1 0.1" />
     </body>
   </worldbody>
   <tendon>
-    <spatial name="cable_0" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_0"/><site site="platform_anchor_0"/></spatial>
-    <spatial name="cable_1" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_1"/><site site="platform_anchor_1"/></spatial>
-    <spatial name="cable_2" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_2"/><site site="platform_anchor_2"/></spatial>
-    <spatial name="cable_3" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_3"/><site site="platform_anchor_3"/></spatial>
-    <spatial name="cable_4" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_4"/><site site="platform_anchor_4"/></spatial>
-    <spatial name="cable_5" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_5"/><site site="platform_anchor_5"/></spatial>
-    <spatial name="cable_6" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_6"/><site site="platform_anchor_6"/></spatial>
-    <spatial name="cable_7" limited="false" stiffness="0" damping="0" frictionloss="0"><site site="frame_anchor_7"/><site site="platform_anchor_7"/></spatial>
+    <spatial name="cable_0" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_0" />
+      <site site="platform_anchor_0" />
+    </spatial>
+    <spatial name="cable_1" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_1" />
+      <site site="platform_anchor_1" />
+    </spatial>
+    <spatial name="cable_2" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_2" />
+      <site site="platform_anchor_2" />
+    </spatial>
+    <spatial name="cable_3" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_3" />
+      <site site="platform_anchor_3" />
+    </spatial>
+    <spatial name="cable_4" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_4" />
+      <site site="platform_anchor_4" />
+    </spatial>
+    <spatial name="cable_5" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_5" />
+      <site site="platform_anchor_5" />
+    </spatial>
+    <spatial name="cable_6" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_6" />
+      <site site="platform_anchor_6" />
+    </spatial>
+    <spatial name="cable_7" limited="false" stiffness="0" damping="0" frictionloss="0">
+      <site site="frame_anchor_7" />
+      <site site="platform_anchor_7" />
+    </spatial>
   </tendon>
   <actuator>
-    <general name="cable_0" tendon="cable_0"/>
-    <general name="cable_1" tendon="cable_1"/>
-    <general name="cable_2" tendon="cable_2"/>
-    <general name="cable_3" tendon="cable_3"/>
-    <general name="cable_4" tendon="cable_4"/>
-    <general name="cable_5" tendon="cable_5"/>
-    <general name="cable_6" tendon="cable_6"/>
-    <general name="cable_7" tendon="cable_7"/>
+    <general name="cable_0" tendon="cable_0" />
+    <general name="cable_1" tendon="cable_1" />
+    <general name="cable_2" tendon="cable_2" />
+    <general name="cable_3" tendon="cable_3" />
+    <general name="cable_4" tendon="cable_4" />
+    <general name="cable_5" tendon="cable_5" />
+    <general name="cable_6" tendon="cable_6" />
+    <general name="cable_7" tendon="cable_7" />
   </actuator>
   <sensor>
-    <tendonpos name="cable_0_length" tendon="cable_0"/>
-    <actuatorfrc name="cable_0_force" actuator="cable_0"/>
-    <tendonpos name="cable_1_length" tendon="cable_1"/>
-    <actuatorfrc name="cable_1_force" actuator="cable_1"/>
-    <tendonpos name="cable_2_length" tendon="cable_2"/>
-    <actuatorfrc name="cable_2_force" actuator="cable_2"/>
-    <tendonpos name="cable_3_length" tendon="cable_3"/>
-    <actuatorfrc name="cable_3_force" actuator="cable_3"/>
-    <tendonpos name="cable_4_length" tendon="cable_4"/>
-    <actuatorfrc name="cable_4_force" actuator="cable_4"/>
-    <tendonpos name="cable_5_length" tendon="cable_5"/>
-    <actuatorfrc name="cable_5_force" actuator="cable_5"/>
-    <tendonpos name="cable_6_length" tendon="cable_6"/>
-    <actuatorfrc name="cable_6_force" actuator="cable_6"/>
-    <tendonpos name="cable_7_length" tendon="cable_7"/>
-    <actuatorfrc name="cable_7_force" actuator="cable_7"/>
+    <tendonpos name="cable_0_length" tendon="cable_0" />
+    <actuatorfrc name="cable_0_force" actuator="cable_0" />
+    <tendonpos name="cable_1_length" tendon="cable_1" />
+    <actuatorfrc name="cable_1_force" actuator="cable_1" />
+    <tendonpos name="cable_2_length" tendon="cable_2" />
+    <actuatorfrc name="cable_2_force" actuator="cable_2" />
+    <tendonpos name="cable_3_length" tendon="cable_3" />
+    <actuatorfrc name="cable_3_force" actuator="cable_3" />
+    <tendonpos name="cable_4_length" tendon="cable_4" />
+    <actuatorfrc name="cable_4_force" actuator="cable_4" />
+    <tendonpos name="cable_5_length" tendon="cable_5" />
+    <actuatorfrc name="cable_5_force" actuator="cable_5" />
+    <tendonpos name="cable_6_length" tendon="cable_6" />
+    <actuatorfrc name="cable_6_force" actuator="cable_6" />
+    <tendonpos name="cable_7_length" tendon="cable_7" />
+    <actuatorfrc name="cable_7_force" actuator="cable_7" />
   </sensor>
 </mujoco>
