@@ -337,3 +337,404 @@ def build(case: Case, tmp: Path) -> tuple[list[str], Path]:
     if "--out" not in extra:
         extra += ["--out", str(out)]
     return [*paths, *extra], out
+
+
+# =============================================================================================
+# Hostile names, XML, paths and outputs. Robot names go through ``run`` (in CASES); the other
+# commands' cases, ``mjcf``, ``report``, ``import-caspr`` and ``perf``, are COMMAND_CASES:
+# ``(id, maker, expected)``, the maker writing what it needs under the test's temporary folder
+# and returning the whole command line after ``cdrpm-bench``. tests/test_hostile_io.py runs
+# them from that folder (so that ``mjcf`` without ``--out`` would write there), each refused
+# with exit status 2, one stderr line holding ``expected``, and nothing written. The cases in
+# UNPRIVILEGED run without root's file-access capabilities (a read-only folder binds root
+# only then).
+# =============================================================================================
+ROOT = SCENARIO_ROOT.parents[1]
+_PRESET_FILE = ROOT / "models" / "kntu_cdrpm" / "robot.toml"
+CASPR_SOURCE = ROOT / "models" / "acrobot" / "caspr"
+_RESULTS = ROOT / "reports" / "results"
+_LONG_NAME = "r" * 65
+
+
+def _robot_file_named(name: str) -> Callable[[Path], list[str]]:
+    """A robot file (the preset's, renamed) and a scenario that names it."""
+
+    def make(tmp: Path) -> list[str]:
+        robot = tomllib.loads(_PRESET_FILE.read_text())
+        robot["robot"]["name"] = name
+        (tmp / "robot.toml").write_text(to_toml(robot))
+        text = changed("open_loop", {"robot": DELETE, "robot.file": "robot.toml"})
+        return _write(tmp, "uses_file.toml", text.encode())
+
+    return make
+
+
+MAKERS.update(
+    {
+        "robot_file_dotdot": _robot_file_named("../../x"),
+        "robot_file_space": _robot_file_named("my robot"),
+    }
+)
+
+CASES += [
+    ("name ../../x", "open_loop", {"robot.name": "../../x"}, [], "robot.name"),
+    ("name absolute", "open_loop", {"robot.name": "/tmp/x"}, [], "robot.name"),
+    ("name a-->b", "open_loop", {"robot.name": "a-->b"}, [], "robot.name"),
+    ("name a--b", "open_loop", {"robot.name": "a--b"}, [], "robot.name"),
+    ("name newline", "open_loop", {"robot.name": "a\nb"}, [], "robot.name"),
+    ("name quote", "open_loop", {"robot.name": 'a"b'}, [], "robot.name"),
+    ("name <", "open_loop", {"robot.name": "a<b"}, [], "robot.name"),
+    ("name &", "open_loop", {"robot.name": "a&b"}, [], "robot.name"),
+    ("name empty", "open_loop", {"robot.name": ""}, [], "robot.name: empty"),
+    ("name 65 characters", "open_loop", {"robot.name": _LONG_NAME}, [], "65 characters"),
+    ("name leading dot", "open_loop", {"robot.name": ".hidden"}, [], "robot.name"),
+    ("name trailing -", "open_loop", {"robot.name": "x-"}, [], "robot.name"),
+    ("name non-ASCII", "open_loop", {"robot.name": "rob\u00f6t"}, [], "robot.name"),
+    ("name a number", "open_loop", {"robot.name": 7}, [], "robot.name"),
+    ("robot file name ../../x", "robot_file_dotdot", {}, [], "robot.toml: robot.name"),
+    ("robot file name with a space", "robot_file_space", {}, [], "robot.toml: robot.name"),
+]
+
+
+def _scenario(tmp: Path, change: dict[str, Any] | None = None) -> str:
+    """A valid open-loop scenario file (with keys changed), its path."""
+    return _write(tmp, "scenario.toml", changed("open_loop", change or {}).encode())[0]
+
+
+def _plain_file(tmp: Path) -> Path:
+    (tmp / "plain_file").write_text("not a folder\n")
+    return tmp / "plain_file"
+
+
+def _folder_with(tmp: Path, name: str, kind: str = "folder") -> Path:
+    """A folder ``out`` holding ``name`` as a folder, a FIFO or a regular file."""
+    out = tmp / "out"
+    out.mkdir()
+    if kind == "folder":
+        (out / name).mkdir()
+    elif kind == "fifo":
+        os.mkfifo(out / name)
+    else:
+        (out / name).write_text("an earlier file\n")
+    return out
+
+
+def _read_only(tmp: Path) -> Path:
+    (tmp / "locked").mkdir()
+    (tmp / "locked").chmod(0o555)
+    return tmp / "locked"
+
+
+def _caspr(tmp: Path, edit: Callable[[Path], None] | None = None) -> str:
+    """A copy of a shipped CASPR model folder (ACROBOT), changed by ``edit``."""
+    folder = tmp / "caspr"
+    folder.mkdir()
+    for path in sorted(CASPR_SOURCE.iterdir()):
+        (folder / path.name).write_bytes(path.read_bytes())
+    if edit is not None:
+        edit(folder)
+    return str(folder)
+
+
+def _replace(name: str, old: str, new: str) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        path = folder / name
+        text = path.read_text()
+        assert old in text, (name, old)
+        path.write_text(text.replace(old, new, 1))
+
+    return edit
+
+
+def _fifo_named(name: str) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        (folder / name).unlink()
+        os.mkfifo(folder / name)
+
+    return edit
+
+
+def _folder_named(name: str) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        (folder / name).unlink()
+        (folder / name).mkdir()
+
+    return edit
+
+
+def _licence(data: bytes) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        (folder / "LICENSE").write_bytes(data)
+
+    return edit
+
+
+def _renamed(prefix: str) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        for part in ("bodies", "cables"):
+            (folder / f"ACROBOT_{part}.xml").rename(folder / f"{prefix}_{part}.xml")
+
+    return edit
+
+
+_DTD = '<!DOCTYPE bodies_system SYSTEM "../../../../templates/bodies.dtd">'
+_CABLES_DTD = '<!DOCTYPE cables SYSTEM "../../../../templates/cables.dtd">'
+_LAUGHS = (
+    '<!DOCTYPE bodies_system [<!ENTITY lol "lol">'
+    + "".join(
+        f'<!ENTITY lol{i} "' + ("&lol;" if i == 1 else f"&lol{i - 1};") * 10 + '">'
+        for i in range(1, 10)
+    )
+    + "]>"
+)
+_EXTERNAL = '<!DOCTYPE bodies_system [<!ENTITY secret SYSTEM "file:///etc/hostname">]>'
+_MASS = "<mass>1</mass>"
+_LATIN1 = "caf\xe9\n".encode("latin-1")
+_BIG_COMMENT = "<!--" + "x" * (1 << 20) + "-->"
+
+
+def _both(*edits: Callable[[Path], None]) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        for one in edits:
+            one(folder)
+
+    return edit
+
+
+CommandCase = tuple[str, Callable[[Path], list[str]], str]
+
+COMMAND_CASES: list[CommandCase] = [
+    # ------------------------------------------------------------ mjcf
+    (
+        "mjcf name ../../x, no --out",
+        lambda t: ["mjcf", *_robot_file_named("../../x")(t)],
+        "robot.toml: robot.name",
+    ),
+    (
+        "mjcf absolute name, no --out",
+        lambda t: ["mjcf", _scenario(t, {"robot.name": str(t / "elsewhere")})],
+        "robot.name",
+    ),
+    (
+        "mjcf name a--b",
+        lambda t: ["mjcf", _scenario(t, {"robot.name": "a--b"}), "--out", str(t / "m")],
+        "robot.name",
+    ),
+    (
+        "mjcf --out is a file",
+        lambda t: ["mjcf", _scenario(t), "--out", str(_plain_file(t))],
+        "exists and is not a folder",
+    ),
+    (
+        "mjcf --out under a file",
+        lambda t: ["mjcf", _scenario(t), "--out", str(_plain_file(t) / "sub")],
+        "plain_file is not a folder",
+    ),
+    (
+        "mjcf scene.xml is a folder",
+        lambda t: ["mjcf", _scenario(t), "--out", str(_folder_with(t, "scene.xml"))],
+        "scene.xml is a folder",
+    ),
+    (
+        "mjcf robot file is a FIFO",
+        lambda t: [
+            "mjcf",
+            _scenario(t),
+            "--out",
+            str(_folder_with(t, "kntu_cdrpm_plain.xml", "fifo")),
+        ],
+        "not a regular file",
+    ),
+    (
+        "mjcf --out read-only",
+        lambda t: ["mjcf", _scenario(t), "--out", str(_read_only(t) / "m")],
+        "permission denied",
+    ),
+    # ------------------------------------------------------------ report
+    (
+        "report --out is a file",
+        lambda t: ["report", str(_RESULTS), "--out", str(_plain_file(t))],
+        "exists and is not a folder",
+    ),
+    (
+        "report --out under a file",
+        lambda t: ["report", str(_RESULTS), "--out", str(_plain_file(t) / "sub")],
+        "plain_file is not a folder",
+    ),
+    (
+        "report index.html is a folder",
+        lambda t: ["report", str(_RESULTS), "--out", str(_folder_with(t, "index.html"))],
+        "index.html is a folder",
+    ),
+    (
+        "report --out read-only",
+        lambda t: ["report", str(_RESULTS), "--out", str(_read_only(t))],
+        "permission denied",
+    ),
+    # ------------------------------------------------------------ import-caspr: outputs
+    (
+        "import-caspr --out is a file",
+        lambda t: ["import-caspr", _caspr(t), "--out", str(_plain_file(t))],
+        "exists and is not a folder",
+    ),
+    (
+        "import-caspr --out under a file",
+        lambda t: ["import-caspr", _caspr(t), "--out", str(_plain_file(t) / "sub")],
+        "plain_file is not a folder",
+    ),
+    (
+        "import-caspr robot.toml is a folder",
+        lambda t: [
+            "import-caspr",
+            _caspr(t),
+            "--out",
+            str(_folder_with(t, "robot.toml")),
+            "--force",
+        ],
+        "robot.toml is a folder",
+    ),
+    (
+        "import-caspr over an earlier import",
+        lambda t: ["import-caspr", _caspr(t), "--out", str(_folder_with(t, "robot.toml", "file"))],
+        "--force replaces it",
+    ),
+    (
+        "import-caspr --out read-only",
+        lambda t: ["import-caspr", _caspr(t), "--out", str(_read_only(t))],
+        "permission denied",
+    ),
+    # ------------------------------------------------------------ import-caspr: inputs
+    (
+        "LICENSE latin-1",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _licence(_LATIN1)),
+            "--out",
+            str(t / "o"),
+        ],
+        "LICENSE: not UTF-8",
+    ),
+    (
+        "LICENSE binary",
+        lambda t: ["import-caspr", _caspr(t, _licence(b"BSD\x00\x01")), "--out", str(t / "o")],
+        "LICENSE: a binary file",
+    ),
+    (
+        "bodies a FIFO",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _fifo_named("ACROBOT_bodies.xml")),
+            "--out",
+            str(t / "o"),
+        ],
+        "ACROBOT_bodies.xml: a FIFO",
+    ),
+    (
+        "cables a FIFO",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _fifo_named("ACROBOT_cables.xml")),
+            "--out",
+            str(t / "o"),
+        ],
+        "ACROBOT_cables.xml: a FIFO",
+    ),
+    (
+        "bodies a folder",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _folder_named("ACROBOT_bodies.xml")),
+            "--out",
+            str(t / "o"),
+        ],
+        "ACROBOT_bodies.xml: a folder",
+    ),
+    (
+        "bodies over 1 MiB",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _replace("ACROBOT_bodies.xml", _DTD, _DTD + _BIG_COMMENT)),
+            "--out",
+            str(t / "o"),
+        ],
+        "larger than",
+    ),
+    (
+        "billion laughs",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _replace("ACROBOT_bodies.xml", _DTD, _LAUGHS)),
+            "--out",
+            str(t / "o"),
+        ],
+        "<!ENTITY lol>",
+    ),
+    (
+        "external entity",
+        lambda t: [
+            "import-caspr",
+            _caspr(
+                t,
+                _both(
+                    _replace("ACROBOT_bodies.xml", _DTD, _EXTERNAL),
+                    _replace("ACROBOT_bodies.xml", _MASS, "<mass>&secret;</mass>"),
+                ),
+            ),
+            "--out",
+            str(t / "o"),
+        ],
+        "<!ENTITY secret>",
+    ),
+    (
+        "entity in the cables file",
+        lambda t: [
+            "import-caspr",
+            _caspr(
+                t,
+                _replace("ACROBOT_cables.xml", _CABLES_DTD, '<!DOCTYPE cables [<!ENTITY n "1">]>'),
+            ),
+            "--out",
+            str(t / "o"),
+        ],
+        "ACROBOT_cables.xml: <!ENTITY n>",
+    ),
+    (
+        "undefined entity",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _replace("ACROBOT_bodies.xml", _MASS, "<mass>&one;</mass>")),
+            "--out",
+            str(t / "o"),
+        ],
+        "undefined entity",
+    ),
+    (
+        "bodies not well-formed",
+        lambda t: [
+            "import-caspr",
+            _caspr(t, _replace("ACROBOT_bodies.xml", _MASS, "<mass>1</mas>")),
+            "--out",
+            str(t / "o"),
+        ],
+        "not well-formed",
+    ),
+    (
+        "prefix gives a name too long",
+        lambda t: ["import-caspr", _caspr(t, _renamed("R" * 70)), "--out", str(t / "o")],
+        "file name: 70 characters",
+    ),
+    # ------------------------------------------------------------ perf
+    (
+        "perf --out is a file",
+        lambda t: ["perf", "--quick", "--out", str(_plain_file(t))],
+        "exists and is not a folder",
+    ),
+    (
+        "perf perf.json is a folder",
+        lambda t: ["perf", "--quick", "--out", str(_folder_with(t, "perf.json"))],
+        "perf.json is a folder",
+    ),
+]
+
+#: Cases run without root's file-access capabilities (CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH).
+UNPRIVILEGED = frozenset(c[0] for c in COMMAND_CASES if c[0].endswith("read-only"))

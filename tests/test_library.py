@@ -59,7 +59,8 @@ def test_model_folder_is_the_importers_output(folder: Path) -> None:
             (folder / name).read_text(),
             text,
             f"models/{folder.name}/{name} drifted from the importer; regenerate with "
-            f"`cdrpm-bench import-caspr models/{folder.name}/caspr --out models/{folder.name}`",
+            f"`cdrpm-bench import-caspr models/{folder.name}/caspr --out models/{folder.name} "
+            "--force`",
         )
 
 
