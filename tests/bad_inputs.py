@@ -488,7 +488,7 @@ _LAUGHS = (
     + "]>"
 )
 _EXTERNAL = '<!DOCTYPE bodies_system [<!ENTITY secret SYSTEM "file:///etc/hostname">]>'
-_MASS = "<mass>1</mass>"
+_MASS = "<mass>1.0</mass>"
 _LATIN1 = "caf\xe9\n".encode("latin-1")
 _BIG_COMMENT = "<!--" + "x" * (1 << 20) + "-->"
 
@@ -712,7 +712,7 @@ COMMAND_CASES: list[CommandCase] = [
         "bodies not well-formed",
         lambda t: [
             "import-caspr",
-            _caspr(t, _replace("ACROBOT_bodies.xml", _MASS, "<mass>1</mas>")),
+            _caspr(t, _replace("ACROBOT_bodies.xml", _MASS, "<mass>1.0</mas>")),
             "--out",
             str(t / "o"),
         ],
