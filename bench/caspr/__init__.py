@@ -1,6 +1,7 @@
 """Importing CASPR's robot models: read (:mod:`~bench.caspr.parse`), convert to a
 :class:`cdrpm_ref.Robot` (:mod:`~bench.caspr.convert`) and write a library model folder
-(:mod:`~bench.caspr.write`). The command is ``cdrpm-bench import-caspr MODEL_DIR --out DIR``.
+(:mod:`~bench.caspr.write`). The command is
+``cdrpm-bench import-caspr MODEL_DIR --out DIR [--force]``.
 """
 
 from __future__ import annotations
