@@ -11,25 +11,22 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from bad_inputs import CASES, Case, build, changed
+from console import CLI, in_process, script
 
 from bench.cli import main
 
-CLI = Path(sys.executable).parent / "cdrpm-bench"
 DAMAGED = "damaged, recomputing: "
 
 
 def cdrpm(*args: str, prefix: tuple[str, ...] = ()) -> subprocess.CompletedProcess[str]:
     """``cdrpm-bench run ARGS`` through the console script (a hang fails after 300 s)."""
-    return subprocess.run(
-        [*prefix, str(CLI), "run", *args], capture_output=True, text=True, timeout=300
-    )
+    return script("run", *args, prefix=prefix)
 
 
 def tree(root: Path) -> dict[str, tuple[int, int]]:
@@ -48,24 +45,44 @@ def test_the_catalogue_covers_sixty_cases() -> None:
     assert len({c[0] for c in CASES}) == len(CASES), "case ids are unique"
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_bad_input_exits_2_with_one_line_and_writes_nothing(case: Case, tmp_path: Path) -> None:
+def _refused(case: Case, tmp_path: Path, through_script: bool) -> None:
+    """A case gives exit 2, one stderr line holding its expected text, and writes nothing."""
     args, _ = build(case, tmp_path)
     prefix: tuple[str, ...] = ()
     if case[1] == "unreadable" and os.geteuid() == 0:
-        # root reads any file: drop the capabilities that let it (CAP_DAC_*)
+        # root reads any file: drop the capabilities that let it (CAP_DAC_*), which takes a
+        # process of its own
         if shutil.which("setpriv") is None:
             pytest.skip("setpriv is needed to drop root's file-access capabilities")
         caps = "-dac_override,-dac_read_search"
         prefix = ("setpriv", f"--inh-caps={caps}", f"--bounding-set={caps}")
     before = tree(tmp_path)
-    proc = cdrpm(*args, prefix=prefix)
+    if through_script or prefix:
+        proc = script("run", *args, prefix=prefix)
+    else:
+        proc = in_process("run", *args)
     lines = proc.stderr.splitlines()
     assert proc.returncode == 2, proc.stderr
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("cdrpm-bench: "), lines[0]
     assert case[4] in lines[0], lines[0]
     assert tree(tmp_path) == before, "nothing is written for bad input"
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(case: Case, tmp_path: Path) -> None:
+    _refused(case, tmp_path, through_script=False)
+
+
+#: One case of each way a catalogue case is made (each maker, and each shipped base with a
+#: changed key), run again through the installed console script: the in-process calls above
+#: see what ``main`` prints and returns, these see what a shell sees.
+BY_SCRIPT = list({case[1]: case for case in reversed(CASES)}.values())
+
+
+@pytest.mark.parametrize("case", BY_SCRIPT, ids=[c[0] for c in BY_SCRIPT])
+def test_bad_input_through_the_console_script(case: Case, tmp_path: Path) -> None:
+    _refused(case, tmp_path, through_script=True)
 
 
 def test_a_runtime_error_is_not_bad_input(
