@@ -11,24 +11,37 @@ step ``dt`` [s] for them follows two bounds on the linearised system's eigenvalu
   (:data:`RK4_IMAGINARY_LIMIT`), on the negative real axis ``dt |lambda| <= 2.785``.
   :func:`rk4_stability_limit` gives the largest stable step for any set of eigenvalues, and
   :func:`check_step` refuses a larger one with a message stating the bound.
+
+Through slack events the accuracy step is not enough: the law's kink costs RK4 its fourth
+order, and the error grows with the number of events. :func:`slack_step` chooses the step of
+a run on held winches from an error estimate instead: step doubling over the compared run.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
 
 from .dynamics import Model
+from .elastic import CLIP_INSTANTS, SLACK_INSTANTS, ElasticCables
 from .errors import CdrpmError
-from .rotation import Array
+from .rotation import Array, orientation_errors
 
 #: omega_max dt of the default fixed step (accuracy, not stability).
 ACCURACY = 0.05
 
 #: RK4's stability limit on the imaginary axis, ``dt omega`` (exactly 2 sqrt 2).
 RK4_IMAGINARY_LIMIT = 2.0 * np.sqrt(2.0)
+
+#: Part of the comparison's tolerances that the estimated error of a step through slack
+#: events may take (:func:`slack_step`).
+SLACK_FRACTION = 0.5
+
+#: Halvings of the accuracy step :func:`slack_step` tries before it gives up.
+MAX_HALVINGS = 6
 
 
 def rk4_amplification(z: Array) -> Array:
@@ -169,3 +182,153 @@ def rk4_staged(
         t = t0 + (k + 1) * dt
         out[k + 1] = y
     return out
+
+
+@dataclass(frozen=True)
+class SlackStep:
+    """The fixed step :func:`slack_step` chose, and the estimates it chose it from.
+
+    Attributes:
+        step: the chosen step [s].
+        accuracy_step: the accuracy step it started from [s] (:func:`default_step`).
+        smooth: True when the run at the accuracy step never counted a slack or clipped
+            cable: the law stays smooth and the accuracy step is kept unestimated.
+        order: the order of convergence the estimates assume (2 without damping, 1 with).
+        steps: the steps estimated [s], coarsest first.
+        position_errors: the estimated largest position error [m] of the run at each step.
+        orientation_errors: the same in orientation [rad].
+        met: whether the chosen step's estimates are within the fraction of the tolerances
+            (False only when :data:`MAX_HALVINGS` halvings did not get there).
+    """
+
+    step: float
+    accuracy_step: float
+    smooth: bool
+    order: int
+    steps: tuple[float, ...] = ()
+    position_errors: tuple[float, ...] = ()
+    orientation_errors: tuple[float, ...] = ()
+    met: bool = True
+
+    def summary(self) -> dict[str, object]:
+        """The entries of a run's summary (SI units, the keys naming them)."""
+        return {
+            "step_s": self.step,
+            "accuracy_step_s": self.accuracy_step,
+            "smooth": self.smooth,
+            "order": self.order,
+            "estimated_steps_s": list(self.steps),
+            "estimated_position_errors_m": list(self.position_errors),
+            "estimated_orientation_errors_rad": list(self.orientation_errors),
+            "met": self.met,
+        }
+
+
+def held_rk4(
+    model: Model,
+    cables: ElasticCables,
+    lengths: Array,
+    y0: Array,
+    times: Array,
+    wrench: Array,
+    dt: float,
+) -> tuple[Array, bool]:
+    """The compiled RK4 of :mod:`cdrpm_ref.elastic_numba` on winches held at ``lengths``.
+
+    Args:
+        model: the plant (its cable density and cable model).
+        cables: EA [N] and c [N s/m].
+        lengths: (n,) unstretched lengths [m], held.
+        y0: (13,) start state at ``times[0]``.
+        times: (m,) output times [s], ``times[0]`` the start; every interval a whole number
+            of steps.
+        wrench: (6,) constant disturbance at G in A [N; N m].
+        dt: the step [s].
+
+    Returns:
+        The states (m, 13) at ``times``, and whether a cable was slack or clipped at the end
+        of any step.
+    """
+    # numba loads on the first run, not when the scenario loader imports this module
+    from .compiled_model import kernel_inputs
+    from .elastic_numba import rk4_elastic_run
+
+    n = model.robot.n_cables
+    fa, pa, mass, inertia, rho, kappa, gravity = kernel_inputs(model)
+    ea, c = cables.per_cable(n)
+    held = np.ascontiguousarray(lengths, dtype=float)
+    still = np.zeros(n)
+    tmax = np.ascontiguousarray(model.robot.tension_max, dtype=float)
+    wr = np.ascontiguousarray(wrench, dtype=float)
+    last = np.zeros((2, n), dtype=np.int64)
+    counts = np.zeros((4, n), dtype=np.int64)
+    spent = np.zeros((2, n))
+    out = np.empty((times.size, 13))
+    out[0] = y = np.ascontiguousarray(y0, dtype=float)
+    for k in range(1, times.size):
+        steps = max(1, int(round((times[k] - times[k - 1]) / dt)))
+        y = rk4_elastic_run(
+            fa, pa, mass, inertia, rho, kappa, gravity, y, (times[k] - times[k - 1]) / steps,
+            steps, held, still, ea, c, tmax, wr, last, counts, spent,
+        )  # fmt: skip
+        out[k] = y
+    kinked = bool(counts[SLACK_INSTANTS].any() or counts[CLIP_INSTANTS].any())
+    return out, kinked
+
+
+def slack_step(
+    model: Model,
+    cables: ElasticCables,
+    lengths: Array,
+    y0: Array,
+    times: Array,
+    wrench: Array,
+    accuracy_step: float,
+    position_tolerance: float,
+    orientation_tolerance: float,
+    fraction: float = SLACK_FRACTION,
+) -> SlackStep:
+    """The fixed RK4 step [s] of a run on held winches, from an error estimate through slack.
+
+    The rule: run the plant by RK4 at the accuracy step ``h`` (:func:`default_step`) over
+    ``times``; if no cable is slack or clipped at the end of any step, keep ``h``. Otherwise
+    the law's kinks make RK4 converge at order ``p = 2`` (``p = 1`` with damping, whose
+    tension jumps at re-tension), and step doubling estimates the error of the run at ``h``
+    from the run at ``h / 2``: ``e(h) = max |y_h - y_{h/2}| / (1 - 2^-p)`` over the samples,
+    in position and in orientation. Halve until both estimates are within ``fraction`` of the
+    tolerances; the step kept is the coarser of the last pair, whose error was estimated.
+
+    Args:
+        model: the plant the fixed-step engines integrate (without cable mass for those
+            that carry none).
+        cables: EA [N] and c [N s/m].
+        lengths: (n,) unstretched lengths [m], held.
+        y0: (13,) start state at ``times[0]``.
+        times: (m,) output times [s] of the compared run.
+        wrench: (6,) constant disturbance at G in A [N; N m].
+        accuracy_step: ``h`` [s]; it divides every output interval, and so does each half.
+        position_tolerance: the comparison's bound on the position [m].
+        orientation_tolerance: the comparison's bound on the orientation [rad].
+        fraction: the part of the tolerances the estimate may take (:data:`SLACK_FRACTION`).
+
+    Returns:
+        The chosen step and the estimates.
+    """
+    h = float(accuracy_step)
+    order = 2 if cables.undamped else 1
+    coarse, kinked = held_rk4(model, cables, lengths, y0, times, wrench, h)
+    if not kinked:
+        return SlackStep(h, h, True, order)
+    gain = 1.0 / (1.0 - 2.0**-order)
+    steps: list[float] = []
+    pos: list[float] = []
+    rot: list[float] = []
+    for _ in range(MAX_HALVINGS):
+        fine, _ = held_rk4(model, cables, lengths, y0, times, wrench, 0.5 * h)
+        steps.append(h)
+        pos.append(gain * float(np.linalg.norm(coarse[:, :3] - fine[:, :3], axis=1).max()))
+        rot.append(gain * float(orientation_errors(coarse[:, 3:7], fine[:, 3:7]).max()))
+        if pos[-1] <= fraction * position_tolerance and rot[-1] <= fraction * orientation_tolerance:
+            return SlackStep(h, accuracy_step, False, order, tuple(steps), tuple(pos), tuple(rot))
+        h, coarse = 0.5 * h, fine
+    return SlackStep(h, accuracy_step, False, order, tuple(steps), tuple(pos), tuple(rot), False)

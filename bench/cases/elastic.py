@@ -79,18 +79,23 @@ def held_winches(scenario: Scenario, engine: Engine) -> tuple[Array, dict[str, A
 
 
 def cables_entry(scenario: Scenario) -> dict[str, Any]:
-    """The summary's ``cables`` entry: EA [N] and c [N s/m] per cable, the winch kind."""
+    """The summary's ``cables`` entry: EA [N] and c [N s/m] per cable, the winch kind, and on
+    held winches the estimate behind the default fixed step (``fixed_step``: steps [s],
+    estimated errors [m], [rad]; :class:`cdrpm_ref.elastic_step.SlackStep`)."""
     assert scenario.cables is not None
     ea, c = scenario.cables.per_cable(scenario.robot.n_cables)
     winch = "held" if scenario.unstretched_lengths is not None else None
     if scenario.pd is not None:
         winch = scenario.pd.winch
-    return {
+    out: dict[str, Any] = {
         "stiffness_N": ea.tolist(),
         "damping_N_s_m": c.tolist(),
         "winch": winch if winch is not None else "force",
         "elastic_plant": scenario.elastic_plant,
     }
+    if scenario.fixed_step is not None:
+        out["fixed_step"] = scenario.fixed_step.summary()
+    return out
 
 
 def law_counts(engine: Engine) -> dict[str, Any]:

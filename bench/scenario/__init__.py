@@ -27,7 +27,8 @@ from bench.degenerate import refuse_degenerate
 from bench.desired import SinusoidTrajectory
 from bench.inputs import read_toml
 from bench.limits import check_scenario
-from cdrpm_ref.rotation import Array
+from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.rotation import Array, rotvec_to_quat
 
 from .cable_effects import load_cable_effects
 from .defaults import ORIENTATION_TOLERANCE, position_tolerance
@@ -235,10 +236,11 @@ def load_scenario(path: str | Path) -> Scenario:
     if cables is not None and kind in _STUDIES:
         raise top.error("robot.cable_stiffness", f'not for kind = "{kind}" (rigid cables only)')
     check_step_study(top, comparison, kind, unstretched, engines, engine_settings)
-    warnings = check_elastic(
+    warnings, fixed_step = check_elastic(
         top, robot, gravity, cables, unstretched, pd, grid,
-        np.concatenate([position, rotation_vector]), engines, engine_settings,
-        bool(comparison.step_divisions),
+        np.concatenate([position, rotation_vector]),
+        make_state(position, rotvec_to_quat(rotation_vector), velocity, angular_velocity),
+        disturbance, comparison, engines, engine_settings, bool(comparison.step_divisions),
     )  # fmt: skip
 
     readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
@@ -267,6 +269,7 @@ def load_scenario(path: str | Path) -> Scenario:
         unstretched_lengths=unstretched,
         warnings=warnings,
         readings=readings,
+        fixed_step=fixed_step,
     )
     if readings is not None:  # every reading's overrides are checked before anything runs
         from .readings import apply_reading

@@ -4,8 +4,10 @@ checks that tie them to the rest of the file, and the fixed steps they ask for.
 EA [N] and c [N s/m] are one number or one per cable (``docs/scenarios.md``). The stiffest
 mode (:mod:`cdrpm_ref.elastic_modal`) sets the fixed steps (:mod:`cdrpm_ref.elastic_step`):
 an engine whose ``timestep`` the file leaves unset gets the accuracy default
-``omega_max dt <= 0.05`` (shortened to divide the interval it must reach), and a step the file
-sets above RK4's stability limit is refused with the bound in the message.
+``omega_max dt <= 0.05`` (shortened to divide the interval it must reach), halved on an open
+loop on held winches until the error estimated through its slack events is within half the
+comparison's tolerances (:func:`cdrpm_ref.elastic_step.slack_step`), and a step the file sets
+above RK4's stability limit is refused with the bound in the message.
 """
 
 from __future__ import annotations
@@ -18,7 +20,14 @@ from bench.engines import ENGINES as ENGINE_CLASSES
 from cdrpm_ref.dynamics import Model
 from cdrpm_ref.elastic import ElasticCables, unstretched_lengths
 from cdrpm_ref.elastic_modal import ElasticModes, modal_analysis
-from cdrpm_ref.elastic_step import check_step, default_step, sampling_warning
+from cdrpm_ref.elastic_step import (
+    SLACK_FRACTION,
+    SlackStep,
+    check_step,
+    default_step,
+    sampling_warning,
+    slack_step,
+)
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array
@@ -108,19 +117,42 @@ def check_elastic(
     pd: PdController | None,
     grid: TimeGrid,
     pose: Array,
+    state: Array,
+    wrench: Array,
+    comparison: Comparison,
     engines: tuple[str, ...],
     settings: dict[str, dict[str, Any]],
     step_study: bool = False,
-) -> tuple[str, ...]:
+) -> tuple[tuple[str, ...], SlackStep | None]:
     """The checks of elastic cables against the rest of the file, and their fixed steps.
 
-    Fills in the accuracy default of every unset ``timestep`` (in ``settings``, in place):
-    the fixed step of an engine that steps at a fixed rate, and the counting grid of the
-    cable law of an adaptive one (:class:`cdrpm_ref.elastic.LawCounts`), so that every engine
-    counts at the same instants. Refuses a set step above RK4's stability limit for the
-    stiffest mode where RK4 takes it (a fixed-step engine; the reference of a step study,
-    ``step_study``), and returns the warnings for the summary (a ``sample_dt`` coarser than
-    ``1 / (4 f_max)``).
+    Fills in the default of every unset ``timestep`` (in ``settings``, in place): the fixed
+    step of an engine that steps at a fixed rate, and the counting grid of the cable law of
+    an adaptive one (:class:`cdrpm_ref.elastic.LawCounts`), so that every engine counts at
+    the same instants. The default is the accuracy step, and on held winches the step
+    :func:`held_step` estimates through slack events. Refuses a set step above RK4's
+    stability limit for the stiffest mode where RK4 takes it (a fixed-step engine; the
+    reference of a step study, ``step_study``).
+
+    Args:
+        top: the file's top-level table, for messages.
+        robot: the plant.
+        gravity: (3,) [m/s^2] in A.
+        cables: EA and c, or None for rigid cables.
+        unstretched: (n,) winch lengths held still [m], or None.
+        pd: the PD section, or None for an open loop.
+        grid: the output times.
+        pose: (6,) initial ``[position [m]; rotation vector [rad]]`` in A.
+        state: (13,) initial state (reference layout, frame A).
+        wrench: (6,) constant disturbance at G in A [N; N m].
+        comparison: the tolerances the engines are held to.
+        engines: the engines that run.
+        settings: their resolved settings, by name (defaults filled in place).
+        step_study: whether the file has ``comparison.step_divisions``.
+
+    Returns:
+        The warnings for the summary (a ``sample_dt`` coarser than ``1 / (4 f_max)``), and
+        the estimate behind the default step on held winches (None where none was made).
 
     Raises:
         ScenarioError: ``unstretched_lengths`` or ``winch = "position"`` with rigid cables,
@@ -133,9 +165,9 @@ def check_elastic(
             )
         if pd is not None and pd.winch == "position":
             raise top.error("pd.winch", '"position" needs elastic cables (robot.cable_stiffness)')
-        return ()
+        return (), None
     if unstretched is None and (pd is None or pd.winch != "position"):
-        return ()  # force-controlled winches: the plant moves as on rigid cables
+        return (), None  # force-controlled winches: the plant moves as on rigid cables
     if unstretched is None:
         tension = pd.pretension if pd is not None else 0.5 * robot.tension_max
         lengths = start_lengths(robot, cables, pose, tension)
@@ -158,25 +190,79 @@ def check_elastic(
     omega_max = float(np.abs(eigenvalues).max())
     interval = grid.sample_dt if pd is None else min(grid.sample_dt, pd.control_period)
     given = top.data.get("engines")
+    rk4: dict[str, bool] = {}
+    unset: list[str] = []
     for name in engines:
         if "timestep" not in settings[name]:
             continue
-        rk4 = ENGINE_CLASSES[name].fixed_step(settings[name]) is not None or (
+        rk4[name] = ENGINE_CLASSES[name].fixed_step(settings[name]) is not None or (
             step_study and name == "reference"
         )
-        user = isinstance(given, dict) and "timestep" in given.get(name, {})
-        if not user:
-            settings[name] = {**settings[name], "timestep": default_step(omega_max, interval)}
+        if not (isinstance(given, dict) and "timestep" in given.get(name, {})):
+            unset.append(name)
             continue
-        if not rk4:
+        if not rk4[name]:
             continue
         try:
             check_step(float(settings[name]["timestep"]), eigenvalues, "timestep")
         except CdrpmError as exc:
             raise top.error(f"engines.{name}.timestep", str(exc).partition(": ")[2]) from None
+    step = default_step(omega_max, interval)
+    estimate = None
+    fixed = [name for name in unset if rk4[name]]
+    if unstretched is not None and fixed:
+        # the plant of each fixed-step engine: with cable mass for the reference only
+        models = {
+            ENGINE_CLASSES[name].cable_mass and robot.cable_density > 0: Model(
+                robot if ENGINE_CLASSES[name].cable_mass else plants[-1],
+                gravity,
+                settings[name].get("cable_model", "stretching"),
+            )
+            for name in fixed
+        }
+        estimates = [
+            held_step(m, cables, lengths, state, wrench, grid, comparison, step)
+            for m in models.values()
+        ]
+        estimate = min(estimates, key=lambda e: e.step)
+        step = estimate.step
+    for name in unset:
+        settings[name] = {**settings[name], "timestep": step}
+    warnings = []
+    if estimate is not None and not estimate.met:
+        warnings.append(
+            f"no fixed step down to {estimate.step:.6g} s has an estimated error within "
+            f"{SLACK_FRACTION:g} of the comparison's tolerances through slack events"
+        )
     f_max = float(np.abs(eigenvalues.imag).max()) / (2.0 * np.pi)
     warning = sampling_warning(grid.sample_dt, f_max) if np.isfinite(f_max) else None
-    return () if warning is None else (warning,)
+    if warning is not None:
+        warnings.append(warning)
+    return tuple(warnings), estimate
+
+
+def held_step(
+    model: Model,
+    cables: ElasticCables,
+    lengths: Array,
+    state: Array,
+    wrench: Array,
+    grid: TimeGrid,
+    comparison: Comparison,
+    accuracy_step: float,
+) -> SlackStep:
+    """The default fixed step [s] on winches held at ``lengths`` (n,) [m] from ``state``
+    (13,) under the constant ``wrench`` (6,) [N; N m]: :func:`cdrpm_ref.elastic_step.slack_step`
+    over the samples the comparison reads (``t <= compare_until``), against its position [m]
+    and orientation [rad] tolerances, from ``accuracy_step`` [s]."""
+    times = grid.times()
+    times = times[times <= comparison.compare_until + 1e-12]
+    if times.size < 2:
+        times = grid.times()[:2]
+    return slack_step(
+        model, cables, lengths, state, times, wrench, accuracy_step,
+        comparison.position_tolerance, comparison.orientation_tolerance,
+    )  # fmt: skip
 
 
 def check_step_study(

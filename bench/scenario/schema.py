@@ -19,6 +19,7 @@ from bench.desired import SinusoidTrajectory
 from bench.engines import ENGINES as _ENGINE_CLASSES
 from cdrpm_ref.dynamics import CableModel, make_state
 from cdrpm_ref.elastic import ElasticCables
+from cdrpm_ref.elastic_step import SlackStep
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
@@ -306,6 +307,8 @@ class Scenario:
         readings: the readings of a ``tolerance_readings`` study
             (:class:`bench.scenario.readings.ReadingsTable`), else None.
         cable_effects: the cable-effects study (cable_effects kind), else None.
+        fixed_step: on held winches, the error estimate behind the default fixed step
+            through slack events (:func:`cdrpm_ref.elastic_step.slack_step`), else None.
     """
 
     id: str
@@ -346,6 +349,7 @@ class Scenario:
 
     readings: Any = None
     cable_effects: CableEffectsStudy | None = None
+    fixed_step: SlackStep | None = None
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""
