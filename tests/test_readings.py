@@ -167,3 +167,71 @@ def test_common_frame_displacement_translates_the_closed_loop() -> None:
     shift = radius * np.linalg.norm(fixed[:, 0], axis=1)
     np.testing.assert_allclose(result.induced_position, shift, rtol=1e-9)
     assert np.all(result.induced_orientation < 1e-12)
+
+
+def test_equilibrium_start_removes_the_start_up_transient() -> None:
+    """One vector r for every frame anchor: the displaced robot's own equilibrium is the
+    nominal pose shifted by r. Started there, the induced error is |r| at every sample, so its
+    maximum over the run is |r| (1e-9 relative) and the orientation stays at roundoff. Started
+    at the nominal pose it first settles, and the maximum over the run overshoots |r| by more
+    than 5 % on every draw."""
+    from bench.cases.tolerance import UnitSpec, run_unit
+
+    sc = load_scenario(ROOT / "bench" / "scenarios" / "tolerance" / "ats_assembly.toml")
+    assert sc.tolerance is not None
+    radius = 1e-4  # m
+    results = {}
+    for start in ("nominal", "equilibrium"):
+        tol = replace(sc.tolerance, displacement="common", error_metric="max", start=start)
+        results[start] = run_unit(UnitSpec(replace(sc, tolerance=tol), 4, "fixed", radius, 0.0))
+    fixed, _ = draws(replace(sc, tolerance=tol), 4)
+    shift = radius * np.linalg.norm(fixed[:, 0], axis=1)
+    np.testing.assert_allclose(results["equilibrium"].induced_position, shift, rtol=1e-9)
+    assert np.all(results["equilibrium"].induced_orientation < 1e-12)
+    assert np.all(results["nominal"].induced_position > 1.05 * shift)
+
+
+def _unit(key: str, position: np.ndarray, orientation: np.ndarray) -> object:
+    from bench.cases.tolerance import UnitResult
+
+    n = position.size
+    return UnitResult(
+        key, "", position, orientation, position, orientation,
+        np.zeros((n, 6)), np.zeros((n, 6)), np.zeros(n), np.zeros(n),
+    )  # fmt: skip
+
+
+def test_ratio_band_follows_the_draws() -> None:
+    """The bootstrap band of r_ATS / s_ATS: draws that all carry the same error give a band of
+    one point, the ratio itself; spread draws give a band around it; a radius outside the
+    bracket gives none."""
+    from bench.cases.readings import ratio_band
+    from bench.cases.tolerance import spec_for
+
+    sc = load_scenario(STUDY)
+    assert sc.tolerance is not None
+    sc = replace(sc, tolerance=replace(sc.tolerance, samples=32))
+    tol = sc.tolerance
+    assert tol is not None
+    found = {
+        "fixed": {"status": "found", "radius": (2e-5, 0.0)},
+        "moving": {"status": "found", "radius": (0.0, 1e-5)},
+    }
+
+    def results(pos_f: np.ndarray, pos_m: np.ndarray) -> dict[str, object]:
+        small = np.full(32, 1e-9)  # rad: orientation far inside its target
+        keys = {k: spec_for(sc, 32, k, found[k]["radius"], "numba").key for k in found}
+        return {
+            keys["fixed"]: _unit(keys["fixed"], pos_f, small),
+            keys["moving"]: _unit(keys["moving"], pos_m, small),
+        }
+
+    # both at 0.9 of the position target: each radius moves to rho / 0.9, the ratio stays 2
+    same = np.full(32, 0.9 * tol.target_position_error)
+    band = ratio_band(sc, results(same, same), found, 1)  # type: ignore[arg-type]
+    assert band == pytest.approx((2.0, 2.0), rel=1e-12)
+    spread = same * np.linspace(0.5, 1.5, 32)
+    low, high = ratio_band(sc, results(spread, spread), found, 1)  # type: ignore[arg-type,misc]
+    assert low < 2.0 < high
+    outside = {**found, "moving": {"status": "below_bracket", "radius": (0.0, 1e-6)}}
+    assert ratio_band(sc, results(same, same), outside, 1) is None  # type: ignore[arg-type]

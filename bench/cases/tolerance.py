@@ -225,15 +225,42 @@ def closed_loop(
     )
     states_d, accels_d = _desired_table(scenario)
     every = int(round(scenario.time.sample_dt / pd.control_period))
-    result = run_batch(
-        loop, states_d, accels_d, scenario.initial_state(), scenario.disturbance, every, backend
-    )
+    start = scenario.initial_state()
+    if scenario.tolerance is not None and scenario.tolerance.start == "equilibrium":
+        start = equilibrium_states(loop, scenario, states_d[0], accels_d[0], backend)
+    result = run_batch(loop, states_d, accels_d, start, scenario.disturbance, every, backend)
     t = scenario.time.times()
     _TENSIONS[0] = result.tensions
     return t, result.states, result.clips, result.infeasible
 
 
 _TENSIONS: list[Array] = [np.zeros((0, 0, 0))]
+
+#: How long [s] a closed loop is held at the desired state of t = 0 to reach its equilibrium
+#: (``tolerance.start = "equilibrium"``). On the preset with 1 mm balls the states held for
+#: 2 s and for 8 s differ by 2e-13 (roundoff) and the velocities left are below 1e-13 m/s.
+SETTLE_TIME = 2.0
+
+
+def equilibrium_states(
+    loop: BatchClosedLoop,
+    scenario: Scenario,
+    desired_state: Array,
+    desired_accel: Array,
+    backend: str,
+) -> Array:
+    """(S, 13) states at which each loop of the batch rests while commanded to hold
+    ``desired_state`` (13,) with ``desired_accel`` (6,) [m/s^2, rad/s^2] in A: the loops run
+    from the scenario's initial state for :data:`SETTLE_TIME` on that constant command, and
+    their last states are returned."""
+    assert scenario.pd is not None
+    steps = int(round(SETTLE_TIME / scenario.pd.control_period))
+    held = np.broadcast_to(desired_state, (steps + 1, desired_state.size))
+    accel = np.broadcast_to(desired_accel, (steps + 1, desired_accel.size))
+    result = run_batch(
+        loop, held, accel, scenario.initial_state(), scenario.disturbance, steps, backend
+    )
+    return np.asarray(result.states[:, -1])
 
 
 def errors(
@@ -282,6 +309,7 @@ def _nominal(scenario: Scenario, backend: str, cable_density: float | None) -> t
         _trajectory_key(scenario),
         (scenario.pd, scenario.time),
         (backend, cable_density),
+        scenario.tolerance.start if scenario.tolerance is not None else None,
     )
     if key not in _NOMINAL:
         fa, pa = robot.frame_anchors[None], robot.platform_anchors[None]
@@ -300,8 +328,9 @@ def run_unit(spec: UnitSpec) -> UnitResult:
     assert sc.tolerance is not None
     robot = sc.robot
     unit_fixed, unit_moving = draws(sc, spec.samples)
-    # Implements eq. (19), read per anchor: a'_i = a_i + r_i, e'_i = e_i + s_i, each anchor
-    # with its own draw in the ball (the printed r and s carry no index i)
+    # Implements eq. (19): a'_i = a_i + r_i, e'_i = e_i + s_i, each draw in the ball. With
+    # displacement = "independent" each anchor has its own draw; with "common" every anchor of
+    # a set shares its sample's one vector, r and s as printed (no index i)
     frame = robot.frame_anchors + spec.radius_fixed * unit_fixed
     platform = robot.platform_anchors + spec.radius_moving * unit_moving
     mode = sc.tolerance.mode

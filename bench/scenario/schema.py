@@ -180,6 +180,10 @@ class ToleranceStudy:
             sample).
         statistic: the statistic over draws the search bounds: ``"percentile"`` (the
             default, ``percentile``), ``"mean"`` or ``"max"``.
+        start: where every closed loop starts: ``"nominal"`` (the default: at the scenario's
+            initial state, the nominal robot's equilibrium, so that a displaced robot first
+            settles) or ``"equilibrium"`` (each loop at its own equilibrium holding the
+            desired state at t = 0, reached by the same closed loop held there first).
     """
 
     mode: str
@@ -198,6 +202,7 @@ class ToleranceStudy:
     displacement: str = "independent"
     error_metric: str = "max"
     statistic: str = "percentile"
+    start: str = "nominal"
 
 
 @dataclass(frozen=True)

@@ -406,6 +406,7 @@ def read_tolerance(top: Table, grid: TimeGrid, robot: Robot) -> ToleranceStudy:
         displacement=table.string("displacement", "independent", ("independent", "common")),
         error_metric=table.string("error_metric", "max", ("max", "rms", "final")),
         statistic=table.string("statistic", "percentile", ("percentile", "mean", "max")),
+        start=table.string("start", "nominal", ("nominal", "equilibrium")),
     )
     table.finish()
     if study.percentile > 100:
