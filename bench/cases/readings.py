@@ -7,8 +7,10 @@ interrupted study resumes; a bar counts the draws. For each reading the study re
 s_ATS [m], their ratio, which error binds first (position or orientation) and along which
 component, the peak tension of the nominal closed loop [N], and the distance to the paper's
 point (12 mm, 3 mm) in decades: ``sqrt(log10(r / 12 mm)^2 + log10(s / 3 mm)^2)``, with the
-ratio's own distance ``|log10(ratio / 4)|``. A radius outside the bracket counts at its
-bound. Stored: ``readings.csv`` (one row per reading) and the summary's ``readings``.
+ratio's own distance ``|log10(ratio / 4)|``, and the ratio's 5-95 % band from a bootstrap of
+the draws (:func:`ratio_band`). A radius outside the bracket is stored at its bound with its
+status; the ratio, its band and the distances are then left empty. Stored: ``readings.csv``
+(one row per reading) and the summary's ``readings``.
 
 Pairings: the screen of :func:`cdrpm_ref.pairings.screen` over the 40 320 pairings is stored
 in ``pairings.json``; the sign-flip pairings that hold the platform (rank 6, margin above
@@ -29,7 +31,15 @@ from typing import Any
 import numpy as np
 
 from bench.cases.options import RunOptions
-from bench.cases.tolerance import BISECTIONS, nominal_tensions, radii_of, summarise
+from bench.cases.tolerance import (
+    BISECTIONS,
+    UnitResult,
+    nominal_tensions,
+    radii_of,
+    spec_for,
+    statistic,
+    summarise,
+)
 from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.scenario.readings import Reading, apply_reading
@@ -43,6 +53,11 @@ MARGIN_MIN = 1e-6
 #: The paper's r_ATS and s_ATS [m] and their ratio.
 PAPER = (0.012, 0.003, 4.0)
 
+#: Bootstrap resamples of each reading's draws for the band of its ratio, and the band's
+#: percentiles.
+BOOTSTRAP = 2000
+BAND = (5.0, 95.0)
+
 COLUMNS = (
     "reading",
     "mode",
@@ -51,6 +66,8 @@ COLUMNS = (
     "error_window_start_s",
     "statistic",
     "error_reference",
+    "start",
+    "samples",
     "kp_n_m",
     "pretension_n",
     "feedforward",
@@ -61,6 +78,8 @@ COLUMNS = (
     "s_ats_m",
     "s_status",
     "ratio",
+    "ratio_band_low",
+    "ratio_band_high",
     "binding_fixed",
     "binding_moving",
     "direction_fixed",
@@ -180,7 +199,11 @@ def row_of(
     assert pd is not None
     r, r_status = _radius(study["ats"].get("fixed"))
     s, s_status = _radius(study["ats"].get("moving"))
-    ratio = r / s if r and s else None
+    both = r_status == s_status == "found"
+    # a radius outside the bracket is a bound: ratio and distance are defined only when both
+    # radii were found
+    ratio = r / s if both and r and s else None
+    band = study.get("ratio_band") or (None, None)
     ms = study["most_sensitive"]
 
     def binding(which: str) -> tuple[str, str]:
@@ -192,7 +215,11 @@ def row_of(
 
     bf, df = binding("fixed")
     bm, dm = binding("moving")
-    distance = math.hypot(math.log10(r / PAPER[0]), math.log10(s / PAPER[1])) if r and s else None
+    distance = (
+        math.hypot(math.log10(r / PAPER[0]), math.log10(s / PAPER[1]))
+        if ratio is not None and r and s
+        else None
+    )
     return {
         "reading": reading.name,
         "mode": tol.mode,
@@ -201,6 +228,8 @@ def row_of(
         "error_window_start_s": tol.error_window_start,
         "statistic": tol.statistic,
         "error_reference": tol.error_reference,
+        "start": tol.start,
+        "samples": tol.samples,
         "kp_n_m": pd.kp,
         "pretension_n": pd.pretension,
         "feedforward": pd.feedforward,
@@ -211,6 +240,8 @@ def row_of(
         "s_ats_m": s,
         "s_status": s_status,
         "ratio": ratio,
+        "ratio_band_low": band[0],
+        "ratio_band_high": band[1],
         "binding_fixed": bf,
         "binding_moving": bm,
         "direction_fixed": df,
@@ -220,6 +251,46 @@ def row_of(
         "peak_tension_n": peak,
         "screen_estimate_m": estimate,
     }
+
+
+def ratio_band(
+    sc: Scenario,
+    results: dict[str, UnitResult],
+    found: dict[str, dict[str, Any]],
+    seed: int,
+) -> tuple[float, float] | None:
+    """The :data:`BAND` percentiles of r_ATS / s_ATS over :data:`BOOTSTRAP` resamples of the
+    draws, or None unless both anchor sets' radii were found.
+
+    Each resample redraws, with replacement, the per-draw errors of the unit at each set's
+    found radius rho (the frame's and the platform's draws are independent and resampled
+    independently), takes the study's statistic over them, and moves the radius to where that
+    statistic meets the tighter target, to first order in the radius (the errors grow
+    linearly there, ``tests/test_tolerance.py``): ``rho min(T_p / e_p, T_o / e_o)`` [m].
+    """
+    tol = sc.tolerance
+    assert tol is not None
+    if any(found.get(k, {}).get("status") != "found" for k in ("fixed", "moving")):
+        return None
+    prefix = "induced" if tol.error_reference == "nominal" else "tracking"
+    rng = np.random.default_rng(seed)
+    radii = {}
+    for k in ("fixed", "moving"):
+        pair = found[k]["radius"]
+        unit = results[spec_for(sc, tol.samples, k, pair, "numba").key]
+        pos = np.asarray(getattr(unit, f"{prefix}_position"))
+        ang = np.asarray(getattr(unit, f"{prefix}_orientation"))
+        picks = rng.integers(0, pos.size, size=(BOOTSTRAP, pos.size))
+        scale = [
+            min(
+                tol.target_position_error / statistic(pos[i], sc),
+                tol.target_orientation_error / statistic(ang[i], sc),
+            )
+            for i in picks
+        ]
+        radii[k] = max(pair) * np.asarray(scale)
+    low, high = np.percentile(radii["fixed"] / radii["moving"], BAND)
+    return float(low), float(high)
 
 
 def _csv(rows: list[dict[str, Any]]) -> str:
@@ -250,8 +321,10 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     items = readings_of(scenario, pairings)
     studies = [apply_reading(scenario, r, i) for i, (r, _) in enumerate(items)]
     total = sum(
-        (sum(len(radii_of(sc, s)) for s in tol.which) + BISECTIONS * len(tol.which)) * tol.samples
+        (sum(len(radii_of(sc, s)) for s in tol.which) + BISECTIONS * len(tol.which))
+        * sc.tolerance.samples
         for sc in studies
+        if sc.tolerance is not None
     )
     dask = None if options.scheduler is None else DaskExecutor(options.scheduler)
     executor = local_executor if dask is None else dask
@@ -270,7 +343,11 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
                 found = sweep.search(bar)
                 curves = summarise(sc, sweep.results)
                 ats = {s: _ats_entry(found[s], s) for s in found}
-                study = {"ats": ats, "most_sensitive": most_sensitive(curves, sc, ats)}
+                study = {
+                    "ats": ats,
+                    "most_sensitive": most_sensitive(curves, sc, ats),
+                    "ratio_band": ratio_band(sc, sweep.results, found, tol.seed + i),
+                }
                 peak = float(np.max(nominal_tensions(sc)))
                 rows.append(row_of(reading, sc, study, peak, estimate))
                 if sweep.failed_units:
@@ -295,6 +372,12 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
         "target_orientation_error_rad": tol.target_orientation_error,
         "paper": {"r_ats_m": PAPER[0], "s_ats_m": PAPER[1], "ratio": PAPER[2]},
         "distance": "sqrt(log10(r/12 mm)^2 + log10(s/3 mm)^2) [decades]",
+        "ratio_band": {
+            "percentiles": list(BAND),
+            "resamples": BOOTSTRAP,
+            "method": "bootstrap of the draws at each found radius, the radius moved to first "
+            "order to where the resampled statistic meets the tighter target",
+        },
         "pairings": pairings,
         "readings": rows,
         "failed_units": failed,

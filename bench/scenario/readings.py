@@ -4,8 +4,8 @@ reading of the paper's unknowns, each a set of overrides of the file's own study
 Every reading is a table with a ``name`` and any of the keys below; what it does not name is
 the file's (``[tolerance]``, ``[pd]``, ``[trajectory]``, ``[robot]``):
 
-* ``[tolerance]`` keys: ``mode``, ``displacement``, ``error_metric``, ``error_window_start``
-  [s], ``statistic``, ``error_reference``;
+* ``[tolerance]`` keys: ``mode``, ``samples``, ``start``, ``displacement``,
+  ``error_metric``, ``error_window_start`` [s], ``statistic``, ``error_reference``;
 * ``[pd]`` keys: ``kp`` [N/m], ``kd`` [N s/m], ``pretension`` [N], ``feedforward``;
 * ``trajectory``: the name of a table of ``readings.trajectories`` (keys of
   ``[trajectory]``), or ``"file"`` for the file's own;
@@ -33,6 +33,8 @@ from .table import ScenarioError, Table
 
 _TOLERANCE_KEYS = (
     "mode",
+    "samples",
+    "start",
     "displacement",
     "error_metric",
     "error_window_start",
