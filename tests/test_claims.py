@@ -14,7 +14,15 @@ from pathlib import Path
 
 import pytest
 
-from bench.report.claims_table import CLAIMS, REFUTED, REPRODUCED, STATUSES
+from bench.report.claims_table import (
+    CLAIMS,
+    NOT_REPRODUCED,
+    NOT_TESTED,
+    PARTLY,
+    REFUTED,
+    REPRODUCED,
+    STATUSES,
+)
 from bench.report.load import Inputs, ScenarioResults, collect
 from bench.report.page import Report
 from bench.report.sections.claims import claims, verdicts
@@ -44,7 +52,8 @@ def test_there_are_at_least_15_claims_with_known_statuses() -> None:
     keys = {c.key for c in CLAIMS}
     must = {"table_i", "pairing", "eq2", "eq6", "eq7", "eq10", "eq12", "gyroscopic"}
     must |= {"runge_kutta", "static", "fig4", "radial", "tension", "tracking", "ats", "ratio"}
-    must |= {"z_orientation", "cable_weight"}
+    must |= {"z_orientation", "cable_weight", "platform_points", "factor_rationale", "eq19"}
+    must |= {"pd_vibration", "tool_offset", "overconstraint", "target_vs_tracking"}
     assert must <= keys, must - keys
 
 
@@ -81,12 +90,19 @@ def test_statuses_follow_the_stored_numbers() -> None:
     inertia = copy.deepcopy(six["cable_inertia"])
     inertia["peak_tension_N"] = 345.0
     assert _status(_with(inputs, "pd.six_dof", {"cable_inertia": inertia}), "tension") == REPRODUCED
-    # the cables' inertial forces above the weight's 0.099 N: the omission would be justified
+    # the weight's 0.099 N is below 0.1 % of the 100 N tension but above the cables' inertial
+    # forces; with inertial forces above it both readings justify the omission
     inertia = copy.deepcopy(six["cable_inertia"])
     inertia["max_radial_inertial_N"] = 0.5  # [N]
     changed = _with(inputs, "pd.six_dof", {"cable_inertia": inertia})
-    assert _status(inputs, "cable_weight") == REFUTED
+    assert _status(inputs, "cable_weight") == PARTLY
     assert _status(changed, "cable_weight") == REPRODUCED
+    # a tracking error of 2e-5 m, above the 1.5e-5 m target, leaves the target unreachable
+    tracking = copy.deepcopy(six["tracking"])
+    assert _status(inputs, "target_vs_tracking") == PARTLY
+    tracking["mujoco"]["max_tracking_position_error_m"] = 2e-5  # [m]
+    changed = _with(inputs, "pd.six_dof", {"tracking": tracking})
+    assert _status(changed, "target_vs_tracking") == REFUTED
 
 
 def test_ats_rules_read_the_radii() -> None:
@@ -109,7 +125,7 @@ def test_ats_rules_read_the_radii() -> None:
     summary["sensitivity_ratio"] = 1.3 / 1.2
     far = copy.copy(inputs)
     far.tolerance = [ScenarioResults(study.folder, summary)]
-    assert _status(far, "ats") == REFUTED
+    assert _status(far, "ats") == NOT_REPRODUCED
     assert _status(far, "ratio") == REFUTED
 
 
@@ -139,3 +155,79 @@ def test_pd_scenarios_call_the_gain_the_bench_s_choice() -> None:
     for f, ln in lines:
         assert "this bench's choice" in ln, f"{f.name}: {ln}"
         assert "as in the paper" not in ln, f"{f.name}: {ln}"
+
+
+def _reading(name: str, mode: str, ratio: float, band: tuple[float, float], **over: object) -> dict:
+    """A readings-study row: the file's settings in ``mode`` but for ``over``; radii [m]."""
+    row: dict[str, object] = {
+        "reading": name, "mode": mode, "displacement": "independent", "error_metric": "max",
+        "error_window_start_s": 0.0, "statistic": "percentile", "error_reference": "nominal",
+        "start": "nominal", "samples": 32, "kp_n_m": 3.5e4, "pretension_n": 100.0,
+        "feedforward": "inverse_dynamics", "trajectory": "file", "pairing": "file",
+        "r_ats_m": 1e-5 * ratio, "r_status": "found", "s_ats_m": 1e-5, "s_status": "found",
+        "ratio": ratio, "ratio_band_low": band[0], "ratio_band_high": band[1],
+        "binding_fixed": "orientation", "binding_moving": "orientation",
+        "direction_fixed": "rz", "direction_moving": "rz", "distance_decades": 3.0,
+    }  # fmt: skip
+    row.update(over)
+    return row
+
+
+def test_reading_claims_follow_the_ratio_bands_and_bindings() -> None:
+    """The platform-points claim counts the readings whose ratio band lies above 1; the
+    factor-4 rationale reads each mode's first reading; the orientation claim counts the
+    readings where position binds first."""
+    inputs = _committed_inputs()
+    assert any(s.id == "tolerance_readings" for s in inputs.scenarios)
+    above = [
+        _reading("a", "assembly", 2.0, (1.5, 2.5)),
+        _reading("m", "model", 2.0, (1.5, 2.5)),
+        _reading("d", "directions", 20.0, (15.0, 25.0)),
+    ]
+    every = _with(inputs, "tolerance_readings", {"readings": above})
+    assert _status(every, "platform_points") == REPRODUCED
+    assert _status(every, "factor_rationale") == REPRODUCED
+    mixed = [_reading("a", "assembly", 1.1, (0.8, 1.4)), *above[1:]]
+    mixed.append(_reading("c", "directions", 0.9, (0.7, 0.95), displacement="common"))
+    some = _with(inputs, "tolerance_readings", {"readings": mixed})
+    assert _status(some, "platform_points") == PARTLY
+    assert "in 2 of 4 readings" in dict(verdicts(Report(some)))["platform_points"].evidence
+    assert _status(some, "factor_rationale") == PARTLY
+    # a reading whose radii fell below the searched range has no ratio and is not counted
+    low = _reading("w", "assembly", 1.0, (1.0, 1.0), r_status="below_bracket")
+    low.update(ratio=None, ratio_band_low=None, ratio_band_high=None)
+    counted = _with(inputs, "tolerance_readings", {"readings": [*mixed, low]})
+    assert "in 2 of 4 readings" in dict(verdicts(Report(counted)))["platform_points"].evidence
+    # orientation binds everywhere in the synthetic rows; position binding makes it partly
+    bound = [_reading("a", "assembly", 1.1, (0.8, 1.4), binding_fixed="position"), *above[1:]]
+    turned = _with(inputs, "tolerance_readings", {"readings": bound})
+    text = dict(verdicts(Report(turned)))["z_orientation"].evidence
+    assert "position binds first for the frame anchors in 1 and for the platform anchors in 0" in (
+        text
+    )
+    assert _status(turned, "z_orientation") == PARTLY
+
+
+def test_claims_without_stored_evidence_say_not_tested() -> None:
+    found = dict(verdicts(Report(_committed_inputs())))
+    for key in ("pd_vibration", "tool_offset", "overconstraint"):
+        assert found[key].status == NOT_TESTED, key
+        assert "no stored" in found[key].evidence, key
+
+
+def test_readings_table_prints_below_range_for_undefined_ratios() -> None:
+    from bench.report.sections.readings import readings_section
+
+    inputs = _committed_inputs()
+    low = _reading("worst", "assembly", 1.0, (1.0, 1.0), r_status="below_bracket")
+    low.update(s_status="below_bracket", ratio=None, distance_decades=None)
+    low.update(ratio_band_low=None, ratio_band_high=None, peak_tension_n=130.0)
+    base = _reading("base", "assembly", 1.1, (0.8, 1.4), peak_tension_n=130.0)
+    changed = _with(inputs, "tolerance_readings", {"readings": [base, low]})
+    sec = readings_section(Report(changed))
+    assert sec is not None
+    rows = next(b["table"]["rows"] for b in sec.blocks if b["kind"] == "table")
+    worst = next(r for r in rows if r[0]["text"] == "worst")
+    assert worst[3]["text"] == "below range"  # ratio
+    assert worst[5]["text"] == "below range"  # distance
+    assert "1 reading(s) with a radius outside the searched range are left out" in str(sec.blocks)

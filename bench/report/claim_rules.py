@@ -29,8 +29,11 @@ from cdrpm_ref.robot import Robot
 REPRODUCED = "reproduced"
 REFUTED = "refuted"
 PARTLY = "partly"
+NOT_REPRODUCED = "not reproduced"  # the bench's readings miss the paper's figure, yet the
+# paper's unknowns (gains, pretension) scale it, so the figure is not shown wrong
 NOT_TESTABLE = "not testable"
-STATUSES = (REPRODUCED, REFUTED, PARTLY, NOT_TESTABLE)
+NOT_TESTED = "not tested"  # checkable, but no stored run measures it (the reason is given)
+STATUSES = (REPRODUCED, REFUTED, PARTLY, NOT_REPRODUCED, NOT_TESTABLE, NOT_TESTED)
 
 #: Table I of the paper: frame half sizes (x, y, z) [m], platform half size [m], mass [kg],
 #: moment of inertia [kg m^2], cable density [kg/m].
@@ -96,6 +99,100 @@ def _deg(rad: float) -> str:
     return fmt(math.degrees(rad), "degree", 2)
 
 
+def _readings(inputs: Inputs) -> list[dict[str, Any]]:
+    """The rows of the readings study (kind ``tolerance_readings``), or none."""
+    for s in inputs.scenarios:
+        if s.kind == "tolerance_readings":
+            rows = s.summary.get("readings")
+            return [r for r in rows if isinstance(r, dict)] if isinstance(rows, list) else []
+    return []
+
+
+#: The fields that make a reading: two readings that differ in one of them alone isolate it.
+READING_FIELDS = (
+    "mode",
+    "displacement",
+    "error_metric",
+    "error_window_start_s",
+    "statistic",
+    "error_reference",
+    "start",
+    "samples",
+    "kp_n_m",
+    "pretension_n",
+    "feedforward",
+    "trajectory",
+    "pairing",
+)
+
+
+def _base(rows: list[dict[str, Any]], mode: str) -> dict[str, Any] | None:
+    """A mode's first reading: the file's settings in that mode (the readings' reference)."""
+    return next((r for r in rows if r.get("mode") == mode), None)
+
+
+def _varies_only(row: dict[str, Any], base: dict[str, Any], *keys: str) -> bool:
+    """Whether ``row`` differs from ``base`` in no field but ``keys``."""
+    return all(row.get(k) == base.get(k) for k in READING_FIELDS if k not in keys)
+
+
+def _found(row: dict[str, Any]) -> bool:
+    """Both radii of a reading inside the searched bracket (its ratio is defined)."""
+    return row.get("ratio") is not None and row.get("r_status") == row.get("s_status") == "found"
+
+
+def _span(values: list[float], unit: str = "", sig: int = 2) -> str:
+    """``lo to hi unit`` (one value when they agree), exponents without a plus sign."""
+    lo, hi = min(values), max(values)
+    text = fmt(lo, unit, sig) if lo == hi else f"{fmt(lo, '', sig)} to {fmt(hi, unit, sig)}"
+    return text.replace("e+0", "e").replace("e+", "e")
+
+
+def _band(row: dict[str, Any]) -> str:
+    lo, hi = row.get("ratio_band_low"), row.get("ratio_band_high")
+    if lo is None or hi is None:
+        return fmt(row.get("ratio"), "", 3)
+    return f"{fmt(row['ratio'], '', 3)} (band {fmt(lo, '', 3)}–{fmt(hi, '', 3)})"
+
+
+def _side(row: dict[str, Any]) -> str | None:
+    """Where a reading's ratio band lies against 1: ``"above"`` (the platform anchors are the
+    more sensitive beyond sampling noise), ``"below"``, ``"within"``, or None (no band)."""
+    lo, hi = row.get("ratio_band_low"), row.get("ratio_band_high")
+    if lo is None or hi is None or not _found(row):
+        return None
+    return "above" if lo > 1.0 else "below" if hi < 1.0 else "within"
+
+
+def startup_transient(inputs: Inputs) -> str | None:
+    """What starting each robot at its own equilibrium changes, per mode: r_ATS and s_ATS [m]
+    of the readings that differ from their mode's first only by ``start``; None without
+    them."""
+    rows = _readings(inputs)
+    parts = []
+    for mode in ("assembly", "model", "directions"):
+        base = _base(rows, mode)
+        if base is None or not _found(base):
+            continue
+        for r in rows:
+            if r.get("start") == "equilibrium" and _found(r) and _varies_only(r, base, "start"):
+                parts.append(
+                    f"{mode}: r {fmt(base['r_ats_m'], 'm', 3)} → {fmt(r['r_ats_m'], 'm', 3)} "
+                    f"({fmt(100 * (r['r_ats_m'] / base['r_ats_m'] - 1), '%', 2)}), s "
+                    f"{fmt(base['s_ats_m'], 'm', 3)} → {fmt(r['s_ats_m'], 'm', 3)} "
+                    f"({fmt(100 * (r['s_ats_m'] / base['s_ats_m'] - 1), '%', 2)})"
+                )
+    if not parts:
+        return None
+    return (
+        "The error is the maximum over the run, and every displaced robot starts at the "
+        "nominal robot's equilibrium pose: it first settles to its own equilibrium, and that "
+        "start-up transient is part of the maximum. Started at its own equilibrium (the "
+        "closed loop held at the first desired pose until it rests, tolerance.start = "
+        '"equilibrium"), the radii become: ' + "; ".join(parts) + "."
+    )
+
+
 # ------------------------------------------------------------------------------- rules
 def table_i(_: Inputs) -> Verdict:
     """Table I against the KNTU CDRPM preset: frame and platform half sizes [m], mass [kg],
@@ -124,17 +221,24 @@ def table_i(_: Inputs) -> Verdict:
 
 
 def rank(inputs: Inputs) -> Verdict:
-    """Rank of the Jacobian at the centre for the crossed and plain pairings
-    (``reference_demo.json``)."""
+    """Rank of the Jacobian at the centre of the preset (crossed) pairing
+    (``reference_demo.json``) and its redundancy, cables minus six."""
     ranks = {p: _demo(inputs, p, "jacobian_rank_at_centre") for p in ("crossed", "plain")}
-    if None in ranks.values():
-        return _absent("reference_demo.json: <pairing>.jacobian_rank_at_centre")
-    full = [p for p, r in ranks.items() if r == 6]
-    status = REPRODUCED if len(full) == 2 else PARTLY if full else REFUTED
+    if ranks["crossed"] is None:
+        return _absent("reference_demo.json: crossed.jacobian_rank_at_centre")
+    cables = Robot.kntu_cdrpm().n_cables
+    ok = ranks["crossed"] == 6 and cables - 6 == 2
+    plain = (
+        f" The plain pairing (rank {ranks['plain']}) is the bench's own construct, drawn "
+        "below for comparison; the paper names no pairing."
+        if ranks["plain"] is not None
+        else ""
+    )
     return Verdict(
-        status,
-        f"rank of J at the centre: crossed {ranks['crossed']}, plain {ranks['plain']}; only a "
-        "rank-6 pairing gives six degrees of freedom (the plain one makes no moment about y).",
+        REPRODUCED if ok else REFUTED,
+        f"the preset (crossed pairing): rank of J at the centre {ranks['crossed']} with "
+        f"{cables} cables, so six degrees of freedom and {cables - 6} degrees of redundancy."
+        + plain,
     )
 
 
@@ -272,8 +376,9 @@ def implicit(inputs: Inputs) -> Verdict:
         return _absent("reference_demo.json: integrators.IDA_*")
     return Verdict(
         REPRODUCED if p < 1e-8 else PARTLY,
-        f"the implicit form (13) integrated by SUNDIALS IDA (the counterpart of ode15i) agrees "
-        f"with the explicit form under DOP853 to {fmt(p, 'm')} and {fmt(a, 'rad')} over 5 s.",
+        f"the implicit form (13) integrated by SUNDIALS IDA, an integrator for implicit "
+        f"equations, agrees with the explicit form under DOP853 to {fmt(p, 'm')} and "
+        f"{fmt(a, 'rad')} over 5 s.",
     )
 
 
@@ -406,10 +511,34 @@ def tracking(inputs: Inputs) -> Verdict:
     p = max(float(m.get("max_tracking_position_error_m", 0.0)) for m in values)
     a = max(float(m.get("max_tracking_orientation_error_rad", 0.0)) for m in values)
     inside = p < PAPER_POSITION_BOUND and a < PAPER_ORIENTATION_BOUND
+    elastic = []
+    for s in _prefixed(inputs, "pd."):
+        if "cables" not in s.summary:
+            continue
+        worst = max(
+            (
+                float(m.get("max_tracking_position_error_m", 0.0))
+                for m in s.summary.get("tracking", {}).values()
+                if isinstance(m, dict)
+            ),
+            default=0.0,
+        )
+        if worst > PAPER_POSITION_BOUND:
+            elastic.append(f"{s.id} {fmt(worst, 'm')}")
+    margin = min(PAPER_POSITION_BOUND / p, PAPER_ORIENTATION_BOUND / a) if p and a else None
     return Verdict(
         REPRODUCED if inside else REFUTED,
-        f"worst over {len(rows)} PD runs and every engine: {fmt(p, 'm')} and {fmt(a, 'rad')} "
-        f"({_deg(a)}), against 1e-4 m and 0.05 degree. The gains are this bench's.",
+        f"worst over {len(rows)} PD runs of rigid cables and every engine: {fmt(p, 'm')} and "
+        f"{fmt(a, 'rad')} ({_deg(a)}), against 1e-4 m and 0.05 degree: "
+        + (f"about {margin:.0f} times inside the tighter bound. " if margin else "")
+        + "The paper gives neither gains nor feedforward; this shows only that the bound is "
+        "reachable with this bench's gains and inverse-dynamics "
+        "feedforward, not what the paper's controller did."
+        + (
+            " With elastic cables the same law exceeds 0.1 mm: " + "; ".join(elastic) + "."
+            if elastic
+            else ""
+        ),
     )
 
 
@@ -425,9 +554,12 @@ def _radius(s: ScenarioResults, which: str) -> float | None:
     return float(r) if r is not None else None
 
 
+_ORDER = (REPRODUCED, PARTLY, REFUTED, NOT_REPRODUCED, NOT_TESTABLE)
+
+
 def ats(inputs: Inputs) -> Verdict:
     """The ATS radii [m] of the fixed (r) and moving (s) anchors against the paper's, each
-    within a factor :data:`ATS_FACTOR`."""
+    within a factor :data:`ATS_FACTOR`; the readings show which radii the unknowns scale."""
     studies = _studies(inputs)
     if not studies:
         return _absent("tolerance.*/summary.json ats")
@@ -440,43 +572,138 @@ def ats(inputs: Inputs) -> Verdict:
             for x, k in ((r, "fixed"), (q, "moving"))
         ]
         parts.append(f"{s.id}: r {fmt(r, 'm', 3)}, s {fmt(q, 'm', 3)}")
-        here = REPRODUCED if all(near) else PARTLY if any(near) else REFUTED
-        best = min((best, here), key=lambda v: (REPRODUCED, PARTLY, REFUTED, NOT_TESTABLE).index(v))
-    return Verdict(best, "; ".join(parts) + ", against r_ATS = 0.012 m and s_ATS = 0.003 m.")
+        here = REPRODUCED if all(near) else PARTLY if any(near) else NOT_REPRODUCED
+        best = min((best, here), key=_ORDER.index)
+    text = "; ".join(parts) + ", against r_ATS = 0.012 m and s_ATS = 0.003 m."
+    rows = [r for r in _readings(inputs) if _found(r)]
+    robust = [r for r in rows if r["mode"] in ("assembly", "model") and r["pairing"] == "file"]
+    base = _base(rows, "directions")
+    if robust:
+        text += (
+            f" Across the {len(robust)} assembly and model readings of the preset pairing, r "
+            f"is {_span([r['r_ats_m'] for r in robust], 'm')} and s "
+            f"{_span([r['s_ats_m'] for r in robust], 'm')}: those radii stand whatever the "
+            "unknowns."
+        )
+    if base is not None:
+        scaled = [r for r in rows if _varies_only(r, base, "kp_n_m", "pretension_n")]
+        if len(scaled) > 1:
+            text += (
+                " In the directions reading they scale with the paper's unknown gain and "
+                f"pretension (kp {_span([r['kp_n_m'] for r in scaled], 'N/m')}, pretension "
+                f"{_span([r['pretension_n'] for r in scaled], 'N')}): r "
+                f"{_span([r['r_ats_m'] for r in scaled], 'm')}, s "
+                f"{_span([r['s_ats_m'] for r in scaled], 'm')}, so the paper's radii are not "
+                "reproduced rather than refuted."
+            )
+    return Verdict(best, text)
 
 
 def ratio(inputs: Inputs) -> Verdict:
-    """The sensitivity ratio r_ATS / s_ATS of each study against the paper's, reproduced within
-    :data:`RATIO_BAND`."""
+    """The sensitivity ratio r_ATS / s_ATS of each study and each reading against the
+    paper's, reproduced within :data:`RATIO_BAND`."""
     studies = [s for s in _studies(inputs) if s.summary.get("sensitivity_ratio") is not None]
     if not studies:
         return _absent("tolerance.*/summary.json sensitivity_ratio")
     ratios = {s.id: float(s.summary["sensitivity_ratio"]) for s in studies}
-    inside = [k for k, v in ratios.items() if RATIO_BAND[0] <= v <= RATIO_BAND[1]]
-    return Verdict(
-        REPRODUCED if inside else REFUTED,
+    rows = [r for r in _readings(inputs) if _found(r)]
+    every = list(ratios.values()) + [float(r["ratio"]) for r in rows]
+    inside = [v for v in every if RATIO_BAND[0] <= v <= RATIO_BAND[1]]
+    text = (
         "r_ATS / s_ATS: "
         + "; ".join(f"{k} {fmt(v, '', 3)}" for k, v in ratios.items())
-        + f", against {fmt(PAPER_SENSITIVITY, '', 2)} (reproduced within 3 to 5).",
+        + f", against {fmt(PAPER_SENSITIVITY, '', 2)} (reproduced within 3 to 5)."
     )
+    if rows:
+        below = [v for v in every if v < PAPER_SENSITIVITY]
+        above = [v for v in every if v > PAPER_SENSITIVITY]
+        text += (
+            f" Of the {len(rows)} readings with both radii found (the readings study), none "
+            f"has a ratio between {fmt(max(below, default=None), '', 3)} and "
+            f"{fmt(min(above, default=None), '', 3)}."
+            if not inside
+            else f" {len(inside)} readings or studies lie within 3 to 5."
+        )
+        kept = []
+        for mode in ("assembly", "directions"):
+            base = _base(rows, mode)
+            if base is None:
+                continue
+            same = [r for r in rows if _varies_only(r, base, "kp_n_m", "pretension_n")]
+            if len(same) > 1:
+                kept.append(
+                    f"{mode} {_span([r['ratio'] for r in same], '', 3)} over kp "
+                    f"{_span([r['kp_n_m'] for r in same], 'N/m')} and pretension "
+                    f"{_span([r['pretension_n'] for r in same], 'N')}"
+                )
+        if kept:
+            text += (
+                " The gain and the pretension, which the paper does not give, keep the ratio: "
+                + "; ".join(kept)
+                + "."
+            )
+    return Verdict(REPRODUCED if inside else REFUTED, text)
+
+
+def _groups(rows: list[dict[str, Any]]) -> str:
+    """Per mode and displacement model, how many readings' ratio bands lie above, around and
+    below 1."""
+    out = []
+    keys = sorted({(r["mode"], r["displacement"]) for r in rows if _side(r)})
+    for mode, disp in keys:
+        sides = [_side(r) for r in rows if (r["mode"], r["displacement"]) == (mode, disp)]
+        counts = ", ".join(f"{sides.count(k)} {k}" for k in ("above", "within", "below"))
+        out.append(f"{mode} with {disp} draws: {counts}")
+    return "; ".join(out)
 
 
 def platform_more(inputs: Inputs) -> Verdict:
-    """The platform anchors are the more sensitive: s_ATS < r_ATS (ratio above 1) in every
-    study."""
+    """The platform anchors are the more sensitive: s_ATS < r_ATS beyond sampling noise, the
+    ratio's 5-95 % bootstrap band above 1, in every reading of the readings study."""
     studies = [s for s in _studies(inputs) if s.summary.get("sensitivity_ratio") is not None]
-    if not studies:
-        return _absent("tolerance.*/summary.json sensitivity_ratio")
-    more = [float(s.summary["sensitivity_ratio"]) > 1.0 for s in studies]
-    return Verdict(
-        REPRODUCED if all(more) else PARTLY if any(more) else REFUTED,
-        f"s_ATS < r_ATS in {sum(more)} of {len(more)} studies (ratio above 1).",
+    rows = [r for r in _readings(inputs) if _side(r)]
+    if not rows:
+        return _absent("tolerance_readings/summary.json readings.*.ratio_band_*")
+    sides = [_side(r) for r in rows]
+    above = sides.count("above")
+    status = REPRODUCED if above == len(rows) else PARTLY if above else REFUTED
+    text = (
+        f"the ratio r_ATS / s_ATS above 1 beyond its 5–95 % bootstrap band (readings study) "
+        f"in {above} of {len(rows)} readings with both radii found: {_groups(rows)}."
     )
+    if studies:
+        text += " The tolerance studies: " + "; ".join(
+            f"{s.id} {fmt(s.summary['sensitivity_ratio'], '', 3)} "
+            f"({s.summary.get('samples')} draws)"
+            for s in studies
+        )
+        many = [
+            r
+            for r in rows
+            if r["mode"] == "assembly"
+            and r["samples"] == max(int(s.summary.get("samples") or 0) for s in studies)
+        ]
+        text += f"; the assembly reading with as many draws has {_band(many[0])}." if many else "."
+    text += (
+        " In assembly and model the PD servoes the cable lengths and L_i = |g + E_i − a_i| "
+        "weighs both anchors alike, so to first order r = s."
+    )
+    common = [r for r in rows if r["displacement"] == "common"]
+    if common and all(r["ratio"] < 1.0 for r in common):
+        text += (
+            f" Under one common displacement per set the platform is the less sensitive in "
+            f"all {len(common)} readings (ratios {_span([r['ratio'] for r in common], '', 3)})."
+        )
+    holding = sorted({(r["mode"], r["displacement"]) for r in rows if _side(r) == "above"})
+    if holding:
+        text += " The claim holds in: " + ", ".join(f"{m} with {d} draws" for m, d in holding)
+        text += "."
+    return Verdict(status, text)
 
 
 def component(inputs: Inputs) -> Verdict:
     """At the found radii, the orientation error binds first and the rotation about z is the
-    largest rotation component."""
+    largest rotation component, in the tolerance studies and across the readings."""
     found = []
     for s in _studies(inputs):
         for which, m in (s.summary.get("most_sensitive") or {}).items():
@@ -486,13 +713,30 @@ def component(inputs: Inputs) -> Verdict:
         return _absent("tolerance.*/summary.json most_sensitive")
     orient = [b == "orientation" for _, _, b, _ in found]
     about_z = [c == "rz" for _, _, _, c in found]
-    status = REPRODUCED if all(orient) and all(about_z) else PARTLY if any(about_z) else REFUTED
-    return Verdict(
-        status,
-        f"at the found radii the orientation error binds first in {sum(orient)} of "
+    text = (
+        f"in the tolerance studies the orientation error binds first in {sum(orient)} of "
         f"{len(found)} anchor sets, and the rotation about z is the largest rotation component "
-        f"in {sum(about_z)} of {len(found)}.",
+        f"in {sum(about_z)} of {len(found)}."
     )
+    rows = [r for r in _readings(inputs) if r.get("binding_fixed") and r.get("binding_moving")]
+    everywhere = all(orient) and all(about_z)
+    if rows:
+        pos = {k: sum(r[f"binding_{k}"] == "position" for r in rows) for k in ("fixed", "moving")}
+        turned = [
+            r[f"direction_{k}"] == "rz"
+            for r in rows
+            for k in ("fixed", "moving")
+            if r[f"binding_{k}"] == "orientation"
+        ]
+        text += (
+            f" Across the {len(rows)} readings position binds first for the frame anchors in "
+            f"{pos['fixed']} and for the platform anchors in {pos['moving']}; where orientation "
+            f"binds, the rotation about z leads in {sum(turned)} of {len(turned)} anchor sets."
+        )
+        everywhere = everywhere and not pos["fixed"] and not pos["moving"] and all(turned)
+        orient.append(len(turned) > 0)
+    status = REPRODUCED if everywhere else PARTLY if any(orient) else REFUTED
+    return Verdict(status, text)
 
 
 def grows(inputs: Inputs) -> Verdict:
@@ -522,7 +766,8 @@ def grows(inputs: Inputs) -> Verdict:
 
 def cable_weight(inputs: Inputs) -> Verdict:
     """Each cable's weight [N] at its platform anchor (catenary model, at the centre) against
-    the cables' largest inertial force [N] in the PD runs."""
+    the two readings of the paper's "dynamic induced forces": the cables' largest inertial
+    force [N] in the PD runs, and the cable tension [N]."""
     cw = _demo(inputs, "cable_weight")
     if not isinstance(cw, dict) or "downward_load_per_cable_N" not in cw:
         return _absent("reference_demo.json: cable_weight")
@@ -537,16 +782,169 @@ def cable_weight(inputs: Inputs) -> Verdict:
     )
     total = float(cw.get("total_downward_load_N", math.nan))
     platform = float(cw.get("platform_weight_N", math.nan))
+    tension = float(cw.get("tension_N", math.nan))
     text = (
-        f"measured by the catenary model (cdrpm_ref.catenary_statics) at the centre, 100 N per "
-        f"drive: each cable's weight adds {fmt(per, 'N', 2)} downward at its platform anchor, "
-        f"{fmt(total, 'N', 3)} for the eight, {fmt(100 * total / platform, '%', 2)} of the "
-        f"platform's weight {fmt(platform, 'N', 3)}"
+        f"measured by the catenary model (cdrpm_ref.catenary_statics) at the centre, "
+        f"{fmt(tension, 'N', 3)} per drive: each cable's weight adds {fmt(per, 'N', 2)} "
+        f"downward at its platform anchor, {fmt(total, 'N', 3)} for the eight, "
+        f"{fmt(100 * total / platform, '%', 2)} of the platform's weight "
+        f"{fmt(platform, 'N', 3)}"
+    )
+    against_tension = per < PAPER_RADIAL_RATIO * tension
+    text += (
+        f". Read as the forces the cables carry, the weight is "
+        f"{fmt(100 * per / tension, '%', 2)} of the tension: "
+        + ("negligible, as the paper says" if against_tension else "not negligible")
     )
     if inertial is None:
-        return Verdict(NOT_TESTABLE, text + "; no PD run to compare the inertial forces with.")
+        return Verdict(
+            REPRODUCED if against_tension else REFUTED,
+            text + "; no PD run to compare the cables' inertial forces with.",
+        )
+    against_inertia = per < inertial
+    text += (
+        f". Read as the cables' own inertial forces, the largest in the PD runs is "
+        f"{fmt(inertial, 'N', 2)}, {fmt(per / inertial, '', 2)} times "
+        + (
+            "smaller than the weight: the weight is not negligible beside them"
+            if not against_inertia
+            else "larger than the weight, as the paper says"
+        )  # fmt: skip
+        + "."
+    )
+    both = (against_tension, against_inertia)
+    return Verdict(REPRODUCED if all(both) else PARTLY if any(both) else REFUTED, text)
+
+
+# ----------------------------------------------------------------- claims on the readings
+def factor_rationale(inputs: Inputs) -> Verdict:
+    """The paper's reason for the factor 4 (E_i enters J through E_i x S_i, a_i only through
+    S_i): per mode, whether the first reading's ratio band lies above 1."""
+    rows = _readings(inputs)
+    bases = [(m, _base(rows, m)) for m in ("assembly", "model", "directions")]
+    seen = [(m, b) for m, b in bases if b is not None and _side(b)]
+    if not seen:
+        return _absent("tolerance_readings/summary.json readings.*.ratio_band_*")
+    holds = [m for m, b in seen if _side(b) == "above"]
+    status = REPRODUCED if len(holds) == len(seen) else PARTLY if holds else REFUTED
     return Verdict(
-        REFUTED if per > inertial else REPRODUCED,
-        text + f"; the cables' largest inertial force in the PD runs is {fmt(inertial, 'N', 2)}, "
-        f"{fmt(per / inertial, '', 2)} times smaller. Both stay below 0.1 % of the 100 N tension.",
+        status,
+        "r_ATS / s_ATS with a draw per anchor: "
+        + "; ".join(f"{m} {_band(b)}" for m, b in seen)
+        + ". The moment arm E_i × Ŝ_i makes the platform anchors weigh more only where the "
+        "error acts through the force directions alone"
+        + (f" ({', '.join(holds)})" if holds else "")
+        + ". Where the PD servoes the displaced lengths (assembly, model), the error of the "
+        "length L_i = |g + E_i − a_i| dominates, and there a_i and E_i enter alike.",
+    )
+
+
+def eq19(inputs: Inputs) -> Verdict:
+    """Eq. (19) as printed, one r for every frame anchor and one s for every platform anchor:
+    the common-displacement readings' ratios against the paper's, within :data:`RATIO_BAND`."""
+    rows = [r for r in _readings(inputs) if _found(r)]
+    common = [r for r in rows if r.get("displacement") == "common"]
+    if not common:
+        return _absent("tolerance_readings/summary.json readings with displacement = common")
+    inside = [r for r in common if RATIO_BAND[0] <= r["ratio"] <= RATIO_BAND[1]]
+    pairs = []
+    for r in common:
+        twin = next((x for x in rows if x is not r and _varies_only(x, r, "displacement")), None)
+        pairs.append(
+            f"{r['reading']} {_band(r)}"
+            + (f" against {_band(twin)} with a draw per anchor" if twin else "")
+        )
+    return Verdict(
+        REPRODUCED if inside else NOT_REPRODUCED,
+        "printed a'_i = a_i + r, E'_i = E_i + s with no index i on r and s. With one common "
+        "vector per set: "
+        + "; ".join(pairs)
+        + ". A common r translates the whole frame, and the length-servoing loop follows it "
+        "(assembly: the induced error is |r| itself); only a draw per anchor (r_i, s_i) lets "
+        "the ratio exceed 1.",
+    )
+
+
+def tool_offset(inputs: Inputs) -> Verdict:
+    """A tool offset degrades positioning, most in z: not simulated; the stored rotation
+    components [rad] at the ATS say which axes an offset would move."""
+    parts = []
+    for s in _studies(inputs):
+        for which, curve in (s.summary.get("curves") or {}).items():
+            comps = (curve or {}).get("induced", {}).get("components_p")
+            radii = (curve or {}).get("radius_m")
+            aim = _radius(s, which)
+            if not isinstance(comps, dict) or not radii or aim is None:
+                continue
+            k = int(np.argmin([abs(math.log(r / aim)) if r > 0 else math.inf for r in radii]))
+            parts.append(
+                f"{s.id} {which}: "
+                + ", ".join(f"{c} {fmt(comps[c][k], 'rad')}" for c in ("rx", "ry", "rz"))
+            )
+    reason = (
+        "no stored run carries a tool offset. A tool at offset d from G moves by δθ × d more, "
+        "and the z component of δθ × d is δθ_x d_y − δθ_y d_x: a rotation about z moves a tool "
+        "in x and y only, so the z-axis orientation the paper names most critical does not "
+        "by itself degrade z"
+    )
+    if parts:
+        reason += "; the rotation components at the ATS (95th percentile): " + "; ".join(parts)
+    return Verdict(NOT_TESTED, reason + ".")
+
+
+def vibration(_: Inputs) -> Verdict:
+    """The PD reduces the vibration the cables induce: no stored pair of runs measures it."""
+    return Verdict(
+        NOT_TESTED,
+        "no stored run excites the same cables with and without the PD, so no reduction is "
+        "measured.",
+    )
+
+
+def overconstraint(inputs: Inputs) -> Verdict:
+    """Over-constraint raises the stiffness: no stored fully constrained counterpart."""
+    lam = _demo(inputs, "crossed", "smallest_eigenvalue_per_s2")
+    stored = (
+        f"; the demo stores the eight-cable preset's smallest eigenvalue of M⁻¹K only "
+        f"({fmt(lam, 's⁻²', 3)})"
+        if lam is not None
+        else ""
+    )
+    return Verdict(
+        NOT_TESTED,
+        "no stored stiffness of a fully constrained (six-cable) version of the robot to "
+        "compare with" + stored + ".",
+    )
+
+
+def target_below_tracking(inputs: Inputs) -> Verdict:
+    """The ATS targets [m, rad] against the paper's own tracking bounds and the bench's
+    worst tracking errors [m, rad] of the PD runs of rigid cables."""
+    studies = _studies(inputs)
+    if not studies:
+        return _absent("tolerance.*/summary.json target_*")
+    target_p = float(studies[0].summary.get("target_position_error_m", math.nan))
+    target_a = float(studies[0].summary.get("target_orientation_error_rad", math.nan))
+    values = [m for _, e in _pd_entries(inputs, "tracking") for m in e.values()]
+    values = [m for m in values if isinstance(m, dict)]
+    p = max((float(m.get("max_tracking_position_error_m", 0.0)) for m in values), default=None)
+    text = (
+        f"targets {fmt(target_p, 'm')} and {fmt(target_a, 'rad')} against the paper's "
+        f"tracking bounds 1e-4 m and {fmt(PAPER_ORIENTATION_BOUND, 'rad')}: "
+        f"{fmt(PAPER_POSITION_BOUND / target_p, '', 2)} and "
+        f"{fmt(PAPER_ORIENTATION_BOUND / target_a, '', 2)} times tighter. The paper measures "
+        "'the difference of the closed–loop simulation output and the corresponding desired "
+        "position', a tracking error, so with tracking only as good as its own bound the "
+        "target fails before any tolerance. The bench bounds the induced error (against the "
+        "nominal closed loop) by default"
+    )
+    if p is None:
+        return Verdict(NOT_TESTABLE, text + "; no PD run gives this bench's tracking.")
+    met = p < target_p
+    return Verdict(
+        PARTLY if met else REFUTED,
+        text
+        + f"; its own tracking, {fmt(p, 'm')}, is "
+        + ("below the target, so the target is reachable here" if met else "above the target")
+        + ".",
     )

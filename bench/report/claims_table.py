@@ -13,12 +13,23 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from bench.report import claim_rules as rules
-from bench.report.claim_rules import NOT_TESTABLE, PARTLY, REFUTED, REPRODUCED, STATUSES, Verdict
+from bench.report.claim_rules import (
+    NOT_REPRODUCED,
+    NOT_TESTABLE,
+    NOT_TESTED,
+    PARTLY,
+    REFUTED,
+    REPRODUCED,
+    STATUSES,
+    Verdict,
+)
 from bench.report.load import Inputs
 
 __all__ = [
     "CLAIMS",
+    "NOT_REPRODUCED",
     "NOT_TESTABLE",
+    "NOT_TESTED",
     "PARTLY",
     "REFUTED",
     "REPRODUCED",
@@ -50,6 +61,7 @@ class Claim:
 
 
 T = "tests/"
+R = "tolerance_readings/summary.json readings"
 CLAIMS: tuple[Claim, ...] = (
     Claim(
         "table_i",
@@ -65,8 +77,9 @@ CLAIMS: tuple[Claim, ...] = (
         "II.A",
         "'a spatial six degrees of freedom manipulator with two degrees of redundancy', "
         "eight cables to the cube's vertices.",
-        "reproduced when both pairings have rank 6 at the centre, partly when one has",
-        "reference_demo.json: <pairing>.jacobian_rank_at_centre",
+        "reproduced when the preset's pairing has rank 6 at the centre with 8 cables (two "
+        "redundant)",
+        "reference_demo.json: crossed.jacobian_rank_at_centre; cdrpm_ref.robot preset",
         rules.rank,
     ),
     Claim(
@@ -213,7 +226,9 @@ CLAIMS: tuple[Claim, ...] = (
         "V",
         "'the obtainable tracking performance is less than 0.1 mm in position and less than "
         "0.05° in orientation'.",
-        "reproduced when every engine of every PD run stays under both",
+        "reproduced when every engine of every PD run of rigid cables stays under both (with "
+        "this bench's gains and feedforward: the bound is reachable, not the paper's run "
+        "repeated)",
         "pd.*/summary.json tracking",
         rules.tracking,
     ),
@@ -222,16 +237,17 @@ CLAIMS: tuple[Claim, ...] = (
         "IV, V",
         "for 0.015 mm and 0.005°, r_ATS = 12 mm at the frame anchors and s_ATS = 3 mm at the "
         "platform's.",
-        "reproduced when one study has both radii within a factor 1.5, partly when one",
-        "tolerance.*/summary.json ats",
+        "reproduced when one study has both radii within a factor 1.5, partly when one, "
+        "not reproduced otherwise (the readings show which radii the paper's unknowns scale)",
+        "tolerance.*/summary.json ats; tolerance_readings/summary.json readings.*.r_ats_m, s_ats_m",
         rules.ats,
     ),
     Claim(
         "ratio",
         "V",
         "'four times more sensitive to the accuracy of the B_i points than that of the fixed A_i'.",
-        "reproduced when a study's r_ATS / s_ATS lies within 3 to 5",
-        "tolerance.*/summary.json sensitivity_ratio",
+        "reproduced when a study's or a reading's r_ATS / s_ATS lies within 3 to 5",
+        "tolerance.*/summary.json sensitivity_ratio; " + R + ".*.ratio",
         rules.ratio,
     ),
     Claim(
@@ -239,8 +255,9 @@ CLAIMS: tuple[Claim, ...] = (
         "IV, Fig. 9",
         "the tracking error 'is more sensitive to the tolerances ... in the moving attachment "
         "point'.",
-        "reproduced when s_ATS < r_ATS in every study",
-        "tolerance.*/summary.json sensitivity_ratio",
+        "reproduced when the ratio's 5–95 % bootstrap band lies above 1 in every reading, "
+        "partly when in some",
+        R + ".*.ratio_band_low, ratio_band_high; tolerance.*/summary.json sensitivity_ratio",
         rules.platform_more,
     ),
     Claim(
@@ -248,8 +265,9 @@ CLAIMS: tuple[Claim, ...] = (
         "IV, V",
         "more sensitive to orientation than position errors; 'the most significance factor "
         "... is the z axis orientation'.",
-        "reproduced when orientation binds and rz leads in every anchor set",
-        "tolerance.*/summary.json most_sensitive",
+        "reproduced when orientation binds and rz leads in every anchor set of every study "
+        "and reading, partly when orientation binds in some",
+        "tolerance.*/summary.json most_sensitive; " + R + ".*.binding_*, direction_*",
         rules.component,
     ),
     Claim(
@@ -267,10 +285,74 @@ CLAIMS: tuple[Claim, ...] = (
         "III.A",
         "'the gravity force effects on the cables can be ignored compared to the dynamic "
         "induced forces'.",
-        "refuted when the weight's load per cable exceeds the cables' largest inertial force",
+        "reproduced when the weight's load per cable is below both the cables' largest "
+        "inertial force and 0.1 % of the tension, partly when below one (the paper's "
+        "'dynamic induced forces' read either way)",
         "reference_demo.json: cable_weight; pd.*/summary.json cable_inertia; "
         + T
         + "test_catenary_statics.py::test_the_cables_weight_load_on_the_preset",
         rules.cable_weight,
+    ),
+    Claim(
+        "factor_rationale",
+        "V",
+        "'a change in the size or direction of E_i has direct effect on the direction of Ŝ_i "
+        "and on the Jacobian's elements E_i × Ŝ_i size and direction. While a change in the "
+        "a_i will only influence the direction of Ŝ_i.'",
+        "reproduced when every mode's first reading has its ratio band above 1, partly when some",
+        R + ".*.ratio, ratio_band_*",
+        rules.factor_rationale,
+    ),
+    Claim(
+        "eq19",
+        "IV, eq. (19)",
+        "a'_i = a_i + r, E'_i = E_i + s: one r and one s, with no index i.",
+        "reproduced when a reading with one common vector per set has r_ATS / s_ATS within 3 "
+        "to 5, not reproduced otherwise",
+        R
+        + " (displacement = common); "
+        + T
+        + "test_readings.py::test_common_frame_displacement_translates_the_closed_loop",
+        rules.eq19,
+    ),
+    Claim(
+        "pd_vibration",
+        "V",
+        "'a decentralized PD controllers are able to reduce the induced vibration caused by "
+        "the cable structures'.",
+        "not tested: needs the same cable excitation with and without the PD",
+        "none stored",
+        rules.vibration,
+    ),
+    Claim(
+        "tool_offset",
+        "IV",
+        "'if there exists any offset of end of arm tooling from the moving platform, "
+        "precision of positioning will be affected specially in z direction'.",
+        "not tested: no run carries a tool offset; the stored rotation components say which "
+        "axes one would move",
+        "tolerance.*/summary.json curves.<set>.induced.components_p",
+        rules.tool_offset,
+    ),
+    Claim(
+        "overconstraint",
+        "III.C",
+        "'The over-constrained design of the manipulator, and using two degrees of "
+        "redundancy in actuation, makes the overall stiffness of the system higher than "
+        "fully-constrained mechanism.'",
+        "not tested: needs the stiffness of a fully constrained counterpart",
+        "reference_demo.json: crossed.smallest_eigenvalue_per_s2",
+        rules.overconstraint,
+    ),
+    Claim(
+        "target_vs_tracking",
+        "IV, V",
+        "the ATS keeps '0.015 mm error norm for position and 0.005° error norm for "
+        "orientation', the error being 'the difference of the closed–loop simulation output "
+        "and the corresponding desired position'; the tracking is 'less than 0.1 mm'.",
+        "partly when this bench's tracking is below the target (the target is reachable only "
+        "by a loop tracking better than the paper's bound), refuted otherwise",
+        "tolerance.*/summary.json target_*; pd.*/summary.json tracking",
+        rules.target_below_tracking,
     ),
 )

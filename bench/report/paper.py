@@ -36,8 +36,9 @@ CLAIMS = {
         "points and s_ATS = 3 mm at the platform's: four times more sensitive to the platform."
     ),
     "ida": (
-        "the equations of motion are implicit, so Runge-Kutta methods cannot be used and only "
-        "an integrator for implicit equations (MATLAB's ode15i) can simulate the robot."
+        "the equations of motion 'can be only represented implicitly, and only special "
+        "integration routines can be used for their simulations'; 'usual numerical "
+        "integration routines such as Runge-Kutta methods, cannot be used'."
     ),
     "mass": (
         "each cable is a slender bar of mass rho L (rho = 0.007 kg/m) whose inertia enters "

@@ -14,9 +14,12 @@ import numpy as np
 
 from bench.report import figures as fg
 from bench.report.cells import cell, table
+from bench.report.claim_rules import startup_transient
 from bench.report.claims_table import (
     CLAIMS,
+    NOT_REPRODUCED,
     NOT_TESTABLE,
+    NOT_TESTED,
     PARTLY,
     REFUTED,
     REPRODUCED,
@@ -27,7 +30,14 @@ from bench.report.page import Report, Section
 from cdrpm_ref.robot import PAIRINGS, Robot
 
 #: CSS class of each status cell.
-STATUS_CLASS = {REPRODUCED: "pass", REFUTED: "fail", PARTLY: "info", NOT_TESTABLE: "info"}
+STATUS_CLASS = {
+    REPRODUCED: "pass",
+    REFUTED: "fail",
+    PARTLY: "info",
+    NOT_REPRODUCED: "info",
+    NOT_TESTABLE: "info",
+    NOT_TESTED: "info",
+}
 
 
 def pairing_figure() -> str:
@@ -135,7 +145,10 @@ def claims(report: Report) -> Section:
         "(a scenario's summary.json, reference_demo.json), or the test that decides it, by "
         "its pytest id. The rule that turns the figure into the status is printed beside it. "
         "'not testable' means the paper lacks what a check needs, or these results lack the "
-        "figure. The equations' implementations are indexed in docs/equations.md."
+        "figure; 'not tested' that a check is possible but no stored run makes it (the reason "
+        "is given); 'not reproduced' that the bench misses the paper's figure while unknowns "
+        "the paper leaves open scale it. The equations' implementations are indexed in "
+        "docs/equations.md."
     )
     sec.table(
         table(
@@ -145,6 +158,9 @@ def claims(report: Report) -> Section:
             cls="claims",
         )
     )
+    transient = startup_transient(report.inputs)
+    if transient:
+        sec.text(transient)
     sec.figure(
         pairing_figure(),
         "The two cable pairings of the preset: frame and platform vertices and the cables",

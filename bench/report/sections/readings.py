@@ -10,6 +10,7 @@ from typing import Any
 
 from bench.report import figures as fg
 from bench.report.cells import cell, fmt, num, table
+from bench.report.claim_rules import startup_transient
 from bench.report.page import Report, Section
 
 #: Marker colours, one per mode.
@@ -74,7 +75,12 @@ def conclusion(rows: list[dict[str, Any]]) -> str:
     """Sentences from the numbers: the readings nearest the paper; those that move the ratio
     against the first reading of their mode by more than :data:`MOVES`; and those that move
     both radii by more than :data:`MOVES` while keeping the ratio (scaling unknowns)."""
-    done = [r for r in rows if r["distance_decades"] is not None]
+    done = [
+        r
+        for r in rows
+        if r["distance_decades"] is not None
+        and r.get("r_status", "found") == r.get("s_status", "found") == "found"
+    ]
     if not done:
         return "No reading gave both radii."
     near = sorted(done, key=lambda r: r["distance_decades"])[:3]
@@ -129,10 +135,21 @@ def readings_section(report: Report) -> Section | None:
     sec = Section("Readings of the tolerance study", "readings")
     paper = summary.get("paper", {"r_ats_m": 0.012, "s_ats_m": 0.003, "ratio": 4.0})
     pairings = summary.get("pairings", {})
+    outside = len(rows) - sum(
+        1 for r in rows if r.get("r_status", "found") == r.get("s_status", "found") == "found"
+    )
     sec.claim(
         "r_ATS = 12 mm and s_ATS = 3 mm: four times more sensitive to the platform points",
-        conclusion(rows),
+        conclusion(rows)
+        + (
+            f" {outside} reading(s) with a radius outside the searched range are left out."
+            if outside
+            else ""
+        ),
     )
+    transient = startup_transient(report.inputs)
+    if transient:
+        sec.text(transient)
     sec.text(
         f"{len(rows)} readings, {summary.get('samples')} draws per radius, radii "
         f"{fmt(min(summary.get('radii_fixed_m', [0])), 'm')} to "
@@ -157,14 +174,28 @@ def readings_section(report: Report) -> Section | None:
                 return cell(f"{side} {fmt(row[key], 'm', 2)}")
             return num(row[key], "m", 3)
 
+        def undefined(row: dict[str, Any] = r) -> dict[str, Any] | None:
+            """The cell for a ratio or distance that a radius outside the range leaves
+            undefined, or None when both radii were found."""
+            states = {row.get("r_status"), row.get("s_status")}
+            if states == {"found"}:
+                return None
+            return cell("below range" if "below_bracket" in states else "outside range")
+
+        def ratio(row: dict[str, Any] = r) -> dict[str, Any]:
+            lo, hi = row.get("ratio_band_low"), row.get("ratio_band_high")
+            if lo is None or hi is None:
+                return num(row["ratio"], "", 3)
+            return cell(f"{fmt(row['ratio'], '', 3)} ({fmt(lo, '', 2)}–{fmt(hi, '', 2)})", "num")
+
         out.append(
             [
                 cell(r["reading"]),
                 radius("r_ats_m"),
                 radius("s_ats_m"),
-                num(r["ratio"], "", 3),
+                undefined() or ratio(),
                 cell(f"{bind('fixed')} / {bind('moving')}"),
-                num(r["distance_decades"], "", 2),
+                undefined() or num(r["distance_decades"], "", 2),
                 num(r["peak_tension_n"], "N", 3),
             ]
         )
@@ -180,9 +211,11 @@ def readings_section(report: Report) -> Section | None:
                 "peak tension",
             ],  # fmt: skip
             out,
-            "Each reading: the ATS of the frame (r) and platform (s) anchors, the error that "
-            "binds first and its component, the distance to the paper's point in decades, and "
-            "the peak cable tension of the nominal closed loop",
+            "Each reading: the ATS of the frame (r) and platform (s) anchors, their ratio with "
+            "its 5–95 % bootstrap band over the draws, the error that binds first and its "
+            "component, the distance to the paper's point in decades, and the peak cable "
+            "tension of the nominal closed loop. A radius outside the searched range leaves "
+            "the ratio and the distance undefined ('below range')",
         )
     )
     if rows:
