@@ -683,7 +683,22 @@ def platform_more(inputs: Inputs) -> Verdict:
             if r["mode"] == "assembly"
             and r["samples"] == max(int(s.summary.get("samples") or 0) for s in studies)
         ]
-        text += f"; the assembly reading with as many draws has {_band(many[0])}." if many else "."
+        if many:
+            lo, hi = many[0]["ratio_band_low"], many[0]["ratio_band_high"]
+            inside = [
+                s.id
+                for s in studies
+                if s.summary.get("mode") in ("assembly", "model")
+                and lo <= float(s.summary["sensitivity_ratio"]) <= hi
+            ]
+            text += (
+                f"; the assembly reading with as many draws has {_band(many[0])}"
+                + (", which holds 1" if lo <= 1.0 <= hi else "")
+                + (f" and the ratios of {', '.join(inside)}" if inside else "")
+                + "."
+            )
+        else:
+            text += "."
     text += (
         " In assembly and model the PD servoes the cable lengths and L_i = |g + E_i − a_i| "
         "weighs both anchors alike, so to first order r = s."
@@ -691,13 +706,30 @@ def platform_more(inputs: Inputs) -> Verdict:
     common = [r for r in rows if r["displacement"] == "common"]
     if common and all(r["ratio"] < 1.0 for r in common):
         text += (
-            f" Under one common displacement per set the platform is the less sensitive in "
-            f"all {len(common)} readings (ratios {_span([r['ratio'] for r in common], '', 3)})."
+            f" Under one common displacement per set the ratio is below 1 in all "
+            f"{len(common)} readings ({_span([r['ratio'] for r in common], '', 3)}): there the "
+            "platform is, if anything, the less sensitive."
         )
-    holding = sorted({(r["mode"], r["displacement"]) for r in rows if _side(r) == "above"})
+    groups = sorted({(r["mode"], r["displacement"]) for r in rows})
+    holding = [
+        g
+        for g in groups
+        if all(_side(r) == "above" for r in rows if (r["mode"], r["displacement"]) == g)
+    ]
     if holding:
-        text += " The claim holds in: " + ", ".join(f"{m} with {d} draws" for m, d in holding)
-        text += "."
+        rest = [r for r in rows if (r["mode"], r["displacement"]) not in holding]
+        text += (
+            " The claim holds in every reading of: "
+            + ", ".join(f"{m} with {d} draws" for m, d in holding)
+            + (
+                f"; in the others the band holds 1 in {sum(_side(r) == 'within' for r in rest)} "
+                f"of {len(rest)} (all readings share one seed's draws, so they are not "
+                "independent trials)"
+                if rest
+                else ""
+            )
+            + "."
+        )
     return Verdict(status, text)
 
 
