@@ -123,6 +123,13 @@ def test_small_study_through_the_console_script(tmp_path: Path) -> None:
     assert rows[1]["mode"] == "directions"
     assert float(rows[1]["kp_n_m"]) == 1e5
     assert all(float(r["peak_tension_n"]) > 0 for r in rows)
+    # a ratio, its band and the distance exist exactly when both radii were found
+    for r in rows:
+        found = r["r_status"] == r["s_status"] == "found"
+        for key in ("ratio", "ratio_band_low", "ratio_band_high", "distance_decades"):
+            assert (r[key] != "") == found, (r["reading"], key)
+        if found:
+            assert float(r["ratio_band_low"]) <= float(r["ratio_band_high"])
     # stored per reading: a second run simulates nothing and writes the same table
     units = sorted((folder / "readings").rglob("*.npz"))
     stamps = [u.stat().st_mtime_ns for u in units]

@@ -185,11 +185,12 @@ def startup_transient(inputs: Inputs) -> str | None:
     if not parts:
         return None
     return (
-        "The error is the maximum over the run, and every displaced robot starts at the "
-        "nominal robot's equilibrium pose: it first settles to its own equilibrium, and that "
-        "start-up transient is part of the maximum. Started at its own equilibrium (the "
-        "closed loop held at the first desired pose until it rests, tolerance.start = "
-        '"equilibrium"), the radii become: ' + "; ".join(parts) + "."
+        "The error is the maximum over the run, and every closed loop starts at the nominal "
+        "robot's rest. With displaced anchors (in the robot or in the controller's model) "
+        "that is not the loop's own equilibrium: it first settles there, and that start-up "
+        "transient is part of the maximum. Started at its own equilibrium (the closed loop "
+        'held at the first desired pose until it rests, tolerance.start = "equilibrium"), '
+        "the radii become: " + "; ".join(parts) + "."
     )
 
 
