@@ -52,6 +52,8 @@ def test_shipped_table_loads_with_at_least_40_readings() -> None:
         ('{ name = "a", trajectory = "nowhere" }', "readings.list[0].trajectory"),
         ('{ name = "a", pairing = [0, 0, 1, 2, 3, 4, 5, 6] }', "readings.list[0].pairing"),
         ('{ name = "a", colour = "red" }', "readings.list[0].colour"),
+        ('{ name = "a", start = "sideways" }', "readings.list[0].start"),
+        ('{ name = "a", samples = 0 }', "readings.list[0].samples"),
     ],
 )
 def test_bad_reading_exits_2_naming_file_and_key(tmp_path: Path, row: str, key: str) -> None:
