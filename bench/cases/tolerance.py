@@ -238,7 +238,7 @@ _TENSIONS: list[Array] = [np.zeros((0, 0, 0))]
 
 #: How long [s] a closed loop is held at the desired state of t = 0 to reach its equilibrium
 #: (``tolerance.start = "equilibrium"``). On the preset with 1 mm balls the states held for
-#: 2 s and for 8 s differ by 2e-13 (roundoff) and the velocities left are below 1e-13 m/s.
+#: 2 s and for 8 s differ by at most 2e-13 in any state component (roundoff; assembly, 4 draws).
 SETTLE_TIME = 2.0
 
 
