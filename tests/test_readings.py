@@ -52,6 +52,8 @@ def test_shipped_table_loads_with_at_least_40_readings() -> None:
         ('{ name = "a", trajectory = "nowhere" }', "readings.list[0].trajectory"),
         ('{ name = "a", pairing = [0, 0, 1, 2, 3, 4, 5, 6] }', "readings.list[0].pairing"),
         ('{ name = "a", colour = "red" }', "readings.list[0].colour"),
+        ('{ name = "a", start = "sideways" }', "readings.list[0].start"),
+        ('{ name = "a", samples = 0 }', "readings.list[0].samples"),
     ],
 )
 def test_bad_reading_exits_2_naming_file_and_key(tmp_path: Path, row: str, key: str) -> None:
@@ -123,6 +125,13 @@ def test_small_study_through_the_console_script(tmp_path: Path) -> None:
     assert rows[1]["mode"] == "directions"
     assert float(rows[1]["kp_n_m"]) == 1e5
     assert all(float(r["peak_tension_n"]) > 0 for r in rows)
+    # a ratio, its band and the distance exist exactly when both radii were found
+    for r in rows:
+        found = r["r_status"] == r["s_status"] == "found"
+        for key in ("ratio", "ratio_band_low", "ratio_band_high", "distance_decades"):
+            assert (r[key] != "") == found, (r["reading"], key)
+        if found:
+            assert float(r["ratio_band_low"]) <= float(r["ratio_band_high"])
     # stored per reading: a second run simulates nothing and writes the same table
     units = sorted((folder / "readings").rglob("*.npz"))
     stamps = [u.stat().st_mtime_ns for u in units]
@@ -167,3 +176,71 @@ def test_common_frame_displacement_translates_the_closed_loop() -> None:
     shift = radius * np.linalg.norm(fixed[:, 0], axis=1)
     np.testing.assert_allclose(result.induced_position, shift, rtol=1e-9)
     assert np.all(result.induced_orientation < 1e-12)
+
+
+def test_equilibrium_start_removes_the_start_up_transient() -> None:
+    """One vector r for every frame anchor: the displaced robot's own equilibrium is the
+    nominal pose shifted by r. Started there, the induced error is |r| at every sample, so its
+    maximum over the run is |r| (1e-9 relative) and the orientation stays at roundoff. Started
+    at the nominal pose it first settles, and the maximum over the run overshoots |r| by more
+    than 5 % on every draw."""
+    from bench.cases.tolerance import UnitSpec, run_unit
+
+    sc = load_scenario(ROOT / "bench" / "scenarios" / "tolerance" / "ats_assembly.toml")
+    assert sc.tolerance is not None
+    radius = 1e-4  # m
+    results = {}
+    for start in ("nominal", "equilibrium"):
+        tol = replace(sc.tolerance, displacement="common", error_metric="max", start=start)
+        results[start] = run_unit(UnitSpec(replace(sc, tolerance=tol), 4, "fixed", radius, 0.0))
+    fixed, _ = draws(replace(sc, tolerance=tol), 4)
+    shift = radius * np.linalg.norm(fixed[:, 0], axis=1)
+    np.testing.assert_allclose(results["equilibrium"].induced_position, shift, rtol=1e-9)
+    assert np.all(results["equilibrium"].induced_orientation < 1e-12)
+    assert np.all(results["nominal"].induced_position > 1.05 * shift)
+
+
+def _unit(key: str, position: np.ndarray, orientation: np.ndarray) -> object:
+    from bench.cases.tolerance import UnitResult
+
+    n = position.size
+    return UnitResult(
+        key, "", position, orientation, position, orientation,
+        np.zeros((n, 6)), np.zeros((n, 6)), np.zeros(n), np.zeros(n),
+    )  # fmt: skip
+
+
+def test_ratio_band_follows_the_draws() -> None:
+    """The bootstrap band of r_ATS / s_ATS: draws that all carry the same error give a band of
+    one point, the ratio itself; spread draws give a band around it; a radius outside the
+    bracket gives none."""
+    from bench.cases.readings import ratio_band
+    from bench.cases.tolerance import spec_for
+
+    sc = load_scenario(STUDY)
+    assert sc.tolerance is not None
+    sc = replace(sc, tolerance=replace(sc.tolerance, samples=32))
+    tol = sc.tolerance
+    assert tol is not None
+    found = {
+        "fixed": {"status": "found", "radius": (2e-5, 0.0)},
+        "moving": {"status": "found", "radius": (0.0, 1e-5)},
+    }
+
+    def results(pos_f: np.ndarray, pos_m: np.ndarray) -> dict[str, object]:
+        small = np.full(32, 1e-9)  # rad: orientation far inside its target
+        keys = {k: spec_for(sc, 32, k, found[k]["radius"], "numba").key for k in found}
+        return {
+            keys["fixed"]: _unit(keys["fixed"], pos_f, small),
+            keys["moving"]: _unit(keys["moving"], pos_m, small),
+        }
+
+    # both at 0.9 of the position target: each radius moves to rho / 0.9, the ratio stays 2
+    same = np.full(32, 0.9 * tol.target_position_error)
+    band = ratio_band(sc, results(same, same), found, 1)  # type: ignore[arg-type]
+    assert band == pytest.approx((2.0, 2.0), rel=1e-12)
+    spread = same * np.linspace(0.5, 1.5, 32)
+    low, high = ratio_band(sc, results(spread, spread), found, 1)  # type: ignore[arg-type,misc]
+    assert low < 2.0 < high
+    outside = {**found, "moving": {"status": "below_bracket", "radius": (0.0, 1e-6)}}
+    assert ratio_band(sc, results(same, same), outside, 1) is None  # type: ignore[arg-type]
