@@ -2,11 +2,25 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
+from numba_cache import warm
 
 from cdrpm_ref import Robot
 from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """On a run over several workers (``-n N``), fill numba's cache once before they start
+    (:mod:`numba_cache`); the workers themselves, and runs in one process, compile as they go."""
+    if hasattr(config, "workerinput") or not config.getoption("numprocesses", None):
+        return
+    seconds = warm()
+    sys.stderr.write(
+        f"numba kernels compiled or loaded once, before the workers: {seconds:.1f} s\n"
+    )
 
 
 def random_robot(rng: np.random.Generator, cable_density: float = 0.007) -> Robot:

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 from bad_inputs import CASPR_SOURCE, COMMAND_CASES, UNPRIVILEGED, CommandCase, changed
+from console import in_process
 from test_failures import tree
 
 from bench import mjcf
@@ -283,14 +284,37 @@ def test_the_catalogue_has_the_command_cases() -> None:
     assert len(UNPRIVILEGED) == 3
 
 
+def _command_refused(case: CommandCase, tmp_path: Path, through_script: bool) -> None:
+    """A command case gives exit 2, one stderr line holding its text, and writes nothing."""
+    name, make, expected = case
+    args = make(tmp_path)
+    before = tree(tmp_path)
+    if through_script or name in UNPRIVILEGED:  # dropping root's rights takes a process
+        proc = cdrpm(*args, cwd=tmp_path, unprivileged=name in UNPRIVILEGED)
+    else:
+        proc = in_process(*args, cwd=tmp_path)
+    line = one_line(proc)
+    assert expected in line, line
+    assert tree(tmp_path) == before, "nothing is written for bad input"
+
+
 @pytest.mark.parametrize("case", COMMAND_CASES, ids=[c[0] for c in COMMAND_CASES])
 def test_command_bad_input_exits_2_with_one_line_and_writes_nothing(
     case: CommandCase, tmp_path: Path
 ) -> None:
-    name, make, expected = case
-    args = make(tmp_path)
-    before = tree(tmp_path)
-    proc = cdrpm(*args, cwd=tmp_path, unprivileged=name in UNPRIVILEGED)
-    line = one_line(proc)
-    assert expected in line, line
-    assert tree(tmp_path) == before, "nothing is written for bad input"
+    _command_refused(case, tmp_path, through_script=False)
+
+
+def _command(case: CommandCase, tmp_path: Path) -> str:
+    """The command a case runs (``mjcf``, ``report``, ``import-caspr``, ``perf``)."""
+    tmp_path.mkdir(parents=True)
+    return case[1](tmp_path)[0]
+
+
+@pytest.mark.parametrize("command", ["mjcf", "report", "import-caspr", "perf"])
+def test_each_command_refuses_through_the_console_script(command: str, tmp_path: Path) -> None:
+    """The first catalogue case of each command, again through the installed console script."""
+    cases = [c for c in COMMAND_CASES if _command(c, tmp_path / "probe" / c[0]) == command]
+    assert cases, f"no catalogue case for {command}"
+    (tmp_path / "run").mkdir()
+    _command_refused(cases[0], tmp_path / "run", through_script=True)
