@@ -13,10 +13,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bench.scenario.table import ScenarioError
 from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
 
 if TYPE_CHECKING:
-    from bench.scenario import Scenario
+    from bench.scenario.schema import Scenario
 
 #: Singular values of the (n, 6) Jacobian below this fraction of the largest count as zero.
 #: The Jacobian is dimensionless in its force rows and in metres in its moment rows; with
@@ -49,8 +50,6 @@ def refuse_degenerate(scenario: Scenario, file: str) -> None:
         return
     rank = initial_rank(scenario)
     if rank < 6:
-        from bench.scenario import ScenarioError
-
         raise ScenarioError(
             file,
             "robot",

@@ -14,6 +14,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from bench.scenario.table import ScenarioError
 from cdrpm_ref.errors import CdrpmError
 
 #: Largest input file read [bytes]: a scenario file is a few kilobytes.
@@ -29,8 +30,6 @@ _TYPES = (
 
 
 def _refuse(file: str, problem: str) -> CdrpmError:
-    from bench.scenario import ScenarioError
-
     return ScenarioError(file, None, problem)
 
 

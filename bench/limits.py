@@ -13,8 +13,11 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from bench.scenario.schema import BISECTIONS
+from bench.scenario.table import ScenarioError
+
 if TYPE_CHECKING:
-    from bench.scenario import Scenario
+    from bench.scenario.schema import Scenario
 
 #: Bytes per stored number in memory (float64).
 _FLOAT = 8
@@ -54,8 +57,6 @@ LIMITS: dict[str, Limit] = {
 
 
 def _check(file: str, key: str, name: str, value: float, allow_large: bool, detail: str) -> None:
-    from bench.scenario import ScenarioError
-
     limit = LIMITS[name]
     bound = limit.of(allow_large)
     if value <= bound:
@@ -107,8 +108,6 @@ def check_scenario(scenario: Scenario, file: str) -> None:
         assert pd is not None
         step = float(scenario.engine_settings["reference"].get("timestep", pd.control_period))
         steps = grid.duration / min(step, pd.control_period)
-        from bench.cases.tolerance import BISECTIONS
-
         units = sum(len(tol.radii_fixed if s != "moving" else tol.radii_moving) for s in tol.which)
         units += BISECTIONS * len(tol.which)
         if scenario.readings is not None:  # the table's, the sign flips' and the screened

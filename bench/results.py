@@ -13,13 +13,14 @@ inertial forces (normal to the cable) [N]; ``axial1..axialn`` axial inertial for
 from __future__ import annotations
 
 import json
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bench.storage import sha256, write_bytes_atomic, write_text_atomic
+from bench.storage import damaged, sha256, write_bytes_atomic, write_text_atomic
 from cdrpm_ref import Robot
 from cdrpm_ref.rotation import Array, orientation_errors, quats_to_matrices
 
@@ -201,3 +202,79 @@ def compare(
         "compared_until_s": float(min(until, reference.t[-1])),
         "passed": bool(pos <= position_tolerance and ang <= orientation_tolerance),
     }
+
+
+# -------------------------------------------------------------------------- engine runs
+def load_run_verified(
+    folder: Path, engine: str, scenario_sha256: str, n_samples: int, n_cables: int
+) -> Any | None:
+    """A stored engine run (``<engine>.csv`` and ``.json``, see :mod:`bench.results`) of this
+    very scenario file, verified, or None.
+
+    Args:
+        folder: the scenario's results folder.
+        engine: the engine run's name.
+        scenario_sha256: digest of the scenario file the run must come from.
+        n_samples: output samples the run must hold.
+        n_cables: cables of the robot (the CSV has 14 + 3 n columns).
+
+    Returns:
+        The :class:`bench.results.EngineRun`, or None when absent, stale (another scenario
+        file or a failed run) or damaged (reported on one line).
+    """
+    meta_path, csv_path = folder / f"{engine}.json", folder / f"{engine}.csv"
+    if not (meta_path.exists() and csv_path.exists()):
+        return None
+    try:
+        meta = json.loads(meta_path.read_bytes().decode())
+        ok = isinstance(meta, dict) and isinstance(meta.get("csv_sha256", ""), str)
+    except Exception:
+        ok = False
+    if not ok:
+        damaged(meta_path)
+        return None
+    # a run stored before digests were recorded cannot tell its scenario file: run it again
+    legacy = "csv_sha256" not in meta
+    if legacy or meta.get("scenario_sha256") != scenario_sha256 or meta.get("error") is not None:
+        return None
+    try:
+        data = csv_path.read_bytes()
+        ok = sha256(data) == meta["csv_sha256"]
+        if ok:
+            header = data.split(b"\n", 1)[0].decode().strip().split(",")
+            run = read_run(folder, engine)
+            ok = (
+                header == columns(n_cables)
+                and run.t.shape == (n_samples,)
+                and run.states.shape == (n_samples, len(STATE_COLUMNS) - 1)
+                and run.tensions.shape == (n_samples, n_cables)
+            )
+    except Exception:
+        ok = False
+    if not ok:
+        damaged(csv_path)
+        return None
+    return run
+
+
+def read_run_for_report(folder: Path, engine: str) -> Any | None:
+    """A stored engine run for the report, checked against the CSV digest in its JSON when
+    there is one; None when it cannot be used (a damaged one is reported on one line)."""
+    try:
+        meta = json.loads((folder / f"{engine}.json").read_bytes().decode())
+        want = meta.get("csv_sha256")
+        ok = want is None or sha256((folder / f"{engine}.csv").read_bytes()) == want
+        run = read_run(folder, engine) if ok else None
+    except Exception:
+        run = None
+    if run is None:
+        print(
+            f"damaged, skipped: {folder / engine}.csv (run its scenario again to recompute it)",
+            file=sys.stderr,
+            flush=True,
+        )
+    return run
+
+
+#: The main job's record, written by ``cdrpm-bench all`` into its output folder.
+MAIN_JOB_FILE = "main_job.json"

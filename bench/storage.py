@@ -219,59 +219,6 @@ def load_npz_verified(
     return (meta, arrays) if accept(meta) else None
 
 
-# -------------------------------------------------------------------------- engine runs
-def load_run_verified(
-    folder: Path, engine: str, scenario_sha256: str, n_samples: int, n_cables: int
-) -> Any | None:
-    """A stored engine run (``<engine>.csv`` and ``.json``, see :mod:`bench.results`) of this
-    very scenario file, verified, or None.
-
-    Args:
-        folder: the scenario's results folder.
-        engine: the engine run's name.
-        scenario_sha256: digest of the scenario file the run must come from.
-        n_samples: output samples the run must hold.
-        n_cables: cables of the robot (the CSV has 14 + 3 n columns).
-
-    Returns:
-        The :class:`bench.results.EngineRun`, or None when absent, stale (another scenario
-        file or a failed run) or damaged (reported on one line).
-    """
-    from bench.results import STATE_COLUMNS, columns, read_run
-
-    meta_path, csv_path = folder / f"{engine}.json", folder / f"{engine}.csv"
-    if not (meta_path.exists() and csv_path.exists()):
-        return None
-    try:
-        meta = json.loads(meta_path.read_bytes().decode())
-        ok = isinstance(meta, dict) and isinstance(meta.get("csv_sha256", ""), str)
-    except Exception:
-        ok = False
-    if not ok:
-        damaged(meta_path)
-        return None
-    # a run stored before digests were recorded cannot tell its scenario file: run it again
-    legacy = "csv_sha256" not in meta
-    if legacy or meta.get("scenario_sha256") != scenario_sha256 or meta.get("error") is not None:
-        return None
-    try:
-        data = csv_path.read_bytes()
-        ok = sha256(data) == meta["csv_sha256"]
-        if ok:
-            header = data.split(b"\n", 1)[0].decode().strip().split(",")
-            run = read_run(folder, engine)
-            ok = (
-                header == columns(n_cables)
-                and run.t.shape == (n_samples,)
-                and run.states.shape == (n_samples, len(STATE_COLUMNS) - 1)
-                and run.tensions.shape == (n_samples, n_cables)
-            )
-    except Exception:
-        ok = False
-    if not ok:
-        damaged(csv_path)
-        return None
-    return run
 
 
 # ----------------------------------------------------------------------------- summaries
@@ -317,22 +264,3 @@ def note_other_owner(folder: Path, path: Path, digest: str) -> None:
         )
 
 
-def read_run_for_report(folder: Path, engine: str) -> Any | None:
-    """A stored engine run for the report, checked against the CSV digest in its JSON when
-    there is one; None when it cannot be used (a damaged one is reported on one line)."""
-    from bench.results import read_run
-
-    try:
-        meta = json.loads((folder / f"{engine}.json").read_bytes().decode())
-        want = meta.get("csv_sha256")
-        ok = want is None or sha256((folder / f"{engine}.csv").read_bytes()) == want
-        run = read_run(folder, engine) if ok else None
-    except Exception:
-        run = None
-    if run is None:
-        print(
-            f"damaged, skipped: {folder / engine}.csv (run its scenario again to recompute it)",
-            file=sys.stderr,
-            flush=True,
-        )
-    return run

@@ -11,6 +11,7 @@ unit that raised is recorded in the summary's ``failed_units`` and run again nex
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -19,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from bench.cases.options import RunOptions
 from bench.cases.tolerance import (
-    BISECTIONS,
     COMPONENTS,
     STAT_KEYS,
     UnitResult,
@@ -33,6 +34,7 @@ from bench.cases.tolerance import (
     summarise,
 )
 from bench.scenario import Scenario
+from bench.scenario.schema import BISECTIONS
 from bench.storage import cached_json, damaged, load_npz_verified, save_npz_verified, sha256
 
 _ARRAYS = (
@@ -334,3 +336,48 @@ def run_study(
             lambda: mujoco_subset_check(scenario, found, per_set, backend),
         )
     return out
+
+
+# -------------------------------------------------------------- the tolerance kind's entry
+def run(
+    scenario: Scenario, options: RunOptions, mujoco_subset: int | None = None
+) -> dict[str, Any]:
+    """The ``tolerance`` kind's entry point (:data:`bench.cases.CASES`): run (or resume) the
+    study's sweep, stored under ``<folder>/sweep/``, and check a subset of draws on MuJoCo.
+
+    Args:
+        scenario: the tolerance scenario, sample count already overridden if asked.
+        options: the results folder, ``fresh`` (drop the stored sweep first) and the Dask
+            scheduler.
+        mujoco_subset: draws rerun on MuJoCo against the batch (0 to skip; None for
+            :data:`bench.cases.tolerance_check.CHECK_DRAWS`).
+    """
+    sweep = options.folder / "sweep"
+    if options.fresh and sweep.exists():
+        shutil.rmtree(sweep)
+    if options.fresh:
+        (options.folder / "mujoco_check.json").unlink(missing_ok=True)
+    study = run_study(scenario, options.folder, options.scheduler, mujoco_subset=mujoco_subset)
+    checks = study.get("mujoco_check", {})
+    return {
+        "engines": {"reference": {"wall_time_s": study["sweep_wall_time_s"], "batched": True}},
+        "comparisons": {
+            f"mujoco_vs_reference_{s}": {
+                "max_position_error_m": max(
+                    c["max_difference_mujoco_vs_batch"]["induced_position"],
+                    c["max_difference_mujoco_vs_batch"]["tracking_position"],
+                ),
+                "max_orientation_error_rad": max(
+                    c["max_difference_mujoco_vs_batch"]["induced_orientation"],
+                    c["max_difference_mujoco_vs_batch"]["tracking_orientation"],
+                ),
+                "position_tolerance_m": c["tolerance"],
+                "orientation_tolerance_rad": c["tolerance"],
+                "what": f"per-draw errors of {c['draws']} draws, MuJoCo against the batch",
+                "passed": c["passed"],
+            }
+            for s, c in checks.items()
+        },
+        **study,
+        "passed": bool(not study["failed_units"] and all(c["passed"] for c in checks.values())),
+    }

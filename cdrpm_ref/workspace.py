@@ -21,7 +21,7 @@ Methods:
 * geometric (:func:`compute_margins`, compiled kernel :mod:`cdrpm_ref.workspace_kernel`):
   capacity margin by hyperplane shifting for ``static`` and ``wrench_feasible``, the
   hyperplane test for ``wrench_closure``; a pose is in a workspace when its margin is > 0;
-* LP (:func:`lp_workspace`, :mod:`cdrpm_ref.workspace_lp`): feasibility of every vertex of
+* LP (:func:`cdrpm_ref.workspace_lp.lp_workspace`): feasibility of every vertex of
   the required box, and a strictly positive null vector of the structure matrix, by DAQP.
 
 Rank convention: a pose whose structure matrix has rank < 6 (rank ratio below
@@ -54,18 +54,13 @@ __all__ = [
     "CLOSURE_BAND_RTOL",
     "CRITERIA",
     "MAX_POSES",
-    "Agreement",
-    "LpTable",
     "MarginTable",
     "PoseArrays",
     "PoseGrid",
     "Poses",
     "WorkspaceProblem",
-    "compare",
     "compute_margins",
-    "lp_workspace",
     "margins_chunk",
-    "tolerance_band",
 ]
 
 #: The workspace criteria, in output order.
@@ -466,133 +461,11 @@ def compute_margins(
     return table
 
 
-# ------------------------------------------------------------------------------ LP method
-@dataclass(eq=False)
-class LpTable:
-    """Answers of the LP method over a pose sequence.
-
-    Attributes:
-        criteria: the criteria, in :data:`CRITERIA` order.
-        flags: criterion -> (N,) bool, in the workspace by LP.
-        rank_ratio: (N,) rank ratio of the scaled structure matrix (numpy-built).
-        solver_trouble: criterion -> number of LPs DAQP ended with neither "optimal" nor
-            "infeasible" (counted as infeasible).
-    """
-
-    criteria: tuple[str, ...]
-    flags: dict[str, Array]
-    rank_ratio: Array
-    solver_trouble: dict[str, int]
-
-    def rank_deficient(self) -> Array:
-        """(N,) bool: rank < 6 by the convention."""
-        return np.asarray(~(self.rank_ratio >= RANK_RTOL))
 
 
-def lp_workspace(problem: WorkspaceProblem, poses: Poses, progress: bool | None = None) -> LpTable:
-    """The LP method over a pose sequence (DAQP, one pose at a time).
-
-    Args:
-        problem: the workspace problem.
-        poses: the poses.
-        progress: show a tqdm bar; None for "when stderr is a terminal".
-    """
-    from tqdm import tqdm
-
-    from .workspace_lp import LpPose
-
-    n = len(poses)
-    solver = LpPose(problem)
-    flags = {c: np.zeros(n, dtype=bool) for c in problem.criteria}
-    ratio = np.empty(n)
-    step = 4096
-    with tqdm(
-        total=n,
-        desc="workspace LP",
-        unit="pose",
-        unit_scale=True,
-        disable=not _progress_enabled(progress),
-        leave=False,
-    ) as bar:
-        for start in range(0, n, step):
-            stop = min(n, start + step)
-            positions, rotations, index = poses.chunk(start, stop)
-            for i in range(stop - start):
-                answer, ratio[start + i] = solver.solve(positions[i], rotations[index[i]])
-                for c in problem.criteria:
-                    flags[c][start + i] = answer[c]
-            bar.update(stop - start)
-    return LpTable(problem.criteria, flags, ratio, dict(solver.trouble))
 
 
-# ----------------------------------------------------------------------------- comparison
-@dataclass(frozen=True)
-class Agreement:
-    """The two methods compared on one criterion.
-
-    Attributes:
-        criterion: the criterion.
-        poses: poses compared.
-        inside: poses in the workspace by the margin (margin > 0).
-        inside_lp: poses in the workspace by LP.
-        in_band: poses with |margin| <= band [N], where the methods may differ.
-        disagree_in_band: poses in the band that the methods decide differently.
-        disagree: poses outside the band that the methods decide differently (a bug).
-        rank_deficient: poses of rank < 6 by the margin's rank test.
-        rank_mismatch: poses whose rank is decided differently by the two methods.
-        band: the tolerance band [N].
-    """
-
-    criterion: str
-    poses: int
-    inside: int
-    inside_lp: int
-    in_band: int
-    disagree_in_band: int
-    disagree: int
-    rank_deficient: int
-    rank_mismatch: int
-    band: float
 
 
-def tolerance_band(problem: WorkspaceProblem, criterion: str) -> float:
-    """The band [N] around margin 0 where the two methods may disagree, per criterion:
-    :data:`BOX_BAND` for the box criteria, :data:`CLOSURE_BAND_RTOL` * tension_max for
-    closure."""
-    if criterion == "wrench_closure":
-        return CLOSURE_BAND_RTOL * float(np.max(problem.robot.tension_max))
-    return BOX_BAND
 
 
-def compare(problem: WorkspaceProblem, margins: MarginTable, lp: LpTable) -> dict[str, Agreement]:
-    """Pose-by-pose comparison of the two methods, per criterion.
-
-    Args:
-        problem: the workspace problem (for the tolerance bands).
-        margins: the geometric method's table (its computed poses are compared).
-        lp: the LP method's table over the same poses.
-    """
-    n = margins.done
-    out = {}
-    rank_m = margins.rank_deficient()
-    rank_l = lp.rank_deficient()[:n]
-    for c in margins.criteria:
-        band = tolerance_band(problem, c)
-        m = margins.margins[c][:n]
-        flag = m > 0.0
-        flag_lp = lp.flags[c][:n]
-        near = np.abs(m) <= band
-        differ = flag != flag_lp
-        out[c] = Agreement(
-            criterion=c,
-            poses=n,
-            inside=int(flag.sum()),
-            inside_lp=int(flag_lp.sum()),
-            in_band=int(near.sum()),
-            disagree_in_band=int((differ & near).sum()),
-            disagree=int((differ & ~near).sum()),
-            rank_deficient=int(rank_m.sum()),
-            rank_mismatch=int((rank_m != rank_l).sum()),
-            band=band,
-        )
-    return out

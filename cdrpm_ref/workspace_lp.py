@@ -1,4 +1,5 @@
-"""The LP method of :mod:`cdrpm_ref.workspace`, one pose at a time, by DAQP.
+"""The LP method of :mod:`cdrpm_ref.workspace`, one pose at a time, by DAQP, and the two
+methods compared pose by pose.
 
 At a pose, with the structure matrix ``W`` of :meth:`cdrpm_ref.Robot.structure_matrix` (built
 by numpy, independently of the compiled kernel) scaled to the metric, ``W~ = S W`` with
@@ -25,18 +26,24 @@ solved there.
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import dataclass
 
 import numpy as np
 
 from .rotation import Array
 from .workspace import (
+    BOX_BAND,
     BOX_CRITERIA,
+    CLOSURE_BAND_RTOL,
     LP_PRIMAL_TOL,
     LP_SING_TOL,
     RANK_RTOL,
+    MarginTable,
     WorkspaceProblem,
+    _progress_enabled,
 )
 from .workspace_kernel import rank_ratio
+from .workspace_poses import Poses
 
 #: DAQP exit flags: optimal, optimal with soft constraints (never set here), infeasible.
 _OPTIMAL = (1, 2)
@@ -144,3 +151,135 @@ class LpPose:
                 return answer, ratio
             answer["wrench_closure"] = self._feasible(model, "wrench_closure", Ws, ones, top, zero)
         return answer, ratio
+
+
+# ------------------------------------------------------------------------------ LP method
+@dataclass(eq=False)
+class LpTable:
+    """Answers of the LP method over a pose sequence.
+
+    Attributes:
+        criteria: the criteria, in :data:`CRITERIA` order.
+        flags: criterion -> (N,) bool, in the workspace by LP.
+        rank_ratio: (N,) rank ratio of the scaled structure matrix (numpy-built).
+        solver_trouble: criterion -> number of LPs DAQP ended with neither "optimal" nor
+            "infeasible" (counted as infeasible).
+    """
+
+    criteria: tuple[str, ...]
+    flags: dict[str, Array]
+    rank_ratio: Array
+    solver_trouble: dict[str, int]
+
+    def rank_deficient(self) -> Array:
+        """(N,) bool: rank < 6 by the convention."""
+        return np.asarray(~(self.rank_ratio >= RANK_RTOL))
+
+
+def lp_workspace(problem: WorkspaceProblem, poses: Poses, progress: bool | None = None) -> LpTable:
+    """The LP method over a pose sequence (DAQP, one pose at a time).
+
+    Args:
+        problem: the workspace problem.
+        poses: the poses.
+        progress: show a tqdm bar; None for "when stderr is a terminal".
+    """
+    from tqdm import tqdm
+
+    from .workspace_lp import LpPose
+
+    n = len(poses)
+    solver = LpPose(problem)
+    flags = {c: np.zeros(n, dtype=bool) for c in problem.criteria}
+    ratio = np.empty(n)
+    step = 4096
+    with tqdm(
+        total=n,
+        desc="workspace LP",
+        unit="pose",
+        unit_scale=True,
+        disable=not _progress_enabled(progress),
+        leave=False,
+    ) as bar:
+        for start in range(0, n, step):
+            stop = min(n, start + step)
+            positions, rotations, index = poses.chunk(start, stop)
+            for i in range(stop - start):
+                answer, ratio[start + i] = solver.solve(positions[i], rotations[index[i]])
+                for c in problem.criteria:
+                    flags[c][start + i] = answer[c]
+            bar.update(stop - start)
+    return LpTable(problem.criteria, flags, ratio, dict(solver.trouble))
+
+
+# ----------------------------------------------------------------------------- comparison
+@dataclass(frozen=True)
+class Agreement:
+    """The two methods compared on one criterion.
+
+    Attributes:
+        criterion: the criterion.
+        poses: poses compared.
+        inside: poses in the workspace by the margin (margin > 0).
+        inside_lp: poses in the workspace by LP.
+        in_band: poses with |margin| <= band [N], where the methods may differ.
+        disagree_in_band: poses in the band that the methods decide differently.
+        disagree: poses outside the band that the methods decide differently (a bug).
+        rank_deficient: poses of rank < 6 by the margin's rank test.
+        rank_mismatch: poses whose rank is decided differently by the two methods.
+        band: the tolerance band [N].
+    """
+
+    criterion: str
+    poses: int
+    inside: int
+    inside_lp: int
+    in_band: int
+    disagree_in_band: int
+    disagree: int
+    rank_deficient: int
+    rank_mismatch: int
+    band: float
+
+
+def tolerance_band(problem: WorkspaceProblem, criterion: str) -> float:
+    """The band [N] around margin 0 where the two methods may disagree, per criterion:
+    :data:`BOX_BAND` for the box criteria, :data:`CLOSURE_BAND_RTOL` * tension_max for
+    closure."""
+    if criterion == "wrench_closure":
+        return CLOSURE_BAND_RTOL * float(np.max(problem.robot.tension_max))
+    return BOX_BAND
+
+
+def compare(problem: WorkspaceProblem, margins: MarginTable, lp: LpTable) -> dict[str, Agreement]:
+    """Pose-by-pose comparison of the two methods, per criterion.
+
+    Args:
+        problem: the workspace problem (for the tolerance bands).
+        margins: the geometric method's table (its computed poses are compared).
+        lp: the LP method's table over the same poses.
+    """
+    n = margins.done
+    out = {}
+    rank_m = margins.rank_deficient()
+    rank_l = lp.rank_deficient()[:n]
+    for c in margins.criteria:
+        band = tolerance_band(problem, c)
+        m = margins.margins[c][:n]
+        flag = m > 0.0
+        flag_lp = lp.flags[c][:n]
+        near = np.abs(m) <= band
+        differ = flag != flag_lp
+        out[c] = Agreement(
+            criterion=c,
+            poses=n,
+            inside=int(flag.sum()),
+            inside_lp=int(flag_lp.sum()),
+            in_band=int(near.sum()),
+            disagree_in_band=int((differ & near).sum()),
+            disagree=int((differ & ~near).sum()),
+            rank_deficient=int(rank_m.sum()),
+            rank_mismatch=int((rank_m != rank_l).sum()),
+            band=band,
+        )
+    return out

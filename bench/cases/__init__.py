@@ -8,14 +8,19 @@ kind's name. A new kind adds a module and a line here (and its sections to the s
 
 from __future__ import annotations
 
-from bench.cases import cable_effects, open_loop, pd, readings, tolerance, workspace
+import bench.cases.cable_effects as cable_effects
+import bench.cases.open_loop as open_loop
+import bench.cases.pd as pd
+import bench.cases.readings as readings
+import bench.cases.workspace as workspace
+import bench.sweep as sweep
 from bench.cases.options import CaseEntry, RunOptions
 
 #: Entry point of each scenario kind.
 CASES: dict[str, CaseEntry] = {
     "open_loop": open_loop.run,
     "pd": pd.run,
-    "tolerance": tolerance.run,
+    "tolerance": sweep.run,
     "workspace": workspace.run,
     "tolerance_readings": readings.run,
     "cable_effects": cable_effects.run,

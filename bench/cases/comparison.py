@@ -24,9 +24,8 @@ from bench.cases.cable_inertia import cable_inertia
 from bench.cases.options import RunOptions
 from bench.engines import ENGINES, make_engine
 from bench.engines.base import Engine
-from bench.results import EngineRun, compare, write_run
+from bench.results import EngineRun, compare, load_run_verified, write_run
 from bench.scenario import Scenario
-from bench.storage import load_run_verified
 from cdrpm_ref import Robot
 from cdrpm_ref.rotation import Array
 

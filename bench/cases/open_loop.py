@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.cases import elastic
+import bench.cases.elastic as elastic
 from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions

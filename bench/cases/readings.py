@@ -29,10 +29,11 @@ from typing import Any
 import numpy as np
 
 from bench.cases.options import RunOptions
-from bench.cases.tolerance import BISECTIONS, nominal_tensions, radii_of, summarise
+from bench.cases.tolerance import nominal_tensions, radii_of, summarise
 from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.scenario.readings import Reading, apply_reading
+from bench.scenario.schema import BISECTIONS
 from bench.storage import cached_json, sha256
 from cdrpm_ref.pairings import SIGN_FLIPS, permutation_of_signs, platform_anchors, screen
 

@@ -39,13 +39,11 @@ from __future__ import annotations
 
 import hashlib
 import math
-import shutil
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from bench.cases.options import RunOptions
 from bench.desired import desired_many
 from bench.scenario import Scenario
 from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
@@ -53,9 +51,6 @@ from cdrpm_ref.rotation import Array, quat_product, quats_to_rotvecs
 
 SETS = ("fixed", "moving", "both")
 COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
-#: Bisection steps of the ATS search between the last passing and first failing radius: the
-#: radius is then known within (r_hi / r_lo)^(1 / 2^6), 1.5 % for a 1-2-5 grid.
-BISECTIONS = 6
 
 
 def unit_ball(rng: np.random.Generator, shape: tuple[int, ...]) -> Array:
@@ -441,49 +436,3 @@ def summarise(scenario: Scenario, results: dict[str, UnitResult]) -> dict[str, A
     return curves
 
 
-# -------------------------------------------------------------- the tolerance kind's entry
-def run(
-    scenario: Scenario, options: RunOptions, mujoco_subset: int | None = None
-) -> dict[str, Any]:
-    """The ``tolerance`` kind's entry point (:data:`bench.cases.CASES`): run (or resume) the
-    study's sweep, stored under ``<folder>/sweep/``, and check a subset of draws on MuJoCo.
-
-    Args:
-        scenario: the tolerance scenario, sample count already overridden if asked.
-        options: the results folder, ``fresh`` (drop the stored sweep first) and the Dask
-            scheduler.
-        mujoco_subset: draws rerun on MuJoCo against the batch (0 to skip; None for
-            :data:`bench.cases.tolerance_check.CHECK_DRAWS`).
-    """
-    # bench.sweep runs this module's units of work, so it is imported here, not at the top
-    from bench.sweep import run_study
-
-    sweep = options.folder / "sweep"
-    if options.fresh and sweep.exists():
-        shutil.rmtree(sweep)
-    if options.fresh:
-        (options.folder / "mujoco_check.json").unlink(missing_ok=True)
-    study = run_study(scenario, options.folder, options.scheduler, mujoco_subset=mujoco_subset)
-    checks = study.get("mujoco_check", {})
-    return {
-        "engines": {"reference": {"wall_time_s": study["sweep_wall_time_s"], "batched": True}},
-        "comparisons": {
-            f"mujoco_vs_reference_{s}": {
-                "max_position_error_m": max(
-                    c["max_difference_mujoco_vs_batch"]["induced_position"],
-                    c["max_difference_mujoco_vs_batch"]["tracking_position"],
-                ),
-                "max_orientation_error_rad": max(
-                    c["max_difference_mujoco_vs_batch"]["induced_orientation"],
-                    c["max_difference_mujoco_vs_batch"]["tracking_orientation"],
-                ),
-                "position_tolerance_m": c["tolerance"],
-                "orientation_tolerance_rad": c["tolerance"],
-                "what": f"per-draw errors of {c['draws']} draws, MuJoCo against the batch",
-                "passed": c["passed"],
-            }
-            for s, c in checks.items()
-        },
-        **study,
-        "passed": bool(not study["failed_units"] and all(c["passed"] for c in checks.values())),
-    }

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench import mjcf
+import bench.mjcf as mjcf
 from cdrpm_ref.robot import Robot
 from cdrpm_ref.rotation import Array
 

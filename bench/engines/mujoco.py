@@ -8,12 +8,12 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
+import bench.engines.conventions as cv
+import bench.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
 from cdrpm_ref.elastic import ElasticCables, LawResult
 from cdrpm_ref.rotation import Array
 
-from .. import mjcf
-from . import conventions as cv
 from .base import Choice, Engine, Positive, Setting
 
 _INTEGRATORS = {

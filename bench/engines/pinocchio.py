@@ -13,13 +13,13 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+import bench.engines.conventions as cv
+import bench.engines.pinocchio_stages as st
+import bench.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
 from cdrpm_ref.elastic import ElasticCables, LawResult
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
-from .. import mjcf
-from . import conventions as cv
-from . import pinocchio_stages as st
 from .base import Choice, Engine, Positive, Setting, dop853_counted
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import flops as fl
+import bench.perf.flops as fl
+
 from .workload import THREADS
 
 #: Targets, as ``ratio name -> (comparison, bound)``; recorded with the figures, never

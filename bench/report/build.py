@@ -23,8 +23,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+import bench.report.figures as fg
 from bench.provenance import available_cpus
-from bench.report import figures as fg
 from bench.report.chromium import print_pdf
 from bench.report.load import Inputs, ReportError, collect
 from bench.report.page import Report

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from bench.report import claim_rules as rules
+import bench.report.claim_rules as rules
 from bench.report.claim_rules import NOT_TESTABLE, PARTLY, REFUTED, REPRODUCED, STATUSES, Verdict
 from bench.report.load import Inputs
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.load import Inputs, ScenarioResults
 from bench.report.render import RenderError, View, render
 

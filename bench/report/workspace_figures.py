@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.colors import TwoSlopeNorm
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from cdrpm_ref.rotation import Array
 
 #: Colours of the desired paths drawn over the slices.

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+import bench.scenario.sections as sections
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.pairings import permutation_of_signs, platform_anchors
 from cdrpm_ref.robot import PAIRINGS
@@ -138,8 +139,6 @@ def apply_reading(scenario: Scenario, reading: Reading, index: int) -> Scenario:
     each value checked by the file's own section readers (:mod:`bench.scenario.sections`)."""
     assert scenario.readings is not None
     assert scenario.tolerance is not None
-    from bench.scenario import sections
-
     file = str(scenario.path)
     where = f"readings.list[{index}]"
 

@@ -49,6 +49,10 @@ DEFAULT_RADII: tuple[float, ...] = RADII_PRESET
 #: 0.005 degree [rad], the paper's orientation precision target.
 PAPER_ORIENTATION_TARGET = math.radians(0.005)
 
+#: Bisection steps of the ATS search between the last passing and first failing radius: the
+#: radius is then known within (r_hi / r_lo)^(1 / 2^6), 1.5 % for a 1-2-5 grid.
+BISECTIONS = 6
+
 
 @dataclass(frozen=True)
 class TimeGrid:

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+import bench.scenario.defaults as defaults
 from bench.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
 from bench.engines import ENGINES as ENGINE_CLASSES
 from bench.engines.base import SettingError
@@ -25,7 +26,6 @@ from cdrpm_ref.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
 from cdrpm_ref.workspace import CRITERIA
 
-from . import defaults
 from .schema import (
     ENGINES,
     PAPER_ORIENTATION_TARGET,

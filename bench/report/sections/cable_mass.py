@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, fmt, num, table
 from bench.report.page import Report, Section
 from bench.report.paper import CLAIMS

@@ -12,7 +12,7 @@ from collections import Counter
 
 import numpy as np
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, table
 from bench.report.claims_table import (
     CLAIMS,

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, fmt, num, table, verdict
 from bench.report.load import ScenarioResults
 from bench.report.page import Report, Section

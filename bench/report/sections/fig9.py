@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, fmt, num, table
 from bench.report.page import Report, Section
 from bench.report.paper import ANCHOR_NAMES, CLAIMS

@@ -9,11 +9,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, commit_text, fmt, num, seconds, table
 from bench.report.page import Report
 from bench.report.provenance import git_commit, tool_versions
 from bench.report.render import View, shipped_model
+from bench.results import MAIN_JOB_FILE
 
 
 def header(report: Report) -> dict[str, Any]:
@@ -69,8 +70,6 @@ def header(report: Report) -> dict[str, Any]:
     }
 
 
-#: The main job's record, written by ``cdrpm-bench all`` into its output folder.
-MAIN_JOB_FILE = "main_job.json"
 
 
 def result_commits(prov: list[dict[str, Any]]) -> str:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import (
     cell,
     commit_text,

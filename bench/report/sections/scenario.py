@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import anchor, cell, fmt, num, table, verdict
 from bench.report.load import Inputs, ScenarioResults, differences
 from bench.report.page import Report, Section

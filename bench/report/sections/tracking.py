@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, fmt, num, table, verdict
 from bench.report.load import tracking_errors
 from bench.report.page import Report, Section

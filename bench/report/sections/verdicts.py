@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, fmt, num, table, verdict
 from bench.report.page import Report
 from bench.report.paper import ANCHOR_NAMES

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from bench.report import workspace_figures as wf
+import bench.report.workspace_figures as wf
 from bench.report.cells import anchor, cell, fmt, num, table, verdict
 from bench.report.load import ScenarioResults
 from bench.report.page import Report, Section
