@@ -16,12 +16,12 @@ import sys
 import time
 from pathlib import Path
 
-from bench.exits import RuntimeFailure, exit_status, running
-from bench.jobs import run_scenarios
-from bench.plan import check_out
-from bench.provenance import available_cpus
+from bench.runner.exits import RuntimeFailure, exit_status, running
+from bench.runner.jobs import run_scenarios
+from bench.runner.plan import check_out
 from bench.scenario import ENGINES, SCENARIO_ROOT, find_scenarios, load_scenario
-from bench.storage import DEFAULT_WAIT_S
+from bench.store.provenance import available_cpus
+from bench.store.storage import DEFAULT_WAIT_S
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -109,18 +109,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _start_demo(out: Path, alongside: bool) -> subprocess.Popen[str] | None:
-    """Start the reference demo (``python -m cdrpm_ref.demo``) in a child process, or None
+    """Start the reference demo (``python -m bench.runner.demo``) in a child process, or None
     when it is to run after the scenarios."""
     if not alongside:
         return None
-    command = [sys.executable, "-m", "cdrpm_ref.demo", "--out", str(out)]
+    command = [sys.executable, "-m", "bench.runner.demo", "--out", str(out)]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def _finish_demo(child: subprocess.Popen[str] | None, out: Path) -> None:
     """Wait for the demo started by :func:`_start_demo` and print what it printed, or run it
     here; a failed demo is a runtime failure (exit 1) with its last line."""
-    from cdrpm_ref.demo import main as demo
+    from bench.runner.demo import main as demo
 
     if child is None:
         with running(lambda: "the demo was interrupted; run the same command again"):
@@ -157,9 +157,8 @@ def write_main_job(
         The record's path. The record holds the command, these figures and the provenance
         (commit, work-tree state, libraries, CPU, date) of the run.
     """
-    from bench.provenance import provenance
-    from bench.report.sections.header import MAIN_JOB_FILE
-    from bench.results import write_atomic
+    from bench.store.provenance import provenance
+    from bench.store.results import MAIN_JOB_FILE, write_atomic
 
     record = {
         "command": "cdrpm-bench all" + (" --fresh" if fresh else "") + f" --jobs {jobs}",
@@ -178,7 +177,7 @@ def write_main_job(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit status (see :mod:`bench.exits`)."""
+    """Entry point; returns the exit status (see :mod:`bench.runner.exits`)."""
     args = _parser().parse_args(argv)
     try:
         if args.command == "list":
@@ -230,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"main job: {wall:.1f} s wall ({shown}); recorded in {record}")
             return status
         if args.command == "import-caspr":
-            from bench.caspr import import_caspr
+            from bench.robots.caspr import import_caspr
 
             paths, warnings = import_caspr(args.model_dir, args.out, args.cable_set)
             for line in warnings:
@@ -239,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"written {path}")
             return 0
         if args.command == "mjcf":
-            from bench import mjcf
+            import bench.robots.mjcf as mjcf
 
             scenario = load_scenario(args.scenario)
             robot = scenario.robot
@@ -257,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
-    except (Exception, KeyboardInterrupt) as exc:  # one line and a status (bench/exits.py)
+    except (Exception, KeyboardInterrupt) as exc:  # one line and a status (bench/runner/exits.py)
         return exit_status(exc)
     return 2
 

@@ -1,7 +1,7 @@
 """Seeded batched closed-loop problems, and the stored results the kernel must keep.
 
 ``tests/data/batch_reference.npz`` holds, for every problem of :func:`problems`, the states,
-tensions, clip and infeasibility counts of :func:`cdrpm_ref.batch.run_batch` as the scalar
+tensions, clip and infeasibility counts of :func:`cdrpm_ref.kernels.batch.run_batch` as the scalar
 kernel (one sample per ``prange`` iteration) computed them before the kernel was laid out
 across samples. ``tests/test_batch.py`` checks that the kernel still gives them. Run this file
 (``python tests/batch_problems.py``) to write the file again: only do so on purpose, when the
@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.desired import desired
 from bench.scenario import load_scenario
+from bench.scenario.desired import desired
 from cdrpm_ref import Robot
-from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
+from cdrpm_ref.kernels.batch import BatchClosedLoop, BatchGeometry, run_batch
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = Path(__file__).resolve().parent / "data" / "batch_reference.npz"

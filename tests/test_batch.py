@@ -1,4 +1,4 @@
-"""The compiled batch kernel (:mod:`cdrpm_ref.batch_numba`) against the readable model.
+"""The compiled batch kernel (:mod:`cdrpm_ref.kernels.closed_loop`) against the readable model.
 
 1. the kernel keeps the results it gave on the seeded problems of ``batch_problems.py``
    (stored in ``tests/data/batch_reference.npz``) to 1e-12 m and 1e-12 rad;
@@ -10,7 +10,7 @@
 4. the nominal loop tracks the six-DOF sinusoid of the tolerance scenarios.
 
 Random cases are seeded. The closed loop is stable (kp = 3.5e4 N/m, kd = 300 N s/m, 1 kHz), so
-roundoff differences (the kernel rearranges the algebra, see :mod:`cdrpm_ref.batch_sample`)
+roundoff differences (the kernel rearranges the algebra, see :mod:`cdrpm_ref.kernels.sample`)
 stay at the 1e-16 m of a position's last bits instead of growing as they would in an open loop.
 """
 
@@ -34,14 +34,14 @@ from batch_problems import (
     run,
 )
 
+import cdrpm_ref.kernels.closed_loop as bn
 from bench.cases.pd import PdLaw, run_closed_loop
 from bench.engines import make_engine
 from cdrpm_ref import CdrpmError, Model, Robot
-from cdrpm_ref import batch_numba as bn
-from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
-from cdrpm_ref.batch_types import BatchClosedLoop as TypesLoop
-from cdrpm_ref.dynamics import CableModel
-from cdrpm_ref.integrate import rk4_step
+from cdrpm_ref.kernels.batch import BatchClosedLoop, BatchGeometry, run_batch
+from cdrpm_ref.kernels.data import BatchClosedLoop as TypesLoop
+from cdrpm_ref.rigid.dynamics import CableModel
+from cdrpm_ref.rigid.integrate import rk4_step
 from cdrpm_ref.rotation import orientation_error, quat_to_matrix
 
 #: The kernel keeps its stored positions to this [m] and orientations to this [rad]: the same
@@ -277,7 +277,7 @@ def test_bad_inputs_raise() -> None:
 
 
 def test_the_data_classes_are_one() -> None:
-    """``cdrpm_ref.batch`` re-exports the classes of ``cdrpm_ref.batch_types``."""
+    """``cdrpm_ref.kernels.batch`` re-exports the classes of ``cdrpm_ref.kernels.data``."""
     assert BatchClosedLoop is TypesLoop
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from bench.bead_chain import CASES, SEGMENTS, convergence_table, format_table, settle
+from bench.cases.bead_chain import CASES, SEGMENTS, convergence_table, format_table, settle
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def test_first_reference_case_errors() -> None:
     # A separate implementation measured the largest component of the chain's force error
     # at B as 0.090 N (N = 10) and 0.022 N (N = 20) for l = 1.01 x chord, EA = 1e5 N,
     # w = 5 N/m; they are discretisation errors, so they must agree to their 2 digits.
-    from cdrpm_ref.catenary import end_forces
+    from cdrpm_ref.sag.catenary import end_forces
 
     b = np.array([2.0, 0.5, 1.0])
     length = 1.01 * float(np.linalg.norm(b))
@@ -59,7 +59,7 @@ def test_segments_cannot_push() -> None:
     # a segment shorter than its rest length l/N is in the spring's dead band: no force
     import mujoco
 
-    from bench.bead_chain import chain_xml
+    from bench.cases.bead_chain import chain_xml
 
     b = np.array([1.0, 0.0, 0.0])
     model = mujoco.MjModel.from_xml_string(chain_xml(np.zeros(3), b, 2.0, 1e5, 1.0, 2))

@@ -19,7 +19,7 @@ from bench.report.page import Report
 from bench.report.sections.cable_effects import cable_effects
 from bench.scenario import SCENARIO_ROOT, load_scenario
 from cdrpm_ref import Model
-from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.rigid.dynamics import make_state
 from cdrpm_ref.rotation import rotvec_to_quat
 
 KNTU = SCENARIO_ROOT / "cable_effects" / "kntu_cdrpm.toml"

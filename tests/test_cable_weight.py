@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from conftest import random_robot, random_state
 
+import cdrpm_ref.kernels.closed_loop as bn
 from bench.engines import make_engine
 from cdrpm_ref import CdrpmError, Model, Robot
-from cdrpm_ref import batch_numba as bn
-from cdrpm_ref.batch import BatchClosedLoop
-from cdrpm_ref.dynamics import make_state
-from cdrpm_ref.integrate import rk4_step
+from cdrpm_ref.kernels.batch import BatchClosedLoop
+from cdrpm_ref.rigid.dynamics import make_state
+from cdrpm_ref.rigid.integrate import rk4_step
 from cdrpm_ref.rotation import quat_multiply, rotvec_to_quat
 
 GRAVITY = np.array([0.3, -0.2, -9.81])  # tilted: every component of the weight enters

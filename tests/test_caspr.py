@@ -15,7 +15,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from bench.caspr import CasprError, build, convert, euler_xyz_matrix, import_caspr, read_model
+import bench.robots.caspr.convert as convert
+from bench.robots.caspr import CasprError, build, euler_xyz_matrix, import_caspr, read_model
 from bench.scenario import ScenarioError, load_scenario
 from cdrpm_ref import CdrpmError, Robot
 

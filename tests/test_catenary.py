@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import quad
 
 from cdrpm_ref import CdrpmError
-from cdrpm_ref.catenary import (
+from cdrpm_ref.sag.catenary import (
     _bracketed_length,
     end_forces,
     length_at_tension,

@@ -7,15 +7,15 @@ import pytest
 from scipy.optimize import root
 
 from cdrpm_ref import CdrpmError, Robot
-from cdrpm_ref.catenary_statics import (
+from cdrpm_ref.rigid.force_distribution import distribute_at_pose
+from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
+from cdrpm_ref.sag.statics import (
     distribute_with_sag,
     forces_at_tensions,
     forward_statics,
     platform_frequencies,
     string_mode_frequencies,
 )
-from cdrpm_ref.force_distribution import distribute_at_pose
-from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
 
 G = 9.81  # [m/s^2]
 EA = 1e5  # [N]

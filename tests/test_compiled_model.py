@@ -1,4 +1,4 @@
-"""The reference model with its compiled explicit form (:class:`cdrpm_ref.compiled_model.
+"""The reference model with its compiled explicit form (:class:`cdrpm_ref.kernels.compiled_model.
 CompiledModel`): the same right-hand side as :class:`cdrpm_ref.Model` to round-off, for both
 cable models, with and without the cables' weight, and the same DOP853 trajectory; the implicit
 form is ``Model``'s own."""
@@ -12,7 +12,7 @@ import pytest
 from conftest import random_robot, random_state
 
 from cdrpm_ref import Model, Robot, simulate
-from cdrpm_ref.compiled_model import CompiledModel
+from cdrpm_ref.kernels.compiled_model import CompiledModel
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # m/s^2 in A
 

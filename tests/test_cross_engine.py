@@ -32,8 +32,8 @@ from engine_helpers import GRAVITY, centre_state, trajectory_errors
 
 from bench.engines import make_engine
 from cdrpm_ref import Model, Robot
+from cdrpm_ref.rigid.stiffness import vertical_equilibrium
 from cdrpm_ref.rotation import Array, orientation_error, quat_to_rotvec
-from cdrpm_ref.stiffness import vertical_equilibrium
 
 POSITION_TOL = 1e-8  # [m]
 ORIENTATION_TOL = 1e-8  # [rad]

@@ -1,4 +1,4 @@
-"""The desired motion (bench/desired.py): trajectories and the state the controller tracks.
+"""The desired motion (bench/scenario/desired.py): trajectories and the state the controller tracks.
 
 Random trajectories are seeded: amplitudes up to 0.05 m / 0.05 rad, frequencies up to 1 Hz,
 the shipped scale. Finite differences use h = 1e-5 s, central: their truncation is
@@ -11,7 +11,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.desired import RAMPS, SinusoidTrajectory, angular_velocities, desired, desired_many
+from bench.scenario.desired import (
+    RAMPS,
+    SinusoidTrajectory,
+    angular_velocities,
+    desired,
+    desired_many,
+)
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import quat_multiply, rotvec_to_quat, skew
 

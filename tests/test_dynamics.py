@@ -7,7 +7,7 @@ import pytest
 from conftest import random_robot, random_state
 
 from cdrpm_ref import Model, Robot, simulate
-from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.rigid.dynamics import make_state
 
 
 @pytest.mark.parametrize("cable_model", ["stretching", "inextensible"])

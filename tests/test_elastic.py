@@ -17,12 +17,10 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
-from bench import mjcf
+import bench.robots.mjcf as mjcf
 from bench.engines import conventions as cv
 from cdrpm_ref import CdrpmError, Model, Robot, simulate
-from cdrpm_ref.compiled_model import CompiledModel
-from cdrpm_ref.dynamics import make_state
-from cdrpm_ref.elastic import (
+from cdrpm_ref.elasticity.law import (
     ElasticCables,
     ElasticTensions,
     WinchLengths,
@@ -31,14 +29,14 @@ from cdrpm_ref.elastic import (
     tension_history,
     unstretched_lengths,
 )
-from cdrpm_ref.elastic_modal import (
+from cdrpm_ref.elasticity.modal import (
     ElasticModes,
     elastic_state,
     equilibrium,
     modal_analysis,
     pose_deviation,
 )
-from cdrpm_ref.elastic_step import (
+from cdrpm_ref.elasticity.step import (
     ACCURACY,
     RK4_IMAGINARY_LIMIT,
     check_step,
@@ -48,7 +46,9 @@ from cdrpm_ref.elastic_step import (
     rk4_staged,
     sampling_warning,
 )
-from cdrpm_ref.force_distribution import distribute_at_pose
+from cdrpm_ref.kernels.compiled_model import CompiledModel
+from cdrpm_ref.rigid.dynamics import make_state
+from cdrpm_ref.rigid.force_distribution import distribute_at_pose
 from cdrpm_ref.rotation import (
     Array,
     matrix_to_quat,

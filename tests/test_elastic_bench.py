@@ -19,7 +19,7 @@ from bench.cases.winch import commanded_lengths, encoder, run_position_winches, 
 from bench.engines import ENGINES, make_engine
 from bench.scenario import SCENARIO_ROOT, load_scenario
 from cdrpm_ref import CdrpmError, Model, Robot
-from cdrpm_ref.elastic import (
+from cdrpm_ref.elasticity.law import (
     CLIP_EVENTS,
     SLACK_EVENTS,
     SLACK_INSTANTS,
@@ -29,9 +29,9 @@ from cdrpm_ref.elastic import (
     cable_lengths_and_rates,
     unstretched_lengths,
 )
-from cdrpm_ref.elastic import SLACK as SLACK_ROW
-from cdrpm_ref.elastic_modal import modal_analysis
-from cdrpm_ref.elastic_step import ACCURACY, rk4_stability_limit
+from cdrpm_ref.elasticity.law import SLACK as SLACK_ROW
+from cdrpm_ref.elasticity.modal import modal_analysis
+from cdrpm_ref.elasticity.step import ACCURACY, rk4_stability_limit
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"
 FREE = SCENARIO_ROOT / "open_loop" / "elastic_free_vibration.toml"
@@ -243,8 +243,8 @@ def test_reference_dop853_on_winches_is_simulate_with_the_law() -> None:
     """The reference engine's DOP853 on the compiled elastic right-hand side against
     ``simulate`` with ``ElasticTensions`` (numpy), both at rtol 1e-12: 1e-11 m over 0.2 s of
     the slack case (two runs of one method on the same equations, tolerance-limited)."""
-    from cdrpm_ref.elastic import ElasticTensions
-    from cdrpm_ref.integrate import simulate
+    from cdrpm_ref.elasticity.law import ElasticTensions
+    from cdrpm_ref.rigid.integrate import simulate
 
     robot, cables, l0, y0 = _hanging(4e-3)
     t = np.arange(201) * 1e-3
@@ -485,7 +485,7 @@ def test_the_controller_takes_its_own_stiffness() -> None:
 @pytest.fixture(scope="module")
 def shipped(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Every shipped elastic scenario and pd.six_dof, run once into one results folder."""
-    from bench.run import run_scenario
+    from bench.runner.run import run_scenario
 
     out = tmp_path_factory.mktemp("elastic") / "results"
     files = sorted((SCENARIO_ROOT / "open_loop").glob("elastic_*.toml"))

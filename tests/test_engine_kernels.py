@@ -25,7 +25,7 @@ from bench.scenario import SCENARIO_ROOT, load_scenario
 from cdrpm_ref import Model, simulate
 
 #: The compiled kernel and numpy differ in the order of their sums (module docstring of
-#: cdrpm_ref.batch_numba): ~1e-16 relative per evaluation, grown over 160 steps of a state
+#: cdrpm_ref.kernels.closed_loop): ~1e-16 relative per evaluation, grown over 160 steps of a state
 #: that reaches ~30 (m, m/s, rad/s) here; measured ~5e-15, so 1e-12 in state units leaves a
 #: margin of about 200.
 RK4_ROUNDOFF = 1e-12

@@ -72,12 +72,12 @@ def test_a_runtime_error_is_not_bad_input(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """A FileNotFoundError raised while running is exit 1, not 2."""
-    import bench.run
+    import bench.runner.run
 
     def gone(*args: object, **kwargs: object) -> None:
         raise FileNotFoundError("a file vanished while running (injected)")
 
-    monkeypatch.setattr(bench.run, "run_scenario", gone)
+    monkeypatch.setattr(bench.runner.run, "run_scenario", gone)
     (tmp_path / "six.toml").write_text(changed("open_loop", {}))
     assert main(["run", str(tmp_path / "six.toml"), "--out", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err.splitlines()
@@ -388,8 +388,8 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
     numba's on-disk cache first, so the workers load it rather than compile)."""
     from distributed import LocalCluster
 
+    from bench.cases.sweep import DaskExecutor, Sweep, local_executor
     from bench.scenario import load_scenario
-    from bench.sweep import DaskExecutor, Sweep, local_executor
 
     path = tmp_path / "ats.toml"
     path.write_text(
@@ -449,8 +449,8 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
 # -------------------------------------------------------------------------- limits
 def test_the_grid_limit_is_raised_by_allow_large_and_bounded() -> None:
     """Workspace grids: refused over 1e6 poses, over 1e8 with allow_large, never silently."""
-    from bench.limits import LIMITS, check_grid_points
     from bench.scenario import ScenarioError
+    from bench.scenario.limits import LIMITS, check_grid_points
 
     check_grid_points("w.toml", "workspace.grid", 1e6, allow_large=False)
     with pytest.raises(ScenarioError, match=r"w\.toml: workspace\.grid: .*allow_large = true"):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from cdrpm_ref import CdrpmError, Robot
-from cdrpm_ref.force_distribution import (
+from cdrpm_ref.rigid.force_distribution import (
     METHODS,
     Distribution,
     InfeasibleWrench,

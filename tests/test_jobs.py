@@ -86,7 +86,7 @@ def test_a_bad_jobs_count_is_refused_on_one_line(tmp_path: Path) -> None:
 
 
 def test_the_last_main_job_orders_the_pool_longest_first(tmp_path: Path) -> None:
-    from bench.jobs import _expected_costs
+    from bench.runner.jobs import _expected_costs
     from bench.scenario import load_scenario
 
     folder = _folder(tmp_path / "scenarios")

@@ -9,8 +9,8 @@ import pytest
 from conftest import random_pose, random_robot
 
 from cdrpm_ref import Model, Robot
+from cdrpm_ref.rigid.stiffness import modes
 from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
-from cdrpm_ref.stiffness import modes
 
 CENTRE = (np.zeros(3), np.eye(3))
 

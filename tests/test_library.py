@@ -18,10 +18,10 @@ import pytest
 from engine_helpers import assert_same_text_to_roundoff
 from scipy.spatial.transform import Rotation
 
-from bench.caspr import build
 from bench.engines import MujocoEngine, PinocchioEngine
 from bench.engines.mujoco import warning_counts
 from bench.engines.pinocchio import build_model
+from bench.robots.caspr import build
 from bench.scenario.sections import read_robot
 from bench.scenario.table import Table
 from cdrpm_ref import Robot, make_state
@@ -118,7 +118,7 @@ def test_three_engines_agree_on_lengths_and_jacobian(folder: Path) -> None:
 
 def test_library_scenarios_are_the_generators_output() -> None:
     """Every model folder with a robot.toml has its generated scenarios, unchanged."""
-    from bench.library import LIBRARY_ROOT, library_folders, scenarios
+    from bench.robots.library import LIBRARY_ROOT, library_folders, scenarios
 
     folders = library_folders()
     assert {p.name for p in IMPORTED} <= {p.name for p in folders}
@@ -126,7 +126,7 @@ def test_library_scenarios_are_the_generators_output() -> None:
         for name, text in scenarios(folder).items():
             path = LIBRARY_ROOT / folder.name / name
             assert_same_text_to_roundoff(
-                path.read_text(), text, f"{path} drifted; run `python -m bench.library`"
+                path.read_text(), text, f"{path} drifted; run `python -m bench.robots.library`"
             )
 
 
@@ -136,8 +136,8 @@ def test_library_scenarios_pass_on_three_engines(folder: Path, tmp_path: Path) -
     """Static balance, free vibration and the PD circle of each robot pass their comparisons
     on the three engines, and its two workspaces find no disagreement between the capacity
     margin and the LP (about 8 s of CPU per robot)."""
-    from bench.library import LIBRARY_ROOT
-    from bench.run import run_scenario
+    from bench.robots.library import LIBRARY_ROOT
+    from bench.runner.run import run_scenario
     from bench.scenario import load_scenario
 
     paths = sorted((LIBRARY_ROOT / folder.name).glob("*.toml"))
@@ -155,7 +155,7 @@ def test_library_scenarios_pass_on_three_engines(folder: Path, tmp_path: Path) -
 def test_carocas_pulley_set_is_refused_and_its_other_sets_import() -> None:
     """CAROCA ships three cable sets: the pulleys of ``with_rotating_pulleys`` are refused by
     name; ``gazebo_sim`` (two cables per frame anchor) imports."""
-    from bench.caspr import CasprError, read_model
+    from bench.robots.caspr import CasprError, read_model
 
     source = MODELS / "caroca" / "caspr"
     with pytest.raises(CasprError, match=r"CAROCA_cables.xml: .*<base_rotating_pulley>"):

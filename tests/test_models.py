@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 from engine_helpers import FULL_INERTIA, GRAVITY, random_robot
 
-from bench import mjcf
+import bench.robots.mjcf as mjcf
+import bench.robots.preset as preset_folder
 from bench.engines.mujoco import MujocoEngine, warning_counts
 from cdrpm_ref import CdrpmError, Model, Robot
-from cdrpm_ref.dynamics import make_state
+from cdrpm_ref.rigid.dynamics import make_state
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
@@ -80,31 +81,31 @@ def test_committed_preset_matches_the_generator() -> None:
         (PRESET / "scene.xml", mjcf.scene_mjcf(robot, "kntu_cdrpm")),
     ]:
         assert path.read_text() == text, (
-            f"{path.relative_to(ROOT)} drifted from bench.mjcf; "
-            "regenerate with `python -m bench.mjcf models/kntu_cdrpm`"
+            f"{path.relative_to(ROOT)} drifted from bench.robots.mjcf; "
+            "regenerate with `python -m bench.robots.preset models/kntu_cdrpm`"
         )
 
 
 def test_preset_robot_file_is_the_importers_writer_on_the_preset(tmp_path: Path) -> None:
     """``models/kntu_cdrpm/robot.toml`` is what the importer's writer makes of the preset, and
     reading it back (as a scenario's ``[robot] file`` does) gives the preset's robot, every
-    field equal, its name included; ``python -m bench.mjcf`` writes it and the README names
+    field equal, its name included; ``python -m bench.robots.preset`` writes it and the README names
     it."""
-    from bench.caspr.write import preset_robot_toml
+    from bench.robots.caspr.write import preset_robot_toml
     from bench.scenario.sections import read_robot
     from bench.scenario.table import Table
 
     path = PRESET / "robot.toml"
     assert path.read_text() == preset_robot_toml(), (
         "models/kntu_cdrpm/robot.toml drifted from the preset; regenerate with "
-        "`python -m bench.mjcf models/kntu_cdrpm`"
+        "`python -m bench.robots.preset models/kntu_cdrpm`"
     )
     loaded = read_robot(Table(str(path), "", tomllib.loads(path.read_text())), PRESET)
     preset = Robot.kntu_cdrpm()
     for f in dataclasses.fields(Robot):
         np.testing.assert_array_equal(getattr(loaded, f.name), getattr(preset, f.name), f.name)
     assert loaded.name == preset.name == "kntu_cdrpm_crossed"
-    assert mjcf.main([str(tmp_path / "kntu_cdrpm")]) == 0
+    assert preset_folder.main([str(tmp_path / "kntu_cdrpm")]) == 0
     assert (tmp_path / "kntu_cdrpm" / "robot.toml").read_text() == path.read_text()
     assert "`robot.toml`" in (PRESET / "README.md").read_text()
 
@@ -114,7 +115,7 @@ def test_write_model_round_trips(tmp_path: Path) -> None:
     assert [p.name for p in paths] == ["kntu_cdrpm.xml", "scene.xml"]
     for p in paths:
         assert p.read_text() == (PRESET / p.name).read_text()
-    assert mjcf.main([str(tmp_path / "cli")]) == 0
+    assert preset_folder.main([str(tmp_path / "cli")]) == 0
     assert (tmp_path / "cli" / "cli.xml").is_file()
 
 

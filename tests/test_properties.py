@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 
 from bench.scenario import load_scenario
 from cdrpm_ref import CdrpmError, Robot
-from cdrpm_ref.force_distribution import DEFAULT_TOL, METHODS, distribute
+from cdrpm_ref.rigid.force_distribution import DEFAULT_TOL, METHODS, distribute
 from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
 
 PROPERTY = settings(derandomize=True, max_examples=60, deadline=None)

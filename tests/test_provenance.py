@@ -6,7 +6,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-from bench.provenance import git_state, provenance
+from bench.store.provenance import git_state, provenance
 
 
 def _git(root: Path, *args: str) -> None:

@@ -9,9 +9,9 @@ import pytest
 from bench.engines import make_engine
 from bench.engines.reference import ReferenceEngine
 from cdrpm_ref import CdrpmError, Model, Robot
-from cdrpm_ref.dynamics import make_state
-from cdrpm_ref.elastic import ElasticCables
-from cdrpm_ref.quasi_static import QuasiStaticCatenary
+from cdrpm_ref.elasticity.law import ElasticCables
+from cdrpm_ref.rigid.dynamics import make_state
+from cdrpm_ref.sag.quasi_static import QuasiStaticCatenary
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 TAU = np.array([100, 140, 80, 120, 110, 90, 130, 70.0])

@@ -15,9 +15,9 @@ import pytest
 
 from bench.cases.tolerance import draws
 from bench.scenario import load_scenario
-from cdrpm_ref.force_distribution import feasibility_margin
-from cdrpm_ref.pairings import permutation_of_signs, platform_anchors, screen
-from cdrpm_ref.robot import PAIRINGS, Robot
+from cdrpm_ref.rigid.force_distribution import feasibility_margin
+from cdrpm_ref.rigid.pairings import permutation_of_signs, platform_anchors, screen
+from cdrpm_ref.rigid.robot import PAIRINGS, Robot
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "bench" / "studies" / "tolerance_readings.toml"

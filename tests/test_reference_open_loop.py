@@ -8,17 +8,17 @@ import pytest
 from scipy.optimize import brentq
 
 from cdrpm_ref import Model, Robot, simulate
-from cdrpm_ref.analysis import measured_period
-from cdrpm_ref.dynamics import make_state
-from cdrpm_ref.elastic_step import RK4_IMAGINARY_LIMIT, rk4_amplification, rk4_stability_limit
-from cdrpm_ref.rotation import orientation_error, rotvec_to_quat
-from cdrpm_ref.stiffness import (
+from cdrpm_ref.elasticity.step import RK4_IMAGINARY_LIMIT, rk4_amplification, rk4_stability_limit
+from cdrpm_ref.rigid.analysis import measured_period
+from cdrpm_ref.rigid.dynamics import make_state
+from cdrpm_ref.rigid.stiffness import (
     geometric_stiffness,
     modes,
     vertical_equilibrium,
     vertical_period,
     vertical_stiffness,
 )
+from cdrpm_ref.rotation import orientation_error, rotvec_to_quat
 
 TAU = np.full(8, 100.0)
 REST = make_state(np.zeros(3), [1, 0, 0, 0], np.zeros(3), np.zeros(3))

@@ -38,11 +38,11 @@ from bench.report.chromium import command, find_chromium
 from bench.report.load import Inputs, ReportError, collect
 from bench.report.page import Report
 from bench.report.sections.fig6 import fig6
-from bench.report.sections.header import MAIN_JOB_FILE, main_job_text, result_commits
+from bench.report.sections.header import main_job_text, result_commits
 from bench.report.sections.perf import parse_target, perf
 from bench.report.tolerance import normalise_curves
-from bench.results import read_cable_inertia, read_run
 from bench.scenario import SCENARIO_ROOT
+from bench.store.results import MAIN_JOB_FILE, read_cable_inertia, read_run
 
 #: The repository's committed results (``make report``), read by the report tests only.
 COMMITTED = Path(__file__).resolve().parents[1] / "reports"
@@ -79,7 +79,7 @@ def _shortened(src: Path, dest: Path, duration: float) -> Path:
 
 
 def _demo() -> dict[str, Any]:
-    """reference_demo.json's layout (cdrpm_ref.demo), with the figures it printed."""
+    """reference_demo.json's layout (bench.runner.demo), with the figures it printed."""
     pairing = {
         "jacobian_rank_at_centre": 6,
         "z0_m": -0.18526648,
@@ -111,7 +111,7 @@ def _demo() -> dict[str, Any]:
 
 
 def _tolerance_summary() -> dict[str, Any]:
-    """A tolerance study's summary in the sweep's layout (``bench.sweep.run_study``): curves
+    """A tolerance study's summary in the sweep's layout (``bench.cases.sweep.run_study``): curves
     per anchor set with ``tracking`` and ``induced`` blocks, the ``ats`` entries."""
     radii = [1e-6, 1e-5, 3e-5, 1e-4, 1e-3, 1e-2]  # [m], 3e-5 as a bisection point would add
 

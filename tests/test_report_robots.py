@@ -199,7 +199,7 @@ def test_the_open_loop_stores_its_statics_and_the_section_draws_the_robot(
     """A run of acrobot's static balance (shortened) stores its tensions within the limits,
     held at home, and the equilibrium there; built with MuJoCo drawing for real, its section
     shows a picture with something in it and the run's own tension range."""
-    from bench.run import run_scenario
+    from bench.runner.run import run_scenario
     from bench.scenario import load_scenario
 
     src = ROOT / "bench" / "scenarios" / "library" / "acrobot" / "static_balance.toml"

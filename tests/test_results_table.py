@@ -1,4 +1,4 @@
-"""The stored run tables (:mod:`bench.results`): the cable columns of every sample equal the
+"""The stored run tables (:mod:`bench.store.results`): the cable columns of every sample equal the
 robot's own kinematics at that pose, the numbers read back to the bit, and the CSV text is what
 :mod:`csv` writes."""
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.results import EngineRun, cable_table, csv_bytes, read_run, write_run
+from bench.store.results import EngineRun, cable_table, csv_bytes, read_run, write_run
 from cdrpm_ref import Robot
 from cdrpm_ref.rotation import quat_to_matrix
 

@@ -136,7 +136,7 @@ def test_a_library_pd_scenario_without_gains_runs_stably_on_the_defaults(
     """The shipped ``library.ipanema_1.pd_circle`` gives no gain: on the defaults, its first
     0.2 s on Pinocchio track the circle to within the paper's 0.1 mm and 0.05 degree with no
     tension clipped (an unstable default would grow e-fold in milliseconds at 1 kHz)."""
-    from bench.run import run_scenario
+    from bench.runner.run import run_scenario
 
     shipped = LIBRARY / "ipanema_1" / "pd_circle.toml"
     text = shipped.read_text()

@@ -7,14 +7,14 @@ import pytest
 from conftest import random_pose, random_robot
 
 from cdrpm_ref import Model, Robot
-from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
-from cdrpm_ref.stiffness import (
+from cdrpm_ref.rigid.stiffness import (
     geometric_stiffness,
     modes,
     vertical_equilibrium,
     vertical_period,
     vertical_stiffness,
 )
+from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
 
 TAU = np.full(8, 100.0)
 

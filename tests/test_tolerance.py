@@ -12,9 +12,9 @@ import pytest
 from scipy import stats
 
 from bench.cases import tolerance as tolerance_case
+from bench.cases.sweep import Sweep, local_executor, run_study
 from bench.cases.tolerance import UnitSpec, draws, errors, run_unit, unit_ball, with_samples
 from bench.scenario import SCENARIO_ROOT, Scenario, load_scenario
-from bench.sweep import Sweep, local_executor, run_study
 from cdrpm_ref.rotation import orientation_error, quat_multiply, quat_to_rotvec
 
 
@@ -119,7 +119,7 @@ def test_study_search_store_and_resume(tmp_path: Path, monkeypatch: pytest.Monke
     def fail(spec: UnitSpec) -> None:
         raise AssertionError("a stored unit was simulated again")
 
-    monkeypatch.setattr("bench.sweep.run_unit", fail)
+    monkeypatch.setattr("bench.cases.sweep.run_unit", fail)
     second = run_study(sc, folder, mujoco_subset=0)
     assert second["curves"] == first["curves"]
     assert second["ats"] == first["ats"]

@@ -19,10 +19,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bench.perf.workspace import benchmark_capacity_margin
 from cdrpm_ref import CdrpmError, Robot
-from cdrpm_ref.robot import VERTEX_SIGNS
+from cdrpm_ref.rigid.robot import VERTEX_SIGNS
 from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
-from cdrpm_ref.workspace import (
+from cdrpm_ref.workspaces.geometric import (
     BOX_BAND,
     CLOSURE_BAND_RTOL,
     CRITERIA,
@@ -31,15 +32,11 @@ from cdrpm_ref.workspace import (
     PoseArrays,
     PoseGrid,
     WorkspaceProblem,
-    compare,
     compute_margins,
-    lp_workspace,
     margins_chunk,
-    tolerance_band,
 )
-from cdrpm_ref.workspace_bench import benchmark_capacity_margin
-from cdrpm_ref.workspace_lp import LpPose
-from cdrpm_ref.workspace_reference import box_facet, closure_facet, scaled_structure_matrix
+from cdrpm_ref.workspaces.lp import LpPose, compare, lp_workspace, tolerance_band
+from cdrpm_ref.workspaces.reference import box_facet, closure_facet, scaled_structure_matrix
 
 CROSSED = Robot.kntu_cdrpm("crossed")
 PLAIN = Robot.kntu_cdrpm("plain")

@@ -17,7 +17,7 @@ import pytest
 from bench.cases import workspace as case
 from bench.cases.options import RunOptions
 from bench.scenario import SCENARIO_ROOT, ScenarioError, find_scenarios, load_scenario
-from cdrpm_ref.workspace import CRITERIA, MarginTable
+from cdrpm_ref.workspaces.geometric import CRITERIA, MarginTable
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"
 

@@ -10,7 +10,7 @@ one at a time, each against the rigid, massless cables the controller assumes:
   tensions (force winches): the platform feels the same forces as with rigid cables, but the
   encoder reads the winch's unstretched length ``l = L / (1 + tau / EA)``, which the PD law
   then takes for the cable length;
-* ``sag``: the quasi-static elastic catenary (:func:`cdrpm_ref.catenary_statics.forces_at_tensions`,
+* ``sag``: the quasi-static elastic catenary (:func:`cdrpm_ref.sag.statics.forces_at_tensions`,
   the drive's tension at A), the controller converting the winch's unstretched length with
   the straight cable's stretch, ``l (1 + tau / EA)``; measured against the straight bar with
   its weight (whose converted reading is its chord): what the curved shape adds beyond the
@@ -31,7 +31,7 @@ catenary holds.
 
 Files: ``effects.csv`` (one row per effect), ``frequencies.csv`` (the modes), and
 ``bead_chain.csv`` (the MuJoCo bead chain's convergence to the elastic catenary,
-:func:`bench.bead_chain.convergence_table`) when the study asks for it.
+:func:`bench.cases.bead_chain.convergence_table`) when the study asks for it.
 """
 
 from __future__ import annotations
@@ -48,18 +48,12 @@ from scipy.optimize import root
 
 from bench.cases.options import RunOptions
 from bench.cases.pd import PdLaw
-from bench.desired import desired
 from bench.engines.reference import ReferenceEngine
-from bench.results import write_atomic
 from bench.scenario import Scenario
+from bench.scenario.desired import desired
+from bench.store.results import write_atomic
 from cdrpm_ref import CdrpmError, Model, Robot
-from cdrpm_ref.catenary_statics import (
-    SagStatics,
-    forces_at_tensions,
-    platform_frequencies,
-    string_mode_frequencies,
-)
-from cdrpm_ref.force_distribution import distribute
+from cdrpm_ref.rigid.force_distribution import distribute
 from cdrpm_ref.rotation import (
     Array,
     orientation_error,
@@ -67,6 +61,12 @@ from cdrpm_ref.rotation import (
     quat_to_matrix,
     quat_to_rotvec,
     rotvec_to_quat,
+)
+from cdrpm_ref.sag.statics import (
+    SagStatics,
+    forces_at_tensions,
+    platform_frequencies,
+    string_mode_frequencies,
 )
 
 #: The effects, in the order of the table.
@@ -469,7 +469,7 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
 
 def _bead_chain(options: RunOptions) -> dict[str, Any]:
     """The bead chain's convergence table, stored as ``bead_chain.csv``."""
-    from bench.bead_chain import convergence_table
+    from bench.cases.bead_chain import convergence_table
 
     tick = time.perf_counter()
     table = convergence_table()

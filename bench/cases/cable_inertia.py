@@ -1,6 +1,6 @@
 """The cables' inertial forces along a stored run (the paper's Fig. 6), evaluated once, at
 run time, by the reference model: the maxima go to the summary, the series per sample to
-``cable_inertia.csv`` (:func:`bench.results.write_cable_inertia`), so that the report reads
+``cable_inertia.csv`` (:func:`bench.store.results.write_cable_inertia`), so that the report reads
 them and never evaluates the dynamics itself."""
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from bench.results import CableInertia, EngineRun, write_cable_inertia
 from bench.scenario import Scenario
+from bench.store.results import CableInertia, EngineRun, write_cable_inertia
 from cdrpm_ref import Model, Trajectory
-from cdrpm_ref.outputs import sample_outputs
+from cdrpm_ref.rigid.outputs import sample_outputs
 
 
 def cable_inertia(scenario: Scenario, run: EngineRun, folder: Path) -> dict[str, Any]:

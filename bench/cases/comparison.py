@@ -5,7 +5,7 @@ A kind gives its per-engine loop (a :data:`Simulate` function: drive an engine, 
 loaded with the plant robot, through the scenario) and, optionally, metrics per run. This
 module makes the engines, reuses stored runs of an unchanged scenario file, adds the
 massless reference run where an engine carries no cable mass, stores every run
-(:mod:`bench.results`), compares each engine with its reference, and measures the effect and
+(:mod:`bench.store.results`), compares each engine with its reference, and measures the effect and
 the inertia of the cables.
 """
 
@@ -24,8 +24,8 @@ from bench.cases.cable_inertia import cable_inertia
 from bench.cases.options import RunOptions
 from bench.engines import ENGINES, make_engine
 from bench.engines.base import Engine
-from bench.results import EngineRun, compare, load_run_verified, write_run
 from bench.scenario import Scenario
+from bench.store.results import EngineRun, compare, load_run_verified, write_run
 from cdrpm_ref import Robot
 from cdrpm_ref.rotation import Array
 

@@ -4,7 +4,7 @@ the frequencies measured from each engine's trajectory.
 With ``[open_loop] unstretched_lengths`` the engines are driven by their winches
 (:meth:`bench.engines.base.Engine.advance_winches`, lengths held, rate zero) and the tensions
 follow the cable law inside each engine. The summary's ``modal`` entry holds the static pose
-those lengths hold (found by the bench, :func:`cdrpm_ref.elastic_modal.equilibrium`), the six
+those lengths hold (found by the bench, :func:`cdrpm_ref.elasticity.modal.equilibrium`), the six
 natural frequencies about it [Hz] and their mode shapes, and, per engine, the frequencies
 measured from its trajectory (each modal coordinate fitted by one sinusoid) against the modal
 ones of its plant (without cable mass for the engines that carry none). With
@@ -24,11 +24,11 @@ from scipy.optimize import least_squares
 from bench.cases.comparison import MASSLESS
 from bench.engines import ENGINES
 from bench.engines.base import Engine
-from bench.results import read_run
 from bench.scenario import Scenario
 from bench.scenario.elastic import modes_of
-from cdrpm_ref.elastic import ElasticTensions, tension_history
-from cdrpm_ref.elastic_modal import ElasticModes, pose_deviation
+from bench.store.results import read_run
+from cdrpm_ref.elasticity.law import ElasticTensions, tension_history
+from cdrpm_ref.elasticity.modal import ElasticModes, pose_deviation
 from cdrpm_ref.rotation import Array
 
 #: Largest relative gap [-] between a measured and a modal frequency that passes.
@@ -95,7 +95,7 @@ def cables_entry(scenario: Scenario) -> dict[str, Any]:
 
 def law_counts(engine: Engine) -> dict[str, Any]:
     """An engine's counts of the cable law at the ends of its steps
-    (:class:`cdrpm_ref.elastic.LawCounts`): per cable, slack and clip events, the instants
+    (:class:`cdrpm_ref.elasticity.law.LawCounts`): per cable, slack and clip events, the instants
     and the time [s] slack and clipped; the instants counted and the time they cover [s]."""
     return engine.law_counts.summary()
 
@@ -202,7 +202,7 @@ def step_study(scenario: Scenario, folder: Any, engines: dict[str, Any]) -> dict
         engines: the summary's ``engines`` entry (settings and errors of the stored runs).
     """
     from bench.engines import make_engine
-    from bench.results import EngineRun, compare
+    from bench.store.results import EngineRun, compare
 
     assert scenario.cables is not None
     cmp = scenario.comparison

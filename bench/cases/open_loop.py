@@ -18,12 +18,12 @@ import bench.cases.elastic as elastic
 from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions
-from bench.degenerate import warnings_for
 from bench.engines.base import Engine
 from bench.scenario import Scenario
-from cdrpm_ref.dynamics import Model, make_state
+from bench.scenario.degenerate import warnings_for
+from cdrpm_ref.rigid.dynamics import Model, make_state
+from cdrpm_ref.rigid.stiffness import geometric_stiffness, modes
 from cdrpm_ref.rotation import quat_product, quat_to_matrix, quat_to_rotvec, rotvec_to_quat
-from cdrpm_ref.stiffness import geometric_stiffness, modes
 
 #: The start holds the platform when its net force at rest is below this fraction of the force
 #: scale ``m |g| + sum |tau| + |F_D|`` [N] (and the moment below it times the platform's reach

@@ -31,14 +31,14 @@ from bench.cases.comparison import Progress, Simulated, run_engines
 from bench.cases.elastic import cables_entry
 from bench.cases.options import RunOptions
 from bench.cases.winch import Measure, encoder, run_position_winches, stretch, winch_figures
-from bench.desired import Trajectory, desired, desired_many
 from bench.engines.base import Engine
-from bench.results import EngineRun
 from bench.scenario import Scenario
+from bench.scenario.desired import Trajectory, desired, desired_many
+from bench.store.results import EngineRun
 from cdrpm_ref import Model, Robot
-from cdrpm_ref.batch_numba import law_table
-from cdrpm_ref.elastic import ElasticCables
-from cdrpm_ref.force_distribution import distribute
+from cdrpm_ref.elasticity.law import ElasticCables
+from cdrpm_ref.kernels.closed_loop import law_table
+from cdrpm_ref.rigid.force_distribution import distribute
 from cdrpm_ref.rotation import Array, orientation_errors, quat_to_matrix
 
 
@@ -128,7 +128,7 @@ class PdLaw:
     @property
     def compiled(self) -> bool:
         """Whether :meth:`table` takes the compiled closed form
-        (:func:`cdrpm_ref.batch_numba.law_table`): the closed-form distribution, one tension
+        (:func:`cdrpm_ref.kernels.closed_loop.law_table`): the closed-form distribution, one tension
         limit pair for every cable, no cable weight."""
         robot = self.model.robot
         return (

@@ -1,5 +1,5 @@
 """The readings study (kind ``tolerance_readings``): one ATS search per reading of the
-paper's unknowns, through the tolerance sweep (:mod:`bench.sweep`).
+paper's unknowns, through the tolerance sweep (:mod:`bench.cases.sweep`).
 
 Each reading (:mod:`bench.scenario.readings`) is the file's tolerance study with some keys
 overridden. Its units are stored under ``<folder>/readings/<nn>/sweep/`` as they finish, so an
@@ -10,7 +10,7 @@ point (12 mm, 3 mm) in decades: ``sqrt(log10(r / 12 mm)^2 + log10(s / 3 mm)^2)``
 ratio's own distance ``|log10(ratio / 4)|``. A radius outside the bracket counts at its
 bound. Stored: ``readings.csv`` (one row per reading) and the summary's ``readings``.
 
-Pairings: the screen of :func:`cdrpm_ref.pairings.screen` over the 40 320 pairings is stored
+Pairings: the screen of :func:`cdrpm_ref.rigid.pairings.screen` over the 40 320 pairings is stored
 in ``pairings.json``; the sign-flip pairings that hold the platform (rank 6, margin above
 :data:`MARGIN_MIN`) and the ``screened_pairings`` best and worst by the first-order estimate
 are added as readings with the file's settings.
@@ -30,12 +30,12 @@ import numpy as np
 
 from bench.cases.options import RunOptions
 from bench.cases.tolerance import nominal_tensions, radii_of, summarise
-from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.scenario.readings import Reading, apply_reading
 from bench.scenario.schema import BISECTIONS
-from bench.storage import cached_json, sha256
-from cdrpm_ref.pairings import SIGN_FLIPS, permutation_of_signs, platform_anchors, screen
+from bench.store.results import write_atomic
+from bench.store.storage import cached_json, sha256
+from cdrpm_ref.rigid.pairings import SIGN_FLIPS, permutation_of_signs, platform_anchors, screen
 
 #: Smallest feasibility margin [N] for a pairing to count as holding the platform (a margin
 #: of roundoff size, ~1e-14 N, is a boundary case: some tension must be exactly zero).
@@ -239,7 +239,7 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
 
     from tqdm import tqdm
 
-    from bench.sweep import DaskExecutor, Sweep, _ats_entry, local_executor, most_sensitive
+    from bench.cases.sweep import DaskExecutor, Sweep, _ats_entry, local_executor, most_sensitive
 
     tol = scenario.tolerance
     assert tol is not None

@@ -44,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
-from bench.desired import desired_many
 from bench.scenario import Scenario
-from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
+from bench.scenario.desired import desired_many
+from cdrpm_ref.kernels.batch import BatchClosedLoop, BatchGeometry, run_batch
 from cdrpm_ref.rotation import Array, quat_product, quats_to_rotvecs
 
 SETS = ("fixed", "moving", "both")
@@ -86,7 +86,7 @@ class UnitSpec:
         anchor_set: ``"fixed"``, ``"moving"`` or ``"both"``.
         radius_fixed: radius of the frame anchors' ball [m] (0 when they stay).
         radius_moving: radius of the platform anchors' ball [m] (0 when they stay).
-        backend: ``"numba"`` (the only backend) for :func:`cdrpm_ref.batch.run_batch`.
+        backend: ``"numba"`` (the only backend) for :func:`cdrpm_ref.kernels.batch.run_batch`.
         cable_density: the plant's rho [kg/m] (the scenario's, or 0 for massless checks).
     """
 
@@ -434,5 +434,3 @@ def summarise(scenario: Scenario, results: dict[str, UnitResult]) -> dict[str, A
             entry[kind] = block
         curves[anchor_set] = entry
     return curves
-
-

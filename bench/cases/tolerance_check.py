@@ -15,9 +15,9 @@ import numpy as np
 
 from bench.cases.pd import PdLaw, run_closed_loop
 from bench.cases.tolerance import draws, errors, radii_of, run_unit, spec_for
-from bench.desired import desired_many
 from bench.engines import make_engine
 from bench.scenario import Scenario
+from bench.scenario.desired import desired_many
 from cdrpm_ref import Model, Robot
 from cdrpm_ref.rotation import Array
 

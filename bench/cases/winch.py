@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from bench.engines.base import Engine
-from cdrpm_ref.elastic import ElasticCables, WinchLengths, unstretched_lengths
+from cdrpm_ref.elasticity.law import ElasticCables, WinchLengths, unstretched_lengths
 from cdrpm_ref.rotation import Array
 
 #: What the controller measures: ``(L [m], dL/dt [m/s], tau held [N]) -> (l, dl/dt)``.

@@ -17,7 +17,7 @@ Files in the results folder:
   afresh.
 
 Both methods run chunk by chunk on this machine, or on a Dask cluster (``--scheduler``),
-one task per chunk (:func:`cdrpm_ref.workspace.margins_chunk`, :func:`lp_chunk`).
+one task per chunk (:func:`cdrpm_ref.workspaces.geometric.margins_chunk`, :func:`lp_chunk`).
 """
 
 from __future__ import annotations
@@ -35,20 +35,18 @@ from typing import Any
 import numpy as np
 
 from bench.cases.options import RunOptions
-from bench.results import write_atomic
 from bench.scenario import Scenario
+from bench.store.results import write_atomic
 from cdrpm_ref.rotation import Array
-from cdrpm_ref.workspace import (
+from cdrpm_ref.workspaces.geometric import (
     CHUNK_SIZE,
-    LpTable,
     MarginTable,
     PoseArrays,
     PoseGrid,
     WorkspaceProblem,
-    compare,
-    lp_workspace,
     margins_chunk,
 )
+from cdrpm_ref.workspaces.lp import LpTable, compare, lp_workspace
 
 #: The table of every pose.
 CSV_FILE = "workspace.csv"

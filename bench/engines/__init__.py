@@ -14,7 +14,7 @@ from collections.abc import Iterator, Mapping
 from typing import TYPE_CHECKING
 
 from cdrpm_ref import CdrpmError, Robot
-from cdrpm_ref.elastic import ElasticCables
+from cdrpm_ref.elasticity.law import ElasticCables
 from cdrpm_ref.rotation import Array
 
 from .base import Engine

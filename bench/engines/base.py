@@ -1,7 +1,7 @@
 """The one engine interface: load a robot, reset to a state, advance under given tensions and
 a disturbance wrench, read the state back.
 
-Everything crosses this interface in the reference layout (:mod:`cdrpm_ref.dynamics`): states
+Everything crosses this interface in the reference layout (:mod:`cdrpm_ref.rigid.dynamics`): states
 ``y = [g [m], q wxyz B->A, v [m/s], omega [rad/s]]`` (13,), all in the fixed frame A; tensions
 [N] in cable order; wrenches ``[F [N]; torque [N m]]`` at G in A; Jacobians acting on
 ``[v; omega]`` in A. Each engine converts to its own conventions once, at this boundary
@@ -12,12 +12,12 @@ runner clips them and counts the clips, in one place. An engine holds tensions a
 constant over one call (zero-order hold) and integrates continuously through all the output
 times of that call.
 
-An engine given elastic cables (:class:`cdrpm_ref.elastic.ElasticCables`) at construction can
+An engine given elastic cables (:class:`cdrpm_ref.elasticity.law.ElasticCables`) at construction can
 instead be driven by its winches: :meth:`Engine.advance_winches` moves the unstretched lengths
 l_i [m] linearly over the call, and the tensions follow the cable law of
-:mod:`cdrpm_ref.elastic` inside the engine, from its own kinematics. Every engine counts the law
-the same way, at the end of each of its steps (:attr:`Engine.law_counts`, a
-:class:`cdrpm_ref.elastic.LawCounts`: slack and clip events and times per cable), and
+:mod:`cdrpm_ref.elasticity.law` inside the engine, from its own kinematics. Every engine counts the
+law the same way, at the end of each of its steps (:attr:`Engine.law_counts`, a
+:class:`cdrpm_ref.elasticity.law.LawCounts`: slack and clip events and times per cable), and
 :meth:`Engine.winch_tensions` reads the tensions at its current state, as a force sensor at
 each winch would.
 """
@@ -34,8 +34,8 @@ from typing import ClassVar
 import numpy as np
 
 from cdrpm_ref import CdrpmError, Robot
-from cdrpm_ref.dynamics import STATE_SIZE
-from cdrpm_ref.elastic import ElasticCables, LawCounts, LawResult
+from cdrpm_ref.elasticity.law import ElasticCables, LawCounts, LawResult
+from cdrpm_ref.rigid.dynamics import STATE_SIZE
 from cdrpm_ref.rotation import Array
 
 SettingValue = str | float

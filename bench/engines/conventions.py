@@ -1,6 +1,6 @@
 """Conversions between the reference layout and MuJoCo's and Pinocchio's, in one place.
 
-Reference (:mod:`cdrpm_ref.dynamics`): ``y = [g (3), q (4) wxyz B->A, v (3), omega (3)]``, all
+Reference (:mod:`cdrpm_ref.rigid.dynamics`): ``y = [g (3), q (4) wxyz B->A, v (3), omega (3)]``, all
 in the fixed frame A; accelerations ``[a_G; alpha]`` in A; wrenches ``[F; torque]`` at G in A;
 Jacobian rows act on ``[v; omega]`` in A.
 

@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 
 import bench.engines.conventions as cv
-import bench.mjcf as mjcf
+import bench.robots.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
-from cdrpm_ref.elastic import ElasticCables, LawResult
+from cdrpm_ref.elasticity.law import ElasticCables, LawResult
 from cdrpm_ref.rotation import Array
 
 from .base import Choice, Engine, Positive, Setting
@@ -46,7 +46,7 @@ def dense_tendon_jacobian(model: mujoco.MjModel, data: mujoco.MjData) -> Array:
 
 
 class MujocoEngine(Engine):
-    """MuJoCo on the MJCF that :func:`bench.mjcf.robot_mjcf` writes for the engine's robot.
+    """MuJoCo on the MJCF that :func:`bench.robots.mjcf.robot_mjcf` writes for the engine's robot.
 
     Cable lengths and the Jacobian come from MuJoCo (``ten_length``, ``ten_J``); the tensions
     go in as ``ctrl`` (gain -1 actuators on the tendons), the disturbance wrench as the
@@ -178,7 +178,7 @@ class MujocoEngine(Engine):
 
     def _set_winches(self, lengths: Array, rates: Array) -> None:
         """Winch lengths l_i [m] and rates [m/s] into the compiled model, as
-        :func:`bench.mjcf.set_unstretched_lengths` writes them (indices cached)."""
+        :func:`bench.robots.mjcf.set_unstretched_lengths` writes them (indices cached)."""
         if self.cables is not None and self.cables.undamped:
             self.model.tendon_lengthspring[self._tendons, 1] = lengths
             self.model.tendon_stiffness[self._tendons] = self._ea / lengths
@@ -193,7 +193,7 @@ class MujocoEngine(Engine):
         actuators with damping); the winch lengths are written before every step at the
         step's middle (second order; see ``docs/elastic_cables.md``). The law is counted at
         the end of every step from MuJoCo's tendon lengths and velocities there."""
-        from cdrpm_ref.elastic_numba import count_instant
+        from cdrpm_ref.elasticity.compiled import count_instant
 
         dt = float(self.model.opt.timestep)
         t0 = self._t
@@ -239,7 +239,7 @@ class MujocoEngine(Engine):
 
     def _winch_law(self, lengths: Array, rates: Array) -> LawResult:
         """The law at the current state from MuJoCo's tendon lengths and velocities."""
-        from cdrpm_ref.elastic import cable_law
+        from cdrpm_ref.elasticity.law import cable_law
 
         mujoco.mj_fwdPosition(self.model, self.data)
         mujoco.mj_fwdVelocity(self.model, self.data)

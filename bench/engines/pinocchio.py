@@ -15,9 +15,9 @@ from scipy.integrate import solve_ivp
 
 import bench.engines.conventions as cv
 import bench.engines.pinocchio_stages as st
-import bench.mjcf as mjcf
+import bench.robots.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
-from cdrpm_ref.elastic import ElasticCables, LawResult
+from cdrpm_ref.elasticity.law import ElasticCables, LawResult
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .base import Choice, Engine, Positive, Setting, dop853_counted
@@ -272,7 +272,7 @@ class PinocchioEngine(Engine):
     def _winch_law(self, lengths: Array, rates: Array) -> LawResult:
         """The law at the current state from Pinocchio's coordinates
         (:func:`bench.engines.pinocchio_stages.cable_kinematics`)."""
-        from cdrpm_ref.elastic import cable_law
+        from cdrpm_ref.elasticity.law import cable_law
 
         n = self.robot.n_cables
         if getattr(self, "_work", None) is None:  # the anchors' array, made on first use

@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from cdrpm_ref.elastic_numba import count_instant, law_tension
+from cdrpm_ref.elasticity.compiled import count_instant, law_tension
 from cdrpm_ref.rotation import Array
 
 #: Rows of the work array.
@@ -174,7 +174,7 @@ def elastic_tensions(
     tension_max: Array,
     inputs: Array,
 ) -> None:
-    """The elastic cable law of :func:`cdrpm_ref.elastic.cable_law` at Pinocchio's state x
+    """The elastic cable law of :func:`cdrpm_ref.elasticity.law.cable_law` at Pinocchio's state x
     (13,), from :func:`cable_kinematics`, written as the tensions ``inputs[:n]`` [N]."""
     n = anchors.shape[0] // 2
     lengths = np.empty(n)
@@ -199,8 +199,8 @@ def count_law(
     times: Array,
 ) -> None:
     """Count the law at Pinocchio's state x (13,), the end of a step of h [s]
-    (:func:`cdrpm_ref.elastic_numba.count_instant`; the arrays of a
-    :class:`cdrpm_ref.elastic.LawCounts`, updated in place)."""
+    (:func:`cdrpm_ref.elasticity.compiled.count_instant`; the arrays of a
+    :class:`cdrpm_ref.elasticity.law.LawCounts`, updated in place)."""
     n = anchors.shape[0] // 2
     lengths = np.empty(n)
     rates = np.empty(n)

@@ -8,8 +8,7 @@ from typing import ClassVar
 import numpy as np
 
 from cdrpm_ref import CdrpmError, IntegrationError, Model, Robot, simulate
-from cdrpm_ref.compiled_model import CompiledModel, KernelInputs, kernel_inputs
-from cdrpm_ref.elastic import (
+from cdrpm_ref.elasticity.law import (
     ElasticCables,
     ElasticTensions,
     LawResult,
@@ -18,9 +17,10 @@ from cdrpm_ref.elastic import (
     cable_lengths_and_rates,
     tension_history,
 )
-from cdrpm_ref.kinematics import jacobian_from_geometry
-from cdrpm_ref.quasi_static import QuasiStaticCatenary
+from cdrpm_ref.kernels.compiled_model import CompiledModel, KernelInputs, kernel_inputs
+from cdrpm_ref.rigid.kinematics import jacobian_from_geometry
 from cdrpm_ref.rotation import Array, quat_to_matrix
+from cdrpm_ref.sag.quasi_static import QuasiStaticCatenary
 
 from .base import Choice, Engine, Positive, Setting, count_grid, dop853_counted
 
@@ -31,16 +31,16 @@ class ReferenceEngine(Engine):
     Settings:
         method: ``"DOP853"`` (default), ``"RK4"`` (fixed step) or ``"IDA"`` (implicit form).
             DOP853 evaluates the explicit form in the compiled kernel
-            (:class:`cdrpm_ref.compiled_model.CompiledModel`: ``Model``'s equations, equal to
-            round-off); IDA integrates ``Model``'s own implicit residual.
+            (:class:`cdrpm_ref.kernels.compiled_model.CompiledModel`: ``Model``'s equations, equal
+            to round-off); IDA integrates ``Model``'s own implicit residual.
         rtol: relative tolerance of DOP853 and IDA (1e-10).
         atol: absolute tolerance of DOP853 and IDA, in state units (1e-12).
         timestep: RK4 step [s] (1e-4); every output interval must be a whole number of steps.
-            RK4 runs in the compiled kernel of :mod:`cdrpm_ref.batch_numba` (the same
+            RK4 runs in the compiled kernel of :mod:`cdrpm_ref.kernels.closed_loop` (the same
             equations as :class:`cdrpm_ref.Model`, to roundoff), a call per output interval.
         cable_model: ``"stretching"`` (the paper's eq. 8, default), ``"inextensible"``, or
             ``"catenary"``: quasi-static elastic catenaries at the drives' tensions, cable
-            inertia neglected (:class:`cdrpm_ref.quasi_static.QuasiStaticCatenary`; needs the
+            inertia neglected (:class:`cdrpm_ref.sag.quasi_static.QuasiStaticCatenary`; needs the
             cables' EA, valid while their string modes are well above the platform's modes);
             RK4 then runs in numpy, the catenaries solved at every stage.
 
@@ -125,11 +125,11 @@ class ReferenceEngine(Engine):
 
     def _advance_rk4(self, t_out: Array, tensions: Array, wrench: Array) -> Array:
         """Fixed-step RK4 by the compiled single-sample kernel
-        (:func:`cdrpm_ref.batch_numba.rk4_run_numba`, cable inertia included): the steps of
+        (:func:`cdrpm_ref.kernels.closed_loop.rk4_run_numba`, cable inertia included): the steps of
         one output interval run in one call, with the step ``interval / count`` and the
         quaternion renormalised after every step, as ``simulate(method="RK4")`` does in numpy.
         """
-        from cdrpm_ref.batch_numba import rk4_run_numba
+        from cdrpm_ref.kernels.closed_loop import rk4_run_numba
 
         dt = float(self.settings["timestep"])
         edges = np.concatenate([[self._t], t_out])
@@ -159,7 +159,7 @@ class ReferenceEngine(Engine):
     def _advance_winches(
         self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
     ) -> Array:
-        """The elastic law at every stage: the compiled RK4 of :mod:`cdrpm_ref.elastic_numba`
+        """The elastic law at every stage: the compiled RK4 of :mod:`cdrpm_ref.elasticity.compiled`
         under ``method = "RK4"``, else ``simulate`` with :class:`ElasticTensions` (DOP853 and
         IDA evaluate the law at every right-hand side). The law is counted at the end of every
         RK4 step, and on the grid of the ``timestep`` setting under DOP853 and IDA."""
@@ -213,11 +213,11 @@ class ReferenceEngine(Engine):
         self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
     ) -> Array:
         """DOP853 (scipy) on the compiled right-hand side
-        :func:`cdrpm_ref.elastic_numba.elastic_derivative` (the same equations as
+        :func:`cdrpm_ref.elasticity.compiled.elastic_derivative` (the same equations as
         ``simulate`` with :class:`ElasticTensions`, to roundoff), the law counted at the end
         on the grid of the ``timestep`` setting (from the dense output), quaternions normalised
         at the outputs."""
-        from cdrpm_ref.elastic_numba import count_at_state, elastic_derivative
+        from cdrpm_ref.elasticity.compiled import count_at_state, elastic_derivative
 
         fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
         rate = np.ascontiguousarray(lengths_rate, dtype=float)
@@ -251,7 +251,7 @@ class ReferenceEngine(Engine):
     def _winches_rk4(
         self, t_out: Array, lengths_start: Array, lengths_rate: Array, wrench: Array
     ) -> Array:
-        from cdrpm_ref.elastic_numba import rk4_elastic_run
+        from cdrpm_ref.elasticity.compiled import rk4_elastic_run
 
         dt = float(self.settings["timestep"])
         edges = np.concatenate([[self._t], t_out])

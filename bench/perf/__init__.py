@@ -51,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]:
     """Every measurement of the benchmark; returns the result document."""
-    from cdrpm_ref.workspace_bench import benchmark_capacity_margin
+    from bench.perf.workspace import benchmark_capacity_margin
 
     from .closed_loop import measure_closed_loop
     from .flops import flop_estimate

@@ -121,7 +121,7 @@ def markdown(doc: dict[str, Any]) -> str:
         _row(
             "desired trajectory of the sweep (once; not in its time)",
             _fmt_s(sw["desired_trajectory_s"]),
-            "`bench.desired.desired` per instant",
+            "`bench.scenario.desired.desired` per instant",
         ),
     ]
     lines += [

@@ -66,7 +66,7 @@ def measure_open_loop(work: Workload, log: Callable[[str], None]) -> dict[str, A
     import mujoco
 
     from bench.engines import make_engine
-    from cdrpm_ref.batch_numba import rk4_run_numba
+    from cdrpm_ref.kernels.closed_loop import rk4_run_numba
 
     scenario = load_scenario(SCENARIO_ROOT / "open_loop" / "six_dof.toml")
     robot, gravity = scenario.robot, scenario.gravity

@@ -27,7 +27,7 @@ def ratio_values(
     timings: dict[str, Any], workspace: dict[str, Any] | None = None
 ) -> dict[str, float]:
     """Every ratio of the benchmark, by name, from the measured medians, and the workspace
-    run's speed (:func:`cdrpm_ref.workspace_bench.benchmark_capacity_margin`) when given."""
+    run's speed (:func:`bench.perf.workspace.benchmark_capacity_margin`) when given."""
     ol, sw, mi, cl = (
         timings["open_loop"],
         timings["sweep"],

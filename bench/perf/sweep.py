@@ -1,4 +1,4 @@
-"""The tolerance sweep: :func:`cdrpm_ref.batch.run_batch` (numba, parallel over samples) on
+"""The tolerance sweep: :func:`cdrpm_ref.kernels.batch.run_batch` (numba, parallel over samples) on
 1000 perturbed robots, 10 s closed loop at 1 kHz, cable inertia, against ``mujoco.rollout`` of
 the same number of samples, steps and time step open loop (2 threads each); the 1 ms against
 0.5 ms step check; peak resident memory of the sweep (each size in a fresh process) and numba's
@@ -20,7 +20,7 @@ import numpy as np
 
 from bench.scenario import SCENARIO_ROOT, load_scenario
 from cdrpm_ref import Robot
-from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
+from cdrpm_ref.kernels.batch import BatchClosedLoop, BatchGeometry, run_batch
 from cdrpm_ref.rotation import Array
 
 from .timing import entry, interleaved, peak_rss_bytes
@@ -30,7 +30,7 @@ from .workload import STEP, SWEEP_RADII, SWEEP_SAMPLE_EVERY, SWEEP_SEED, THREADS
 def _sweep_problem(samples: int, duration: float) -> tuple[BatchClosedLoop, Array, Array, Array]:
     """The assembly sweep: plant anchors perturbed in balls, nominal controller; desired
     trajectory of the tolerance scenarios, computed once (returned)."""
-    from bench.desired import desired_many
+    from bench.scenario.desired import desired_many
 
     scenario = load_scenario(SCENARIO_ROOT / "tolerance" / "ats_assembly.toml")
     assert scenario.pd is not None
@@ -75,7 +75,7 @@ def measure_sweep(
     import numba
     from mujoco import rollout
 
-    from bench import mjcf
+    import bench.robots.mjcf as mjcf
 
     numba.set_num_threads(THREADS)
     S, duration = work.sweep_samples, work.sweep_duration
@@ -208,7 +208,7 @@ def _memory_child(
     """In a fresh process: the sweep of the given size, and its peak RSS [bytes]."""
     import numba
 
-    from cdrpm_ref.batch_numba import warm_up
+    from cdrpm_ref.kernels.closed_loop import warm_up
 
     loop, ys, ad, y0, samples, every, duration = args
     numba.set_num_threads(THREADS)
@@ -267,7 +267,7 @@ def measure_memory(
 def _warm_up_child(cache: str) -> float:
     """Seconds a fresh Python process takes in :func:`warm_up` with the given numba cache."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    code = "from cdrpm_ref.batch_numba import warm_up; print(warm_up())"
+    code = "from cdrpm_ref.kernels.closed_loop import warm_up; print(warm_up())"
     proc = subprocess.run(
         [sys.executable, "-c", code],
         env=env,
@@ -282,7 +282,7 @@ def _warm_up_child(cache: str) -> float:
 def measure_compile(work: Workload) -> dict[str, Any]:
     """Numba's compile time in a fresh cache folder and its cache load time from it (each in
     a child process), and the warm-up of this process (compile or load, by its own cache)."""
-    from cdrpm_ref.batch_numba import warm_up
+    from cdrpm_ref.kernels.closed_loop import warm_up
 
     out: dict[str, Any] = {}
     if work.fresh_compile:

@@ -62,7 +62,7 @@ def cpu_info() -> tuple[float | None, set[str]]:
 
 def provenance() -> dict[str, Any]:
     """Commit, CPU, clock, threads and library versions."""
-    from bench.provenance import provenance as base
+    from bench.store.provenance import provenance as base
 
     out = base(("numba", "llvmlite"))
     out["cpu_mhz"] = cpu_info()[0]

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import bench.report.figures as fg
-from bench.provenance import available_cpus
 from bench.report.chromium import print_pdf
 from bench.report.load import Inputs, ReportError, collect
 from bench.report.page import Report
@@ -45,7 +44,8 @@ from bench.report.sections.scenario import scenario_sections
 from bench.report.sections.tracking import tracking
 from bench.report.sections.verdicts import verdicts
 from bench.report.sections.workspace import workspace_section
-from bench.results import write_atomic
+from bench.store.provenance import available_cpus
+from bench.store.results import write_atomic
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 

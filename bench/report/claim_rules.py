@@ -2,7 +2,7 @@
 stored results and returns a :class:`Verdict`, the status and the figures it rests on.
 
 Nothing here simulates: the rules read ``summary.json`` files, ``reference_demo.json`` and the
-KNTU CDRPM preset's geometry (``cdrpm_ref.robot``). A claim whose numbers are absent from the
+KNTU CDRPM preset's geometry (``cdrpm_ref.rigid.robot``). A claim whose numbers are absent from the
 results is ``not testable`` here, and says which entry it lacks. Units: SI, angles in rad
 (degrees where the paper gives degrees).
 """
@@ -24,7 +24,7 @@ from bench.report.paper import (
     PAPER_POSITION_BOUND,
     PAPER_SENSITIVITY,
 )
-from cdrpm_ref.robot import Robot
+from cdrpm_ref.rigid.robot import Robot
 
 REPRODUCED = "reproduced"
 REFUTED = "refuted"
@@ -538,7 +538,7 @@ def cable_weight(inputs: Inputs) -> Verdict:
     total = float(cw.get("total_downward_load_N", math.nan))
     platform = float(cw.get("platform_weight_N", math.nan))
     text = (
-        f"measured by the catenary model (cdrpm_ref.catenary_statics) at the centre, 100 N per "
+        f"measured by the catenary model (cdrpm_ref.sag.statics) at the centre, 100 N per "
         f"drive: each cable's weight adds {fmt(per, 'N', 2)} downward at its platform anchor, "
         f"{fmt(total, 'N', 3)} for the eight, {fmt(100 * total / platform, '%', 2)} of the "
         f"platform's weight {fmt(platform, 'N', 3)}"

@@ -57,7 +57,7 @@ CLAIMS: tuple[Claim, ...] = (
         "Frame half sizes 1, 2, 1 m; platform half dimension 0.1 m; M = 5 kg; "
         "I = 0.033 kg m²; ρ = 0.007 kg/m.",
         "reproduced when the preset holds every value (I about each axis)",
-        "cdrpm_ref.robot preset; " + T + "test_kinematics.py::test_preset_pairings_as_stated",
+        "cdrpm_ref.rigid.robot preset; " + T + "test_kinematics.py::test_preset_pairings_as_stated",
         rules.table_i,
     ),
     Claim(

@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from bench.results import CableInertia, EngineRun, read_cable_inertia, read_run_for_report
 from bench.scenario import Scenario, load_scenario
-from bench.storage import read_summary
+from bench.store.results import CableInertia, EngineRun, read_cable_inertia, read_run_for_report
+from bench.store.storage import read_summary
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import Array, orientation_errors, rotvecs_to_quats
 

@@ -1,8 +1,8 @@
 """The report's own provenance: the commit it is built from and the tools that build it.
 
 The results' provenance is read from their summaries (written by
-:func:`bench.provenance.provenance`); this is the report's side: its commit with the state of the
-work tree (clean or modified), and the drawing and printing tools rather than the simulation
+:func:`bench.store.provenance.provenance`); this is the report's side: its commit with the state of
+the work tree (clean or modified), and the drawing and printing tools rather than the simulation
 libraries.
 """
 
@@ -11,9 +11,9 @@ from __future__ import annotations
 import subprocess
 from importlib import metadata
 
-from bench.provenance import git_state
 from bench.report.cells import commit_text
 from bench.report.chromium import find_chromium
+from bench.store.provenance import git_state
 
 
 def git_commit() -> str:

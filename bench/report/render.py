@@ -2,7 +2,7 @@
 
 MuJoCo picks its OpenGL backend once, when it is first imported, from ``MUJOCO_GL``; in
 ``cdrpm-bench all`` the engines have imported it long before the report is built. So the
-pictures are drawn in a child process (``python -m bench.draw``, the only module that draws)
+pictures are drawn in a child process (``python -m bench.robots.draw``, the only module that draws)
 started with ``MUJOCO_GL=osmesa`` (Mesa's software renderer, Debian's ``libosmesa6``: no GPU,
 no display), falling back to ``egl`` (``libegl-mesa0``). A crash of the GL stack then costs a
 picture, not the report, and the report itself never imports MuJoCo.
@@ -79,7 +79,7 @@ def shipped_model() -> tuple[str, str, str]:
     generated from the preset (``tests/test_models.py`` keeps the two identical).
     """
     if not (MODEL_DIR / "scene.xml").exists():
-        from bench import mjcf
+        import bench.robots.mjcf as mjcf
         from cdrpm_ref import Robot
 
         robot = Robot.kntu_cdrpm()
@@ -124,7 +124,7 @@ def render(name: str, robot_xml: str, scene_xml: str, views: list[View]) -> list
             env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
             try:
                 proc = subprocess.run(
-                    [sys.executable, "-m", "bench.draw", "--request", tmp],
+                    [sys.executable, "-m", "bench.robots.draw", "--request", tmp],
                     capture_output=True,
                     text=True,
                     env=env,

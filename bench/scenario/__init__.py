@@ -8,7 +8,7 @@ The package holds one idea per module: :mod:`~bench.scenario.schema` (what a sce
 dataclasses and constants), :mod:`~bench.scenario.table` (reading a TOML table with messages),
 :mod:`~bench.scenario.sections` (one reader per section) and this module (finding and loading
 files). Every public name is importable from ``bench.scenario``. The trajectories live in
-:mod:`bench.desired`, each engine's settings in the engine (:mod:`bench.engines`).
+:mod:`bench.scenario.desired`, each engine's settings in the engine (:mod:`bench.engines`).
 
 A scenario's id comes from its path relative to :data:`SCENARIO_ROOT`: ``pd/figure8.toml`` ->
 ``pd.figure8``. Every problem is raised as a :class:`ScenarioError` whose one-line message
@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.degenerate import refuse_degenerate
-from bench.desired import SinusoidTrajectory
-from bench.inputs import read_toml
-from bench.limits import check_scenario
+from bench.scenario.degenerate import refuse_degenerate
+from bench.scenario.desired import SinusoidTrajectory
+from bench.scenario.inputs import read_toml
+from bench.scenario.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
 from .cable_effects import load_cable_effects
@@ -273,8 +273,8 @@ def load_scenario(path: str | Path) -> Scenario:
 
         for i, reading in enumerate(readings.readings):
             apply_reading(scenario, reading, i)
-    check_scenario(scenario, file)  # sizes, before anything runs (bench/limits.py)
-    refuse_degenerate(scenario, file)  # rank-deficient closed loops (bench/degenerate.py)
+    check_scenario(scenario, file)  # sizes, before anything runs (bench/scenario/limits.py)
+    refuse_degenerate(scenario, file)  # rank-deficient closed loops (bench/scenario/degenerate.py)
     return scenario
 
 

@@ -31,7 +31,7 @@ from functools import cache
 import numpy as np
 import scipy.linalg
 
-from cdrpm_ref.robot import Robot
+from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 
 #: The preset's PD gains: kp [N/m], kd [N s/m] (this bench's choice, the paper gives none).

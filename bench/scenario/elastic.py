@@ -2,7 +2,7 @@
 checks that tie them to the rest of the file, and the fixed steps they ask for.
 
 EA [N] and c [N s/m] are one number or one per cable (``docs/scenarios.md``). The stiffest
-mode (:mod:`cdrpm_ref.elastic_modal`) sets the fixed steps (:mod:`cdrpm_ref.elastic_step`):
+mode (:mod:`cdrpm_ref.elasticity.modal`) sets the fixed steps (:mod:`cdrpm_ref.elasticity.step`):
 an engine whose ``timestep`` the file leaves unset gets the accuracy default
 ``omega_max dt <= 0.05`` (shortened to divide the interval it must reach), and a step the file
 sets above RK4's stability limit is refused with the bound in the message.
@@ -15,12 +15,12 @@ from typing import Any
 import numpy as np
 
 from bench.engines import ENGINES as ENGINE_CLASSES
-from cdrpm_ref.dynamics import Model
-from cdrpm_ref.elastic import ElasticCables, unstretched_lengths
-from cdrpm_ref.elastic_modal import ElasticModes, modal_analysis
-from cdrpm_ref.elastic_step import check_step, default_step, sampling_warning
+from cdrpm_ref.elasticity.law import ElasticCables, unstretched_lengths
+from cdrpm_ref.elasticity.modal import ElasticModes, modal_analysis
+from cdrpm_ref.elasticity.step import check_step, default_step, sampling_warning
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.robot import Robot
+from cdrpm_ref.rigid.dynamics import Model
+from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 
 from .schema import Comparison, PdController, TimeGrid
@@ -84,9 +84,9 @@ def start_matrix(
 ) -> Array:
     """(12, 12) first-order system ``[[0, I], [-M^-1 K, -M^-1 C]]`` of small motions about
     ``pose`` (6,) at rest under winch lengths (n,) [m] (K, C of
-    :func:`cdrpm_ref.elastic_modal.elastic_state`, M with the plant's cable mass)."""
-    from cdrpm_ref.dynamics import make_state
-    from cdrpm_ref.elastic_modal import elastic_state
+    :func:`cdrpm_ref.elasticity.modal.elastic_state`, M with the plant's cable mass)."""
+    from cdrpm_ref.elasticity.modal import elastic_state
+    from cdrpm_ref.rigid.dynamics import make_state
     from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
 
     quat = rotvec_to_quat(pose[3:])
@@ -116,7 +116,7 @@ def check_elastic(
 
     Fills in the accuracy default of every unset ``timestep`` (in ``settings``, in place):
     the fixed step of an engine that steps at a fixed rate, and the counting grid of the
-    cable law of an adaptive one (:class:`cdrpm_ref.elastic.LawCounts`), so that every engine
+    cable law of an adaptive one (:class:`cdrpm_ref.elasticity.law.LawCounts`), so that every engine
     counts at the same instants. Refuses a set step above RK4's stability limit for the
     stiffest mode where RK4 takes it (a fixed-step engine; the reference of a step study,
     ``step_study``), and returns the warnings for the summary (a ``sample_dt`` coarser than

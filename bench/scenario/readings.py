@@ -10,10 +10,10 @@ the file's (``[tolerance]``, ``[pd]``, ``[trajectory]``, ``[robot]``):
 * ``trajectory``: the name of a table of ``readings.trajectories`` (keys of
   ``[trajectory]``), or ``"file"`` for the file's own;
 * ``pairing``: a preset name (``"crossed"``, ``"plain"``), three sign factors, or a
-  permutation of the eight vertices (:mod:`cdrpm_ref.pairings`).
+  permutation of the eight vertices (:mod:`cdrpm_ref.rigid.pairings`).
 
 ``screened_pairings = k`` adds, at run time, the k best and the k worst pairings by the
-first-order screen of :func:`cdrpm_ref.pairings.screen`, each with the file's settings.
+first-order screen of :func:`cdrpm_ref.rigid.pairings.screen`, each with the file's settings.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ import numpy as np
 
 import bench.scenario.sections as sections
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.pairings import permutation_of_signs, platform_anchors
-from cdrpm_ref.robot import PAIRINGS
+from cdrpm_ref.rigid.pairings import permutation_of_signs, platform_anchors
+from cdrpm_ref.rigid.robot import PAIRINGS
 
 from .schema import Scenario
 from .table import ScenarioError, Table
@@ -53,7 +53,7 @@ class Reading:
         tolerance: overrides of the ``[tolerance]`` study, by key (SI units).
         pd: overrides of the ``[pd]`` controller, by key (N/m, N s/m, N).
         trajectory: a name of ``readings.trajectories``, or ``"file"``.
-        pairing: the permutation of the platform vertices (:mod:`cdrpm_ref.pairings`), or
+        pairing: the permutation of the platform vertices (:mod:`cdrpm_ref.rigid.pairings`), or
             None for the file's robot.
     """
 

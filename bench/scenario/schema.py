@@ -15,14 +15,14 @@ from typing import Any, cast, get_args
 
 import numpy as np
 
-from bench.desired import SinusoidTrajectory
 from bench.engines import ENGINES as _ENGINE_CLASSES
-from cdrpm_ref.dynamics import CableModel, make_state
-from cdrpm_ref.elastic import ElasticCables
+from bench.scenario.desired import SinusoidTrajectory
+from cdrpm_ref.elasticity.law import ElasticCables
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.robot import Robot
+from cdrpm_ref.rigid.dynamics import CableModel, make_state
+from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
-from cdrpm_ref.workspace import PoseGrid, WorkspaceProblem
+from cdrpm_ref.workspaces.geometric import PoseGrid, WorkspaceProblem
 
 from .defaults import RADII_PRESET
 
@@ -238,10 +238,10 @@ class WorkspaceStudy:
         x: [start, stop, count] of the x positions of G in A [m].
         y: the same for y [m].
         z: the same for z [m].
-        criteria: the workspaces computed, in ``cdrpm_ref.workspace.CRITERIA`` order.
+        criteria: the workspaces computed, in ``cdrpm_ref.workspaces.geometric.CRITERIA`` order.
         moment_length: length [m] that turns a moment into a force in the metric, or None for
             the largest distance of a platform anchor from G.
-        allow_large: allow a grid of more than ``cdrpm_ref.workspace.MAX_POSES`` poses.
+        allow_large: allow a grid of more than ``cdrpm_ref.workspaces.geometric.MAX_POSES`` poses.
     """
 
     wrench_min: Array | None
@@ -299,7 +299,7 @@ class Scenario:
         pd: the controller (pd and tolerance kinds), else None.
         trajectory: the desired trajectory (pd and tolerance kinds), else None.
         tolerance: the tolerance study (tolerance kind), else None.
-        allow_large: raise the size limits of :mod:`bench.limits` to their large values.
+        allow_large: raise the size limits of :mod:`bench.scenario.limits` to their large values.
         workspace: the workspace study (workspace kind), else None.
         cables: EA [N] and c [N s/m] of elastic cables (``[robot] cable_stiffness``), or None
             for rigid cables.

@@ -17,14 +17,14 @@ from typing import Any
 import numpy as np
 
 import bench.scenario.defaults as defaults
-from bench.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
 from bench.engines import ENGINES as ENGINE_CLASSES
 from bench.engines.base import SettingError
-from bench.inputs import read_toml
+from bench.scenario.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
+from bench.scenario.inputs import read_toml
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.robot import PAIRINGS, Robot
+from cdrpm_ref.rigid.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
-from cdrpm_ref.workspace import CRITERIA
+from cdrpm_ref.workspaces.geometric import CRITERIA
 
 from .schema import (
     ENGINES,

@@ -210,7 +210,7 @@ def cable_effects(report: Report) -> Section | None:
                     for r in chains
                 ],
                 "Force at B of a chain of N segments settled in MuJoCo against "
-                "cdrpm_ref.catenary.end_forces: largest component error, after Richardson "
+                "cdrpm_ref.sag.catenary.end_forces: largest component error, after Richardson "
                 "extrapolation (4 F(N) − F(N/2)) / 3, its relative size, and the observed order.",
             )
         )

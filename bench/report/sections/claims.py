@@ -3,7 +3,7 @@
 The claims and their status rules are data (:data:`bench.report.claims_table.CLAIMS`); this
 module applies the rules to the stored results, lays the verdicts out as one table, counts
 them, and draws the two cable pairings the bench compares (the paper names none), from the
-preset's geometry (``cdrpm_ref.robot``: anchors only, no dynamics).
+preset's geometry (``cdrpm_ref.rigid.robot``: anchors only, no dynamics).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from bench.report.claims_table import (
     Verdict,
 )
 from bench.report.page import Report, Section
-from cdrpm_ref.robot import PAIRINGS, Robot
+from cdrpm_ref.rigid.robot import PAIRINGS, Robot
 
 #: CSS class of each status cell.
 STATUS_CLASS = {REPRODUCED: "pass", REFUTED: "fail", PARTLY: "info", NOT_TESTABLE: "info"}

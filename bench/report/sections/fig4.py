@@ -55,7 +55,7 @@ def fig4(report: Report) -> Section | None:
                 "compare_until_s": until,
             }
         )
-        from cdrpm_ref.analysis import measured_period
+        from cdrpm_ref.rigid.analysis import measured_period
 
         for n, r in runs.items():
             keep = r.t <= (until if until is not None else r.t[-1]) + 1e-12

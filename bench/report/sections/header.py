@@ -14,7 +14,7 @@ from bench.report.cells import cell, commit_text, fmt, num, seconds, table
 from bench.report.page import Report
 from bench.report.provenance import git_commit, tool_versions
 from bench.report.render import View, shipped_model
-from bench.results import MAIN_JOB_FILE
+from bench.store.results import MAIN_JOB_FILE
 
 
 def header(report: Report) -> dict[str, Any]:
@@ -68,8 +68,6 @@ def header(report: Report) -> dict[str, Any]:
         "provenance": table(["", ""], rows, cls="keyvalue"),
         "wall_times": wall_times(report),
     }
-
-
 
 
 def result_commits(prov: list[dict[str, Any]]) -> str:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from bench import mjcf
+import bench.robots.mjcf as mjcf
 from bench.report.cells import cell, fmt, table, verdict
 from bench.report.load import ROOT, ScenarioResults
 from bench.report.page import Report, Section

@@ -14,7 +14,7 @@ from bench.report.cells import anchor, cell, fmt, num, table, verdict
 from bench.report.load import Inputs, ScenarioResults, differences
 from bench.report.page import Report, Section
 from bench.report.render import View, shipped_model
-from bench.results import EngineRun
+from bench.store.results import EngineRun
 from cdrpm_ref.rotation import Array, quats_to_rotvecs, rotvecs_to_quats
 
 
@@ -29,7 +29,7 @@ def _model_for(s: ScenarioResults) -> tuple[str, str, str]:
     scenario = s.scenario
     if scenario is None:
         return shipped_model()
-    from bench import mjcf
+    import bench.robots.mjcf as mjcf
 
     name = "robot"
     return name, mjcf.robot_mjcf(scenario.robot, name), mjcf.scene_mjcf(scenario.robot, name)

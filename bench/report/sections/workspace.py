@@ -78,7 +78,7 @@ def _model_for(s: ScenarioResults) -> tuple[str, str, str]:
     scenario = s.scenario
     if scenario is None:
         return shipped_model()
-    from bench import mjcf
+    import bench.robots.mjcf as mjcf
 
     name = "robot"
     return name, mjcf.robot_mjcf(scenario.robot, name), mjcf.scene_mjcf(scenario.robot, name)

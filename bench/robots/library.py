@@ -1,0 +1,334 @@
+"""Scenarios for every robot of the library, generated from templates.
+
+For each model folder ``models/<robot>/`` imported from CASPR (its ``robot.toml`` beside a
+``caspr/`` folder), five scenarios under
+``bench/scenarios/library/<robot>/``:
+
+* ``static_balance`` (open loop): the platform at rest at the home pose under gravity, held by
+  the tensions the QP force distribution finds within that robot's limits (nearest to a
+  pretension of about the platform's weight): it should not move;
+* ``free_vibration`` (open loop): the same tensions, released from the home pose lowered by
+  0.1 % of the frame's size: it oscillates about the equilibrium; the description gives the
+  eigenvalues of ``M^-1 K`` there and the stability verdict under constant tensions;
+* ``pd_circle`` (pd): the joint-space PD tracks, over its 0.5 s ramp, a horizontal circle
+  about home whose radius is 1 % of the frame's size and whose peak acceleration is
+  0.5 m/s^2 (the KNTU's ``pd.circle_xy``: 0.05 m at 0.5 Hz), with the schema's default
+  gains for the robot (from its own ``M^-1 J^T J`` at home);
+* ``workspace_gravity`` and ``workspace_box`` (workspace): the three workspaces over the
+  robot's own box of positions (``[workspace]`` of its ``robot.toml``), at the home
+  orientation, under gravity alone and with a wrench box of +-10 % of the platform's weight
+  in force and +-10 % of its weight times the largest anchor distance from G in moment (the
+  KNTU's +-10 N / +-1 N m, relative to the robot), on a grid of
+  :data:`WORKSPACE_POINTS` cubed positions.
+
+Every setting that would depend on the KNTU CDRPM's size is relative to the robot: the PD
+gains are the schema's own defaults (:func:`bench.scenario.defaults.pd_gains`, from the
+robot's ``M^-1 J^T J`` at home), so the files leave them out; the comparison tolerances are
+written, 5e-10 m (open loop) and 2e-9 m (PD) per metre of frame and 1e-9 rad and 4e-9 rad,
+because they are tighter than the schema's defaults (1e-8 m for the preset's 4.9 m frame, i.e.
+2.04e-9 m per metre, and 1e-8 rad); the compared window scales with the growth rate of an
+unstable equilibrium and MuJoCo's step with the fastest mode, which no default knows.
+Regenerate with ``python -m bench.robots.library``; ``tests/test_library.py`` fails if the shipped
+files drift.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from bench.scenario.defaults import pd_gains
+from bench.scenario.schema import SCENARIO_ROOT
+from bench.scenario.sections import read_robot
+from bench.scenario.table import Table
+from cdrpm_ref.rigid.dynamics import Model
+from cdrpm_ref.rigid.force_distribution import distribute
+from cdrpm_ref.rigid.robot import Robot
+from cdrpm_ref.rigid.stiffness import modes
+from cdrpm_ref.rotation import matrix_to_quat
+
+#: The library of model folders.
+MODELS_ROOT: Path = Path(__file__).resolve().parents[1] / "models"
+#: Where the generated scenarios go.
+LIBRARY_ROOT: Path = SCENARIO_ROOT / "library"
+GRAVITY = 9.81  # [m/s^2] along -z of A
+DURATION = 1.0  # [s] of every generated run
+#: Comparison tolerance per metre of frame size [m/m]: 1e-9 m for the KNTU's ~2.4 m, i.e. the
+#: shipped static balance's tolerance, scaled.
+TOLERANCE_PER_METRE = 5e-10
+#: Roundoff (1e-14) may grow by this factor before comparisons stop (to ~1e-10, 1 % of the
+#: smallest tolerance): at rate s the window is acosh(GROWTH) / s.
+GROWTH = 1e4
+#: MuJoCo RK4 steps per radian of the fastest mode (omega dt <= 0.02: RK4's phase error
+#: ~(omega dt)^4 / 120 per step, far below the tolerances over a run).
+STEPS_PER_RADIAN = 50.0
+CONTROL_RATE = 1000.0  # [Hz]
+CIRCLE_RADIUS = 0.01  # [m per m of frame size]
+CIRCLE_ACCELERATION = 0.5  # [m/s^2] peak
+PD_RAMP = 0.5  # [s] of the septic ramp
+#: [s] the ramp to the full circle: kept short, a closed loop on three engines costs about
+#: 7 s of CPU per simulated second.
+PD_DURATION = 0.5
+#: PD comparison tolerance per metre of frame [m/m]: the KNTU's 1e-8 m for its ~4.9 m diagonal.
+PD_TOLERANCE_PER_METRE = 2e-9
+#: Positions per axis of the library's workspace grids (9^3 = 729 poses: about 2 s of LP each).
+WORKSPACE_POINTS = 9
+#: The library's wrench box, relative to the platform's weight m g [N] (and m g r_max [N m]).
+WORKSPACE_BOX = 0.1
+_STEPS = (1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6)  # [s] divide 1e-3 s exactly
+
+
+def _num(x: float) -> str:
+    text = repr(float(x))
+    return text if ("." in text or "e" in text) else text + ".0"
+
+
+def _list(values: object) -> str:
+    return "[" + ", ".join(_num(v) for v in np.asarray(values, dtype=float).ravel()) + "]"
+
+
+def load_robot(folder: Path) -> Robot:
+    """The robot of ``folder/robot.toml``."""
+    path = folder / "robot.toml"
+    data = tomllib.loads(path.read_text())
+    return read_robot(Table(str(path), "", data), folder)
+
+
+def home_tensions(robot: Robot) -> np.ndarray:
+    """(n,) QP tensions [N] holding the platform at home, nearest to about its weight."""
+    lo, hi = robot.tension_min, robot.tension_max
+    span = float(np.min(hi - lo))
+    pretension = float(
+        np.clip(robot.mass * GRAVITY, lo.max() + 0.01 * span, hi.min() - 0.01 * span)
+    )
+    W = robot.structure_matrix(robot.home_position, robot.home_rotation)
+    wrench = np.array([0.0, 0.0, robot.mass * GRAVITY, 0.0, 0.0, 0.0])
+    return distribute(W, wrench, lo, hi, method="qp", pretension=pretension).tensions
+
+
+def _sig(x: float, digits: int = 3) -> float:
+    return float(f"{x:.{digits}g}")
+
+
+def scenarios(folder: Path) -> dict[str, str]:
+    """File name -> text of the generated scenarios of one model folder."""
+    robot = load_robot(folder)
+    name = folder.name
+    tau = home_tensions(robot)
+    model = Model(robot.replace(cable_density=0.0), np.array([0.0, 0.0, -GRAVITY]))
+    m = modes(model, robot.home_position, matrix_to_quat(robot.home_rotation), tau)
+    vals = np.asarray(m.eigenvalues)
+    size = float(np.linalg.norm(np.ptp(robot.frame_anchors, axis=0)))
+    tol = TOLERANCE_PER_METRE * size
+    growth = math.sqrt(max(0.0, -float(np.min(vals.real))))
+    window = DURATION if growth == 0.0 else min(DURATION, math.acosh(GROWTH) / growth)
+    window = max(round(window, 3), 0.001)
+    fastest = math.sqrt(float(np.max(np.abs(vals))))
+    step = next((s for s in _STEPS if fastest * s <= 1.0 / STEPS_PER_RADIAN), _STEPS[-1])
+    verdict = "stable" if m.stable else "unstable"
+    eig = ", ".join(f"{v.real:.4g}" for v in vals)
+    rel = f"../../../../models/{name}/robot.toml"
+    common = [
+        "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+        "",
+        "[engines.reference]                        # every engine, the defaults but MuJoCo's step",
+        "[engines.mujoco]",
+        f"timestep = {_num(step)}                     # s: {STEPS_PER_RADIAN:g} steps per radian"
+        " of the fastest mode",
+        "[engines.pinocchio]",
+        "",
+        "[robot]",
+        f'file = "{rel}"',
+        "",
+        "[open_loop]",
+        f"tensions = {_list(tau)}   # N: QP force distribution at home",
+        "",
+        "[time]",
+        f"duration = {_num(DURATION)}                           # s",
+        "sample_dt = 0.001                          # s",
+        "",
+        "[comparison]",
+        f"# {TOLERANCE_PER_METRE:g} m per metre of frame ({size:.3g} m); the window stops where",
+        f"# roundoff has grown {GROWTH:g} times (rate {growth:.3g} 1/s) or at the end.",
+        f"position_tolerance = {tol:.3g}            # m",
+        f"orientation_tolerance = {TOLERANCE_PER_METRE * 2:.3g}        # rad",
+        f"compare_until = {_num(window)}                     # s",
+        "",
+    ]
+    dz = 1e-3 * size
+    start = robot.home_position - np.array([0.0, 0.0, dz])
+    texts = {}
+    texts["static_balance.toml"] = "\n".join(
+        [
+            f"# {name}: generated by bench.robots.library; do not edit (python -m "
+            f"bench.robots.library).",
+            'kind = "open_loop"',
+            'description = """',
+            f"Static balance of {name} at its home pose under gravity, held by the QP force",
+            "distribution's tensions within its limits: the platform should not move. Under these",
+            f"constant tensions the equilibrium is {verdict} (eigenvalues of M^-1 K: {eig} s^-2).",
+            '"""',
+            *common,
+        ]
+    )
+    texts["free_vibration.toml"] = "\n".join(
+        [
+            f"# {name}: generated by bench.robots.library; do not edit (python -m "
+            f"bench.robots.library).",
+            'kind = "open_loop"',
+            'description = """',
+            f"Free vibration of {name}: the static-balance tensions held constant, released",
+            f"at rest {dz:.3g} m below home. The equilibrium is {verdict}",
+            f'(eigenvalues of M^-1 K: {eig} s^-2)."""',
+            *common,
+            "[initial]",
+            f"position = {_list(start)}   # m",
+            f"rotation_vector = {_list(robot.home_rotation_vector)}   # rad",
+            "",
+        ]
+    )
+    kp, kd = pd_gains(robot)
+    assert kp is not None  # the robot's Jacobian has rank 6 at home (Robot and the importer)
+    radius = CIRCLE_RADIUS * size
+    freq = math.sqrt(CIRCLE_ACCELERATION / radius) / (2.0 * math.pi)
+    lo, hi = robot.tension_min, robot.tension_max
+    span = float(np.min(hi - lo))
+    pretension = float(
+        np.clip(robot.mass * GRAVITY, lo.max() + 0.01 * span, hi.min() - 0.01 * span)
+    )
+    centre = np.concatenate([robot.home_position, robot.home_rotation_vector])
+    pd_tol = PD_TOLERANCE_PER_METRE * size
+    texts["pd_circle.toml"] = "\n".join(
+        [
+            f"# {name}: generated by bench.robots.library; do not edit (python -m "
+            f"bench.robots.library).",
+            'kind = "pd"',
+            'description = """',
+            f"Closed loop on {name}: G tracks a horizontal circle of radius {radius:.3g} m about",
+            f"home at {freq:.3g} Hz (peak acceleration {CIRCLE_ACCELERATION:g} m/s^2), PD at",
+            f"{CONTROL_RATE:g} Hz with inverse-dynamics feedforward; gains kp = {kp:.3g} N/m,",
+            f"kd = {kd:.3g} N s/m, the schema's defaults for this robot (from its M^-1 J^T J",
+            'at home)."""',
+            "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+            "",
+            "[engines.reference]                        # the defaults but MuJoCo's step",
+            "[engines.mujoco]",
+            f"timestep = {_num(step)}                     # s",
+            "[engines.pinocchio]",
+            "",
+            "[robot]",
+            f'file = "{rel}"',
+            "",
+            "[trajectory]",
+            'type = "sinusoid"',
+            'ramp = "septic"',
+            f"ramp_time = {_num(PD_RAMP)}                            # s",
+            f"centre = {_list(centre)}   # m, rad: home",
+            f"amplitude = {_list([radius, radius, 0, 0, 0, 0])}   # m",
+            f"frequency = {_list([freq, freq, 0, 0, 0, 0])}   # Hz",
+            f"phase = {_list([math.pi / 2, 0, 0, 0, 0, 0])}   # rad",
+            "",
+            "[pd]",
+            "# kp, kd: the schema's defaults for this robot (docs/scenarios.md, defaults",
+            f"# relative to the robot): kp = {kp:.6g} N/m, kd = {kd:.6g} N s/m",
+            f"control_rate = {_num(CONTROL_RATE)}                   # Hz",
+            'feedforward = "inverse_dynamics"',
+            'force_distribution = "closed_form"',
+            f"pretension = {_num(pretension)}   # N",
+            "",
+            "[time]",
+            f"duration = {_num(PD_DURATION)}                           # s",
+            "sample_dt = 0.001                          # s",
+            "",
+            "[comparison]",
+            f"# {PD_TOLERANCE_PER_METRE:g} m per metre of frame ({size:.3g} m)",
+            f"position_tolerance = {pd_tol:.3g}            # m",
+            f"orientation_tolerance = {PD_TOLERANCE_PER_METRE * 2:.3g}        # rad",
+            "",
+        ]
+    )
+    texts.update(workspace_scenarios(folder, robot, rel))
+    return texts
+
+
+def workspace_scenarios(folder: Path, robot: Robot, rel: str) -> dict[str, str]:
+    """File name -> text of the two workspace scenarios of one model folder (module
+    docstring): its ``[workspace]`` box of positions [m], the home orientation [rad]."""
+    box = tomllib.loads((folder / "robot.toml").read_text()).get("workspace", {})
+    lo = np.asarray(box.get("position_min", robot.frame_anchors.min(axis=0)), dtype=float)
+    hi = np.asarray(box.get("position_max", robot.frame_anchors.max(axis=0)), dtype=float)
+    weight = robot.mass * GRAVITY
+    reach = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+    force, moment = _sig(WORKSPACE_BOX * weight), _sig(WORKSPACE_BOX * weight * reach)
+    k = WORKSPACE_POINTS
+    grid = [
+        f"{axis} = [{_num(a)}, {_num(b)}, {k}]" for axis, a, b in zip("xyz", lo, hi, strict=True)
+    ]
+    orientation = _list(robot.home_rotation_vector)
+    texts = {}
+    for fname, with_box in (("workspace_gravity.toml", False), ("workspace_box.toml", True)):
+        what = (
+            f"a wrench box of +-{force:g} N and +-{moment:g} N m ({WORKSPACE_BOX:.0%} of the "
+            "platform's weight, and of it times the largest anchor distance from G)"
+            if with_box
+            else "gravity alone"
+        )
+        lines = [
+            "# Generated by python -m bench.robots.library from the robot's model folder; do "
+            "not edit.",
+            'kind = "workspace"',
+            'description = """',
+            f"Workspaces of {folder.name} with {what},",
+            f"on a {k} x {k} x {k} grid over its own box of positions, home orientation; both",
+            "methods compared pose by pose.",
+            '"""',
+            "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+            "",
+            "[robot]",
+            f'file = "{rel}"',
+            "",
+            "[workspace]",
+        ]
+        if with_box:
+            f, m = _num(force), _num(moment)
+            lines += [
+                f"wrench_min = [-{f}, -{f}, -{f}, -{m}, -{m}, -{m}]   # N, N m at G in A",
+                f"wrench_max = [{f}, {f}, {f}, {m}, {m}, {m}]         # N, N m",
+            ]
+        lines += [
+            f"orientations = [{orientation}]          # rad, rotation vectors B -> A",
+            *(f"{g}   # m" for g in grid),
+            'criteria = ["wrench_feasible", "wrench_closure", "static"]',
+            "",
+        ]
+        texts[fname] = "\n".join(lines)
+    return texts
+
+
+def library_folders(root: Path = MODELS_ROOT) -> list[Path]:
+    """Model folders imported from CASPR (a ``robot.toml`` beside a ``caspr/`` folder of
+    sources), sorted. The preset's folder (``kntu_cdrpm``) has a ``robot.toml`` too, but its
+    scenarios are the paper's (``open_loop``, ``pd``, ``workspace``, ``tolerance``)."""
+    return sorted(p.parent for p in root.glob("*/robot.toml") if (p.parent / "caspr").is_dir())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write every library scenario under :data:`LIBRARY_ROOT`."""
+    parser = argparse.ArgumentParser(prog="python -m bench.robots.library", description=__doc__)
+    parser.parse_args(argv)
+    for folder in library_folders():
+        out = LIBRARY_ROOT / folder.name
+        out.mkdir(parents=True, exist_ok=True)
+        for fname, text in scenarios(folder).items():
+            (out / fname).write_text(text)
+            print(out / fname)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,435 @@
+"""MJCF generator: one MuJoCo model (and a scene around it) for any :class:`cdrpm_ref.Robot`.
+
+The robot file holds the robot only, in the style of mujoco_menagerie:
+
+* sites ``frame_anchor_<i>`` in the world at the frame anchors a_i [m], frame A;
+* a body ``platform`` with a free joint ``platform``, its origin at the centre of mass G
+  (``<inertial pos="0 0 0">``, mass and full inertia exactly the robot's), a box geom for
+  display and sites ``platform_anchor_<i>`` at the platform anchors e_i [m], frame B;
+* one spatial tendon ``cable_<i>`` per cable, from ``frame_anchor_<i>`` to
+  ``platform_anchor_<i>``, with no stiffness, damping, friction loss or limit;
+* one actuator ``cable_<i>`` per cable whose ``ctrl`` is the cable tension [N], clamped by
+  ``ctrlrange`` to ``[tension_min, tension_max]`` (in ``<default>`` when every cable has the
+  same limits, else on each actuator). MuJoCo counts a tendon force as positive when
+  it lengthens the tendon, so the actuator has gain -1: its ``actuator_force`` is ``-ctrl``
+  and a positive ctrl pulls the platform toward the frame anchor;
+* sensors ``cable_<i>_length`` (tendon length [m]) and ``cable_<i>_force`` (the actuator
+  force [N] in MuJoCo's sign, i.e. minus the tension).
+
+Elastic cables (:class:`cdrpm_ref.elasticity.law.ElasticCables`, with the winch lengths l_i held)
+are optional; without them the output is the rigid model above, byte for byte. With them:
+
+* no damping: each tendon gets a spring with a dead band, ``stiffness = EA_i / l_i`` and
+  ``springlength = "0 l_i"``. MuJoCo's spring pulls by ``EA_i / l_i (L_i - l_i)`` above the
+  band and is zero inside it (``0 <= L_i <= l_i``): the law exactly, the tension_max clip
+  excepted (a passive spring has no force range);
+* with damping: an actuator ``cable_<i>_elastic`` per cable with no control input and an
+  affine bias ``EA_i + c_i dl_i/dt - (EA_i / l_i) L_i - c_i dL_i/dt`` (minus the tension, in
+  MuJoCo's sign), and a one-sided ``forcerange = [-tension_max, 0]``: a cable neither pushes
+  nor exceeds tension_max. This is the law exactly while the cable is taut. While it is slack
+  (L_i < l_i) the bias still acts, so MuJoCo pulls whenever the cable shortens its slack fast
+  enough, ``c_i (dL_i/dt - dl_i/dt) > EA_i (l_i - L_i) / l_i``, where the law gives zero;
+  a sensor ``cable_<i>_elastic_force`` reads the actuator force.
+
+The force actuators ``cable_<i>`` stay (their ctrl adds a drive tension; zero for winches
+held). Winches that move change ``tendon_lengthspring``, ``tendon_stiffness`` or
+``actuator_biasprm`` of the compiled model: :func:`set_unstretched_lengths`.
+
+Cables are numbered from 0 in the robot's order. Contacts are disabled; MuJoCo's own joint
+damping, armature and friction loss are left at zero. Cable mass (``Robot.cable_density``)
+cannot be expressed in MJCF: the tendons are massless.
+
+Regenerate the shipped preset (its MJCF, scene and ``robot.toml``) with
+``python -m bench.robots.preset models/kntu_cdrpm``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cdrpm_ref import CdrpmError, Robot
+from cdrpm_ref.elasticity.law import ElasticCables
+from cdrpm_ref.rotation import Array, matrix_to_quat
+
+if TYPE_CHECKING:
+    import mujoco
+
+#: Integrator names accepted in ``<option integrator=...>``.
+INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+
+#: Uniform tension of the ``home`` keyframe [N]: the paper's release scenario (100 N each).
+HOME_TENSION = 100.0
+
+_SMALLEST_BOX = 0.01  # [m] half size of the display box along an axis with no anchor offset
+
+
+def _num(x: float) -> str:
+    """Shortest decimal that parses back to the same double (so MuJoCo reads it exactly)."""
+    value = float(x)
+    if value == 0.0:
+        return "0"
+    text = repr(value)
+    return text[:-2] if text.endswith(".0") else text
+
+
+def _vec(values: Array | tuple[float, ...] | list[float]) -> str:
+    return " ".join(_num(v) for v in np.asarray(values, dtype=float).ravel())
+
+
+def site_names(robot: Robot) -> tuple[list[str], list[str]]:
+    """Names of the frame-anchor and platform-anchor sites, in cable order."""
+    n = robot.n_cables
+    return [f"frame_anchor_{i}" for i in range(n)], [f"platform_anchor_{i}" for i in range(n)]
+
+
+def cable_names(robot: Robot) -> list[str]:
+    """Names of the tendons and of their actuators (the same), in cable order."""
+    return [f"cable_{i}" for i in range(robot.n_cables)]
+
+
+def model_name(label: str) -> str:
+    """A file-safe model name (letters, digits, ``_``) from a robot's label."""
+    name = "".join(c if c.isalnum() or c == "_" else "_" for c in label).strip("_")
+    return name or "robot"
+
+
+def _check_inertia(robot: Robot) -> None:
+    # MuJoCo rejects an inertia whose principal moments break the triangle inequality
+    # (no physical body has one); say so in the project's terms rather than MuJoCo's.
+    moments = np.linalg.eigvalsh(robot.inertia)
+    a, b, c = moments
+    if a + b < c * (1.0 - 1e-12):
+        raise CdrpmError(
+            f"inertia: principal moments {moments} kg m^2 break the triangle inequality "
+            "(A + B >= C); MuJoCo cannot represent such a body"
+        )
+
+
+@dataclass(frozen=True)
+class _Elements:
+    """MJCF pieces that carry the elastic law (all empty or rigid for rigid cables)."""
+
+    header: list[str]
+    tendon: dict[str, str]
+    actuators: list[str]
+    sensors: list[str]
+
+
+def _winch_lengths(robot: Robot, lengths: Array | None) -> Array:
+    if lengths is None:
+        raise CdrpmError("unstretched_lengths: required with elastic cables")
+    l0 = np.asarray(lengths, dtype=float)
+    if l0.shape != (robot.n_cables,):
+        raise CdrpmError(
+            f"unstretched_lengths: {l0.size} values, expected {robot.n_cables} (one per cable)"
+        )
+    if not np.all(np.isfinite(l0)) or np.any(l0 <= 0):
+        raise CdrpmError("unstretched_lengths: every length must be finite and > 0 m")
+    return l0
+
+
+def elastic_bias(stiffness: Array, damping: Array, lengths: Array, rates: Array) -> Array:
+    """(n, 3) affine bias ``[b0, b1, b2]`` of the elastic actuators, MuJoCo's force being
+    ``b0 + b1 L + b2 dL/dt`` [N] = minus the taut cable's tension.
+
+    Args:
+        stiffness: (n,) EA_i [N].
+        damping: (n,) c_i [N s/m].
+        lengths: (n,) winch lengths l_i [m].
+        rates: (n,) dl_i/dt [m/s].
+    """
+    return np.stack([stiffness + damping * rates, -stiffness / lengths, -damping], axis=1)
+
+
+def _elastic_elements(
+    robot: Robot, elastic: ElasticCables | None, lengths: Array | None
+) -> _Elements:
+    cables = cable_names(robot)
+    if elastic is None:
+        if lengths is not None:
+            raise CdrpmError("unstretched_lengths: given without elastic cables")
+        return _Elements([], {c: 'stiffness="0"' for c in cables}, [], [])
+    l0 = _winch_lengths(robot, lengths)
+    ea, damping = elastic.per_cable(robot.n_cables)
+    if elastic.undamped:
+        header = [
+            "<!-- Elastic cables: tendon springs with a dead band, stiffness EA/l and",
+            "     springlength [0, l] (l the winch length): exact while tension < tension_max. -->",
+        ]
+        tendon = {
+            c: f'stiffness="{_num(e / w)}" springlength="0 {_num(w)}"'
+            for c, e, w in zip(cables, ea, l0, strict=True)
+        }
+        return _Elements(header, tendon, [], [])
+    header = [
+        "<!-- Elastic cables: actuators cable_<i>_elastic with an affine bias (the tension law",
+        "     with damping) and forcerange [-tension_max, 0]; exact while taut, not while slack",
+        "     and shortening fast (the bias keeps its damping part). -->",
+    ]
+    bias = elastic_bias(ea, damping, l0, np.zeros(robot.n_cables))
+    actuators = [
+        f'    <general name="{c}_elastic" tendon="{c}" gainprm="0" biastype="affine"'
+        f' biasprm="{_vec(b)}" ctrllimited="false" forcelimited="true"'
+        f' forcerange="{_num(-tmax)} 0"/>'
+        for c, b, tmax in zip(cables, bias, robot.tension_max, strict=True)
+    ]
+    sensors = [
+        f'    <actuatorfrc name="{c}_elastic_force" actuator="{c}_elastic"/>' for c in cables
+    ]
+    return _Elements(header, {c: 'stiffness="0"' for c in cables}, actuators, sensors)
+
+
+def set_unstretched_lengths(
+    model: mujoco.MjModel,
+    robot: Robot,
+    elastic: ElasticCables,
+    lengths: Array,
+    rates: Array | None = None,
+) -> None:
+    """Move the winches of a compiled elastic model: new l_i [m] and dl_i/dt [m/s].
+
+    Writes ``tendon_lengthspring`` and ``tendon_stiffness`` (no damping; the rates play no
+    part) or the elastic actuators' ``actuator_biasprm`` (with damping), in place. MuJoCo holds
+    them over a step: for lengths that move within a control period, call it before every
+    step with the lengths at the step's middle (second order in the step; the step's start
+    lags by half a step, an error of first order).
+
+    Args:
+        model: compiled from :func:`robot_mjcf` with ``elastic``.
+        robot: the robot the model was written for.
+        elastic: the same EA [N] and c [N s/m].
+        lengths: (n,) winch lengths l_i [m].
+        rates: (n,) dl_i/dt [m/s]; zero if None.
+    """
+    import mujoco
+
+    l0 = _winch_lengths(robot, lengths)
+    ea, damping = elastic.per_cable(robot.n_cables)
+    rate = np.zeros(robot.n_cables) if rates is None else np.asarray(rates, dtype=float)
+    obj = mujoco.mjtObj
+    for i, cable in enumerate(cable_names(robot)):
+        if elastic.undamped:
+            k = mujoco.mj_name2id(model, obj.mjOBJ_TENDON, cable)
+            model.tendon_lengthspring[k] = (0.0, l0[i])
+            model.tendon_stiffness[k] = ea[i] / l0[i]
+        else:
+            a = mujoco.mj_name2id(model, obj.mjOBJ_ACTUATOR, f"{cable}_elastic")
+            if a < 0:
+                raise CdrpmError(f"mujoco: the model has no actuator {cable}_elastic")
+            model.actuator_biasprm[a, :3] = elastic_bias(
+                ea[i : i + 1], damping[i : i + 1], l0[i : i + 1], rate[i : i + 1]
+            )[0]
+
+
+def robot_mjcf(
+    robot: Robot,
+    name: str = "kntu_cdrpm",
+    *,
+    gravity: Array | tuple[float, float, float] = (0.0, 0.0, -9.81),
+    timestep: float = 1e-4,
+    integrator: str = "RK4",
+    elastic: ElasticCables | None = None,
+    unstretched_lengths: Array | None = None,
+) -> str:
+    """MJCF text of the robot alone (no world, light or keyframe).
+
+    Args:
+        robot: geometry [m], mass [kg], inertia about G in B [kg m^2] and tension limits [N].
+        name: model name, also the file stem the scene includes.
+        gravity: (3,) gravitational acceleration in the world frame A [m/s^2].
+        timestep: default simulation step [s] (validation grade by default).
+        integrator: one of :data:`INTEGRATORS`.
+        elastic: EA [N] and c [N s/m] of the cables; None for rigid cables (ctrl = tension).
+        unstretched_lengths: (n,) winch lengths l_i [m], required with ``elastic``.
+
+    Returns:
+        The XML text, deterministic for a given robot (so a test can detect drift).
+
+    Raises:
+        CdrpmError: an integrator MuJoCo does not know, a non-positive time step, an inertia
+            MuJoCo cannot represent, or elastic cables without valid winch lengths.
+    """
+    if integrator not in INTEGRATORS:
+        raise CdrpmError(f"integrator: {integrator!r}, expected one of {list(INTEGRATORS)}")
+    if not timestep > 0:
+        raise CdrpmError(f"timestep: {timestep} s, must be > 0")
+    _check_inertia(robot)
+    inertia = robot.inertia
+    # MJCF fullinertia order: Ixx Iyy Izz Ixy Ixz Iyz
+    full = [inertia[i, j] for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))]
+    frame_sites, platform_sites = site_names(robot)
+    cables = cable_names(robot)
+    half = np.maximum(np.abs(robot.platform_anchors).max(axis=0), _SMALLEST_BOX)
+    uniform = robot.uniform_limits
+    tmin, tmax = robot.tension_min[0], robot.tension_max[0]
+    springs = _elastic_elements(robot, elastic, unstretched_lengths)
+    lines = [
+        f"<!-- {name}: generated by bench.robots.mjcf from cdrpm_ref.Robot {robot.name!r}; do "
+        f"not edit.",
+        "     Regenerate with: python -m bench.robots.preset <folder>. SI units, radians.",
+        f"     Cable density {_num(robot.cable_density)} kg/m is not representable in MJCF: the",
+        "     tendons are massless. ctrl = cable tension [N]; see README.md. -->",
+        *springs.header,
+        f'<mujoco model="{name}">',
+        '  <compiler angle="radian" autolimits="true" inertiafromgeom="false" boundmass="0"',
+        '            boundinertia="0" balanceinertia="false"/>',
+        f'  <option timestep="{_num(timestep)}" integrator="{integrator}" '
+        f'gravity="{_vec(np.asarray(gravity, dtype=float))}">',
+        '    <flag contact="disable"/>',
+        "  </option>",
+        "  <default>",
+        '    <site size="0.015" rgba="0.9 0.5 0.1 1"/>',
+        '    <tendon width="0.004" rgba="0.15 0.15 0.15 1"/>',
+        '    <general dyntype="none" gaintype="fixed" biastype="none" gainprm="-1"'
+        + (f' ctrllimited="true" ctrlrange="{_num(tmin)} {_num(tmax)}"/>' if uniform else "/>"),
+        "  </default>",
+        "  <worldbody>",
+    ]
+    for site, a in zip(frame_sites, robot.frame_anchors, strict=True):
+        lines.append(f'    <site name="{site}" pos="{_vec(a)}"/>')
+    lines += [
+        '    <body name="platform" pos="0 0 0">',
+        '      <freejoint name="platform"/>',
+        f'      <inertial pos="0 0 0" mass="{_num(robot.mass)}" fullinertia="{_vec(full)}"/>',
+        f'      <geom name="platform" type="box" size="{_vec(half)}" contype="0" conaffinity="0"'
+        ' rgba="0.3 0.5 0.8 0.6"/>',
+    ]
+    for site, e in zip(platform_sites, robot.platform_anchors, strict=True):
+        lines.append(f'      <site name="{site}" pos="{_vec(e)}"/>')
+    lines += ["    </body>", "  </worldbody>", "  <tendon>"]
+    for cable, fs, ps in zip(cables, frame_sites, platform_sites, strict=True):
+        lines.append(
+            f'    <spatial name="{cable}" limited="false" {springs.tendon[cable]} damping="0"'
+            f' frictionloss="0"><site site="{fs}"/><site site="{ps}"/></spatial>'
+        )
+    lines += ["  </tendon>", "  <actuator>"]
+    for i, cable in enumerate(cables):
+        limits = (
+            ""
+            if uniform
+            else f' ctrllimited="true" ctrlrange="{_num(robot.tension_min[i])} '
+            f'{_num(robot.tension_max[i])}"'
+        )
+        lines.append(f'    <general name="{cable}" tendon="{cable}"{limits}/>')
+    lines += springs.actuators
+    lines += ["  </actuator>", "  <sensor>"]
+    for cable in cables:
+        lines.append(f'    <tendonpos name="{cable}_length" tendon="{cable}"/>')
+        lines.append(f'    <actuatorfrc name="{cable}_force" actuator="{cable}"/>')
+    lines += springs.sensors
+    lines += ["  </sensor>", "</mujoco>", ""]
+    return "\n".join(lines)
+
+
+def _box_edges(lo: Array, hi: Array) -> list[tuple[Array, Array]]:
+    corners = [np.array(c) for c in itertools.product(*zip(lo, hi, strict=True))]
+    edges = []
+    for p, q in itertools.combinations(corners, 2):
+        if int(np.sum(p != q)) == 1:
+            edges.append((p, q))
+    return edges
+
+
+def scene_mjcf(
+    robot: Robot,
+    name: str = "kntu_cdrpm",
+    home_tension: float | Array = HOME_TENSION,
+    elastic: ElasticCables | None = None,
+) -> str:
+    """MJCF text of a scene that includes ``<name>.xml`` and adds the world around it.
+
+    Adds the frame drawn as visual geometry (the edges of the box that bounds the frame
+    anchors; no collision), a light, a camera framing and a ``home`` keyframe: the platform at
+    rest at the robot's home pose (for the preset the centre pose: G at the origin of A, B
+    aligned with A) with the ctrl at ``home_tension`` clipped to the tension limits (for the
+    preset the paper's release, Fig. 4).
+
+    Args:
+        robot: the robot the included file was generated from.
+        name: stem of the included robot file.
+        home_tension: tension in the ``home`` keyframe [N], one for every cable or (n,).
+        elastic: the elastic cables the included file was written with, or None. With them
+            the ``home`` ctrl is zero for every actuator (the winches hold the platform, and
+            the elastic actuators of damped cables, if any, have a ctrl slot of their own).
+
+    Returns:
+        The XML text.
+    """
+    lo = robot.frame_anchors.min(axis=0)
+    hi = robot.frame_anchors.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    extent = float(np.linalg.norm(hi - lo))
+    light = centre + np.array([0.0, 0.0, hi[2] - centre[2] + 2.0])
+    home_ctrl = np.clip(
+        np.broadcast_to(np.asarray(home_tension, dtype=float), (robot.n_cables,)),
+        robot.tension_min,
+        robot.tension_max,
+    )
+    if elastic is not None:
+        home_ctrl = np.zeros(robot.n_cables * (1 if elastic.undamped else 2))
+    home_qpos = np.concatenate([robot.home_position, matrix_to_quat(robot.home_rotation)])
+    lines = [
+        f"<!-- {name} scene: generated by bench.robots.mjcf; do not edit. Open with",
+        "     python -m mujoco.viewer --mjcf=scene.xml -->",
+        f'<mujoco model="{name} scene">',
+        f'  <include file="{name}.xml"/>',
+        f'  <statistic center="{_vec(centre)}" extent="{_num(extent)}"/>',
+        "  <visual>",
+        '    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>',
+        '    <global azimuth="135" elevation="-20"/>',
+        "  </visual>",
+        "  <worldbody>",
+        f'    <light name="top" pos="{_vec(light)}" dir="0 0 -1" directional="true"/>',
+    ]
+    for k, (p, q) in enumerate(_box_edges(lo, hi)):
+        lines.append(
+            f'    <geom name="frame_edge_{k}" type="capsule" size="0.02"'
+            f' fromto="{_vec(np.concatenate([p, q]))}" contype="0" conaffinity="0"'
+            ' group="1" rgba="0.6 0.6 0.6 1"/>'
+        )
+    lines += [
+        "  </worldbody>",
+        "  <keyframe>",
+        f'    <key name="home" qpos="{_vec(home_qpos)}" qvel="0 0 0 0 0 0"'
+        f' ctrl="{_vec(home_ctrl)}"/>',
+        "  </keyframe>",
+        "</mujoco>",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_model(
+    robot: Robot,
+    folder: str | Path,
+    name: str | None = None,
+    elastic: ElasticCables | None = None,
+    unstretched_lengths: Array | None = None,
+    home_tension: float | Array = HOME_TENSION,
+) -> list[Path]:
+    """Write ``<name>.xml`` (robot only) and ``scene.xml`` into ``folder``.
+
+    Args:
+        robot: the robot to describe.
+        folder: output folder, created if needed.
+        name: model name and file stem; the folder's name by default.
+        elastic: EA [N] and c [N s/m] of elastic cables, or None for rigid ones.
+        unstretched_lengths: (n,) winch lengths l_i [m], with ``elastic``.
+        home_tension: tension of the scene's ``home`` keyframe [N], a number or (n,).
+
+    Returns:
+        The paths written.
+    """
+    folder = Path(folder)
+    stem = folder.name if name is None else name
+    folder.mkdir(parents=True, exist_ok=True)
+    robot_path, scene_path = folder / f"{stem}.xml", folder / "scene.xml"
+    text = robot_mjcf(robot, stem, elastic=elastic, unstretched_lengths=unstretched_lengths)
+    robot_path.write_text(text)
+    scene_path.write_text(scene_mjcf(robot, stem, home_tension, elastic=elastic))
+    return [robot_path, scene_path]

@@ -1,0 +1,76 @@
+"""Run scenarios on engines and store the results: one folder per scenario.
+
+``<out>/<scenario id>/`` holds what the scenario's kind stores (for the engine-by-engine
+kinds, ``<engine>.csv`` and ``<engine>.json`` per engine run, see :mod:`bench.store.results`) and
+``summary.json``. A scenario whose file has not changed reuses the runs already stored, so an
+interrupted ``run`` resumes where it stopped. Each kind is run by its case module, looked up
+in :data:`bench.cases.CASES`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from bench.cases import CASES, RunOptions
+from bench.scenario import Scenario
+from bench.store.provenance import provenance
+from bench.store.results import write_atomic
+from bench.store.storage import note_other_owner
+
+
+def _header(scenario: Scenario, digest: str) -> dict[str, Any]:
+    """The summary's first entries: what was run."""
+    return {
+        "id": scenario.id,
+        "kind": scenario.kind,
+        "description": scenario.description,
+        "path": str(scenario.path),
+        "scenario_sha256": digest,
+        "robot": {"name": scenario.robot.name, "cable_density_kg_m": scenario.robot.cable_density},
+    }
+
+
+def run_scenario(
+    scenario: Scenario,
+    out: Path,
+    engines: list[str] | None = None,
+    fresh: bool = False,
+    scheduler: str | None = None,
+) -> dict[str, Any]:
+    """Run a scenario (on its engines, or the given subset), write and return its summary.
+
+    Args:
+        scenario: the scenario.
+        out: the results folder; the scenario's folder ``<out>/<id>/`` is made if needed.
+        engines: run only these engines, or None for the scenario's.
+        fresh: ignore stored runs and simulate again.
+        scheduler: a Dask scheduler address for batched studies (tolerance sweeps).
+
+    Returns:
+        The summary, as written to ``summary.json``: what was run, the kind's entries, the
+        provenance and ``passed``.
+    """
+    folder = out / scenario.id
+    folder.mkdir(parents=True, exist_ok=True)
+    digest = hashlib.sha256(scenario.path.read_bytes()).hexdigest()
+    note_other_owner(folder, scenario.path, digest)  # two files, one id: the last run owns it
+    stamp = folder / "scenario.sha256"
+    reuse = not fresh and stamp.exists() and stamp.read_text().strip() == digest
+    write_atomic(stamp, digest + "\n")
+    options = RunOptions(
+        folder=folder,
+        engines=None if engines is None else tuple(engines),
+        fresh=fresh,
+        reuse=reuse,
+        scheduler=scheduler,
+        digest=digest,
+    )
+    entries = CASES[scenario.kind](scenario, options)
+    passed = bool(entries.pop("passed"))
+    summary = {**_header(scenario, digest), **entries, "provenance": provenance()}
+    summary["passed"] = passed
+    write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return summary

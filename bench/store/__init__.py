@@ -1,0 +1,1 @@
+"""Stored files: atomic writes and locks, engine runs and summaries, and what made a result."""
