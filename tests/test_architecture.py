@@ -160,12 +160,25 @@ def test_the_import_reader_sees_every_form() -> None:
 MODULES = {module_name(p): p for p in SOURCES}
 
 
+def _packages_loaded(importer: str, target: str, modules: dict[str, Path]) -> list[str]:
+    """The project packages Python loads to import ``target`` from ``importer``: ``target``'s
+    parent packages that do not hold ``importer`` (those are loaded already)."""
+    parts = target.split(".")
+    parents = (".".join(parts[:k]) for k in range(1, len(parts)))
+    return [p for p in parents if p in modules and not _inside(importer, p)]
+
+
 def import_graph(modules: dict[str, Path]) -> dict[str, set[str]]:
-    """Module -> the project modules it imports (every form, function level included)."""
-    return {
-        name: {t for t, _ in imports(path) if t in modules and t != name}
-        for name, path in modules.items()
-    }
+    """Module -> the project modules it imports (every form, function level included), and the
+    packages those imports load (importing ``a.b.c`` from outside ``a.b`` runs
+    ``a/b/__init__.py``)."""
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        targets = {t for t, _ in imports(path) if t in modules and t != name}
+        graph[name] = targets | {
+            p for t in targets for p in _packages_loaded(name, t, modules) if p != name
+        }
+    return graph
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -237,9 +250,18 @@ def test_the_cycle_finder_finds_loops_and_only_loops() -> None:
     assert cycles({k: v for k, v in graph.items() if k in ("top", "left", "right", "bottom")}) == []
 
 
+def test_an_import_of_a_sub_module_loads_its_package() -> None:
+    """Importing ``bench.scenario.table`` from outside ``bench.scenario`` runs the package's
+    ``__init__``, which imports the scenario's readers: a module those readers import may not
+    import the table from outside the package (the loop the input reader once closed)."""
+    assert _packages_loaded("bench.inputs", "bench.scenario.table", MODULES) == ["bench.scenario"]
+    assert _packages_loaded("bench.scenario.inputs", "bench.scenario.table", MODULES) == []
+    assert _packages_loaded("bench.cli", "bench", MODULES) == []
+
+
 def test_no_import_cycle() -> None:
     """No two modules of the project import each other, directly or through others, counting
-    imports in function bodies and under ``TYPE_CHECKING``."""
+    imports in function bodies and under ``TYPE_CHECKING``, and the packages an import loads."""
     graph = import_graph(MODULES)
     found = cycles(graph)
     lines = []
@@ -249,7 +271,7 @@ def test_no_import_cycle() -> None:
             f"{MODULES[a].relative_to(ROOT)}:{line} imports {t}"
             for a in component
             for t, line in imports(MODULES[a])
-            if t in inside and t != a
+            if t != a and ({t} | set(_packages_loaded(a, t, MODULES))) & inside
         ]
         lines.append(" <-> ".join(component) + "\n    " + "\n    ".join(edges))
     assert not found, "import cycles:\n" + "\n".join(lines)
