@@ -53,7 +53,7 @@ from cdrpm_ref.rigid.stiffness import modes
 from cdrpm_ref.rotation import matrix_to_quat
 
 #: The library of model folders.
-MODELS_ROOT: Path = Path(__file__).resolve().parents[1] / "models"
+MODELS_ROOT: Path = Path(__file__).resolve().parents[2] / "models"
 #: Where the generated scenarios go.
 LIBRARY_ROOT: Path = SCENARIO_ROOT / "library"
 GRAVITY = 9.81  # [m/s^2] along -z of A

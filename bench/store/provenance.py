@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 #: The checkout's root (the folder above this package).
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: Tracked paths whose changes do not make the work tree "modified": generated output.
 GENERATED = ("reports",)
