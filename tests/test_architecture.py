@@ -254,7 +254,7 @@ def test_an_import_of_a_sub_module_loads_its_package() -> None:
     """Importing ``bench.scenario.table`` from outside ``bench.scenario`` runs the package's
     ``__init__``, which imports the scenario's readers: a module those readers import may not
     import the table from outside the package (the loop the input reader once closed)."""
-    assert _packages_loaded("bench.inputs", "bench.scenario.table", MODULES) == ["bench.scenario"]
+    assert _packages_loaded("bench.cli", "bench.scenario.table", MODULES) == ["bench.scenario"]
     assert _packages_loaded("bench.scenario.inputs", "bench.scenario.table", MODULES) == []
     assert _packages_loaded("bench.cli", "bench", MODULES) == []
 

@@ -31,7 +31,8 @@ from numba import njit, prange
 
 from cdrpm_ref.rotation import Array
 
-# as in batch_numba: cached, FMA contraction allowed (round-off level), numpy's error model
+# as in cdrpm_ref.kernels.closed_loop: cached, FMA contraction allowed (round-off level),
+# numpy's error model
 _jit = njit(cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False)
 _jit_parallel = njit(
     cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False, parallel=True
