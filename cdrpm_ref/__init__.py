@@ -4,11 +4,10 @@ Frames: A fixed, B on the platform at its centre of mass G; SI units, radians. S
 the cable model are documented in :mod:`cdrpm_ref.rigid.dynamics`.
 """
 
+from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.dynamics import CableForces, CableState, Model, make_state, split_state
 from cdrpm_ref.rigid.integrate import IntegrationError, Trajectory, simulate
 from cdrpm_ref.rigid.robot import PAIRINGS, Robot
-
-from .errors import CdrpmError
 
 __all__ = [
     "PAIRINGS",

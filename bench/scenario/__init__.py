@@ -6,9 +6,11 @@ keys, their units and their defaults are documented once, in ``docs/scenarios.md
 
 The package holds one idea per module: :mod:`~bench.scenario.schema` (what a scenario is: the
 dataclasses and constants), :mod:`~bench.scenario.table` (reading a TOML table with messages),
-:mod:`~bench.scenario.sections` (one reader per section) and this module (finding and loading
-files). Every public name is importable from ``bench.scenario``. The trajectories live in
-:mod:`bench.scenario.desired`, each engine's settings in the engine (:mod:`bench.engines`).
+:mod:`~bench.scenario.sections` (one reader per section), :mod:`~bench.scenario.inputs`
+(reading an input file), :mod:`~bench.scenario.limits` (the size limits),
+:mod:`~bench.scenario.degenerate` (a rank-deficient robot refused) and this module (finding and
+loading files). Every public name is importable from ``bench.scenario``. The trajectories live
+in :mod:`bench.scenario.desired`, each engine's settings in the engine (:mod:`bench.engines`).
 
 A scenario's id comes from its path relative to :data:`SCENARIO_ROOT`: ``pd/figure8.toml`` ->
 ``pd.figure8``. Every problem is raised as a :class:`ScenarioError` whose one-line message
