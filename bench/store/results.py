@@ -8,6 +8,10 @@ velocity [rad/s]; ``L1..Ln`` cable lengths [m]; ``Ldot1..Ldotn`` cable rates [m/
 With cable mass, ``cable_inertia.csv`` holds the reference run's cable forces per sample (see
 :class:`CableInertia`): ``t`` [s]; ``tau1..taun`` tensions [N]; ``radial1..radialn`` radial
 inertial forces (normal to the cable) [N]; ``axial1..axialn`` axial inertial forces [N].
+
+Stored engine runs are read back checked (:func:`load_run_verified` for a resumed run,
+:func:`read_run_for_report` for the report) on the storage of :mod:`bench.store.storage`; the
+main job records its phases in :data:`MAIN_JOB_FILE`.
 """
 
 from __future__ import annotations
