@@ -1,5 +1,7 @@
 """Tolerance sweeps: units of work run locally or on a Dask cluster, stored as they finish,
-resumed after an interruption, then the ATS search and the summary.
+resumed after an interruption, then the ATS search and the summary; and the ``tolerance``
+kind's entry point (:func:`run`), which runs a study's sweep over the units of
+:mod:`bench.cases.tolerance`.
 
 Storage: ``<folder>/sweep/<unit key>.npz`` per finished unit (written atomically, with the
 unit's spec digest and a digest of its arrays, :mod:`bench.store.storage`), so that an interrupted
