@@ -50,8 +50,8 @@ with tempfile.TemporaryDirectory() as tmp:
 #: The work of each child process, balanced so that both finish about together: the batch
 #: kernels (the sweep's lane and block layouts) take about as long as all the others.
 GROUPS = (
-    "from cdrpm_ref.batch_numba import warm_up; warm_up()",
-    "from cdrpm_ref.workspace_kernel import warm_up; warm_up()\n" + _SHORT_RUNS,
+    "from cdrpm_ref.kernels.closed_loop import warm_up; warm_up()",
+    "from cdrpm_ref.workspaces.kernel import warm_up; warm_up()\n" + _SHORT_RUNS,
 )
 
 

@@ -21,12 +21,12 @@ from bad_inputs import CASPR_SOURCE, COMMAND_CASES, UNPRIVILEGED, CommandCase, c
 from console import in_process
 from test_failures import tree
 
-from bench import mjcf
-from bench.caspr.convert import Workspace
-from bench.caspr.write import preset_robot_toml, robot_file
-from bench.inputs import NAME_MAX, name_problem
+import bench.robots.mjcf as mjcf
+from bench.robots.caspr.convert import Workspace
+from bench.robots.caspr.write import preset_robot_toml, robot_file
+from bench.robots.names import NAME_MAX, name_problem
 from cdrpm_ref import CdrpmError, Robot
-from cdrpm_ref.elastic import ElasticCables
+from cdrpm_ref.elasticity.law import ElasticCables
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = Path(sys.executable).parent / "cdrpm-bench"

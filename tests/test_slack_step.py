@@ -19,13 +19,7 @@ from bench.engines import make_engine
 from bench.scenario import SCENARIO_ROOT, Scenario, load_scenario
 from bench.scenario.elastic import modes_of
 from cdrpm_ref import Model
-from cdrpm_ref.elastic_step import (
-    ACCURACY,
-    SLACK_FRACTION,
-    default_step,
-    held_rk4,
-    slack_step,
-)
+from cdrpm_ref.elasticity.step import ACCURACY, SLACK_FRACTION, default_step, held_rk4, slack_step
 from cdrpm_ref.rotation import orientation_errors
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import flops as fl
+import bench.perf.flops as fl
+
 from .workload import THREADS
 
 #: Targets, as ``ratio name -> (comparison, bound)``; recorded with the figures, never
@@ -26,7 +27,7 @@ def ratio_values(
     timings: dict[str, Any], workspace: dict[str, Any] | None = None
 ) -> dict[str, float]:
     """Every ratio of the benchmark, by name, from the measured medians, and the workspace
-    run's speed (:func:`cdrpm_ref.workspace_bench.benchmark_capacity_margin`) when given."""
+    run's speed (:func:`bench.perf.workspace.benchmark_capacity_margin`) when given."""
     ol, sw, mi, cl = (
         timings["open_loop"],
         timings["sweep"],

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from bench.report import claim_rules as rules
+import bench.report.claim_rules as rules
 from bench.report.claim_rules import (
     NOT_REPRODUCED,
     NOT_TESTABLE,
@@ -69,7 +69,7 @@ CLAIMS: tuple[Claim, ...] = (
         "Frame half sizes 1, 2, 1 m; platform half dimension 0.1 m; M = 5 kg; "
         "I = 0.033 kg m²; ρ = 0.007 kg/m.",
         "reproduced when the preset holds every value (I about each axis)",
-        "cdrpm_ref.robot preset; " + T + "test_kinematics.py::test_preset_pairings_as_stated",
+        "cdrpm_ref.rigid.robot preset; " + T + "test_kinematics.py::test_preset_pairings_as_stated",
         rules.table_i,
     ),
     Claim(
@@ -79,7 +79,7 @@ CLAIMS: tuple[Claim, ...] = (
         "eight cables to the cube's vertices.",
         "reproduced when the preset's pairing has rank 6 at the centre with 8 cables (two "
         "redundant)",
-        "reference_demo.json: crossed.jacobian_rank_at_centre; cdrpm_ref.robot preset",
+        "reference_demo.json: crossed.jacobian_rank_at_centre; cdrpm_ref.rigid.robot preset",
         rules.rank,
     ),
     Claim(

@@ -2,11 +2,11 @@
 checks that tie them to the rest of the file, and the fixed steps they ask for.
 
 EA [N] and c [N s/m] are one number or one per cable (``docs/scenarios.md``). The stiffest
-mode (:mod:`cdrpm_ref.elastic_modal`) sets the fixed steps (:mod:`cdrpm_ref.elastic_step`):
+mode (:mod:`cdrpm_ref.elasticity.modal`) sets the fixed steps (:mod:`cdrpm_ref.elasticity.step`):
 an engine whose ``timestep`` the file leaves unset gets the accuracy default
 ``omega_max dt <= 0.05`` (shortened to divide the interval it must reach), halved on an open
 loop on held winches until the error estimated through its slack events is within half the
-comparison's tolerances (:func:`cdrpm_ref.elastic_step.slack_step`), and a step the file sets
+comparison's tolerances (:func:`cdrpm_ref.elasticity.step.slack_step`), and a step the file sets
 above RK4's stability limit is refused with the bound in the message.
 """
 
@@ -17,10 +17,9 @@ from typing import Any
 import numpy as np
 
 from bench.engines import ENGINES as ENGINE_CLASSES
-from cdrpm_ref.dynamics import Model
-from cdrpm_ref.elastic import ElasticCables, unstretched_lengths
-from cdrpm_ref.elastic_modal import ElasticModes, modal_analysis
-from cdrpm_ref.elastic_step import (
+from cdrpm_ref.elasticity.law import ElasticCables, unstretched_lengths
+from cdrpm_ref.elasticity.modal import ElasticModes, modal_analysis
+from cdrpm_ref.elasticity.step import (
     SLACK_FRACTION,
     SlackStep,
     check_step,
@@ -29,7 +28,8 @@ from cdrpm_ref.elastic_step import (
     slack_step,
 )
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.robot import Robot
+from cdrpm_ref.rigid.dynamics import Model
+from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 
 from .schema import Comparison, PdController, TimeGrid
@@ -93,9 +93,9 @@ def start_matrix(
 ) -> Array:
     """(12, 12) first-order system ``[[0, I], [-M^-1 K, -M^-1 C]]`` of small motions about
     ``pose`` (6,) at rest under winch lengths (n,) [m] (K, C of
-    :func:`cdrpm_ref.elastic_modal.elastic_state`, M with the plant's cable mass)."""
-    from cdrpm_ref.dynamics import make_state
-    from cdrpm_ref.elastic_modal import elastic_state
+    :func:`cdrpm_ref.elasticity.modal.elastic_state`, M with the plant's cable mass)."""
+    from cdrpm_ref.elasticity.modal import elastic_state
+    from cdrpm_ref.rigid.dynamics import make_state
     from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
 
     quat = rotvec_to_quat(pose[3:])
@@ -128,7 +128,7 @@ def check_elastic(
 
     Fills in the default of every unset ``timestep`` (in ``settings``, in place): the fixed
     step of an engine that steps at a fixed rate, and the counting grid of the cable law of
-    an adaptive one (:class:`cdrpm_ref.elastic.LawCounts`), so that every engine counts at
+    an adaptive one (:class:`cdrpm_ref.elasticity.law.LawCounts`), so that every engine counts at
     the same instants. The default is the accuracy step, and on held winches the step
     :func:`held_step` estimates through slack events. Refuses a set step above RK4's
     stability limit for the stiffest mode where RK4 takes it (a fixed-step engine; the
@@ -252,7 +252,7 @@ def held_step(
     accuracy_step: float,
 ) -> SlackStep:
     """The default fixed step [s] on winches held at ``lengths`` (n,) [m] from ``state``
-    (13,) under the constant ``wrench`` (6,) [N; N m]: :func:`cdrpm_ref.elastic_step.slack_step`
+    (13,) under the constant ``wrench`` (6,) [N; N m]: :func:`cdrpm_ref.elasticity.step.slack_step`
     over the samples the comparison reads (``t <= compare_until``), against its position [m]
     and orientation [rad] tolerances, from ``accuracy_step`` [s]."""
     times = grid.times()

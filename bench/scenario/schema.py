@@ -15,15 +15,15 @@ from typing import Any, cast, get_args
 
 import numpy as np
 
-from bench.desired import SinusoidTrajectory
 from bench.engines import ENGINES as _ENGINE_CLASSES
-from cdrpm_ref.dynamics import CableModel, make_state
-from cdrpm_ref.elastic import ElasticCables
-from cdrpm_ref.elastic_step import SlackStep
+from bench.scenario.desired import SinusoidTrajectory
+from cdrpm_ref.elasticity.law import ElasticCables
+from cdrpm_ref.elasticity.step import SlackStep
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.robot import Robot
+from cdrpm_ref.rigid.dynamics import CableModel, make_state
+from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array, rotvec_to_quat
-from cdrpm_ref.workspace import PoseGrid, WorkspaceProblem
+from cdrpm_ref.workspaces.geometric import PoseGrid, WorkspaceProblem
 
 from .defaults import RADII_PRESET
 
@@ -49,6 +49,10 @@ DEFAULT_RADII: tuple[float, ...] = RADII_PRESET
 
 #: 0.005 degree [rad], the paper's orientation precision target.
 PAPER_ORIENTATION_TARGET = math.radians(0.005)
+
+#: Bisection steps of the ATS search between the last passing and first failing radius: the
+#: radius is then known within (r_hi / r_lo)^(1 / 2^6), 1.5 % for a 1-2-5 grid.
+BISECTIONS = 6
 
 
 @dataclass(frozen=True)
@@ -240,10 +244,10 @@ class WorkspaceStudy:
         x: [start, stop, count] of the x positions of G in A [m].
         y: the same for y [m].
         z: the same for z [m].
-        criteria: the workspaces computed, in ``cdrpm_ref.workspace.CRITERIA`` order.
+        criteria: the workspaces computed, in ``cdrpm_ref.workspaces.geometric.CRITERIA`` order.
         moment_length: length [m] that turns a moment into a force in the metric, or None for
             the largest distance of a platform anchor from G.
-        allow_large: allow a grid of more than ``cdrpm_ref.workspace.MAX_POSES`` poses.
+        allow_large: allow a grid of more than ``cdrpm_ref.workspaces.geometric.MAX_POSES`` poses.
     """
 
     wrench_min: Array | None
@@ -301,7 +305,7 @@ class Scenario:
         pd: the controller (pd and tolerance kinds), else None.
         trajectory: the desired trajectory (pd and tolerance kinds), else None.
         tolerance: the tolerance study (tolerance kind), else None.
-        allow_large: raise the size limits of :mod:`bench.limits` to their large values.
+        allow_large: raise the size limits of :mod:`bench.scenario.limits` to their large values.
         workspace: the workspace study (workspace kind), else None.
         cables: EA [N] and c [N s/m] of elastic cables (``[robot] cable_stiffness``), or None
             for rigid cables.
@@ -313,7 +317,7 @@ class Scenario:
             (:class:`bench.scenario.readings.ReadingsTable`), else None.
         cable_effects: the cable-effects study (cable_effects kind), else None.
         fixed_step: on held winches, the error estimate behind the default fixed step
-            through slack events (:func:`cdrpm_ref.elastic_step.slack_step`), else None.
+            through slack events (:func:`cdrpm_ref.elasticity.step.slack_step`), else None.
     """
 
     id: str

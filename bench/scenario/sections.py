@@ -16,16 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from bench.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
+import bench.scenario.defaults as defaults
 from bench.engines import ENGINES as ENGINE_CLASSES
 from bench.engines.base import SettingError
-from bench.inputs import name_problem, read_toml
+from bench.robots.names import name_problem
+from bench.scenario.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
+from bench.scenario.inputs import read_toml
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.robot import PAIRINGS, Robot
+from cdrpm_ref.rigid.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
-from cdrpm_ref.workspace import CRITERIA
+from cdrpm_ref.workspaces.geometric import CRITERIA
 
-from . import defaults
 from .schema import (
     ENGINES,
     PAPER_ORIENTATION_TARGET,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from bench.report import figures as fg
+import bench.report.figures as fg
 from bench.report.cells import cell, fmt, num, table
 from bench.report.page import Report, Section
 from bench.report.paper import CLAIMS
@@ -55,7 +55,7 @@ def fig4(report: Report) -> Section | None:
                 "compare_until_s": until,
             }
         )
-        from cdrpm_ref.analysis import measured_period
+        from cdrpm_ref.rigid.analysis import measured_period
 
         for n, r in runs.items():
             keep = r.t <= (until if until is not None else r.t[-1]) + 1e-12

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from bench.report import workspace_figures as wf
+import bench.report.workspace_figures as wf
 from bench.report.cells import anchor, cell, fmt, num, table, verdict
 from bench.report.load import ScenarioResults
 from bench.report.page import Report, Section
@@ -78,7 +78,7 @@ def _model_for(s: ScenarioResults) -> tuple[str, str, str]:
     scenario = s.scenario
     if scenario is None:
         return shipped_model()
-    from bench import mjcf
+    import bench.robots.mjcf as mjcf
 
     name = "robot"
     return name, mjcf.robot_mjcf(scenario.robot, name), mjcf.scene_mjcf(scenario.robot, name)
