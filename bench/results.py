@@ -21,6 +21,7 @@ import numpy as np
 
 from bench.storage import sha256, write_bytes_atomic, write_text_atomic
 from cdrpm_ref import Robot
+from cdrpm_ref.kinematics import jacobian_from_geometry
 from cdrpm_ref.rotation import Array, orientation_errors, quats_to_matrices
 
 STATE_COLUMNS = ["t", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
@@ -64,16 +65,13 @@ def columns(n: int) -> list[str]:
 
 
 def cable_table(robot: Robot, states: Array) -> tuple[Array, Array]:
-    """Cable lengths [m] and rates [m/s], (N, n) each, along (N, 13) states: eq. (2) and
-    ``dL/dt = J [v_G; omega]`` (eq. 6) at every sample at once."""
-    rot = quats_to_matrices(states[:, 3:7])  # (N, 3, 3), B -> A
-    arm = np.einsum("nij,kj->nki", rot, robot.platform_anchors)  # E_i in A, (N, n, 3)
-    s = states[:, None, :3] + arm - robot.frame_anchors  # A_i -> B_i
-    lengths = np.linalg.norm(s, axis=2)
-    u = s / lengths[..., None]
-    twist_v, twist_w = states[:, None, 7:10], states[:, None, 10:13]
-    rates = np.sum(u * twist_v, axis=2) + np.sum(np.cross(arm, u) * twist_w, axis=2)
-    return lengths, rates
+    """Cable lengths [m] and rates [m/s], (N, n) each, along (N, 13) states in frame A: the
+    model's eq. (2) (:func:`cdrpm_ref.kinematics.cable_geometry`) and ``dL/dt = J [v_G;
+    omega]`` (eq. 6, :func:`cdrpm_ref.kinematics.jacobian_from_geometry`) at every sample at
+    once."""
+    geo = robot.geometry(states[:, :3], quats_to_matrices(states[:, 3:7]))
+    rates = np.einsum("nij,nj->ni", jacobian_from_geometry(geo), states[:, 7:13])
+    return geo.length, rates
 
 
 def csv_bytes(header: list[str], table: Array) -> bytes:

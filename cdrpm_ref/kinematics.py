@@ -22,7 +22,10 @@ from .rotation import Array, cross, quat_to_matrix, rotvec_to_quat
 
 @dataclass(frozen=True)
 class CableGeometry:
-    """Per-cable vectors at one pose, all in frame A.
+    """Per-cable vectors at one pose, or at a stack of poses, all in frame A.
+
+    At one pose the shapes are those below; at a stack of N poses each gains a leading axis of
+    N ((N, n, 3), (N, n)).
 
     Attributes:
         E: (n, 3) platform anchors relative to G [m].
@@ -42,20 +45,23 @@ def cable_geometry(
 ) -> CableGeometry:
     """Cable vectors at a pose; see the module docstring for frames and units.
 
+    ``position`` (3,) [m] and ``rotation`` (3, 3) give one pose; (N, 3) and (N, 3, 3) give N
+    poses at once, and every field of the result gains that leading axis.
+
     Implements eq. (2): ``L_i = |g + E_i - a_i|``.
     """
-    E = np.asarray(platform_anchors) @ np.asarray(rotation).T
-    s = np.asarray(position) + E - np.asarray(frame_anchors)
-    length = np.sqrt(np.einsum("ij,ij->i", s, s))
-    return CableGeometry(E=E, s=s, length=length, u=s / length[:, None])
+    E = np.asarray(platform_anchors) @ np.swapaxes(np.asarray(rotation), -1, -2)
+    s = np.asarray(position)[..., None, :] + E - np.asarray(frame_anchors)
+    length = np.sqrt(np.einsum("...ij,...ij->...i", s, s))
+    return CableGeometry(E=E, s=s, length=length, u=s / length[..., None])
 
 
 def jacobian_from_geometry(geo: CableGeometry) -> Array:
-    """(n, 6) Jacobian ``[u_i^T, (E_i x u_i)^T]``.
+    """(n, 6) Jacobian ``[u_i^T, (E_i x u_i)^T]``; (N, n, 6) for a stack of N poses.
 
     Implements eq. (6), as printed: ``dL/dt = J [v_G; omega]``.
     """
-    return np.hstack([geo.u, cross(geo.E, geo.u)])
+    return np.concatenate([geo.u, cross(geo.E, geo.u)], axis=-1)
 
 
 def forward_kinematics(
