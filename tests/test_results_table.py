@@ -1,6 +1,6 @@
-"""The stored run tables (:mod:`bench.results`): the cable columns of every sample equal the
-robot's own kinematics at that pose, the numbers read back to the bit, and the CSV text is what
-:mod:`csv` writes."""
+"""The stored run tables (:mod:`bench.results`): the cable columns of every sample are the
+anchor distances at that pose and their rates of change, the numbers read back to the bit, and
+the CSV text is what :mod:`csv` writes."""
 
 from __future__ import annotations
 
@@ -9,10 +9,15 @@ import io
 from pathlib import Path
 
 import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
 
+from bench.desired import desired_many
 from bench.results import EngineRun, cable_table, csv_bytes, read_run, write_run
+from bench.scenario import load_scenario
 from cdrpm_ref import Robot
-from cdrpm_ref.rotation import quat_to_matrix
+
+SIX_DOF = Path(__file__).resolve().parents[1] / "bench/scenarios/pd/six_dof.toml"
 
 
 def _states(count: int, seed: int) -> np.ndarray:
@@ -25,16 +30,32 @@ def _states(count: int, seed: int) -> np.ndarray:
     return states
 
 
-def test_cable_columns_are_the_robot_kinematics_at_each_sample() -> None:
-    robot = Robot.kntu_cdrpm()
-    states = _states(40, 3)
+def _lengths(robot: Robot, position: np.ndarray, rotation: Rotation) -> np.ndarray:
+    """|g + R e_i - a_i| [m], the rotation applied by scipy."""
+    return np.linalg.norm(
+        position + rotation.apply(np.array(robot.platform_anchors)) - robot.frame_anchors, axis=1
+    )
+
+
+@pytest.mark.parametrize("source", ["random", "six_dof"])
+def test_cable_columns_are_the_robot_kinematics_at_each_sample(source: str) -> None:
+    """Lengths are the anchor distances (rotations by scipy), rates their central difference
+    along the motion: g + h v, exp(h omega) R (omega in A), h = 1e-6 s."""
+    if source == "random":
+        robot, states = Robot.kntu_cdrpm(), _states(40, 3)
+    else:
+        scenario = load_scenario(SIX_DOF)
+        assert scenario.trajectory is not None
+        robot = scenario.robot
+        states = desired_many(scenario.trajectory, scenario.time.times()[::50])[0]
     lengths, rates = cable_table(robot, states)
+    h = 1e-6
     for k, y in enumerate(states):
-        rot = quat_to_matrix(y[3:7])
-        np.testing.assert_allclose(lengths[k], robot.cable_lengths(y[:3], rot), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(
-            rates[k], robot.jacobian(y[:3], rot) @ y[7:13], rtol=0, atol=1e-14
-        )
+        rot = Rotation.from_quat(y[3:7], scalar_first=True)
+        np.testing.assert_allclose(lengths[k], _lengths(robot, y[:3], rot), rtol=0, atol=1e-15)
+        ahead = _lengths(robot, y[:3] + h * y[7:10], Rotation.from_rotvec(h * y[10:13]) * rot)
+        behind = _lengths(robot, y[:3] - h * y[7:10], Rotation.from_rotvec(-h * y[10:13]) * rot)
+        np.testing.assert_allclose(rates[k], (ahead - behind) / (2 * h), rtol=0, atol=1e-8)
 
 
 def test_csv_text_is_the_csv_module_s_and_reads_back_to_the_bit(tmp_path: Path) -> None:
