@@ -1,8 +1,9 @@
-"""Measurements on sampled trajectories: oscillation periods and drifts."""
+"""Measurements on sampled trajectories: oscillation periods and frequencies."""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from .rotation import Array
 
@@ -29,3 +30,23 @@ def measured_period(t: Array, velocity: Array) -> float:
     if times.size < 2:
         raise ValueError("measured_period: fewer than two oscillations in the samples")
     return float((times[-1] - times[0]) / (times.size - 1))
+
+
+def measured_frequency(t: Array, signal: Array) -> float:
+    """Frequency [Hz] of a near-sinusoidal signal sampled at evenly spaced times t [s]: the
+    peak of a Hann-windowed, 16x zero-padded FFT, refined by a least-squares fit of
+    ``a cos + b sin + c`` (the signal in any unit)."""
+    x = signal - signal.mean()
+    n = 16 * x.size
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size), n))
+    k = int(np.argmax(spec[1:])) + 1
+    dt = float(t[1] - t[0])
+    f0 = k / (n * dt)
+
+    def residual(p: Array) -> Array:
+        w = 2.0 * np.pi * p[3]
+        return p[0] * np.cos(w * t) + p[1] * np.sin(w * t) + p[2] - signal
+
+    scale = max(float(np.abs(x).max()), 1e-300)
+    fit = least_squares(residual, [scale, scale, 0.0, f0], x_scale=[scale, scale, scale, 1.0])
+    return float(fit.x[3])

@@ -15,11 +15,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from scipy.optimize import least_squares
 
 from bench import mjcf
+from bench.cases.elastic import modal_frequencies
 from bench.engines import conventions as cv
 from cdrpm_ref import CdrpmError, Model, Robot, simulate
+from cdrpm_ref.analysis import measured_frequency
 from cdrpm_ref.compiled_model import CompiledModel
 from cdrpm_ref.dynamics import make_state
 from cdrpm_ref.elastic import (
@@ -32,7 +33,6 @@ from cdrpm_ref.elastic import (
     unstretched_lengths,
 )
 from cdrpm_ref.elastic_modal import (
-    ElasticModes,
     elastic_state,
     equilibrium,
     modal_analysis,
@@ -539,30 +539,6 @@ def test_rigid_mjcf_is_unchanged_and_bad_elastic_input_refused() -> None:
 
 
 # --------------------------------------------- (d) frequencies measured from trajectories
-def measured_frequency(t: Array, signal: Array) -> float:
-    """Frequency [Hz] of a near-sinusoidal signal: the peak of a Hann-windowed, 16x
-    zero-padded FFT, refined by a least-squares fit of ``a cos + b sin + c``."""
-    x = signal - signal.mean()
-    n = 16 * x.size
-    spec = np.abs(np.fft.rfft(x * np.hanning(x.size), n))
-    k = int(np.argmax(spec[1:])) + 1
-    dt = float(t[1] - t[0])
-    f0 = k / (n * dt)
-
-    def residual(p: Array) -> Array:
-        w = 2.0 * np.pi * p[3]
-        return p[0] * np.cos(w * t) + p[1] * np.sin(w * t) + p[2] - signal
-
-    scale = float(np.abs(x).max())
-    fit = least_squares(residual, [scale, scale, 0.0, f0], x_scale=[scale, scale, scale, 1.0])
-    return float(fit.x[3])
-
-
-def _modal_frequencies(modes: ElasticModes, t: Array, y: Array) -> Array:
-    eta = modes.modal_coordinates(pose_deviation(y, modes.equilibrium))
-    return np.array([measured_frequency(t, eta[:, k]) for k in range(6)])
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("pairing", ["crossed", "plain"])
 def test_frequencies_measured_from_trajectories(pairing: str) -> None:
@@ -574,7 +550,7 @@ def test_frequencies_measured_from_trajectories(pairing: str) -> None:
     t, ref, _ = reference_run(pairing, 1e-3, 0.0)
     mj = mujoco_run(pairing, ref[0], 0.0, 1e-4)
     for name, y in [("reference", ref), ("mujoco", mj)]:
-        got = _modal_frequencies(modes, t, y)
+        got = modal_frequencies(modes, t, y)
         rel = np.abs(got / modes.frequencies_hz - 1.0)
         assert rel.max() < 2e-3, f"{name}: measured {got} Hz, modal {modes.frequencies_hz} Hz"
 

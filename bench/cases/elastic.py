@@ -19,7 +19,6 @@ import time
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from bench.cases.comparison import MASSLESS
 from bench.engines import ENGINES
@@ -27,32 +26,13 @@ from bench.engines.base import Engine
 from bench.results import read_run
 from bench.scenario import Scenario
 from bench.scenario.elastic import modes_of
+from cdrpm_ref.analysis import measured_frequency
 from cdrpm_ref.elastic import ElasticTensions, tension_history
 from cdrpm_ref.elastic_modal import ElasticModes, pose_deviation
 from cdrpm_ref.rotation import Array
 
 #: Largest relative gap [-] between a measured and a modal frequency that passes.
 FREQUENCY_TOLERANCE = 2e-3
-
-
-def measured_frequency(t: Array, signal: Array) -> float:
-    """Frequency [Hz] of a near-sinusoidal signal sampled at times t [s]: the peak of a
-    Hann-windowed, 16x zero-padded FFT, refined by a least-squares fit of
-    ``a cos + b sin + c``."""
-    x = signal - signal.mean()
-    n = 16 * x.size
-    spec = np.abs(np.fft.rfft(x * np.hanning(x.size), n))
-    k = int(np.argmax(spec[1:])) + 1
-    dt = float(t[1] - t[0])
-    f0 = k / (n * dt)
-
-    def residual(p: Array) -> Array:
-        w = 2.0 * np.pi * p[3]
-        return p[0] * np.cos(w * t) + p[1] * np.sin(w * t) + p[2] - signal
-
-    scale = max(float(np.abs(x).max()), 1e-300)
-    fit = least_squares(residual, [scale, scale, 0.0, f0], x_scale=[scale, scale, scale, 1.0])
-    return float(fit.x[3])
 
 
 def modal_frequencies(modes: ElasticModes, t: Array, states: Array) -> Array:
