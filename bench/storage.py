@@ -3,9 +3,10 @@
 * Writes go to a temporary file with a unique name in the same folder, then replace the
   target with ``os.replace``: a reader sees the old file or the new one, never half of one,
   and two writers never share a temporary file.
-* :func:`scenario_lock` holds an exclusive ``flock`` on ``<folder>/.lock`` while a run writes
-  a scenario's folder. A second run on the same folder waits for it (up to ``wait`` seconds)
-  and then fails with :class:`RunConflict` (exit status 3).
+* :func:`scenario_lock` holds an exclusive file lock (``filelock``, an ``flock``) on
+  ``<folder>/.lock`` while a run writes a scenario's folder. A second run on the same folder
+  waits for it (up to ``wait`` seconds) and then fails with :class:`RunConflict` (exit
+  status 3).
 * Every stored artefact is verified when read back: a SHA-256 digest of its content stored
   beside it, and a format check. A damaged one is reported on one line on stderr,
   ``damaged, recomputing: <path>``, and recomputed; it is never used. A stale one (stored for
@@ -15,20 +16,18 @@
 from __future__ import annotations
 
 import contextlib
-import errno
-import fcntl
 import hashlib
 import io
 import json
 import os
 import sys
 import tempfile
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from filelock import FileLock, Timeout
 
 #: Seconds a run waits for another run holding a scenario folder's lock, by default.
 DEFAULT_WAIT_S = 3600.0
@@ -82,7 +81,8 @@ def damaged(path: Path) -> None:
 # ------------------------------------------------------------------------------ locking
 @contextlib.contextmanager
 def scenario_lock(folder: Path, wait: float = DEFAULT_WAIT_S) -> Iterator[None]:
-    """Hold the exclusive lock of a scenario's results folder.
+    """Hold the exclusive lock of a scenario's results folder: a :class:`filelock.FileLock`
+    (``flock``) on ``<folder>/.lock``, which holds the owner's pid while it runs.
 
     Args:
         folder: the scenario's results folder (made if missing).
@@ -92,44 +92,48 @@ def scenario_lock(folder: Path, wait: float = DEFAULT_WAIT_S) -> Iterator[None]:
         RunConflict: the lock is still held by another run after ``wait`` seconds.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    path = folder / LOCK_NAME
+    # flock only (no soft fallback), the file kept between runs, the pid written once held
+    lock = FileLock(path, mode=0o644, preserve_lock_file=True, on_acquired=_write_owner)
     try:
-        deadline = time.monotonic() + wait
-        told = False
-        while True:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
-            except OSError as exc:
-                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                    raise
-            if time.monotonic() >= deadline:
-                raise RunConflict(
-                    f"{folder}: another run is writing this scenario's results (lock "
-                    f"{folder / LOCK_NAME} held{_holder(fd)}); waited {wait:g} s. Run again "
-                    "when it has finished, or use another --out"
-                )
-            if not told:
-                print(
-                    f"waiting for another run writing {folder}{_holder(fd)}",
-                    file=sys.stderr,
-                    flush=True,
-                )
-                told = True
-            time.sleep(min(0.2, max(0.0, deadline - time.monotonic())))
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        lock.acquire(blocking=False)
+    except Timeout:
+        if wait <= 0:
+            raise _conflict(folder, wait) from None
+        print(
+            f"waiting for another run writing {folder}{_holder(path)}", file=sys.stderr, flush=True
+        )
+        try:
+            lock.acquire(timeout=wait, poll_interval=0.2)
+        except Timeout:
+            raise _conflict(folder, wait) from None
+    try:
         for stale in [*folder.glob(".*.tmp"), *folder.glob("sweep/.*.tmp")]:
             stale.unlink(missing_ok=True)  # left by a killed writer; none can be writing now
         yield
     finally:
-        os.close(fd)  # releases the lock
+        lock.release()
 
 
-def _holder(fd: int) -> str:
+def _write_owner(fd: int) -> None:
+    """Write this process's pid into the lock file just locked (descriptor ``fd``)."""
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+
+
+def _conflict(folder: Path, wait: float) -> RunConflict:
+    """The run conflict on ``folder`` after ``wait`` seconds, naming the lock's holder."""
+    path = folder / LOCK_NAME
+    return RunConflict(
+        f"{folder}: another run is writing this scenario's results (lock {path} held"
+        f"{_holder(path)}); waited {wait:g} s. Run again when it has finished, or use another --out"
+    )
+
+
+def _holder(path: Path) -> str:
     """`` by pid N`` from the lock file, or nothing."""
     try:
-        pid = os.pread(fd, 32, 0).decode().strip()
+        pid = path.read_bytes()[:32].decode().strip()
     except (OSError, UnicodeDecodeError):
         return ""
     return f" by pid {pid}" if pid.isdigit() else ""

@@ -20,6 +20,7 @@ import pytest
 from bad_inputs import CASES, Case, build, changed
 
 from bench.cli import main
+from bench.storage import scenario_lock
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"
 DAMAGED = "damaged, recomputing: "
@@ -318,6 +319,28 @@ def test_a_held_lock_is_a_run_conflict_exit_3(tmp_path: Path) -> None:
     assert "run conflict" in lines[0]
     assert str(folder) in lines[0]
     assert sorted(p.name for p in folder.iterdir()) == [".lock"]
+
+
+def test_a_run_conflict_names_the_lock_holder_after_waiting(tmp_path: Path) -> None:
+    """A run holding the lock writes its pid into it; a second run says once that it waits for
+    that pid, and after ``--wait`` seconds exits 3 naming it, with nothing written."""
+    scenario = _open_loop_file(tmp_path)
+    folder = tmp_path / "out" / "results" / "six"
+    with scenario_lock(folder):
+        assert (folder / ".lock").read_text() == f"{os.getpid()}\n"
+        start = time.monotonic()
+        proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"), "--wait", "1.5")
+        waited = time.monotonic() - start
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 3, proc.stderr
+    assert lines[0] == f"waiting for another run writing {folder} by pid {os.getpid()}"
+    assert len(lines) == 2
+    assert "run conflict" in lines[1]
+    assert f"lock {folder / '.lock'} held by pid {os.getpid()}); waited 1.5 s" in lines[1]
+    assert waited > 1.5
+    assert sorted(p.name for p in folder.iterdir()) == [".lock"]
+    with scenario_lock(folder, wait=0):  # released: the next run takes it at once
+        pass
 
 
 def test_temporary_files_left_by_a_killed_writer_are_removed(tmp_path: Path) -> None:
