@@ -22,7 +22,7 @@ from typing import Protocol
 import numpy as np
 
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.rotation import Array, rotvecs_to_quats
+from cdrpm_ref.rotation import Array, rotvec_to_quat_many
 
 #: Trajectory types a scenario may name.
 TRAJECTORY_TYPES: tuple[str, ...] = ("sinusoid",)
@@ -139,7 +139,7 @@ def desired_many(traj: Trajectory, times: Array) -> tuple[Array, Array]:
     w = angular_velocities(xs[..., 3:], dxs[..., 3:])  # (N, 5, 3)
     alpha = (w[:, 1] - 8.0 * w[:, 2] + 8.0 * w[:, 3] - w[:, 4]) / (12.0 * _H)
     x, dx = xs[:, 0], dxs[:, 0]
-    states = np.concatenate([x[:, :3], rotvecs_to_quats(x[:, 3:]), dx[:, :3], w[:, 0]], axis=1)
+    states = np.concatenate([x[:, :3], rotvec_to_quat_many(x[:, 3:]), dx[:, :3], w[:, 0]], axis=1)
     return states, np.concatenate([ddx[:, :3], alpha], axis=1)
 
 

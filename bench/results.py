@@ -22,7 +22,7 @@ import numpy as np
 from bench.storage import sha256, write_bytes_atomic, write_text_atomic
 from cdrpm_ref import Robot
 from cdrpm_ref.kinematics import jacobian_from_geometry
-from cdrpm_ref.rotation import Array, orientation_errors, quats_to_matrices
+from cdrpm_ref.rotation import Array, orientation_error_many, quat_to_matrix_many
 
 STATE_COLUMNS = ["t", "x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
 
@@ -69,7 +69,7 @@ def cable_table(robot: Robot, states: Array) -> tuple[Array, Array]:
     model's eq. (2) (:func:`cdrpm_ref.kinematics.cable_geometry`) and ``dL/dt = J [v_G;
     omega]`` (eq. 6, :func:`cdrpm_ref.kinematics.jacobian_from_geometry`) at every sample at
     once."""
-    geo = robot.geometry(states[:, :3], quats_to_matrices(states[:, 3:7]))
+    geo = robot.geometry(states[:, :3], quat_to_matrix_many(states[:, 3:7]))
     rates = np.einsum("nij,nj->ni", jacobian_from_geometry(geo), states[:, 7:13])
     return geo.length, rates
 
@@ -189,7 +189,7 @@ def compare(
         return {"passed": False, "error": run.error or reference.error}
     keep = reference.t <= until + 1e-12
     pos = float(np.max(np.linalg.norm(run.states[keep, :3] - reference.states[keep, :3], axis=1)))
-    ang = float(np.max(orientation_errors(run.states[keep, 3:7], reference.states[keep, 3:7])))
+    ang = float(np.max(orientation_error_many(run.states[keep, 3:7], reference.states[keep, 3:7])))
     return {
         "against": reference.engine,
         "max_position_error_m": pos,

@@ -45,7 +45,7 @@ def measured_frequency(t: Array, signal: Array) -> float:
 
     def residual(p: Array) -> Array:
         w = 2.0 * np.pi * p[3]
-        return p[0] * np.cos(w * t) + p[1] * np.sin(w * t) + p[2] - signal
+        return np.asarray(p[0] * np.cos(w * t) + p[1] * np.sin(w * t) + p[2] - signal)
 
     scale = max(float(np.abs(x).max()), 1e-300)
     fit = least_squares(residual, [scale, scale, 0.0, f0], x_scale=[scale, scale, scale, 1.0])

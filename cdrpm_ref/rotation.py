@@ -3,6 +3,11 @@
 Every quaternion in this package is unit, scalar first, and maps platform frame B to fixed
 frame A: ``v_A = R(q) @ v_B``. Angular velocities are in the fixed frame A unless a name says
 otherwise.
+
+Names: a function ``f`` takes one rotation (a (4,) quaternion, a (3,) rotation vector, a
+(3, 3) matrix); ``f_many`` is the same map over stacks, on the last axis (or the last two for
+matrices) of (..., 4), (..., 3) or (..., 3, 3) arrays, e.g. :func:`quat_to_matrix` and
+:func:`quat_to_matrix_many`.
 """
 
 from __future__ import annotations
@@ -49,9 +54,10 @@ def quat_to_matrix(q: Array) -> Array:
     return np.array(unit_quat_rows(w / norm, x / norm, y / norm, z / norm))
 
 
-def unit_quat_rows(w: float, x: float, y: float, z: float) -> tuple[tuple[float, ...], ...]:
-    """The rows of the rotation matrix (B to A) of a unit quaternion ``[w, x, y, z]``, in
-    Python floats (for callers that work on one state at a time)."""
+def unit_quat_rows(w: Any, x: Any, y: Any, z: Any) -> tuple[tuple[Any, ...], ...]:
+    """The rows of the rotation matrix (B to A) of a unit quaternion ``[w, x, y, z]``: in
+    Python floats from Python floats (for callers that work on one state at a time), or entry
+    by entry over stacks from numpy arrays of one shape."""
     return (
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
@@ -116,7 +122,7 @@ def orientation_error(q_a: Array, q_b: Array) -> float:
     return 2.0 * float(np.arctan2(np.linalg.norm(d[1:]), abs(d[0])))
 
 
-def quat_product(p: Array, q: Array) -> Array:
+def quat_multiply_many(p: Array, q: Array) -> Array:
     """Hamilton product ``p * q`` over the last axis of (..., 4) stacks, scalar first."""
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -125,7 +131,7 @@ def quat_product(p: Array, q: Array) -> Array:
     return np.concatenate([w, v], axis=-1)
 
 
-def quats_to_rotvecs(q: Array) -> Array:
+def quat_to_rotvec_many(q: Array) -> Array:
     """Rotation vectors [rad] of (..., 4) quaternion stacks, angles in [0, pi]."""
     q = np.asarray(q, dtype=float)
     q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
@@ -136,7 +142,7 @@ def quats_to_rotvecs(q: Array) -> Array:
     return q[..., 1:] * scale
 
 
-def rotvecs_to_quats(rv: Array) -> Array:
+def rotvec_to_quat_many(rv: Array) -> Array:
     """Unit quaternions ``[w, x, y, z]`` of (..., 3) stacks of rotation vectors [rad]."""
     rv = np.asarray(rv, dtype=float)
     angle = np.linalg.norm(rv, axis=-1, keepdims=True)
@@ -145,26 +151,21 @@ def rotvecs_to_quats(rv: Array) -> Array:
     return np.concatenate([np.cos(0.5 * angle), scale * rv], axis=-1)
 
 
-def orientation_errors(q_a: Array, q_b: Array) -> Array:
+def orientation_error_many(q_a: Array, q_b: Array) -> Array:
     """(...,) angles [rad] of the rotations between two (..., 4) stacks of quaternions
     ``[w, x, y, z]``, in [0, pi]: :func:`orientation_error` over a stack."""
     qa = np.asarray(q_a, dtype=float)
     qb = np.asarray(q_b, dtype=float)
     qa = qa / np.linalg.norm(qa, axis=-1, keepdims=True)
     qb = qb / np.linalg.norm(qb, axis=-1, keepdims=True)
-    d = quat_product(qa * np.array([1.0, -1.0, -1.0, -1.0]), qb)
+    d = quat_multiply_many(qa * np.array([1.0, -1.0, -1.0, -1.0]), qb)
     return np.asarray(2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0])))
 
 
-def quats_to_matrices(q: Array) -> Array:
+def quat_to_matrix_many(q: Array) -> Array:
     """(..., 3, 3) rotation matrices (B to A) of (..., 4) quaternions ``[w, x, y, z]``
     (normalised here): :func:`quat_to_matrix` over a stack."""
     q = np.asarray(q, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = (q[..., k] for k in range(4))
-    rows = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
+    rows = unit_quat_rows(q[..., 0], q[..., 1], q[..., 2], q[..., 3])
     return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)

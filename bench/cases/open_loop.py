@@ -22,7 +22,7 @@ from bench.degenerate import warnings_for
 from bench.engines.base import Engine
 from bench.scenario import Scenario
 from cdrpm_ref.dynamics import Model, make_state
-from cdrpm_ref.rotation import quat_product, quat_to_matrix, quat_to_rotvec, rotvec_to_quat
+from cdrpm_ref.rotation import quat_multiply_many, quat_to_matrix, quat_to_rotvec, rotvec_to_quat
 from cdrpm_ref.stiffness import geometric_stiffness, modes
 
 #: The start holds the platform when its net force at rest is below this fraction of the force
@@ -130,7 +130,7 @@ def statics(scenario: Scenario) -> dict[str, Any]:
         k = geometric_stiffness(robot, p, quat_to_matrix(q), tau)
         step = np.linalg.lstsq(k, wrench, rcond=None)[0]  # wrench(x + d) ~ wrench - K d
         p = p + step[:3]
-        q = quat_product(rotvec_to_quat(step[3:]), q)
+        q = quat_multiply_many(rotvec_to_quat(step[3:]), q)
         q = q / np.linalg.norm(q)
         wrench = net(p, q)
         steps += 1
@@ -140,7 +140,7 @@ def statics(scenario: Scenario) -> dict[str, Any]:
     m = modes(rigid, p, q, tau)
     vals = np.asarray(m.eigenvalues)
     real = np.real(vals)
-    turn = quat_product(q, start_q * np.array([1.0, -1.0, -1.0, -1.0]))
+    turn = quat_multiply_many(q, start_q * np.array([1.0, -1.0, -1.0, -1.0]))
     out["equilibrium"] = {
         "found": True,
         "iterations": steps,

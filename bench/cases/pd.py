@@ -39,7 +39,7 @@ from cdrpm_ref import Model, Robot
 from cdrpm_ref.batch_numba import law_table
 from cdrpm_ref.elastic import ElasticCables
 from cdrpm_ref.force_distribution import distribute
-from cdrpm_ref.rotation import Array, orientation_errors, quat_to_matrix
+from cdrpm_ref.rotation import Array, orientation_error_many, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -406,7 +406,7 @@ def tracking(scenario: Scenario, run: EngineRun) -> dict[str, Any]:
     assert scenario.pd is not None
     want, _ = desired_many(scenario.trajectory, run.t)
     pos = float(np.max(np.linalg.norm(run.states[:, :3] - want[:, :3], axis=1)))
-    ang = float(np.max(orientation_errors(run.states[:, 3:7], want[:, 3:7])))
+    ang = float(np.max(orientation_error_many(run.states[:, 3:7], want[:, 3:7])))
     out: dict[str, Any] = {
         "max_tracking_position_error_m": pos,
         "max_tracking_orientation_error_rad": ang,

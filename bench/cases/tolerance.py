@@ -49,7 +49,7 @@ from bench.cases.options import RunOptions
 from bench.desired import desired_many
 from bench.scenario import Scenario
 from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
-from cdrpm_ref.rotation import Array, quat_product, quats_to_rotvecs
+from cdrpm_ref.rotation import Array, quat_multiply_many, quat_to_rotvec_many
 
 SETS = ("fixed", "moving", "both")
 COMPONENTS = ("x", "y", "z", "rx", "ry", "rz")
@@ -247,7 +247,9 @@ def errors(
     s, ref = states[:, keep], np.broadcast_to(reference, states.shape)[:, keep]
     dp = s[..., :3] - ref[..., :3]
     # rotation q q_ref^-1, in A: its rotation vector's components are rotations about x, y, z
-    rotvec = quats_to_rotvecs(quat_product(s[..., 3:7], ref[..., 3:7] * [1.0, -1.0, -1.0, -1.0]))
+    rotvec = quat_to_rotvec_many(
+        quat_multiply_many(s[..., 3:7], ref[..., 3:7] * [1.0, -1.0, -1.0, -1.0])
+    )
     angle = np.linalg.norm(rotvec, axis=-1)
     comps = np.concatenate([np.abs(dp), np.abs(rotvec)], axis=-1)
     pos = np.linalg.norm(dp, axis=-1)

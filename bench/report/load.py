@@ -23,7 +23,7 @@ from bench.results import CableInertia, EngineRun, read_cable_inertia
 from bench.scenario import Scenario, load_scenario
 from bench.storage import read_run_for_report, read_summary
 from cdrpm_ref import CdrpmError
-from cdrpm_ref.rotation import Array, orientation_errors, rotvecs_to_quats
+from cdrpm_ref.rotation import Array, orientation_error_many, rotvec_to_quat_many
 
 #: Repository root, against which a summary's relative scenario path is also tried.
 ROOT = Path(__file__).resolve().parents[2]
@@ -233,7 +233,7 @@ def differences(run: EngineRun, against: EngineRun) -> tuple[Array, Array, Array
     if count < 2 or not np.allclose(run.t[:count], against.t[:count], rtol=0, atol=1e-9):
         return None
     pos = np.linalg.norm(run.states[:count, :3] - against.states[:count, :3], axis=1)
-    ang = orientation_errors(run.states[:count, 3:7], against.states[:count, 3:7])
+    ang = orientation_error_many(run.states[:count, 3:7], against.states[:count, 3:7])
     return run.t[:count], pos, ang
 
 
@@ -244,5 +244,5 @@ def tracking_errors(scenario: Scenario, run: EngineRun) -> tuple[Array, Array, A
         return None
     want = scenario.trajectory.components(run.t, 0)
     pos = np.linalg.norm(run.states[:, :3] - want[:, :3], axis=1)
-    ang = orientation_errors(run.states[:, 3:7], rotvecs_to_quats(want[:, 3:]))
+    ang = orientation_error_many(run.states[:, 3:7], rotvec_to_quat_many(want[:, 3:]))
     return run.t, pos, ang

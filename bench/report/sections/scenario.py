@@ -15,13 +15,13 @@ from bench.report.load import Inputs, ScenarioResults, differences
 from bench.report.page import Report, Section
 from bench.report.render import View, shipped_model
 from bench.results import EngineRun
-from cdrpm_ref.rotation import Array, quats_to_rotvecs, rotvecs_to_quats
+from cdrpm_ref.rotation import Array, quat_to_rotvec_many, rotvec_to_quat_many
 
 
 def _pose(run: EngineRun) -> Array:
     """Position of G in frame A [m] and rotation vector of B relative to A [rad], one row of
     six per sample."""
-    return np.column_stack([run.states[:, :3], quats_to_rotvecs(run.states[:, 3:7])])
+    return np.column_stack([run.states[:, :3], quat_to_rotvec_many(run.states[:, 3:7])])
 
 
 def _model_for(s: ScenarioResults) -> tuple[str, str, str]:
@@ -211,7 +211,7 @@ def _snapshots(
         if scenario is not None and scenario.trajectory is not None
         else pose[0]
     )
-    ghost = np.r_[centre[:3], rotvecs_to_quats(np.asarray(centre[3:])[None])[0]].tolist()
+    ghost = np.r_[centre[:3], rotvec_to_quat_many(np.asarray(centre[3:])[None])[0]].tolist()
     stride = max(1, run.t.size // 200)
     trail = run.states[::stride, :3].tolist()
     lookat = (0.5 * (run.states[:, :3].min(axis=0) + run.states[:, :3].max(axis=0))).tolist()

@@ -1,0 +1,80 @@
+"""Rotations (:mod:`cdrpm_ref.rotation`): each stacked ``f_many`` is ``f`` at every entry of a
+stack, and the matrices are scipy's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from cdrpm_ref.rotation import (
+    orientation_error,
+    orientation_error_many,
+    quat_multiply,
+    quat_multiply_many,
+    quat_to_matrix,
+    quat_to_matrix_many,
+    quat_to_rotvec,
+    quat_to_rotvec_many,
+    rotvec_to_quat,
+    rotvec_to_quat_many,
+)
+
+
+def _quats(count: int, seed: int) -> np.ndarray:
+    """(count, 4) quaternions, not normalised: random ones, both signs of w, and near the
+    identity (rotations of 1e-9 to 1e-3 rad)."""
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(count, 4)) * rng.uniform(0.5, 2.0, size=(count, 1))
+    small = rng.normal(size=(count // 4, 3)) * np.logspace(-9, -3, count // 4)[:, None]
+    q[: count // 4] = np.column_stack([np.ones(count // 4), small / 2])
+    return q
+
+
+def _former_matrices(q: np.ndarray) -> np.ndarray:
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = (q[..., k] for k in range(4))
+    rows = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def test_stacked_matrices_equal_the_former_copy() -> None:
+    q = _quats(400, 1).reshape(20, 20, 4)
+    assert np.array_equal(quat_to_matrix_many(q), _former_matrices(q))
+
+
+def test_matrices_are_scipy_s_on_one_quaternion_and_on_stacks() -> None:
+    q = _quats(400, 2)
+    want = Rotation.from_quat(q, scalar_first=True).as_matrix()
+    many = quat_to_matrix_many(q.reshape(20, 20, 4)).reshape(400, 3, 3)
+    np.testing.assert_allclose(many, want, rtol=0, atol=1e-15)
+    for k in range(400):
+        np.testing.assert_allclose(quat_to_matrix(q[k]), want[k], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_each_stacked_function_is_the_single_one_at_every_entry(seed: int) -> None:
+    p, q = _quats(200, seed), _quats(200, seed + 10)
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    rv = quat_to_rotvec_many(q)
+    each = list(zip(p, q, strict=True))
+    pairs = [
+        (quat_multiply_many(p, q), [quat_multiply(a, b) for a, b in each]),
+        (
+            orientation_error_many(p, q),
+            [orientation_error(a, b) for a, b in each],
+        ),
+        (rv, [quat_to_rotvec(a) for a in q]),
+        (rotvec_to_quat_many(rv), [rotvec_to_quat(r) for r in rv]),
+    ]
+    for many, single in pairs:
+        np.testing.assert_allclose(many, np.array(single), rtol=0, atol=2e-15)
+    # and they invert each other: rotvec_to_quat_many(quat_to_rotvec_many(q)) = +-q
+    back = rotvec_to_quat_many(rv)
+    np.testing.assert_allclose(np.abs(np.sum(back * q, axis=1)), 1.0, rtol=0, atol=1e-15)
