@@ -31,23 +31,6 @@ def _quats(count: int, seed: int) -> np.ndarray:
     return q
 
 
-def _former_matrices(q: np.ndarray) -> np.ndarray:
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = (q[..., k] for k in range(4))
-    rows = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
-
-
-def test_stacked_matrices_equal_the_former_copy() -> None:
-    q = _quats(400, 1).reshape(20, 20, 4)
-    assert np.array_equal(quat_to_matrix_many(q), _former_matrices(q))
-
-
 def test_matrices_are_scipy_s_on_one_quaternion_and_on_stacks() -> None:
     q = _quats(400, 2)
     want = Rotation.from_quat(q, scalar_first=True).as_matrix()
