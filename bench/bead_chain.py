@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 from scipy.linalg import solveh_banded
 from scipy.optimize import brentq
+from tabulate import tabulate
 
 from cdrpm_ref import CdrpmError, catenary
 from cdrpm_ref.rotation import Array
@@ -375,19 +376,26 @@ def convergence_table(
     return rows
 
 
+#: The convergence table's columns: header and the format of its cells.
+COLUMNS = (
+    ("case", "s"),
+    ("N", "d"),
+    ("max error at B [N]", ".3g"),
+    ("order", ".3f"),
+    ("Richardson max error [N]", ".3g"),
+    ("Richardson relative", ".2e"),
+    ("time [s]", ".3f"),
+)
+
+
 def format_table(rows: list[ConvergenceRow]) -> str:
-    """The convergence table as Markdown."""
-    lines = [
-        "| case | N | max error at B [N] | order | Richardson max error [N] | "
-        "Richardson relative | time [s] |",
-        "|---|---|---|---|---|---|---|",
+    """The convergence table as Markdown (GitHub, pipe), written by ``tabulate``."""
+    cells = [
+        [r.case, r.segments, r.error, r.order, r.richardson_error, r.relative_richardson, r.seconds]
+        for r in rows
     ]
-    for r in rows:
-        lines.append(
-            f"| {r.case} | {r.segments} | {r.error:.3g} | {r.order:.3f} | "
-            f"{r.richardson_error:.3g} | {r.relative_richardson:.2e} | {r.seconds:.3f} |"
-        )
-    return "\n".join(lines)
+    header = [name for name, _ in COLUMNS]
+    return tabulate(cells, header, tablefmt="github", floatfmt=[f for _, f in COLUMNS])
 
 
 def main(argv: list[str] | None = None) -> int:

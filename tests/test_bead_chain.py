@@ -7,8 +7,16 @@ import math
 
 import numpy as np
 import pytest
+from markdown_tables import blocks
 
-from bench.bead_chain import CASES, SEGMENTS, convergence_table, format_table, settle
+from bench.bead_chain import (
+    CASES,
+    SEGMENTS,
+    ConvergenceRow,
+    convergence_table,
+    format_table,
+    settle,
+)
 
 
 @pytest.fixture(scope="module")
@@ -25,6 +33,24 @@ def test_chain_converges_at_second_order(table) -> None:  # type: ignore[no-unty
         # halving the segment halves h; a symmetric second-order scheme divides the error by
         # 4 (order 2) up to its h^4 term, which at N >= 20 moves the order by < 0.05
         assert abs(r.order - 2.0) < 0.05, (r.case, r.segments, r.order)
+
+
+def _former_table(rows: list[ConvergenceRow]) -> str:
+    lines = [
+        "| case | N | max error at B [N] | order | Richardson max error [N] | "
+        "Richardson relative | time [s] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r.case} | {r.segments} | {r.error:.3g} | {r.order:.3f} | "
+            f"{r.richardson_error:.3g} | {r.relative_richardson:.2e} | {r.seconds:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+def test_table_has_the_former_cells(table) -> None:  # type: ignore[no-untyped-def]
+    assert blocks(format_table(table)) == blocks(_former_table(table))
 
 
 def test_richardson_agrees_with_end_forces(table) -> None:  # type: ignore[no-untyped-def]

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from markdown_tables import blocks
 
 from bench.perf import flops, results
 from bench.perf.markdown import markdown
@@ -138,3 +139,13 @@ def test_quick_run_from_the_console_script(tmp_path: Path) -> None:
     assert table.startswith("# Performance")
     assert "reference_pd_time_vs_mujoco_pd" in table
     assert "vector peak" in table
+
+
+def test_stored_page_reads_back_as_the_same_cells_from_its_document() -> None:
+    """The committed ``reports/perf/perf.md`` and the page this code makes of the committed
+    ``perf.json`` beside it have the same lines and the same table cells."""
+    folder = Path(__file__).resolve().parents[1] / "reports" / "perf"
+    made = blocks(markdown(json.loads((folder / "perf.json").read_text())))
+    stored = blocks((folder / "perf.md").read_text())
+    assert [b for b in made if isinstance(b, list)], "no table read"
+    assert made == stored

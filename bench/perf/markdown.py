@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
+
+from tabulate import tabulate
 
 from .workload import OPEN_LOOP_DT, THREADS
 
@@ -24,9 +27,10 @@ def _settings_text(settings: dict[str, Any]) -> str:
                      for k, v in settings.items() if k not in unused)  # fmt: skip
 
 
-def _row(*cells: str) -> str:
-    """A markdown table row."""
-    return "| " + " | ".join(cells) + " |"
+def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A Markdown (GitHub, pipe) table of text cells, written by ``tabulate``; the cells are
+    kept as given (no number parsing), one line per row, no trailing newline."""
+    return tabulate(rows, header, tablefmt="github", disable_numparse=True)
 
 
 def markdown(doc: dict[str, Any]) -> str:
@@ -45,23 +49,19 @@ def markdown(doc: dict[str, Any]) -> str:
         "",
         "## Targets",
         "",
-        _row("figure", "target", "measured", "met"),
-        _row("---", "---", "---", "---"),
     ]
-    for name, v in r.items():
-        if v["target"] is not None:
-            met = "yes" if v["met"] else "no"
-            lines.append(_row(f"`{name}`", v["target"], f"{v['value']:.3g}", met))
-    lines += ["", "## Other ratios", "", _row("ratio", "value"), _row("---", "---")]
-    lines += [_row(f"`{k}`", f"{v['value']:.3g}") for k, v in r.items() if v["target"] is None]
-    lines += ["", "## Absolute medians", "", _row("what", "median", "detail")]
-    lines.append(_row("---", "---", "---"))
-    lines.append(
-        _row("reference residual (numpy)", _fmt_s(mi["reference_residual"]["median_s"]), "a call")
-    )
-    lines.append(
-        _row("reference right-hand side (numpy)", _fmt_s(mi["reference_rhs"]["median_s"]), "a call")
-    )
+    targets = [
+        [f"`{name}`", v["target"], f"{v['value']:.3g}", "yes" if v["met"] else "no"]
+        for name, v in r.items()
+        if v["target"] is not None
+    ]
+    lines.append(table(["figure", "target", "measured", "met"], targets))
+    others = [[f"`{k}`", f"{v['value']:.3g}"] for k, v in r.items() if v["target"] is None]
+    lines += ["", "## Other ratios", "", table(["ratio", "value"], others)]
+    medians = [
+        ("reference residual (numpy)", _fmt_s(mi["reference_residual"]["median_s"]), "a call"),
+        ("reference right-hand side (numpy)", _fmt_s(mi["reference_rhs"]["median_s"]), "a call"),
+    ]
     span = f"{ol['duration_s']:g} s open loop"
     for key, label in (("ida", "IDA"), ("dop853", "DOP853")):
         e = ol[key]
@@ -69,16 +69,16 @@ def markdown(doc: dict[str, Any]) -> str:
             f"rtol {e['rtol']:.0e}, atol {e['atol']:.0e}: error {e['error_m']:.2e} m, "
             f"{e['nfev']:.0f} evaluations"
         )
-        lines.append(_row(f"{span}, {label}", _fmt_s(e["median_s"]), detail))
+        medians.append((f"{span}, {label}", _fmt_s(e["median_s"]), detail))
     rk, nb, mj = ol["rk4_reference_numpy"], ol["rk4_numba"], ol["rk4_mujoco"]
-    lines += [
-        _row(f"{span}, RK4 1 kHz, numpy", _fmt_s(rk["median_s"]), f"error {rk['error_m']:.2e} m"),
-        _row(
+    medians += [
+        (f"{span}, RK4 1 kHz, numpy", _fmt_s(rk["median_s"]), f"error {rk['error_m']:.2e} m"),
+        (
             "same, numba kernel (cable inertia)",
             _fmt_s(nb["median_s"]),
             f"{_fmt_s(nb['step_s'])} a step",
         ),
-        _row(
+        (
             "same, MuJoCo `mj_step` (massless)",
             _fmt_s(mj["median_s"]),
             f"{_fmt_s(mj['step_s'])} a step",
@@ -87,14 +87,14 @@ def markdown(doc: dict[str, Any]) -> str:
     for name in ("reference", "mujoco", "pinocchio"):
         e = ol[f"rk4_engine_{name}"]
         detail = f"samples every {OPEN_LOOP_DT} s"
-        lines.append(_row(f"same, engine interface, {name}", _fmt_s(e["median_s"]), detail))
+        medians.append((f"same, engine interface, {name}", _fmt_s(e["median_s"]), detail))
     span_cl = f"{cl['duration_s']:g} s closed loop `{cl['scenario']}`"
     for name in ("reference", "mujoco", "pinocchio"):
         e = cl[name]
         detail = _settings_text(e["settings"])
-        lines.append(_row(f"{span_cl}, engine interface, {name}", _fmt_s(e["median_s"]), detail))
-    lines.append(
-        _row(
+        medians.append((f"{span_cl}, engine interface, {name}", _fmt_s(e["median_s"]), detail))
+    medians.append(
+        (
             "its law's time-only table (once per scenario, shared by the engines)",
             _fmt_s(cl["law_table_s"]),
             f"{cl['control_instants']} control instants",
@@ -102,46 +102,47 @@ def markdown(doc: dict[str, Any]) -> str:
     )
     b, bo, ro = sw["batch_numba"], sw["batch_numba_own_controller"], sw["mujoco_rollout"]
     size = f"{sw['samples']} x {sw['duration_s']:g} s"
-    lines += [
-        _row(
+    medians += [
+        (
             f"sweep, {size} closed loop, batch numba",
             _fmt_s(b["median_s"]),
             f"{_fmt_s(b['sample_step_s'])} a sample-step, {THREADS} threads",
         ),
-        _row(
+        (
             "same, each sample its own controller model",
             _fmt_s(bo["median_s"]),
             f"{_fmt_s(bo['sample_step_s'])} a sample-step",
         ),
-        _row(
+        (
             "`mujoco.rollout`, same samples and steps, open loop",
             _fmt_s(ro["median_s"]),
             f"{_fmt_s(ro['sample_step_s'])} a sample-step, nthread {ro['nthread']}",
         ),
-        _row(
+        (
             "desired trajectory of the sweep (once; not in its time)",
             _fmt_s(sw["desired_trajectory_s"]),
             "`bench.desired.desired` per instant",
         ),
     ]
+    lines += ["", "## Absolute medians", "", table(["what", "median", "detail"], medians)]
     lines += [
         "",
         "## The control law's share of a closed-loop run",
         "",
-        _row("engine", "run", "law feedback", "share", "share with the table build"),
-        _row("---", "---", "---", "---", "---"),
+        table(
+            ["engine", "run", "law feedback", "share", "share with the table build"],
+            [
+                [
+                    name,
+                    _fmt_s(cl[name]["median_s"]),
+                    _fmt_s(cl[name]["law_feedback_s"]),
+                    f"{100 * cl[name]['law_share']:.1f} %",
+                    f"{100 * cl[name]['law_share_with_table']:.1f} %",
+                ]
+                for name in ("reference", "mujoco", "pinocchio")
+            ],
+        ),
     ]
-    for name in ("reference", "mujoco", "pinocchio"):
-        e = cl[name]
-        lines.append(
-            _row(
-                name,
-                _fmt_s(e["median_s"]),
-                _fmt_s(e["law_feedback_s"]),
-                f"{100 * e['law_share']:.1f} %",
-                f"{100 * e['law_share_with_table']:.1f} %",
-            )
-        )
     lines += [
         "",
         "The table (desired lengths and rates, feedforward) is computed once per scenario and "
