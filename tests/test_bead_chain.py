@@ -12,7 +12,6 @@ from markdown_tables import blocks
 from bench.bead_chain import (
     CASES,
     SEGMENTS,
-    ConvergenceRow,
     convergence_table,
     format_table,
     settle,
@@ -35,22 +34,25 @@ def test_chain_converges_at_second_order(table) -> None:  # type: ignore[no-unty
         assert abs(r.order - 2.0) < 0.05, (r.case, r.segments, r.order)
 
 
-def _former_table(rows: list[ConvergenceRow]) -> str:
-    lines = [
-        "| case | N | max error at B [N] | order | Richardson max error [N] | "
-        "Richardson relative | time [s] |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r.case} | {r.segments} | {r.error:.3g} | {r.order:.3f} | "
-            f"{r.richardson_error:.3g} | {r.relative_richardson:.2e} | {r.seconds:.3f} |"
-        )
-    return "\n".join(lines)
-
-
-def test_table_has_the_former_cells(table) -> None:  # type: ignore[no-untyped-def]
-    assert blocks(format_table(table)) == blocks(_former_table(table))
+def test_table_cells_read_back_as_the_rows(table) -> None:  # type: ignore[no-untyped-def]
+    """One header and one row per chain; each cell reads back as its row's number to the
+    digits it prints (3 significant, 3 decimals, 3 significant in e-notation)."""
+    (header, *rows), *rest = [b for b in blocks(format_table(table)) if isinstance(b, list)]
+    assert not rest
+    assert header[:2] == ["case", "N"]
+    assert len(rows) == len(table)
+    for cells, r in zip(rows, table, strict=True):
+        assert cells[0] == r.case
+        assert int(cells[1]) == r.segments
+        got = [float(c) for c in cells[2:]]
+        want = [r.error, r.order, r.richardson_error, r.relative_richardson, r.seconds]
+        for g, w, half in zip(got, want, [5e-3, 5e-4, 5e-3, 5e-3, 5e-4], strict=True):
+            if math.isnan(w):
+                assert math.isnan(g)
+            elif half == 5e-4:  # fixed decimals: half a unit of the last digit
+                assert abs(g - w) <= half, (cells, r)
+            else:  # significant digits: half a unit of the last one, relative
+                assert abs(g - w) <= half * abs(w), (cells, r)
 
 
 def test_richardson_agrees_with_end_forces(table) -> None:  # type: ignore[no-untyped-def]
