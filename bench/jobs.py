@@ -23,6 +23,7 @@ from typing import Any
 from bench.exits import running
 from bench.limits import check_scenario
 from bench.plan import check_out, interrupted_line, selected
+from bench.progress import progress_bar
 from bench.scenario import Scenario, find_scenarios, load_scenario
 from bench.storage import DEFAULT_WAIT_S, scenario_lock
 from cdrpm_ref import CdrpmError
@@ -240,16 +241,13 @@ def run_scenarios(
 
 def _pool(scenarios: list[Scenario], args: tuple[Any, ...], jobs: int) -> list[Finished]:
     """The scenarios on a pool of ``jobs`` processes, longest expected first."""
-    from tqdm import tqdm
-
     out = args[0]
     cost = _expected_costs(out, scenarios)
     order = sorted(scenarios, key=lambda s: -cost[s.id])
     done: list[Finished] = []
     context = multiprocessing.get_context("spawn")  # no fork of a process with threads
     pool = ProcessPoolExecutor(min(jobs, len(order)), context, initializer=_quiet_worker)
-    bar = tqdm(total=len(order), desc="scenarios", unit="scenario", leave=False,
-               disable=not sys.stderr.isatty())  # fmt: skip
+    bar = progress_bar(len(order), "scenarios", "scenario")
     try:
         with running(lambda: interrupted_line(out, [d.id for d in done])):
             pending: set[Future[Finished]] = {pool.submit(run_one, s, *args) for s in order}

@@ -11,7 +11,7 @@ unit that raised is recorded in the summary's ``failed_units`` and run again nex
 
 from __future__ import annotations
 
-import sys
+import contextlib
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -32,6 +32,7 @@ from bench.cases.tolerance import (
     spec_for,
     summarise,
 )
+from bench.progress import cluster_client, progress_bar
 from bench.scenario import Scenario
 from bench.storage import cached_json, damaged, load_npz_verified, save_npz_verified, sha256
 
@@ -95,13 +96,11 @@ def local_executor(specs: list[UnitSpec]) -> Iterator[tuple[UnitSpec, UnitResult
 
 
 class DaskExecutor:
-    """Run units on the Dask cluster whose scheduler is at ``address`` (``tcp://HOST:PORT``);
-    a worker that dies has its units rescheduled by Dask. Close it when the sweep is done."""
+    """Run units on a Dask cluster through its client (:func:`bench.progress.cluster_client`);
+    a worker that dies has its units rescheduled by Dask."""
 
-    def __init__(self, address: str) -> None:
-        from distributed import Client
-
-        self.client = Client(address, timeout=30)
+    def __init__(self, client: Any) -> None:
+        self.client = client
 
     def __call__(
         self, specs: list[UnitSpec]
@@ -118,9 +117,13 @@ class DaskExecutor:
             except Exception as exc:
                 yield spec, exc
 
-    def close(self) -> None:
-        """Disconnect from the scheduler (the cluster keeps running)."""
-        self.client.close()
+
+@contextlib.contextmanager
+def executor_for(scheduler: str | None) -> Iterator[Executor]:
+    """Where the units run: this process (:func:`local_executor`) when ``scheduler`` is None,
+    else the Dask cluster at that address (``tcp://HOST:PORT``), disconnected on leaving."""
+    with cluster_client(scheduler) as client:
+        yield local_executor if client is None else DaskExecutor(client)
 
 
 # ------------------------------------------------------------------------------- study
@@ -271,27 +274,17 @@ def run_study(
             :data:`bench.cases.tolerance_check.CHECK_DRAWS`; ``directions`` mode has no MuJoCo
             counterpart and skips it).
     """
-    from tqdm import tqdm
-
     tol = scenario.tolerance
     assert tol is not None
-    dask = None if scheduler is None else DaskExecutor(scheduler)
-    sweep = Sweep(scenario, folder, local_executor if dask is None else dask, backend)
     grid_units = sum(len(radii_of(scenario, s)) for s in tol.which)
     total = (grid_units + BISECTIONS * len(tol.which)) * tol.samples
-    start = time.perf_counter()
-    with tqdm(
-        total=total,
-        desc=f"{scenario.id} draws",
-        unit="draw",
-        disable=not sys.stderr.isatty(),
-        leave=False,
-    ) as bar:
-        try:
-            found = sweep.search(bar)
-        finally:
-            if dask is not None:
-                dask.close()
+    with (
+        executor_for(scheduler) as executor,
+        progress_bar(total, f"{scenario.id} draws", "draw") as bar,
+    ):
+        sweep = Sweep(scenario, folder, executor, backend)
+        start = time.perf_counter()
+        found = sweep.search(bar)
     curves = summarise(scenario, sweep.results)
     ats = {s: _ats_entry(found[s], s) for s in found}
     out: dict[str, Any] = {

@@ -18,7 +18,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("cdrpm_ref", "bench")
 
-RUNNERS = ("bench.run", "bench.cases", "bench.sweep", "bench.perf", "bench.cli")
+RUNNERS = ("bench.run", "bench.cases", "bench.sweep", "bench.perf", "bench.progress", "bench.cli")
 ENGINES = ("bench.engines", "mujoco", "pinocchio")
 INTEGRATORS = (
     "cdrpm_ref.integrate",
@@ -59,7 +59,7 @@ RULES = (
     Rule("bench.library", (*RUNNERS, *ENGINES, "bench.report"), "templates write files only"),
     *(
         Rule(runner, ("bench.report", "bench.cli"), "runners store results, the report reads them")
-        for runner in ("bench.run", "bench.cases", "bench.sweep", "bench.perf")
+        for runner in ("bench.run", "bench.cases", "bench.sweep", "bench.perf", "bench.progress")
     ),
     Rule("bench.draw", ("bench", "cdrpm_ref"), "the drawing child process stands alone"),
 )

@@ -411,6 +411,7 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
     numba's on-disk cache first, so the workers load it rather than compile)."""
     from distributed import LocalCluster
 
+    from bench.progress import cluster_client
     from bench.scenario import load_scenario
     from bench.sweep import DaskExecutor, Sweep, local_executor
 
@@ -432,28 +433,32 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
 
     killed: list[int] = []
     yielded: list[str] = []
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    ) as cluster:
-        dask = DaskExecutor(cluster.scheduler_address)
+    with (
+        LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        cluster_client(cluster.scheduler_address) as client,
+    ):
+        dask = DaskExecutor(client)
 
         def faulty(specs: list) -> object:  # type: ignore[type-arg]
             for spec, outcome in dask(specs):
                 if not killed:  # after the first unit, kill a worker that holds others
-                    holding = {w: k for w, k in dask.client.processing().items() if k}
+                    holding = {w: k for w, k in client.processing().items() if k}
                     if holding:
                         worker = next(iter(holding))
-                        pid = dask.client.run(os.getpid, workers=[worker])[worker]
+                        pid = client.run(os.getpid, workers=[worker])[worker]
                         os.kill(pid, signal.SIGKILL)
                         killed.append(pid)
                 yielded.append(spec.key)
                 yield spec, outcome
 
-        try:
-            hit = Sweep(scenario, tmp_path / "hit", faulty, backend="numba")  # type: ignore[arg-type]
-            hit_found = hit.search(Bar())
-        finally:
-            dask.close()
+        hit = Sweep(scenario, tmp_path / "hit", faulty, backend="numba")  # type: ignore[arg-type]
+        hit_found = hit.search(Bar())
     assert killed, "a worker was killed while it held units"
     assert not hit.failed_units, hit.failed_units
     assert len(yielded) == len(set(yielded)), "no unit came back twice"

@@ -24,6 +24,7 @@ from bench.cases.cable_inertia import cable_inertia
 from bench.cases.options import RunOptions
 from bench.engines import ENGINES, make_engine
 from bench.engines.base import Engine
+from bench.progress import progress_bar
 from bench.results import EngineRun, compare, write_run
 from bench.scenario import Scenario
 from bench.storage import load_run_verified
@@ -68,22 +69,10 @@ Simulate = Callable[[Scenario, Engine, Progress], Simulated]
 Metric = Callable[[Scenario, EngineRun], dict[str, Any]]
 
 
-def _progress(total: float, label: str) -> Any:
-    """A tqdm bar over simulated seconds, silent when stderr is not a terminal."""
-    from tqdm import tqdm
-
-    return tqdm(
-        total=total,
-        desc=label,
-        unit="s",
-        unit_scale=False,
-        bar_format=(
-            "{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated "
-            "[{elapsed}<{remaining}]"
-        ),
-        disable=not sys.stderr.isatty(),
-        leave=False,
-    )
+#: The line of an engine's bar over simulated seconds.
+SIMULATED_BAR = (
+    "{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}<{remaining}]"
+)
 
 
 def simulate_engine(
@@ -95,7 +84,9 @@ def simulate_engine(
     engine = make_engine(base, plant, scenario.gravity, scenario.engine_settings.get(base), cables)
     t = scenario.time.times()
     start = time.perf_counter()
-    with _progress(float(t[-1]), f"{scenario.id} {engine_name}") as bar:
+    with progress_bar(
+        float(t[-1]), f"{scenario.id} {engine_name}", "s", bar_format=SIMULATED_BAR
+    ) as bar:
         out = simulate(scenario, engine, bar)
     wall = time.perf_counter() - start
     return EngineRun(

@@ -30,6 +30,7 @@ import numpy as np
 
 from bench.cases.options import RunOptions
 from bench.cases.tolerance import BISECTIONS, nominal_tensions, radii_of, summarise
+from bench.progress import progress_bar
 from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.scenario.readings import Reading, apply_reading
@@ -236,9 +237,7 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     reading's ATS search, stored per reading and resumed; ``readings.csv``; the summary."""
     import shutil
 
-    from tqdm import tqdm
-
-    from bench.sweep import DaskExecutor, Sweep, _ats_entry, local_executor, most_sensitive
+    from bench.sweep import Sweep, _ats_entry, executor_for, most_sensitive
 
     tol = scenario.tolerance
     assert tol is not None
@@ -253,33 +252,24 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
         (sum(len(radii_of(sc, s)) for s in tol.which) + BISECTIONS * len(tol.which)) * tol.samples
         for sc in studies
     )
-    dask = None if options.scheduler is None else DaskExecutor(options.scheduler)
-    executor = local_executor if dask is None else dask
     rows: list[dict[str, Any]] = []
     failed: dict[str, dict[str, str]] = {}
-    with tqdm(
-        total=total,
-        desc=f"{scenario.id}: {len(items)} readings",
-        unit="draw",
-        disable=not sys.stderr.isatty(),
-        leave=False,
-    ) as bar:
-        try:
-            for i, ((reading, estimate), sc) in enumerate(zip(items, studies, strict=True)):
-                sweep = Sweep(sc, store / f"{i:03d}", executor)
-                found = sweep.search(bar)
-                curves = summarise(sc, sweep.results)
-                ats = {s: _ats_entry(found[s], s) for s in found}
-                study = {"ats": ats, "most_sensitive": most_sensitive(curves, sc, ats)}
-                peak = float(np.max(nominal_tensions(sc)))
-                rows.append(row_of(reading, sc, study, peak, estimate))
-                if sweep.failed_units:
-                    failed[reading.name] = sweep.failed_units
-                if not sys.stderr.isatty():
-                    print(f"reading {i + 1}/{len(items)}: {reading.name}", file=sys.stderr)
-        finally:
-            if dask is not None:
-                dask.close()
+    with (
+        executor_for(options.scheduler) as executor,
+        progress_bar(total, f"{scenario.id}: {len(items)} readings", "draw") as bar,
+    ):
+        for i, ((reading, estimate), sc) in enumerate(zip(items, studies, strict=True)):
+            sweep = Sweep(sc, store / f"{i:03d}", executor)
+            found = sweep.search(bar)
+            curves = summarise(sc, sweep.results)
+            ats = {s: _ats_entry(found[s], s) for s in found}
+            study = {"ats": ats, "most_sensitive": most_sensitive(curves, sc, ats)}
+            peak = float(np.max(nominal_tensions(sc)))
+            rows.append(row_of(reading, sc, study, peak, estimate))
+            if sweep.failed_units:
+                failed[reading.name] = sweep.failed_units
+            if not sys.stderr.isatty():
+                print(f"reading {i + 1}/{len(items)}: {reading.name}", file=sys.stderr)
     write_atomic(options.folder / "readings.csv", _csv(rows))
     wall = time.perf_counter() - start
     return {

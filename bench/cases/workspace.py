@@ -26,7 +26,6 @@ import dataclasses
 import io
 import json
 import os
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -35,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from bench.cases.options import RunOptions
+from bench.progress import cluster_client, progress_bar
 from bench.results import write_atomic
 from bench.scenario import Scenario
 from cdrpm_ref.rotation import Array
@@ -201,8 +201,6 @@ def _margins(
     client: Any,
 ) -> MarginTable:
     """The geometric method, resumed from ``path`` and stored there after every chunk."""
-    from tqdm import tqdm
-
     digest = problem.digest() + grid.digest()
     n = len(grid)
     stored = MarginTable.load(path, digest)
@@ -220,15 +218,7 @@ def _margins(
         table.done = b
         table.save(path)
 
-    with tqdm(
-        total=n,
-        initial=table.done,
-        desc="workspace margins",
-        unit="pose",
-        unit_scale=True,
-        disable=not sys.stderr.isatty(),
-        leave=False,
-    ) as bar:
+    with progress_bar(n, "workspace margins", "pose", initial=table.done, unit_scale=True) as bar:
         _run_chunks(margins_chunk, problem, grid, table.done, chunk_size, apply, bar, client)
     return table
 
@@ -237,8 +227,6 @@ def _lp(
     problem: WorkspaceProblem, grid: PoseGrid, path: Path, chunk_size: int, client: Any
 ) -> LpStore:
     """The LP method, resumed from ``path`` and stored there after every chunk."""
-    from tqdm import tqdm
-
     digest = problem.digest() + grid.digest()
     n = len(grid)
     store = LpStore.load(path, problem.criteria, n, digest) or LpStore.empty(
@@ -249,15 +237,7 @@ def _lp(
         store.add(a, result)
         store.save(path)
 
-    with tqdm(
-        total=n,
-        initial=store.done,
-        desc="workspace LP",
-        unit="pose",
-        unit_scale=True,
-        disable=not sys.stderr.isatty(),
-        leave=False,
-    ) as bar:
+    with progress_bar(n, "workspace LP", "pose", initial=store.done, unit_scale=True) as bar:
         _run_chunks(lp_chunk, problem, grid, store.done, chunk_size, apply, bar, client)
     return store
 
@@ -325,21 +305,13 @@ def run(
     if options.fresh:
         for path in stores:
             path.unlink(missing_ok=True)
-    client = None
-    if options.scheduler is not None:
-        from distributed import Client
-
-        client = Client(options.scheduler, timeout=30)
-    try:
+    with cluster_client(options.scheduler) as client:
         start = time.perf_counter()
         margins = _margins(problem, grid, stores[0], chunk_size, client)
         margin_s = time.perf_counter() - start
         start = time.perf_counter()
         lp = _lp(problem, grid, stores[1], lp_chunk_size, client)
         lp_s = time.perf_counter() - start
-    finally:
-        if client is not None:
-            client.close()
     write_csv(folder / CSV_FILE, grid, margins, lp)
     agreement = compare(problem, margins, lp.table())
     counts = {c: dataclasses.asdict(a) for c, a in agreement.items()}
