@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .batch_sample import _jit, _jit_inline
+from .batch_sample import _jit, _jit_inline, quat_rows
 from .dynamics import STATE_SIZE
 from .rotation import Array
 
@@ -50,20 +50,12 @@ def _rotation_entries(
     w: float, x: float, y: float, z: float
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
     """Row-major entries of the rotation B -> A of the quaternion ``[w, x, y, z]``
-    (normalised here), as :func:`cdrpm_ref.batch_sample._rotation`."""
+    (normalised here), from :data:`cdrpm_ref.batch_sample.quat_rows`."""
     inv = 1.0 / np.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w * inv, x * inv, y * inv, z * inv
-    return (
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(
+        w * inv, x * inv, y * inv, z * inv
     )
+    return r00, r01, r02, r10, r11, r12, r20, r21, r22
 
 
 @_jit_inline

@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from .dynamics import STATE_SIZE
-from .rotation import Array
+from .rotation import Array, unit_quat_rows
 
 # cache on disk; FMA contraction allowed (roundoff-level), no other fast-math; division by zero
 # gives inf/nan as in numpy rather than an exception
@@ -42,21 +42,22 @@ _jit_parallel = njit(
 
 
 # ======================================================================= per sample
+#: :func:`cdrpm_ref.rotation.unit_quat_rows` compiled and inlined into the kernels: the rows
+#: of the rotation B -> A of a unit quaternion ``[w, x, y, z]``, a tuple of three 3-tuples.
+quat_rows = _jit_inline(unit_quat_rows)
+
+
 @_jit_inline
 def _rotation(y: Array, rot: Array) -> None:
     """Rotation B -> A of the quaternion ``y[3:7]`` (normalised here) into (3, 3) ``rot``."""
     w, x, yy, z = y[3], y[4], y[5], y[6]
     inv = 1.0 / np.sqrt(w * w + x * x + yy * yy + z * z)
-    w, x, yy, z = w * inv, x * inv, yy * inv, z * inv
-    rot[0, 0] = 1.0 - 2.0 * (yy * yy + z * z)
-    rot[0, 1] = 2.0 * (x * yy - w * z)
-    rot[0, 2] = 2.0 * (x * z + w * yy)
-    rot[1, 0] = 2.0 * (x * yy + w * z)
-    rot[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    rot[1, 2] = 2.0 * (yy * z - w * x)
-    rot[2, 0] = 2.0 * (x * z - w * yy)
-    rot[2, 1] = 2.0 * (yy * z + w * x)
-    rot[2, 2] = 1.0 - 2.0 * (x * x + yy * yy)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(
+        w * inv, x * inv, yy * inv, z * inv
+    )
+    rot[0, 0], rot[0, 1], rot[0, 2] = r00, r01, r02
+    rot[1, 0], rot[1, 1], rot[1, 2] = r10, r11, r12
+    rot[2, 0], rot[2, 1], rot[2, 2] = r20, r21, r22
 
 
 @_jit_inline

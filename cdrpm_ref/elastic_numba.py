@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from .batch_numba import derivative
+from .batch_sample import quat_rows
 from .rotation import Array
 
 _jit = njit(cache=True, fastmath={"contract"}, error_model="numpy", boundscheck=False)
@@ -60,10 +61,7 @@ def law_tension(
 def cable_kinematics(fa: Array, pa: Array, y: Array, lengths: Array, rates: Array) -> None:
     """Distances A_i B_i ``lengths`` (n,) [m] and their rates ``rates`` (n,) [m/s] at the
     state y (13,), written in place."""
-    qw, qx, qy, qz = y[3], y[4], y[5], y[6]
-    r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)
-    r10, r11, r12 = 2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)
-    r20, r21, r22 = 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(y[3], y[4], y[5], y[6])
     for i in range(fa.shape[0]):
         ex = r00 * pa[i, 0] + r01 * pa[i, 1] + r02 * pa[i, 2]
         ey = r10 * pa[i, 0] + r11 * pa[i, 1] + r12 * pa[i, 2]

@@ -56,8 +56,9 @@ def quat_to_matrix(q: Array) -> Array:
 
 def unit_quat_rows(w: Any, x: Any, y: Any, z: Any) -> tuple[tuple[Any, ...], ...]:
     """The rows of the rotation matrix (B to A) of a unit quaternion ``[w, x, y, z]``: in
-    Python floats from Python floats (for callers that work on one state at a time), or entry
-    by entry over stacks from numpy arrays of one shape."""
+    Python floats from Python floats (for callers that work on one state at a time), entry by
+    entry over stacks from numpy arrays of one shape, and compiled into the numba kernels
+    (:data:`cdrpm_ref.batch_sample.quat_rows`). The one place the formula is written."""
     return (
         (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),

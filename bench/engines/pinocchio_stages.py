@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from cdrpm_ref.batch_sample import quat_rows
 from cdrpm_ref.elastic_numba import count_instant, law_tension
 from cdrpm_ref.rotation import Array
 
@@ -51,9 +52,7 @@ def _stage_terms(w: Array, anchors: Array, inputs: Array) -> None:
     x, y, z, s = qx / norm, qy / norm, qz / norm, qw / norm
     w[STAGE, 3], w[STAGE, 4], w[STAGE, 5], w[STAGE, 6] = x, y, z, s
     # rotation B -> A of the normalised quaternion (as cdrpm_ref.rotation.quat_to_matrix)
-    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - s * z), 2 * (x * z + s * y)
-    r10, r11, r12 = 2 * (x * y + s * z), 1 - 2 * (x * x + z * z), 2 * (y * z - s * x)
-    r20, r21, r22 = 2 * (x * z - s * y), 2 * (y * z + s * x), 1 - 2 * (x * x + y * y)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(s, x, y, z)
     gx, gy, gz = raw[0], raw[1], raw[2]
     fx = fy = fz = nx = ny = nz = 0.0
     for i in range(n):
@@ -144,10 +143,9 @@ def cable_kinematics(x: Array, anchors: Array, lengths: Array, rates: Array) -> 
     n = anchors.shape[0] // 2
     qx, qy, qz, qw = x[3], x[4], x[5], x[6]
     norm = np.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    qx, qy, qz, qw = qx / norm, qy / norm, qz / norm, qw / norm
-    r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)
-    r10, r11, r12 = 2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)
-    r20, r21, r22 = 2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(
+        qw / norm, qx / norm, qy / norm, qz / norm
+    )
     vx, vy, vz, wx, wy, wz = x[7], x[8], x[9], x[10], x[11], x[12]
     for i in range(n):
         dx, dy, dz = anchors[i, 0] - x[0], anchors[i, 1] - x[1], anchors[i, 2] - x[2]
