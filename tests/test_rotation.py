@@ -1,5 +1,5 @@
 """Rotations (:mod:`cdrpm_ref.rotation`): each stacked ``f_many`` is ``f`` at every entry of a
-stack, and the matrices are scipy's."""
+stack, and the matrices (numpy and compiled) are scipy's."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from cdrpm_ref.batch_sample import quat_rows
 from cdrpm_ref.rotation import (
     orientation_error,
     orientation_error_many,
@@ -61,3 +62,14 @@ def test_each_stacked_function_is_the_single_one_at_every_entry(seed: int) -> No
     # and they invert each other: rotvec_to_quat_many(quat_to_rotvec_many(q)) = +-q
     back = rotvec_to_quat_many(rv)
     np.testing.assert_allclose(np.abs(np.sum(back * q, axis=1)), 1.0, rtol=0, atol=1e-15)
+
+
+def test_the_kernels_compiled_rows_are_scipy_s() -> None:
+    """The rows the numba kernels inline (:data:`cdrpm_ref.batch_sample.quat_rows`, compiled
+    from :func:`cdrpm_ref.rotation.unit_quat_rows`) give scipy's matrices."""
+    q = _quats(200, 5)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    want = Rotation.from_quat(q, scalar_first=True).as_matrix()
+    for k in range(200):
+        got = np.array(quat_rows(*q[k]))
+        np.testing.assert_allclose(got, want[k], rtol=0, atol=1e-15)
