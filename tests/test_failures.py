@@ -20,6 +20,7 @@ from bad_inputs import CASES, Case, build, changed
 from console import CLI, in_process, script
 
 from bench.cli import main
+from bench.store.storage import scenario_lock
 
 DAMAGED = "damaged, recomputing: "
 
@@ -337,6 +338,28 @@ def test_a_held_lock_is_a_run_conflict_exit_3(tmp_path: Path) -> None:
     assert sorted(p.name for p in folder.iterdir()) == [".lock"]
 
 
+def test_a_run_conflict_names_the_lock_holder_after_waiting(tmp_path: Path) -> None:
+    """A run holding the lock writes its pid into it; a second run says once that it waits for
+    that pid, and after ``--wait`` seconds exits 3 naming it, with nothing written."""
+    scenario = _open_loop_file(tmp_path)
+    folder = tmp_path / "out" / "results" / "six"
+    with scenario_lock(folder):
+        assert (folder / ".lock").read_text() == f"{os.getpid()}\n"
+        start = time.monotonic()
+        proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"), "--wait", "1.5")
+        waited = time.monotonic() - start
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 3, proc.stderr
+    assert lines[0] == f"waiting for another run writing {folder} by pid {os.getpid()}"
+    assert len(lines) == 2
+    assert "run conflict" in lines[1]
+    assert f"lock {folder / '.lock'} held by pid {os.getpid()}); waited 1.5 s" in lines[1]
+    assert waited > 1.5
+    assert sorted(p.name for p in folder.iterdir()) == [".lock"]
+    with scenario_lock(folder, wait=0):  # released: the next run takes it at once
+        pass
+
+
 def test_temporary_files_left_by_a_killed_writer_are_removed(tmp_path: Path) -> None:
     scenario = _open_loop_file(tmp_path, duration=0.05, engines=["reference"])
     folder = tmp_path / "out" / "results" / "six"
@@ -405,6 +428,7 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
     numba's on-disk cache first, so the workers load it rather than compile)."""
     from distributed import LocalCluster
 
+    from bench.cases.progress import cluster_client
     from bench.cases.sweep import DaskExecutor, Sweep, local_executor
     from bench.scenario import load_scenario
 
@@ -426,28 +450,32 @@ def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> 
 
     killed: list[int] = []
     yielded: list[str] = []
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    ) as cluster:
-        dask = DaskExecutor(cluster.scheduler_address)
+    with (
+        LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        cluster_client(cluster.scheduler_address) as client,
+    ):
+        dask = DaskExecutor(client)
 
         def faulty(specs: list) -> object:  # type: ignore[type-arg]
             for spec, outcome in dask(specs):
                 if not killed:  # after the first unit, kill a worker that holds others
-                    holding = {w: k for w, k in dask.client.processing().items() if k}
+                    holding = {w: k for w, k in client.processing().items() if k}
                     if holding:
                         worker = next(iter(holding))
-                        pid = dask.client.run(os.getpid, workers=[worker])[worker]
+                        pid = client.run(os.getpid, workers=[worker])[worker]
                         os.kill(pid, signal.SIGKILL)
                         killed.append(pid)
                 yielded.append(spec.key)
                 yield spec, outcome
 
-        try:
-            hit = Sweep(scenario, tmp_path / "hit", faulty, backend="numba")  # type: ignore[arg-type]
-            hit_found = hit.search(Bar())
-        finally:
-            dask.close()
+        hit = Sweep(scenario, tmp_path / "hit", faulty, backend="numba")  # type: ignore[arg-type]
+        hit_found = hit.search(Bar())
     assert killed, "a worker was killed while it held units"
     assert not hit.failed_units, hit.failed_units
     assert len(yielded) == len(set(yielded)), "no unit came back twice"

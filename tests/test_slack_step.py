@@ -20,7 +20,7 @@ from bench.scenario import SCENARIO_ROOT, Scenario, load_scenario
 from bench.scenario.elastic import modes_of
 from cdrpm_ref import Model
 from cdrpm_ref.elasticity.step import ACCURACY, SLACK_FRACTION, default_step, held_rk4, slack_step
-from cdrpm_ref.rotation import orientation_errors
+from cdrpm_ref.rotation import orientation_error_many
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"
 FREE = SCENARIO_ROOT / "open_loop" / "elastic_free_vibration.toml"
@@ -118,7 +118,7 @@ def test_step_doubling_estimates_the_error_through_slack(tmp_path: Path) -> None
     for step, pos, rot in zip(est.steps, est.position_errors, est.orientation_errors, strict=True):
         run, _ = held_rk4(model, s.cables, lengths, s.initial_state(), t, s.disturbance, step)
         actual_pos = float(np.linalg.norm(run[:, :3] - truth[:, :3], axis=1).max())
-        actual_rot = float(orientation_errors(run[:, 3:7], truth[:, 3:7]).max())
+        actual_rot = float(orientation_error_many(run[:, 3:7], truth[:, 3:7]).max())
         assert 0.5 < pos / actual_pos < 2.0, (step, pos, actual_pos)
         assert 0.5 < rot / actual_rot < 2.0, (step, rot, actual_rot)
         if step == est.step:

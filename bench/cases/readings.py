@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from bench.cases.options import RunOptions
+from bench.cases.progress import progress_bar
 from bench.cases.tolerance import (
     UnitResult,
     nominal_tensions,
@@ -307,9 +308,7 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
     reading's ATS search, stored per reading and resumed; ``readings.csv``; the summary."""
     import shutil
 
-    from tqdm import tqdm
-
-    from bench.cases.sweep import DaskExecutor, Sweep, _ats_entry, local_executor, most_sensitive
+    from bench.cases.sweep import Sweep, _ats_entry, executor_for, most_sensitive
 
     tol = scenario.tolerance
     assert tol is not None
@@ -326,37 +325,28 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
         for sc in studies
         if sc.tolerance is not None
     )
-    dask = None if options.scheduler is None else DaskExecutor(options.scheduler)
-    executor = local_executor if dask is None else dask
     rows: list[dict[str, Any]] = []
     failed: dict[str, dict[str, str]] = {}
-    with tqdm(
-        total=total,
-        desc=f"{scenario.id}: {len(items)} readings",
-        unit="draw",
-        disable=not sys.stderr.isatty(),
-        leave=False,
-    ) as bar:
-        try:
-            for i, ((reading, estimate), sc) in enumerate(zip(items, studies, strict=True)):
-                sweep = Sweep(sc, store / f"{i:03d}", executor)
-                found = sweep.search(bar)
-                curves = summarise(sc, sweep.results)
-                ats = {s: _ats_entry(found[s], s) for s in found}
-                study = {
-                    "ats": ats,
-                    "most_sensitive": most_sensitive(curves, sc, ats),
-                    "ratio_band": ratio_band(sc, sweep.results, found, tol.seed + i),
-                }
-                peak = float(np.max(nominal_tensions(sc)))
-                rows.append(row_of(reading, sc, study, peak, estimate))
-                if sweep.failed_units:
-                    failed[reading.name] = sweep.failed_units
-                if not sys.stderr.isatty():
-                    print(f"reading {i + 1}/{len(items)}: {reading.name}", file=sys.stderr)
-        finally:
-            if dask is not None:
-                dask.close()
+    with (
+        executor_for(options.scheduler) as executor,
+        progress_bar(total, f"{scenario.id}: {len(items)} readings", "draw") as bar,
+    ):
+        for i, ((reading, estimate), sc) in enumerate(zip(items, studies, strict=True)):
+            sweep = Sweep(sc, store / f"{i:03d}", executor)
+            found = sweep.search(bar)
+            curves = summarise(sc, sweep.results)
+            ats = {s: _ats_entry(found[s], s) for s in found}
+            study = {
+                "ats": ats,
+                "most_sensitive": most_sensitive(curves, sc, ats),
+                "ratio_band": ratio_band(sc, sweep.results, found, tol.seed + i),
+            }
+            peak = float(np.max(nominal_tensions(sc)))
+            rows.append(row_of(reading, sc, study, peak, estimate))
+            if sweep.failed_units:
+                failed[reading.name] = sweep.failed_units
+            if not sys.stderr.isatty():
+                print(f"reading {i + 1}/{len(items)}: {reading.name}", file=sys.stderr)
     write_atomic(options.folder / "readings.csv", _csv(rows))
     wall = time.perf_counter() - start
     return {

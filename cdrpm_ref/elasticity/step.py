@@ -28,7 +28,7 @@ from scipy.optimize import brentq
 from cdrpm_ref.elasticity.law import CLIP_INSTANTS, SLACK_INSTANTS, ElasticCables
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.dynamics import Model
-from cdrpm_ref.rotation import Array, orientation_errors
+from cdrpm_ref.rotation import Array, orientation_error_many
 
 #: omega_max dt of the default fixed step (accuracy, not stability).
 ACCURACY = 0.05
@@ -328,7 +328,7 @@ def slack_step(
         fine, _ = held_rk4(model, cables, lengths, y0, times, wrench, 0.5 * h)
         steps.append(h)
         pos.append(gain * float(np.linalg.norm(coarse[:, :3] - fine[:, :3], axis=1).max()))
-        rot.append(gain * float(orientation_errors(coarse[:, 3:7], fine[:, 3:7]).max()))
+        rot.append(gain * float(orientation_error_many(coarse[:, 3:7], fine[:, 3:7]).max()))
         if pos[-1] <= fraction * position_tolerance and rot[-1] <= fraction * orientation_tolerance:
             return SlackStep(h, accuracy_step, False, order, tuple(steps), tuple(pos), tuple(rot))
         h, coarse = 0.5 * h, fine
