@@ -1,0 +1,484 @@
+"""Swivelling pulleys (cdrpm_ref/pulley.py): the closed form against a numerical root of the
+tangency, hand-built wraps, where an acos of the wrap fails, the Jacobian against central
+differences, MuJoCo's own wrap of a spatial tendon, singular configurations and bad input."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from cdrpm_ref import CdrpmError
+from cdrpm_ref.pulley import (
+    Pulleys,
+    Wrap,
+    pulley_cables,
+    pulley_jacobian,
+    pulley_length_rates,
+    singularity_distances,
+    wrap,
+)
+from cdrpm_ref.rotation import matrix_to_quat, quat_to_matrix, rotvec_to_quat
+
+X, Y, Z = np.eye(3)
+
+
+def random_pulley(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
+    """F within 2 m of the origin, v of any direction and length 0.1-10, R in 1 cm - 0.3 m."""
+    v = rng.normal(size=3)
+    v *= rng.uniform(0.1, 10.0) / np.linalg.norm(v)
+    return rng.uniform(-2.0, 2.0, 3), v, float(rng.uniform(0.01, 0.3))
+
+
+def random_anchor(rng: np.random.Generator, pulley: Pulleys, margin: float = 1e-3) -> np.ndarray:
+    """A point B around a single pulley's F, at 1.2 R to 30 R of it in scale (many wraps
+    beyond pi near the pulley), at least ``margin`` R from the swivel axis and outside the
+    circle by at least ``margin`` R."""
+    f, radius = pulley.fixed_location[0], float(pulley.pulley_radius[0])
+    while True:
+        scale = radius * float(rng.choice([1.2, 2.0, 4.0, 30.0]))
+        b = f + rng.normal(size=3) * scale
+        axis, clearance = singularity_distances(pulley, b[None])
+        if axis[0] > margin * radius and clearance[0] > margin * radius:
+            return b
+
+
+def anchor_from_wrap(rng: np.random.Generator, pulley: Pulleys) -> np.ndarray:
+    """A point B reached after a wrap drawn uniformly in (0, 2 pi): on the tangent at the
+    point at that angle, 0.01 R to 3 R beyond it, in a random plane through the swivel
+    axis; drawn again until B is on the side of the axis its plane says and clear of the
+    singular configurations by 1e-3 R."""
+    f, v = pulley.fixed_location[0], pulley.cable_entry_vector[0]
+    radius = float(pulley.pulley_radius[0])
+    while True:
+        w = np.cross(v, rng.normal(size=3))
+        w /= np.linalg.norm(w)
+        phi = float(rng.uniform(0.0, 2 * math.pi))
+        reach = radius * float(rng.uniform(0.01, 3.0))
+        b = point_on_circle(f, v, w, radius, phi) + reach * (math.cos(phi) * v + math.sin(phi) * w)
+        axis, clearance = singularity_distances(pulley, b[None])
+        if (b - f) @ w > 1e-3 * radius and clearance[0] > 1e-3 * radius:
+            return b
+
+
+def tangent_root(f: np.ndarray, v: np.ndarray, radius: float, b: np.ndarray) -> float:
+    """Angle phi of the exit point from F around the centre, by Brent's method on the
+    tangency condition h(phi) = (B - C) . n(phi) - R = 0 (n(phi) the unit radius to the point
+    at phi), taking the root where h rises: the segment to B leaves along the direction of
+    travel. h(0) = -(distance of B from the axis) < 0 and h peaks at phi_m, the angle of
+    B - C, with h(phi_m) = |B - C| - R > 0; h rises on [phi_m - pi, phi_m]."""
+    v = v / np.linalg.norm(v)
+    rel = b - f
+    along = float(rel @ v)
+    perp = float(np.linalg.norm(rel - along * v))
+    qv, qw = along, perp - radius  # B - C in the (v, w) axes of the pulley plane
+
+    def h(phi: float) -> float:
+        return qv * math.sin(phi) - qw * math.cos(phi) - radius
+
+    peak = math.atan2(qw, qv) + math.pi / 2  # n(phi) = (sin phi, -cos phi) is along B - C
+    peak %= 2 * math.pi
+    return float(brentq(h, max(0.0, peak - math.pi), peak, xtol=1e-16, rtol=8.9e-16))
+
+
+def point_on_circle(
+    f: np.ndarray, v: np.ndarray, w: np.ndarray, radius: float, phi: float
+) -> np.ndarray:
+    """The point at angle phi from F around C = F + R w, in the direction of travel."""
+    return f + radius * w + radius * (math.sin(phi) * v - math.cos(phi) * w)
+
+
+def test_closed_form_matches_the_numerical_root(rng: np.random.Generator) -> None:
+    # 1200 random pulleys and anchors, half of them points around the pulley and half
+    # reached after a wrap drawn in (0, 2 pi) (the root finder is not told it). The length
+    # is stationary in the exit angle, so the root's error (~1e-16 |B - C| / |B - P| rad)
+    # enters it at second order: both agree to roundoff of the largest lengths here
+    # (~10 m; measured 4e-15 m), far below 1e-12 m. The exit point moves by R times the
+    # angle's error (measured 4e-16 m).
+    worst_length = worst_exit = 0.0
+    wraps = []
+    for k in range(1200):
+        f, v, radius = random_pulley(rng)
+        pulley = Pulleys(f, v, radius)
+        b = random_anchor(rng, pulley) if k % 2 else anchor_from_wrap(rng, pulley)
+        got = wrap(pulley, b[None])
+        phi = tangent_root(f, v, radius, b)
+        vn = v / np.linalg.norm(v)
+        p = point_on_circle(f, vn, got.swivel[0], radius, phi)
+        length = radius * phi + float(np.linalg.norm(b - p))
+        worst_length = max(worst_length, abs(length - float(got.length[0])))
+        worst_exit = max(worst_exit, float(np.max(np.abs(p - got.exit[0]))))
+        wraps.append(float(got.wrap_angle[0]))
+        # the exit point is on the circle and the free segment is tangent to it there
+        assert abs(np.linalg.norm(got.exit[0] - got.centre[0]) - radius) < 1e-14
+        assert abs(float((got.exit[0] - got.centre[0]) @ got.u[0])) < 1e-14
+        np.testing.assert_allclose(got.free_length[0] * got.u[0], b - got.exit[0], atol=1e-13)
+    wraps_arr = np.array(wraps)
+    assert worst_length < 1e-12, f"length differs from the root's by {worst_length:.2e} m"
+    assert worst_exit < 1e-12, f"exit point differs from the root's by {worst_exit:.2e} m"
+    assert np.all((wraps_arr >= 0.0) & (wraps_arr < 2 * math.pi))
+    assert np.sum(wraps_arr > math.pi) > 200, "the sample holds many wraps beyond pi (236)"
+    assert np.sum(wraps_arr > 1.75 * math.pi) > 5, "and some beyond 7 pi / 4 (9)"
+
+
+def test_vectorised_over_poses_and_cables(rng: np.random.Generator) -> None:
+    # a stack (poses, cables) gives, entry by entry, what each cable alone gives
+    pulleys = [random_pulley(rng) for _ in range(5)]
+    many = Pulleys(*(np.array(x) for x in zip(*pulleys, strict=True)))
+    anchors = np.array(
+        [[random_anchor(rng, Pulleys(*p)) for p in pulleys] for _ in range(7)]
+    )  # (7, 5, 3)
+    stacked = wrap(many, anchors)
+    assert stacked.length.shape == (7, 5)
+    for k in range(7):
+        for i, (f, v, r) in enumerate(pulleys):
+            one = wrap(Pulleys(f, v, r), anchors[k, i][None])
+            assert one.length[0] == stacked.length[k, i]
+            assert np.array_equal(one.exit[0], stacked.exit[k, i])
+
+
+@pytest.mark.parametrize(
+    ("theta", "anchor"),
+    [
+        # R = 0.5, F at the origin, v = x, the pulley plane z = 0 with w = y, d = |B - P|
+        (math.pi / 2, (0.5, 0.5 + 2.0, 0.0)),  # P = (R, R): leaves along +y, d = 2
+        (math.pi, (-2.0, 1.0, 0.0)),  # P = (0, 2R): leaves along -x, d = 2
+        (1.5 * math.pi, (-0.5, 0.5 - 0.25, 0.0)),  # P = (-R, R): leaves along -y, d = 0.25
+    ],
+)
+def test_hand_built_wraps(theta: float, anchor: tuple[float, float, float]) -> None:
+    radius = 0.5
+    d = {math.pi / 2: 2.0, math.pi: 2.0, 1.5 * math.pi: 0.25}[theta]
+    got = wrap(Pulleys(np.zeros(3), X, radius), np.array([anchor]))
+    assert got.wrap_angle[0] == pytest.approx(theta, abs=1e-15)
+    assert got.length[0] == pytest.approx(radius * theta + d, abs=1e-15)
+    np.testing.assert_allclose(got.swivel[0], Y, atol=1e-15)
+    np.testing.assert_allclose(got.centre[0], [0.0, radius, 0.0], atol=1e-15)
+
+
+def test_wrap_vanishes_ahead_of_the_pulley_on_its_axis() -> None:
+    # B 3 m ahead of F and 1e-9 m off the axis: the cable barely touches the pulley, the wrap
+    # is ~1e-10 rad (never folded to ~2 pi) and the length is |B - F| to first order
+    radius = 0.1
+    got = wrap(Pulleys(np.zeros(3), X, radius), np.array([[3.0, 1e-9, 0.0]]))
+    assert 0.0 < got.wrap_angle[0] < 1e-9
+    assert got.length[0] == pytest.approx(3.0, abs=1e-15)
+
+
+def test_swivel_angle_turns_the_reference_onto_the_plane(rng: np.random.Generator) -> None:
+    # w = cos(gamma) w0 + sin(gamma) v x w0: the hinge angle that turns the pulley plane
+    for _ in range(50):
+        f, v, radius = random_pulley(rng)
+        pulley = Pulleys(f, v, radius)
+        got = wrap(pulley, random_anchor(rng, pulley)[None])
+        gamma = got.swivel_angle[0]
+        w0, vn = pulley.reference[0], pulley.cable_entry_vector[0]
+        turned = math.cos(gamma) * w0 + math.sin(gamma) * np.cross(vn, w0)
+        np.testing.assert_allclose(turned, got.swivel[0], atol=1e-15)
+        assert abs(w0 @ vn) < 1e-15
+
+
+# ---------------------------------------------------------------------- the acos form
+
+
+def acos_wrap(got_centre: np.ndarray, f: np.ndarray, exit_point: np.ndarray, r: float) -> float:
+    """The wrap as ``acos(n1 . n2)`` of the unit radii to F and to P: the form this module
+    does not use."""
+    n1 = (f - got_centre) / r
+    n2 = (exit_point - got_centre) / r
+    return math.acos(max(-1.0, min(1.0, float(n1 @ n2))))
+
+
+def test_acos_form_folds_wraps_beyond_pi() -> None:
+    # at theta = 3 pi / 2 the acos of the radii gives pi / 2: the length is short by pi R
+    radius = 0.5
+    f = np.zeros(3)
+    got = wrap(Pulleys(f, X, radius), np.array([[-0.5, 0.25, 0.0]]))
+    folded = acos_wrap(got.centre[0], f, got.exit[0], radius)
+    assert got.wrap_angle[0] == pytest.approx(1.5 * math.pi, abs=1e-15)
+    assert folded == pytest.approx(0.5 * math.pi, abs=1e-15)
+    assert radius * (got.wrap_angle[0] - folded) == pytest.approx(math.pi * radius, abs=1e-14)
+
+
+@pytest.mark.parametrize(("gap", "lost"), [(1e-6, 1e-5), (1e-7, 1e-3), (1e-8, 0.5)])
+def test_acos_form_loses_digits_near_pi(gap: float, lost: float) -> None:
+    # B built so that the wrap is pi - gap: P at that angle, B 2 m along the tangent. The dot
+    # product of the radii, -cos(gap) = -1 + gap^2 / 2, is rounded to ~1e-16, which moves
+    # acos by up to ~1e-16 / gap rad: more than ``lost`` times the gap itself (measured:
+    # 4e-5, 1e-2 and all of it, where the length's error R times that reaches 5e-9 m). The
+    # atan2 form returns the angle to the last bit.
+    radius = 0.5
+    f = np.zeros(3)
+    theta = math.pi - gap
+    p = point_on_circle(f, X, Y, radius, theta)
+    b = p + 2.0 * (math.cos(theta) * X + math.sin(theta) * Y)
+    got = wrap(Pulleys(f, X, radius), b[None])
+    assert abs(float(got.wrap_angle[0]) - theta) <= 4.5e-16
+    acos_error = abs(acos_wrap(got.centre[0], f, got.exit[0], radius) - theta)
+    assert acos_error > lost * gap, f"acos error {acos_error:.1e} rad"
+
+
+# ---------------------------------------------------------------------- the Jacobian
+
+
+def random_rig(
+    rng: np.random.Generator, n: int = 8
+) -> tuple[Pulleys, np.ndarray, np.ndarray, np.ndarray]:
+    """The n pulleys on the faces of a 2 m box pointing inwards, platform anchors within 0.2 m
+    of G, a random pose near the centre: ``(pulleys, platform anchors, position, rotation)``."""
+    f = rng.uniform(-1.0, 1.0, (n, 3))
+    f /= np.max(np.abs(f), axis=1, keepdims=True)
+    v = -f + rng.normal(0.0, 0.5, (n, 3))  # the cables arrive heading roughly inwards
+    pulleys = Pulleys(f, v, rng.uniform(0.02, 0.2, n))
+    e = rng.uniform(-0.2, 0.2, (n, 3))
+    rv = rng.normal(size=3)
+    rv *= rng.uniform(0.0, 0.5) / np.linalg.norm(rv)
+    return pulleys, e, rng.uniform(-0.3, 0.3, 3), quat_to_matrix(rotvec_to_quat(rv))
+
+
+def test_jacobian_matches_central_differences(rng: np.random.Generator) -> None:
+    # 30 rigs x 8 cables; h = 1e-6 m / rad: truncation ~h^2 |l'''| ~ 1e-12 m, roundoff
+    # ~1e-16 l / h ~ 1e-10 m, as in the point model's check; a missing or wrong term (the
+    # arc's share, the swivel's, a sign) is O(1) relative
+    h = 1e-6
+    worst = 0.0
+    for _ in range(30):
+        pulleys, e, p, rot = random_rig(rng)
+        jac = pulley_jacobian(pulley_cables(pulleys, e, p, rot))
+        fd = np.empty_like(jac)
+        for k in range(6):
+            d = np.zeros(6)
+            d[k] = h
+            plus, minus = (
+                pulley_cables(
+                    pulleys, e, p + s * d[:3], quat_to_matrix(rotvec_to_quat(s * d[3:])) @ rot
+                ).length
+                for s in (1.0, -1.0)
+            )
+            fd[:, k] = (plus - minus) / (2 * h)
+        worst = max(worst, float(np.max(np.abs(fd - jac)) / np.max(np.abs(jac))))
+    assert worst < 1e-7, f"max relative Jacobian error {worst:.2e}"
+
+
+def test_jacobian_stacked_over_poses(rng: np.random.Generator) -> None:
+    pulleys, e, p, rot = random_rig(rng)
+    positions = p + rng.uniform(-0.05, 0.05, (4, 3))
+    rotations = np.array([quat_to_matrix(rotvec_to_quat(rng.normal(0, 0.1, 3))) @ rot] * 4)
+    stacked = pulley_jacobian(pulley_cables(pulleys, e, positions, rotations))
+    assert stacked.shape == (4, 8, 6)
+    for k in range(4):
+        one = pulley_jacobian(pulley_cables(pulleys, e, positions[k], rotations[k]))
+        np.testing.assert_array_equal(one, stacked[k])
+
+
+def test_length_rates_match_time_differences_and_the_jacobian(rng: np.random.Generator) -> None:
+    # the pose moves at a constant twist, p(t) = p + t v_G, R(t) = exp(t [omega]x) R; central
+    # differences in t with h = 1e-6 s: the same error budget as the Jacobian check
+    h = 1e-6
+    for _ in range(20):
+        pulleys, e, p, rot = random_rig(rng)
+        twist = np.concatenate([rng.normal(0, 0.5, 3), rng.normal(0, 1.0, 3)])
+        cables = pulley_cables(pulleys, e, p, rot)
+        rates = pulley_length_rates(cables, twist)
+        plus, minus = (
+            pulley_cables(
+                pulleys, e, p + s * twist[:3], quat_to_matrix(rotvec_to_quat(s * twist[3:])) @ rot
+            ).length
+            for s in (h, -h)
+        )
+        fd = (plus - minus) / (2 * h)
+        assert np.max(np.abs(fd - rates)) < 1e-7 * np.max(np.abs(rates))
+        np.testing.assert_allclose(pulley_jacobian(cables) @ twist, rates, rtol=0, atol=1e-14)
+
+
+# ---------------------------------------------------------------------- MuJoCo's own wrap
+
+
+def _xyz(x: np.ndarray) -> str:
+    return " ".join(repr(float(c)) for c in x)
+
+
+def pulley_mjcf(pulley: Pulleys, entry: float, e: np.ndarray) -> str:
+    """One cable over one swivelling pulley, in MJCF: a site at F - entry v, a swivel body
+    at F hinged about v carrying a cylinder of radius R centred at C (axis v x w0, the
+    pulley plane's normal at swivel angle 0) and a side site, a free platform carrying the
+    anchor site at e [m] in its frame, and the spatial tendon entry site -> cylinder ->
+    anchor. The side site starts off its body's frame and inertial frame: MuJoCo reads a
+    site compiled at one of those from the frame itself, and would ignore a later
+    ``site_pos``."""
+    f, v, w0 = pulley.fixed_location[0], pulley.cable_entry_vector[0], pulley.reference[0]
+    r = float(pulley.pulley_radius[0])
+    return f"""<mujoco>
+  <option gravity="0 0 0"/>
+  <worldbody>
+    <site name="entry" pos="{_xyz(f - entry * v)}"/>
+    <body name="swivel" pos="{_xyz(f)}">
+      <joint name="swivel" type="hinge" axis="{_xyz(v)}"/>
+      <geom name="pulley" type="cylinder" size="{r!r} {r / 4!r}" pos="{_xyz(r * w0)}"
+            zaxis="{_xyz(np.cross(v, w0))}" contype="0" conaffinity="0"/>
+      <site name="side" pos="{_xyz(r * w0 + 2.0 * r * v)}"/>
+    </body>
+    <body name="platform">
+      <freejoint/>
+      <geom type="sphere" size="0.01" contype="0" conaffinity="0"/>
+      <site name="anchor" pos="{_xyz(e)}"/>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="cable">
+      <site site="entry"/>
+      <geom geom="pulley" sidesite="side"/>
+      <site site="anchor"/>
+    </spatial>
+  </tendon>
+</mujoco>"""
+
+
+def mujoco_length(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    pulley: Pulleys,
+    got: Wrap,
+    e: np.ndarray,
+    rot: np.ndarray,
+    side_angle: float,
+) -> float:
+    """MuJoCo's tendon length with the swivel at the model's swivel angle, the platform
+    turned by ``rot`` and placed so that its anchor e (the model's) is at B, and the side
+    site at ``side_angle`` from F around the centre (in the swivel body's frame, where w is
+    w0)."""
+    v, w0 = pulley.cable_entry_vector[0], pulley.reference[0]
+    r = float(pulley.pulley_radius[0])
+    radial = math.sin(side_angle) * v - math.cos(side_angle) * w0
+    model.site_pos[model.site("side").id] = r * w0 + 2.0 * r * radial
+    b = got.anchor[0]
+    data.qpos[:] = [got.swivel_angle[0], *(b - rot @ e), *matrix_to_quat(rot)]
+    mujoco.mj_forward(model, data)
+    return float(data.ten_length[0])
+
+
+ENTRY = 0.5  # the straight segment into F [m]
+
+
+def test_mujoco_wraps_the_same_length_up_to_pi(rng: np.random.Generator) -> None:
+    # 20 pulleys x 50 platform poses with wraps in (0, pi]; the side site at the arc's
+    # midpoint picks MuJoCo's wrap side. MuJoCo finds the tangents and the arc itself (its
+    # arc angle is an acos, ~eps / sin(theta) rad off: under 1e-12 m for the samples here)
+    worst = 0.0
+    thetas = []
+    for _ in range(20):
+        f, v, radius = random_pulley(rng)
+        pulley = Pulleys(f, v, radius)
+        e = rng.uniform(-0.2, 0.2, 3)
+        model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, ENTRY, e))
+        data = mujoco.MjData(model)
+        poses = 0
+        while poses < 50:
+            got = wrap(pulley, random_anchor(rng, pulley, margin=1e-2)[None])
+            theta = float(got.wrap_angle[0])
+            if theta > math.pi:
+                continue
+            rot = quat_to_matrix(rotvec_to_quat(rng.normal(size=3)))
+            length = mujoco_length(model, data, pulley, got, e, rot, theta / 2)
+            worst = max(worst, abs(length - ENTRY - float(got.length[0])))
+            thetas.append(theta)
+            poses += 1
+    assert max(thetas) > 0.95 * math.pi
+    assert min(thetas) < 0.05 * math.pi
+    assert worst < 1e-9, f"MuJoCo's length differs by {worst:.2e} m"
+
+
+def test_mujoco_cannot_hold_a_wrap_beyond_pi() -> None:
+    # theta = 1.4 pi (R = 0.1 m, F at the origin, v = x, B in the plane z = 0). MuJoCo picks,
+    # of the two tangent paths around the circle, the one whose chord midpoint (the sum of
+    # its two tangent points) is nearest the side site. Beyond pi the chord midpoint of this
+    # wrap lies opposite the arc, on the side of the short wrap the other way round: with
+    # the side site at the arc's midpoint MuJoCo prefers the other path (its two straight
+    # segments do not cross, so nothing rules it out), and with the side site opposite it
+    # the two chords point the same way. Either way it returns a length far from the wrap's.
+    radius = 0.1
+    theta = 1.4 * math.pi
+    p = point_on_circle(np.zeros(3), X, Y, radius, theta)
+    b = p + 0.03 * (math.cos(theta) * X + math.sin(theta) * Y)
+    pulley = Pulleys(np.zeros(3), X, radius)
+    got = wrap(pulley, b[None])
+    assert got.wrap_angle[0] == pytest.approx(theta, abs=1e-14)
+    model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, ENTRY, np.zeros(3)))
+    data = mujoco.MjData(model)
+    for side in (theta / 2, theta / 2 + math.pi):
+        length = mujoco_length(model, data, pulley, got, np.zeros(3), np.eye(3), side)
+        assert abs(length - ENTRY - float(got.length[0])) > 0.1 * radius
+
+
+# ---------------------------------------------------------------------- refused input
+
+
+def test_singular_configurations_refused_with_the_distance() -> None:
+    radius = 0.1
+    pulleys = Pulleys(np.zeros((3, 3)), np.tile(X, (3, 1)), radius)
+    fine = np.array([[1.0, 1.0, 0.0], [0.5, 0.5, 0.5], [-1.0, 0.3, 0.0]])
+    on_axis = fine.copy()
+    on_axis[1] = [-2.0, 0.0, 0.0]  # behind F, on the swivel axis
+    poses = np.stack([fine, on_axis])  # (2 poses, 3 cables, 3)
+    axis, clearance = singularity_distances(pulleys, poses)
+    assert axis[1, 1] == 0.0
+    assert axis[0, 1] == pytest.approx(math.hypot(0.5, 0.5), abs=1e-15)
+    with pytest.raises(CdrpmError, match=r"cable 1 at pose 1 .*swivel axis"):
+        wrap(pulleys, poses)
+    # on the circle (C = (0, R, 0)): clearance 0; inside it: clearance = |B - C| - R
+    on_circle = fine.copy()
+    on_circle[2] = [radius, radius, 0.0]
+    inside = fine.copy()
+    inside[2] = [0.0, 1.5 * radius, 0.0]
+    _, clear = singularity_distances(pulleys, np.stack([on_circle, inside]))
+    assert clear[0, 2] == pytest.approx(0.0, abs=1e-17)
+    assert clear[1, 2] == pytest.approx(-0.5 * radius, abs=1e-16)
+    for anchors in (on_circle, inside):
+        with pytest.raises(CdrpmError, match=r"^cable 2 \(anchor B = .*inside its pulley's circle"):
+            wrap(pulleys, anchors)
+    assert clearance[0, 0] == pytest.approx(math.hypot(1.0, 1.0 - radius) - radius, abs=1e-15)
+
+
+def test_pose_named_by_the_platform_cables(rng: np.random.Generator) -> None:
+    pulleys, e, p, rot = random_rig(rng)
+    positions = np.stack([p, pulleys.fixed_location[3] + 0.5 * pulleys.cable_entry_vector[3]])
+    rotations = np.stack([rot, np.eye(3)])
+    e = e.copy()
+    e[3] = 0.0  # at the second pose, anchor 3 sits on its pulley's axis
+    with pytest.raises(CdrpmError, match=r"^cable 3 at pose 1 .*swivel axis"):
+        pulley_cables(pulleys, e, positions, rotations)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"pulley_radius": 0.0}, r"^pulley_radius of cable 0: must be a finite length > 0"),
+        ({"pulley_radius": -0.1}, r"^pulley_radius of cable 0: must be"),
+        ({"pulley_radius": [0.1, math.nan]}, r"^pulley_radius of cable 1: must be"),
+        ({"pulley_radius": [0.1, 0.1, 0.1]}, r"^pulley_radius: expected shape \(2,\)"),
+        ({"pulley_radius": "big"}, r"^pulley_radius: expected numbers"),
+        ({"cable_entry_vector": [[1, 0, 0], [0, 0, 0]]}, r"^cable_entry_vector of cable 1: zero"),
+        ({"cable_entry_vector": [[1, 0, 0], [math.inf, 0, 0]]}, r"^cable_entry_vector of cable 1"),
+        ({"cable_entry_vector": [[1, 0, 0]]}, r"^cable_entry_vector: expected shape \(2, 3\)"),
+        ({"fixed_location": [[0, 0, 0], [0, math.nan, 0]]}, r"^fixed_location of cable 1: not"),
+        ({"fixed_location": [[0, 0], [0, 0]]}, r"^fixed_location: expected shape"),
+    ],
+)
+def test_bad_pulleys_refused_naming_the_field(kwargs: dict[str, object], message: str) -> None:
+    args: dict[str, object] = {
+        "fixed_location": [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
+        "cable_entry_vector": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        "pulley_radius": [0.1, 0.2],
+    }
+    args.update(kwargs)
+    with pytest.raises(CdrpmError, match=message):
+        Pulleys(**args)  # type: ignore[arg-type]
+
+
+def test_non_finite_anchor_refused() -> None:
+    pulleys = Pulleys(np.zeros(3), X, 0.1)
+    with pytest.raises(CdrpmError, match=r"^cable 0 \(anchor B = \(nan.*not finite"):
+        wrap(pulleys, np.array([[math.nan, 1.0, 0.0]]))
