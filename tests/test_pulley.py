@@ -168,6 +168,20 @@ def test_wrap_vanishes_ahead_of_the_pulley_on_its_axis() -> None:
     assert got.length[0] == pytest.approx(3.0, abs=1e-15)
 
 
+def test_wraps_beyond_pi_exactly_behind_f_within_the_diameter(rng: np.random.Generator) -> None:
+    # theta > pi if and only if B is behind F (a < 0) and within 2 R of the swivel axis
+    radius = 0.1
+    pulley = Pulleys(np.zeros(3), X, radius)
+    anchors = rng.normal(0.0, 0.3, (200_000, 1, 3))
+    axis, clearance = singularity_distances(pulley, anchors)
+    keep = (axis[:, 0] > 1e-9) & (clearance[:, 0] > 0.0)
+    anchors = anchors[keep]
+    beyond = wrap(pulley, anchors).wrap_angle[:, 0] > math.pi
+    rule = (anchors[:, 0, 0] < 0.0) & (axis[keep, 0] < 2 * radius)
+    assert np.array_equal(beyond, rule)
+    assert 10_000 < np.sum(beyond) < np.sum(~beyond)
+
+
 def test_swivel_angle_turns_the_reference_onto_the_plane(rng: np.random.Generator) -> None:
     # w = cos(gamma) w0 + sin(gamma) v x w0: the hinge angle that turns the pulley plane
     for _ in range(50):
@@ -261,6 +275,46 @@ def test_jacobian_matches_central_differences(rng: np.random.Generator) -> None:
             fd[:, k] = (plus - minus) / (2 * h)
         worst = max(worst, float(np.max(np.abs(fd - jac)) / np.max(np.abs(jac))))
     assert worst < 1e-7, f"max relative Jacobian error {worst:.2e}"
+
+
+def test_jacobian_matches_central_differences_over_the_whole_wrap(
+    rng: np.random.Generator,
+) -> None:
+    # one cable per pulley, its anchor reached after a wrap drawn in (0, 2 pi) and kept
+    # 0.05 R from the singular configurations (the derivatives of the length grow as the
+    # clearance shrinks), the platform turned at random around it; the same step and bound
+    # as above
+    h = 1e-6
+    worst = 0.0
+    wraps = []
+    for _ in range(200):
+        f, v, radius = random_pulley(rng)
+        pulley = Pulleys(f, v, radius)
+        while True:
+            b = anchor_from_wrap(rng, pulley)
+            axis, clearance = singularity_distances(pulley, b[None])
+            if min(axis[0], clearance[0]) > 0.05 * radius:
+                break
+        e = rng.uniform(-0.2, 0.2, (1, 3))
+        rot = quat_to_matrix(rotvec_to_quat(rng.normal(size=3)))
+        p = b - rot @ e[0]
+        cables = pulley_cables(pulley, e, p, rot)
+        wraps.append(float(cables.wrap.wrap_angle[0]))
+        jac = pulley_jacobian(cables)
+        fd = np.empty_like(jac)
+        for k in range(6):
+            d = np.zeros(6)
+            d[k] = h
+            plus, minus = (
+                pulley_cables(
+                    pulley, e, p + s * d[:3], quat_to_matrix(rotvec_to_quat(s * d[3:])) @ rot
+                ).length
+                for s in (1.0, -1.0)
+            )
+            fd[:, k] = (plus - minus) / (2 * h)
+        worst = max(worst, float(np.max(np.abs(fd - jac)) / np.max(np.abs(jac))))
+    assert worst < 1e-7, f"max relative Jacobian error {worst:.2e}"
+    assert sum(theta > math.pi for theta in wraps) > 40  # 52 of the 200
 
 
 def test_jacobian_stacked_over_poses(rng: np.random.Generator) -> None:
