@@ -64,8 +64,11 @@ def anchor_from_wrap(rng: np.random.Generator, pulley: Pulleys) -> np.ndarray:
             return b
 
 
-def tangent_root(f: np.ndarray, v: np.ndarray, radius: float, b: np.ndarray) -> float:
-    """Angle phi of the exit point from F around the centre, by Brent's method on the
+def tangent_root(
+    f: np.ndarray, v: np.ndarray, radius: float, b: np.ndarray
+) -> tuple[float, np.ndarray]:
+    """Angle phi of the exit point from F around the centre, and the unit vector w from F
+    towards the centre (the plane's second axis), by Brent's method on the
     tangency condition h(phi) = (B - C) . n(phi) - R = 0 (n(phi) the unit radius to the point
     at phi), taking the root where h rises: the segment to B leaves along the direction of
     travel. h(0) = -(distance of B from the axis) < 0 and h peaks at phi_m, the angle of
@@ -73,7 +76,8 @@ def tangent_root(f: np.ndarray, v: np.ndarray, radius: float, b: np.ndarray) -> 
     v = v / np.linalg.norm(v)
     rel = b - f
     along = float(rel @ v)
-    perp = float(np.linalg.norm(rel - along * v))
+    perp_vector = rel - along * v
+    perp = float(np.linalg.norm(perp_vector))
     qv, qw = along, perp - radius  # B - C in the (v, w) axes of the pulley plane
 
     def h(phi: float) -> float:
@@ -81,7 +85,8 @@ def tangent_root(f: np.ndarray, v: np.ndarray, radius: float, b: np.ndarray) -> 
 
     peak = math.atan2(qw, qv) + math.pi / 2  # n(phi) = (sin phi, -cos phi) is along B - C
     peak %= 2 * math.pi
-    return float(brentq(h, max(0.0, peak - math.pi), peak, xtol=1e-16, rtol=8.9e-16))
+    phi = float(brentq(h, max(0.0, peak - math.pi), peak, xtol=1e-16, rtol=8.9e-16))
+    return phi, perp_vector / perp
 
 
 def point_on_circle(
@@ -105,9 +110,8 @@ def test_closed_form_matches_the_numerical_root(rng: np.random.Generator) -> Non
         pulley = Pulleys(f, v, radius)
         b = random_anchor(rng, pulley) if k % 2 else anchor_from_wrap(rng, pulley)
         got = wrap(pulley, b[None])
-        phi = tangent_root(f, v, radius, b)
-        vn = v / np.linalg.norm(v)
-        p = point_on_circle(f, vn, got.swivel[0], radius, phi)
+        phi, w = tangent_root(f, v, radius, b)
+        p = point_on_circle(f, v / np.linalg.norm(v), w, radius, phi)
         length = radius * phi + float(np.linalg.norm(b - p))
         worst_length = max(worst_length, abs(length - float(got.length[0])))
         worst_exit = max(worst_exit, float(np.max(np.abs(p - got.exit[0]))))
@@ -180,6 +184,26 @@ def test_wraps_beyond_pi_exactly_behind_f_within_the_diameter(rng: np.random.Gen
     rule = (anchors[:, 0, 0] < 0.0) & (axis[keep, 0] < 2 * radius)
     assert np.array_equal(beyond, rule)
     assert 10_000 < np.sum(beyond) < np.sum(~beyond)
+
+
+@pytest.mark.parametrize("theta", [1e-9, 1e-6, 1e-3])
+def test_small_wraps_keep_their_relative_precision(theta: float) -> None:
+    # B 1 cm past the exit point of a small wrap on a 1 m pulley (F at the origin, v = x,
+    # w = y; 1 - cos written 2 sin^2 so that B's coordinates are exact to roundoff). The
+    # wrap is R (a - d) + d p over |B - C|^2, and a - d is a difference of nearly equal
+    # numbers here (a = 1e-2 + 1e-9 m, d = 1e-2 m at theta = 1e-9): taken as a subtraction
+    # it costs the wrap a relative ~eps a / (R theta) (measured 5e-10 at theta = 1e-9 and
+    # 4e-14 at 1e-6); written p (2R - p) / (a + d) it keeps the wrap to roundoff
+    radius, d = 1.0, 0.01
+    b = np.array(
+        [
+            radius * math.sin(theta) + d * math.cos(theta),
+            2.0 * radius * math.sin(theta / 2) ** 2 + d * math.sin(theta),
+            0.0,
+        ]
+    )
+    got = wrap(Pulleys(np.zeros(3), X, radius), b[None])
+    assert got.wrap_angle[0] == pytest.approx(theta, rel=1e-14, abs=0.0)
 
 
 def test_swivel_angle_turns_the_reference_onto_the_plane(rng: np.random.Generator) -> None:
