@@ -102,7 +102,7 @@ def test_closed_form_matches_the_numerical_root(rng: np.random.Generator) -> Non
     # is stationary in the exit angle, so the root's error (~1e-16 |B - C| / |B - P| rad)
     # enters it at second order: both agree to roundoff of the largest lengths here
     # (~10 m; measured 4e-15 m), far below 1e-12 m. The exit point moves by R times the
-    # angle's error (measured 4e-16 m).
+    # angle's error (measured 1e-15 m).
     worst_length = worst_exit = 0.0
     wraps = []
     for k in range(1200):
@@ -438,45 +438,46 @@ def mujoco_length(
     return float(data.ten_length[0])
 
 
-ENTRY = 0.5  # the straight segment into F [m]
+#: The straight segment into F, in pulley radii: short, so that the segment from the entry
+#: site to the anchor crosses the pulley's circle and MuJoCo keeps the wrap (see
+#: test_mujoco_straightens_a_wrap_beyond_pi_from_a_far_entry).
+ENTRY = 0.01
 
 
-def test_mujoco_wraps_the_same_length_up_to_pi(rng: np.random.Generator) -> None:
-    # 20 pulleys x 50 platform poses with wraps in (0, pi]; the side site at the arc's
-    # midpoint picks MuJoCo's wrap side. MuJoCo finds the tangents and the arc itself (its
-    # arc angle is an acos, ~eps / sin(theta) rad off: under 1e-12 m for the samples here)
+def test_mujoco_wraps_the_same_length(rng: np.random.Generator) -> None:
+    # 20 pulleys x 50 platform poses, half the anchors around the pulley and half reached
+    # after a wrap drawn in (0, 2 pi); the side site at the arc's midpoint picks MuJoCo's
+    # wrap side. MuJoCo finds the tangents and the arc itself (its arc angle is an acos,
+    # ~eps / sin(theta) rad off: under 1e-12 m here; measured 7e-15 m)
     worst = 0.0
     thetas = []
     for _ in range(20):
         f, v, radius = random_pulley(rng)
         pulley = Pulleys(f, v, radius)
         e = rng.uniform(-0.2, 0.2, 3)
-        model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, ENTRY, e))
+        entry = ENTRY * radius
+        model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, entry, e))
         data = mujoco.MjData(model)
-        poses = 0
-        while poses < 50:
-            got = wrap(pulley, random_anchor(rng, pulley, margin=1e-2)[None])
+        for k in range(50):
+            b = random_anchor(rng, pulley, margin=1e-2) if k % 2 else anchor_from_wrap(rng, pulley)
+            got = wrap(pulley, b[None])
             theta = float(got.wrap_angle[0])
-            if theta > math.pi:
-                continue
             rot = quat_to_matrix(rotvec_to_quat(rng.normal(size=3)))
             length = mujoco_length(model, data, pulley, got, e, rot, theta / 2)
-            worst = max(worst, abs(length - ENTRY - float(got.length[0])))
+            worst = max(worst, abs(length - entry - float(got.length[0])))
             thetas.append(theta)
-            poses += 1
-    assert max(thetas) > 0.95 * math.pi
+    assert sum(theta > math.pi for theta in thetas) > 150  # 177 of the 1000
+    assert max(thetas) > 1.75 * math.pi  # 1.87 pi
     assert min(thetas) < 0.05 * math.pi
     assert worst < 1e-9, f"MuJoCo's length differs by {worst:.2e} m"
 
 
-def test_mujoco_cannot_hold_a_wrap_beyond_pi() -> None:
-    # theta = 1.4 pi (R = 0.1 m, F at the origin, v = x, B in the plane z = 0). MuJoCo picks,
-    # of the two tangent paths around the circle, the one whose chord midpoint (the sum of
-    # its two tangent points) is nearest the side site. Beyond pi the chord midpoint of this
-    # wrap lies opposite the arc, on the side of the short wrap the other way round: with
-    # the side site at the arc's midpoint MuJoCo prefers the other path (its two straight
-    # segments do not cross, so nothing rules it out), and with the side site opposite it
-    # the two chords point the same way. Either way it returns a length far from the wrap's.
+def test_mujoco_straightens_a_wrap_beyond_pi_from_a_far_entry() -> None:
+    # theta = 1.4 pi (R = 0.1 m, F at the origin, v = x, B in the plane z = 0, 3 cm past
+    # the exit point). From an entry site 0.5 m behind F the straight segment to B passes
+    # outside the pulley and MuJoCo drops the wrap: the tendon is that straight segment (two
+    # path points, no wrap). From 1 mm behind F the segment to B crosses the pulley's circle
+    # and MuJoCo wraps as the pulley does.
     radius = 0.1
     theta = 1.4 * math.pi
     p = point_on_circle(np.zeros(3), X, Y, radius, theta)
@@ -484,11 +485,16 @@ def test_mujoco_cannot_hold_a_wrap_beyond_pi() -> None:
     pulley = Pulleys(np.zeros(3), X, radius)
     got = wrap(pulley, b[None])
     assert got.wrap_angle[0] == pytest.approx(theta, abs=1e-14)
-    model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, ENTRY, np.zeros(3)))
-    data = mujoco.MjData(model)
-    for side in (theta / 2, theta / 2 + math.pi):
-        length = mujoco_length(model, data, pulley, got, np.zeros(3), np.eye(3), side)
-        assert abs(length - ENTRY - float(got.length[0])) > 0.1 * radius
+    for entry in (0.5, ENTRY * radius):
+        model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, entry, np.zeros(3)))
+        data = mujoco.MjData(model)
+        length = mujoco_length(model, data, pulley, got, np.zeros(3), np.eye(3), theta / 2)
+        if entry == 0.5:
+            assert data.ten_wrapnum[0] == 2
+            assert length == pytest.approx(float(np.linalg.norm(b + entry * X)), abs=1e-15)
+        else:
+            assert data.ten_wrapnum[0] == 4
+            assert abs(length - entry - float(got.length[0])) < 1e-9
 
 
 # ---------------------------------------------------------------------- refused input
