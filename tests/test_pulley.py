@@ -6,22 +6,21 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from bench.pulley_wrap import PulleyTendon, anchor_after_wrap, entry_table, point_on_circle
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.pulley import (
     Pulleys,
-    Wrap,
     pulley_cables,
     pulley_jacobian,
     pulley_length_rates,
     singularity_distances,
     wrap,
 )
-from cdrpm_ref.rotation import matrix_to_quat, quat_to_matrix, rotvec_to_quat
+from cdrpm_ref.rotation import quat_to_matrix, rotvec_to_quat
 
 X, Y, Z = np.eye(3)
 
@@ -43,24 +42,6 @@ def random_anchor(rng: np.random.Generator, pulley: Pulleys, margin: float = 1e-
         b = f + rng.normal(size=3) * scale
         axis, clearance = singularity_distances(pulley, b[None])
         if axis[0] > margin * radius and clearance[0] > margin * radius:
-            return b
-
-
-def anchor_from_wrap(rng: np.random.Generator, pulley: Pulleys) -> np.ndarray:
-    """A point B reached after a wrap drawn uniformly in (0, 2 pi): on the tangent at the
-    point at that angle, 0.01 R to 3 R beyond it, in a random plane through the swivel
-    axis; drawn again until B is on the side of the axis its plane says and clear of the
-    singular configurations by 1e-3 R."""
-    f, v = pulley.fixed_location[0], pulley.cable_entry_vector[0]
-    radius = float(pulley.pulley_radius[0])
-    while True:
-        w = np.cross(v, rng.normal(size=3))
-        w /= np.linalg.norm(w)
-        phi = float(rng.uniform(0.0, 2 * math.pi))
-        reach = radius * float(rng.uniform(0.01, 3.0))
-        b = point_on_circle(f, v, w, radius, phi) + reach * (math.cos(phi) * v + math.sin(phi) * w)
-        axis, clearance = singularity_distances(pulley, b[None])
-        if (b - f) @ w > 1e-3 * radius and clearance[0] > 1e-3 * radius:
             return b
 
 
@@ -89,13 +70,6 @@ def tangent_root(
     return phi, perp_vector / perp
 
 
-def point_on_circle(
-    f: np.ndarray, v: np.ndarray, w: np.ndarray, radius: float, phi: float
-) -> np.ndarray:
-    """The point at angle phi from F around C = F + R w, in the direction of travel."""
-    return f + radius * w + radius * (math.sin(phi) * v - math.cos(phi) * w)
-
-
 def test_closed_form_matches_the_numerical_root(rng: np.random.Generator) -> None:
     # 1200 random pulleys and anchors, half of them points around the pulley and half
     # reached after a wrap drawn in (0, 2 pi) (the root finder is not told it). The length
@@ -108,7 +82,7 @@ def test_closed_form_matches_the_numerical_root(rng: np.random.Generator) -> Non
     for k in range(1200):
         f, v, radius = random_pulley(rng)
         pulley = Pulleys(f, v, radius)
-        b = random_anchor(rng, pulley) if k % 2 else anchor_from_wrap(rng, pulley)
+        b = random_anchor(rng, pulley) if k % 2 else anchor_after_wrap(rng, pulley)
         got = wrap(pulley, b[None])
         phi, w = tangent_root(f, v, radius, b)
         p = point_on_circle(f, v / np.linalg.norm(v), w, radius, phi)
@@ -315,7 +289,7 @@ def test_jacobian_matches_central_differences_over_the_whole_wrap(
         f, v, radius = random_pulley(rng)
         pulley = Pulleys(f, v, radius)
         while True:
-            b = anchor_from_wrap(rng, pulley)
+            b = anchor_after_wrap(rng, pulley)
             axis, clearance = singularity_distances(pulley, b[None])
             if min(axis[0], clearance[0]) > 0.05 * radius:
                 break
@@ -374,73 +348,10 @@ def test_length_rates_match_time_differences_and_the_jacobian(rng: np.random.Gen
 
 # ---------------------------------------------------------------------- MuJoCo's own wrap
 
-
-def _xyz(x: np.ndarray) -> str:
-    return " ".join(repr(float(c)) for c in x)
-
-
-def pulley_mjcf(pulley: Pulleys, entry: float, e: np.ndarray) -> str:
-    """One cable over one swivelling pulley, in MJCF: a site at F - entry v, a swivel body
-    at F hinged about v carrying a cylinder of radius R centred at C (axis v x w0, the
-    pulley plane's normal at swivel angle 0) and a side site, a free platform carrying the
-    anchor site at e [m] in its frame, and the spatial tendon entry site -> cylinder ->
-    anchor. The side site starts off its body's frame and inertial frame: MuJoCo reads a
-    site compiled at one of those from the frame itself, and would ignore a later
-    ``site_pos``."""
-    f, v, w0 = pulley.fixed_location[0], pulley.cable_entry_vector[0], pulley.reference[0]
-    r = float(pulley.pulley_radius[0])
-    return f"""<mujoco>
-  <option gravity="0 0 0"/>
-  <worldbody>
-    <site name="entry" pos="{_xyz(f - entry * v)}"/>
-    <body name="swivel" pos="{_xyz(f)}">
-      <joint name="swivel" type="hinge" axis="{_xyz(v)}"/>
-      <geom name="pulley" type="cylinder" size="{r!r} {r / 4!r}" pos="{_xyz(r * w0)}"
-            zaxis="{_xyz(np.cross(v, w0))}" contype="0" conaffinity="0"/>
-      <site name="side" pos="{_xyz(r * w0 + 2.0 * r * v)}"/>
-    </body>
-    <body name="platform">
-      <freejoint/>
-      <geom type="sphere" size="0.01" contype="0" conaffinity="0"/>
-      <site name="anchor" pos="{_xyz(e)}"/>
-    </body>
-  </worldbody>
-  <tendon>
-    <spatial name="cable">
-      <site site="entry"/>
-      <geom geom="pulley" sidesite="side"/>
-      <site site="anchor"/>
-    </spatial>
-  </tendon>
-</mujoco>"""
-
-
-def mujoco_length(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    pulley: Pulleys,
-    got: Wrap,
-    e: np.ndarray,
-    rot: np.ndarray,
-    side_angle: float,
-) -> float:
-    """MuJoCo's tendon length with the swivel at the model's swivel angle, the platform
-    turned by ``rot`` and placed so that its anchor e (the model's) is at B, and the side
-    site at ``side_angle`` from F around the centre (in the swivel body's frame, where w is
-    w0)."""
-    v, w0 = pulley.cable_entry_vector[0], pulley.reference[0]
-    r = float(pulley.pulley_radius[0])
-    radial = math.sin(side_angle) * v - math.cos(side_angle) * w0
-    model.site_pos[model.site("side").id] = r * w0 + 2.0 * r * radial
-    b = got.anchor[0]
-    data.qpos[:] = [got.swivel_angle[0], *(b - rot @ e), *matrix_to_quat(rot)]
-    mujoco.mj_forward(model, data)
-    return float(data.ten_length[0])
-
-
 #: The straight segment into F, in pulley radii: short, so that the segment from the entry
 #: site to the anchor crosses the pulley's circle and MuJoCo keeps the wrap (see
-#: test_mujoco_straightens_a_wrap_beyond_pi_from_a_far_entry).
+#: test_mujoco_straightens_a_wrap_beyond_pi_from_a_far_entry); the model is
+#: bench.pulley_wrap's.
 ENTRY = 0.01
 
 
@@ -455,16 +366,13 @@ def test_mujoco_wraps_the_same_length(rng: np.random.Generator) -> None:
         f, v, radius = random_pulley(rng)
         pulley = Pulleys(f, v, radius)
         e = rng.uniform(-0.2, 0.2, 3)
-        entry = ENTRY * radius
-        model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, entry, e))
-        data = mujoco.MjData(model)
+        tendon = PulleyTendon(pulley, ENTRY * radius, e)
         for k in range(50):
-            b = random_anchor(rng, pulley, margin=1e-2) if k % 2 else anchor_from_wrap(rng, pulley)
+            b = random_anchor(rng, pulley, margin=1e-2) if k % 2 else anchor_after_wrap(rng, pulley)
             got = wrap(pulley, b[None])
             theta = float(got.wrap_angle[0])
             rot = quat_to_matrix(rotvec_to_quat(rng.normal(size=3)))
-            length = mujoco_length(model, data, pulley, got, e, rot, theta / 2)
-            worst = max(worst, abs(length - entry - float(got.length[0])))
+            worst = max(worst, tendon.error(got, rot, theta / 2))
             thetas.append(theta)
     assert sum(theta > math.pi for theta in thetas) > 150  # 177 of the 1000
     assert max(thetas) > 1.75 * math.pi  # 1.87 pi
@@ -485,16 +393,29 @@ def test_mujoco_straightens_a_wrap_beyond_pi_from_a_far_entry() -> None:
     pulley = Pulleys(np.zeros(3), X, radius)
     got = wrap(pulley, b[None])
     assert got.wrap_angle[0] == pytest.approx(theta, abs=1e-14)
-    for entry in (0.5, ENTRY * radius):
-        model = mujoco.MjModel.from_xml_string(pulley_mjcf(pulley, entry, np.zeros(3)))
-        data = mujoco.MjData(model)
-        length = mujoco_length(model, data, pulley, got, np.zeros(3), np.eye(3), theta / 2)
-        if entry == 0.5:
-            assert data.ten_wrapnum[0] == 2
-            assert length == pytest.approx(float(np.linalg.norm(b + entry * X)), abs=1e-15)
-        else:
-            assert data.ten_wrapnum[0] == 4
-            assert abs(length - entry - float(got.length[0])) < 1e-9
+    far = PulleyTendon(pulley, 0.5, np.zeros(3))
+    length, points = far.length(got, np.eye(3), theta / 2)
+    assert points == 2
+    assert length == pytest.approx(float(np.linalg.norm(b + 0.5 * X)), abs=1e-15)
+    near = PulleyTendon(pulley, ENTRY * radius, np.zeros(3))
+    assert near.length(got, np.eye(3), theta / 2)[1] == 4
+    assert near.error(got, np.eye(3), theta / 2) < 1e-9
+
+
+@pytest.mark.slow
+def test_mujoco_holds_every_wrap_from_a_short_entry() -> None:
+    # the first table of docs/pulleys.md (python -m bench.pulley_wrap): 2000 anchors after
+    # wraps drawn in (0, 2 pi) on 20 pulleys, the side site at the arc's midpoint. Up to pi
+    # every entry length holds every wrap; beyond pi an entry of 0.1 R or less holds every
+    # one, longer entries lose more, and every wrap lost is a tendon MuJoCo left straight
+    rows = entry_table()
+    for row in rows:
+        assert row.below[0] == row.below[1]
+        assert row.beyond[0] + row.straight == row.beyond[1]
+    assert [row.beyond[0] for row in rows if row.entry <= 0.1] == [589, 589]
+    lost = [row.straight for row in rows]
+    assert lost == sorted(lost)
+    assert lost[-1] > 0.5 * rows[-1].beyond[1]  # 450 of 589 at a = 5 R
 
 
 # ---------------------------------------------------------------------- refused input
