@@ -85,11 +85,12 @@ class Pulleys:
         f = _vectors(self.fixed_location, "fixed_location", None)
         n = f.shape[0]
         v = _vectors(self.cable_entry_vector, "cable_entry_vector", n)
-        norm = np.linalg.norm(v, axis=1)
-        bad = np.flatnonzero(~(norm > 0.0) | ~np.isfinite(norm))
+        scale = np.max(np.abs(v), axis=1)  # divided out first: no overflow in the norm
+        bad = np.flatnonzero(~(scale > 0.0))
         if bad.size:
             i = int(bad[0])
             raise CdrpmError(f"cable_entry_vector of cable {i}: zero length ({v[i].tolist()})")
+        v = v / scale[:, None]
         try:
             radius = np.array(self.pulley_radius, dtype=float, ndmin=1)
         except (TypeError, ValueError):
@@ -104,9 +105,10 @@ class Pulleys:
         if bad.size:
             i = int(bad[0])
             raise CdrpmError(
-                f"pulley_radius of cable {i}: must be a finite length > 0 m (got {radius[i]!r})"
+                f"pulley_radius of cable {i}: must be a finite length > 0 m "
+                f"(got {float(radius[i])!r})"
             )
-        v = v / norm[:, None]
+        v = v / np.linalg.norm(v, axis=1, keepdims=True)
         object.__setattr__(self, "fixed_location", f)
         object.__setattr__(self, "cable_entry_vector", v)
         object.__setattr__(self, "pulley_radius", radius)

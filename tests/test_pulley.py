@@ -462,7 +462,7 @@ def test_pose_named_by_the_platform_cables(rng: np.random.Generator) -> None:
     [
         ({"pulley_radius": 0.0}, r"^pulley_radius of cable 0: must be a finite length > 0"),
         ({"pulley_radius": -0.1}, r"^pulley_radius of cable 0: must be"),
-        ({"pulley_radius": [0.1, math.nan]}, r"^pulley_radius of cable 1: must be"),
+        ({"pulley_radius": [0.1, math.nan]}, r"^pulley_radius of cable 1: must be .*\(got nan\)$"),
         ({"pulley_radius": [0.1, 0.1, 0.1]}, r"^pulley_radius: expected shape \(2,\)"),
         ({"pulley_radius": "big"}, r"^pulley_radius: expected numbers"),
         ({"cable_entry_vector": [[1, 0, 0], [0, 0, 0]]}, r"^cable_entry_vector of cable 1: zero"),
@@ -481,6 +481,14 @@ def test_bad_pulleys_refused_naming_the_field(kwargs: dict[str, object], message
     args.update(kwargs)
     with pytest.raises(CdrpmError, match=message):
         Pulleys(**args)  # type: ignore[arg-type]
+
+
+def test_entry_vectors_of_any_finite_size_are_normalised() -> None:
+    # 1e300 squared overflows: the norm is taken after dividing by the largest component
+    pulleys = Pulleys(np.zeros((2, 3)), [[1e300, 1e300, 0.0], [0.0, 1e-300, 0.0]], 0.1)
+    np.testing.assert_allclose(
+        pulleys.cable_entry_vector, [[2**-0.5, 2**-0.5, 0.0], [0.0, 1.0, 0.0]], atol=1e-16
+    )
 
 
 def test_non_finite_anchor_refused() -> None:
