@@ -310,11 +310,22 @@ def pulley_cables(
         The anchors ``E_i = R e_i`` and the wraps at B_i = G + E_i, shapes (..., n, 3).
 
     Raises:
-        CdrpmError: as :func:`wrap`, naming the cable and the pose.
+        CdrpmError: arrays of the wrong shapes, naming them; or as :func:`wrap`, naming the
+            cable and the pose.
     """
     e = np.asarray(platform_anchors, dtype=float)
     rot = np.asarray(rotation, dtype=float)
     pos = np.asarray(position, dtype=float)
+    if e.shape != (pulleys.count, 3):
+        raise CdrpmError(
+            f"platform_anchors: expected shape ({pulleys.count}, 3), one row per pulley, "
+            f"got {e.shape}"
+        )
+    if pos.shape[-1:] != (3,) or rot.shape != (*pos.shape, 3):
+        raise CdrpmError(
+            f"position and rotation: expected shapes (..., 3) and (..., 3, 3), got {pos.shape} "
+            f"and {rot.shape}"
+        )
     big_e = np.einsum("...ij,nj->...ni", rot, e)
     return PulleyCables(wrap=wrap(pulleys, pos[..., None, :] + big_e), E=big_e)
 

@@ -483,6 +483,14 @@ def test_bad_pulleys_refused_naming_the_field(kwargs: dict[str, object], message
         Pulleys(**args)  # type: ignore[arg-type]
 
 
+def test_platform_shapes_checked(rng: np.random.Generator) -> None:
+    pulleys, e, p, rot = random_rig(rng)
+    with pytest.raises(CdrpmError, match=r"^platform_anchors: expected shape \(8, 3\)"):
+        pulley_cables(pulleys, e[:7], p, rot)
+    with pytest.raises(CdrpmError, match=r"^position and rotation: expected shapes"):
+        pulley_cables(pulleys, e, np.stack([p, p]), rot)
+
+
 def test_entry_vectors_of_any_finite_size_are_normalised() -> None:
     # 1e300 squared overflows: the norm is taken after dividing by the largest component
     pulleys = Pulleys(np.zeros((2, 3)), [[1e300, 1e300, 0.0], [0.0, 1e-300, 0.0]], 0.1)
