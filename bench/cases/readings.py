@@ -41,7 +41,7 @@ from bench.cases.tolerance import (
     summarise,
 )
 from bench.scenario import Scenario
-from bench.scenario.readings import Reading, apply_reading
+from bench.scenario.readings import READING_FIELDS, Reading, apply_reading
 from bench.scenario.schema import BISECTIONS
 from bench.store.results import write_atomic
 from bench.store.storage import cached_json, sha256
@@ -61,19 +61,7 @@ BAND = (5.0, 95.0)
 
 COLUMNS = (
     "reading",
-    "mode",
-    "displacement",
-    "error_metric",
-    "error_window_start_s",
-    "statistic",
-    "error_reference",
-    "start",
-    "samples",
-    "kp_n_m",
-    "pretension_n",
-    "feedforward",
-    "trajectory",
-    "pairing",
+    *READING_FIELDS,
     "r_ats_m",
     "r_status",
     "s_ats_m",

@@ -24,6 +24,7 @@ from bench.report.paper import (
     PAPER_POSITION_BOUND,
     PAPER_SENSITIVITY,
 )
+from bench.scenario.readings import READING_FIELDS
 from cdrpm_ref.rigid.robot import Robot
 
 REPRODUCED = "reproduced"
@@ -106,24 +107,6 @@ def _readings(inputs: Inputs) -> list[dict[str, Any]]:
             rows = s.summary.get("readings")
             return [r for r in rows if isinstance(r, dict)] if isinstance(rows, list) else []
     return []
-
-
-#: The fields that make a reading: two readings that differ in one of them alone isolate it.
-READING_FIELDS = (
-    "mode",
-    "displacement",
-    "error_metric",
-    "error_window_start_s",
-    "statistic",
-    "error_reference",
-    "start",
-    "samples",
-    "kp_n_m",
-    "pretension_n",
-    "feedforward",
-    "trajectory",
-    "pairing",
-)
 
 
 def _base(rows: list[dict[str, Any]], mode: str) -> dict[str, Any] | None:

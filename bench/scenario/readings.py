@@ -32,6 +32,24 @@ from cdrpm_ref.rigid.robot import PAIRINGS
 from .schema import Scenario
 from .table import ScenarioError, Table
 
+#: The fields that make a reading (the columns of ``readings.csv`` before its results): two
+#: readings that differ in one of them alone isolate it.
+READING_FIELDS = (
+    "mode",
+    "displacement",
+    "error_metric",
+    "error_window_start_s",
+    "statistic",
+    "error_reference",
+    "start",
+    "samples",
+    "kp_n_m",
+    "pretension_n",
+    "feedforward",
+    "trajectory",
+    "pairing",
+)
+
 _TOLERANCE_KEYS = (
     "mode",
     "samples",
