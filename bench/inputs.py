@@ -8,6 +8,7 @@ reports it as bad input (exit status 2) before anything is written.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import stat
 import tomllib
@@ -129,3 +130,9 @@ def read_toml(path: Path, file: str) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise _refuse(file, f"not valid TOML: {exc}".splitlines()[0]) from None
+
+
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes, for the inputs a scenario was made from (read once the
+    file has been read and checked by :func:`read_toml`)."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()

@@ -1,4 +1,5 @@
-"""What made a result: the commit and the state of its work tree, library versions, CPU, date.
+"""What made a result: the commit and the state of its work tree, library versions, CPU, date;
+and the key stored results are reused under (:func:`results_key`).
 
 One helper for the summaries, the benchmark and the report. The state of the work tree counts
 tracked files outside ``reports/`` only: the main job writes its results and report there, so
@@ -7,6 +8,9 @@ a run of committed code into ``reports/`` is still a run of a clean tree.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import os
 import platform
 import subprocess
@@ -20,6 +24,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Tracked paths whose changes do not make the work tree "modified": generated output.
 GENERATED = ("reports",)
+
+#: The libraries whose versions shape the results (recorded in every summary, and part of
+#: the key stored results are reused under, :func:`results_key`).
+LIBRARIES = ("numpy", "scipy", "mujoco", "pin", "scikit-sundae", "daqp", "numba")
+
+#: The packages whose code computes the results ...
+CODE = ("cdrpm_ref", "bench")
+#: ... except the report, a view of stored results.
+VIEW = ("bench/report",)
 
 
 def _git(*args: str, root: Path = ROOT) -> str | None:
@@ -69,21 +82,66 @@ def _cpu() -> str:
     return cpu
 
 
+def versions(packages: tuple[str, ...] = LIBRARIES) -> dict[str, str]:
+    """The installed version of each package (``"absent"`` when it is not installed), as the
+    installed distribution's metadata gives it."""
+    found = {}
+    for pkg in packages:
+        try:
+            found[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            found[pkg] = "absent"
+    return found
+
+
+@functools.cache
+def code_sha256(root: Path = ROOT) -> str:
+    """SHA-256 over the path and bytes of every ``.py`` file of the packages that compute
+    results (:data:`CODE`), outside the report (:data:`VIEW`), in path order: an edit to the
+    code, committed or not, changes it; a commit of documents or results alone does not."""
+    h = hashlib.sha256()
+    for package in CODE:
+        for path in sorted((root / package).rglob("*.py")):
+            rel = path.relative_to(root).as_posix()
+            if any(rel.startswith(view + "/") for view in VIEW):
+                continue
+            h.update(f"{rel}\n".encode())
+            h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def results_key(inputs: tuple[tuple[Path, str], ...]) -> str:
+    """The key stored results are reused under: a SHA-256 of everything that shapes them.
+
+    Args:
+        inputs: every file a scenario was made from with its SHA-256
+            (``Scenario.inputs``: the scenario file, the robot file it names, a cable_effects
+            study's PD scenario and its robot file).
+
+    Returns:
+        Hex SHA-256 over those files' digests (not their paths: a checkout moved elsewhere
+        keeps its results), this package's version, the Python version, the versions of the
+        libraries of :data:`LIBRARIES` and the digest of the code (:func:`code_sha256`).
+    """
+    record = {
+        "inputs": [digest for _, digest in inputs],
+        "package": versions(("cdrpm-bench",))["cdrpm-bench"],
+        "python": platform.python_version(),
+        "libraries": versions(),
+        "code": code_sha256(),
+    }
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
+
+
 def provenance(extra_packages: tuple[str, ...] = ()) -> dict[str, Any]:
     """Commit and work-tree state, library versions, CPU and date, for every summary and
     report; ``extra_packages`` adds versions to the list."""
     commit, modified = git_state()
-    versions = {}
-    for pkg in ("numpy", "scipy", "mujoco", "pin", "scikit-sundae", "daqp", *extra_packages):
-        try:
-            versions[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            versions[pkg] = "absent"
     return {
         "commit": commit,
         "worktree_modified": modified,
         "python": platform.python_version(),
-        "versions": versions,
+        "versions": versions((*LIBRARIES, *extra_packages)),
         "cpu": _cpu(),
         "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }

@@ -89,9 +89,12 @@ def write_atomic(path: Path, text: str) -> None:
     write_text_atomic(path, text)
 
 
-def write_run(folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str = "") -> None:
+def write_run(
+    folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str = "", inputs_sha256: str = ""
+) -> None:
     """``<engine>.csv`` (the samples) and ``<engine>.json`` (the run's metadata, with the
-    SHA-256 of the CSV and of the scenario file it was run from, checked when read back)."""
+    SHA-256 of the CSV, of the scenario file it was run from, and the key of every input that
+    shaped it, :func:`bench.provenance.results_key`; checked when read back)."""
     lengths, rates = cable_table(robot, run.states)
     table = np.column_stack([run.t, run.states, lengths, rates, run.tensions])
     data = csv_bytes(columns(robot.n_cables), table)
@@ -105,6 +108,7 @@ def write_run(folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str =
         "error": run.error,
         "csv_sha256": sha256(data),
         "scenario_sha256": scenario_sha256,
+        "inputs_sha256": inputs_sha256,
     }
     write_atomic(folder / f"{run.engine}.json", json.dumps(meta, indent=2) + "\n")
 

@@ -2,26 +2,27 @@
 
 ``<out>/<scenario id>/`` holds what the scenario's kind stores (for the engine-by-engine
 kinds, ``<engine>.csv`` and ``<engine>.json`` per engine run, see :mod:`bench.results`) and
-``summary.json``. A scenario whose file has not changed reuses the runs already stored, so an
-interrupted ``run`` resumes where it stopped. Each kind is run by its case module, looked up
+``summary.json``. A scenario whose inputs have not changed (its file, the files it names, the
+code and the libraries: :func:`bench.provenance.results_key`) reuses the runs already stored,
+so an interrupted ``run`` resumes where it stopped. Each kind is run by its case module, looked up
 in :data:`bench.cases.CASES`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
 from bench.cases import CASES, RunOptions
-from bench.provenance import provenance
+from bench.inputs import file_sha256
+from bench.provenance import provenance, results_key
 from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.storage import note_other_owner
 
 
-def _header(scenario: Scenario, digest: str) -> dict[str, Any]:
+def _header(scenario: Scenario, digest: str, key: str) -> dict[str, Any]:
     """The summary's first entries: what was run."""
     return {
         "id": scenario.id,
@@ -29,6 +30,7 @@ def _header(scenario: Scenario, digest: str) -> dict[str, Any]:
         "description": scenario.description,
         "path": str(scenario.path),
         "scenario_sha256": digest,
+        "inputs_sha256": key,
         "robot": {"name": scenario.robot.name, "cable_density_kg_m": scenario.robot.cable_density},
     }
 
@@ -55,11 +57,12 @@ def run_scenario(
     """
     folder = out / scenario.id
     folder.mkdir(parents=True, exist_ok=True)
-    digest = hashlib.sha256(scenario.path.read_bytes()).hexdigest()
+    digest = scenario.inputs[0][1] if scenario.inputs else file_sha256(scenario.path)
+    key = results_key(scenario.inputs or ((scenario.path, digest),))
     note_other_owner(folder, scenario.path, digest)  # two files, one id: the last run owns it
     stamp = folder / "scenario.sha256"
-    reuse = not fresh and stamp.exists() and stamp.read_text().strip() == digest
-    write_atomic(stamp, digest + "\n")
+    reuse = not fresh and stamp.exists() and stamp.read_text().split()[-1:] == [key]
+    write_atomic(stamp, f"{digest}\n{key}\n")
     options = RunOptions(
         folder=folder,
         engines=None if engines is None else tuple(engines),
@@ -67,10 +70,11 @@ def run_scenario(
         reuse=reuse,
         scheduler=scheduler,
         digest=digest,
+        key=key,
     )
     entries = CASES[scenario.kind](scenario, options)
     passed = bool(entries.pop("passed"))
-    summary = {**_header(scenario, digest), **entries, "provenance": provenance()}
+    summary = {**_header(scenario, digest, key), **entries, "provenance": provenance()}
     summary["passed"] = passed
     write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary

@@ -221,21 +221,22 @@ def load_npz_verified(
 
 # -------------------------------------------------------------------------- engine runs
 def load_run_verified(
-    folder: Path, engine: str, scenario_sha256: str, n_samples: int, n_cables: int
+    folder: Path, engine: str, key: str, n_samples: int, n_cables: int
 ) -> Any | None:
-    """A stored engine run (``<engine>.csv`` and ``.json``, see :mod:`bench.results`) of this
-    very scenario file, verified, or None.
+    """A stored engine run (``<engine>.csv`` and ``.json``, see :mod:`bench.results`) made
+    from these very inputs, verified, or None.
 
     Args:
         folder: the scenario's results folder.
         engine: the engine run's name.
-        scenario_sha256: digest of the scenario file the run must come from.
+        key: the key of the inputs the run must come from (``inputs_sha256``,
+            :func:`bench.provenance.results_key`).
         n_samples: output samples the run must hold.
         n_cables: cables of the robot (the CSV has 14 + 3 n columns).
 
     Returns:
-        The :class:`bench.results.EngineRun`, or None when absent, stale (another scenario
-        file or a failed run) or damaged (reported on one line).
+        The :class:`bench.results.EngineRun`, or None when absent, stale (other inputs, or a
+        failed run) or damaged (reported on one line).
     """
     from bench.results import STATE_COLUMNS, columns, read_run
 
@@ -250,9 +251,9 @@ def load_run_verified(
     if not ok:
         damaged(meta_path)
         return None
-    # a run stored before digests were recorded cannot tell its scenario file: run it again
+    # a run stored before its inputs' key was recorded cannot tell its inputs: run it again
     legacy = "csv_sha256" not in meta
-    if legacy or meta.get("scenario_sha256") != scenario_sha256 or meta.get("error") is not None:
+    if legacy or meta.get("inputs_sha256") != key or meta.get("error") is not None:
         return None
     try:
         data = csv_path.read_bytes()

@@ -32,8 +32,9 @@ from bench.cases.tolerance import (
     spec_for,
     summarise,
 )
+from bench.provenance import results_key
 from bench.scenario import Scenario
-from bench.storage import cached_json, damaged, load_npz_verified, save_npz_verified, sha256
+from bench.storage import cached_json, damaged, load_npz_verified, save_npz_verified
 
 _ARRAYS = (
     "tracking_position",
@@ -327,7 +328,7 @@ def run_study(
         from bench.cases.tolerance_check import mujoco_subset_check
 
         per_set = max(1, mujoco_subset // len(tol.which))
-        key = f"{sha256(scenario.path.read_bytes())} {found!r} {per_set} {backend}"
+        key = f"{results_key(scenario.inputs)} {found!r} {per_set} {backend}"
         out["mujoco_check"] = cached_json(  # stored and reused like the sweep's units
             folder / "mujoco_check.json",
             key,

@@ -3,7 +3,7 @@ kinds that simulate engine by engine (open loop, PD).
 
 A kind gives its per-engine loop (a :data:`Simulate` function: drive an engine, already
 loaded with the plant robot, through the scenario) and, optionally, metrics per run. This
-module makes the engines, reuses stored runs of an unchanged scenario file, adds the
+module makes the engines, reuses stored runs of unchanged inputs, adds the
 massless reference run where an engine carries no cable mass, stores every run
 (:mod:`bench.results`), compares each engine with its reference, and measures the effect and
 the inertia of the cables.
@@ -152,7 +152,7 @@ def run_engines(
         stored = (
             None
             if options.fresh
-            else load_run_verified(folder, name, options.digest, n, robot.n_cables)
+            else load_run_verified(folder, name, options.key, n, robot.n_cables)
         )
         if stored is not None:
             runs[name] = stored
@@ -163,7 +163,7 @@ def run_engines(
         except Exception as exc:  # a solver failure is recorded, the other engines go on
             runs[name] = _failed(scenario, name, exc)
             traceback.print_exc(file=sys.stderr)
-        write_run(folder, plant, runs[name], options.digest)
+        write_run(folder, plant, runs[name], options.digest, options.key)
     comparisons: dict[str, Any] = {}
     cmp = scenario.comparison
     for name in names:

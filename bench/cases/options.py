@@ -19,9 +19,11 @@ class RunOptions:
         folder: the scenario's results folder (exists).
         engines: run only these engines (of the scenario's), or None for all of them.
         fresh: ignore stored results and simulate again.
-        reuse: stored engine runs may be reused (the scenario file is unchanged since).
+        reuse: stored engine runs may be reused (the inputs are unchanged since).
         scheduler: a Dask scheduler address for batched studies, or None for this machine.
-        digest: SHA-256 of the scenario file; stored runs are reused only if made from it.
+        digest: SHA-256 of the scenario file (recorded beside each stored run).
+        key: the key of the resolved inputs (:func:`bench.provenance.results_key`): stored
+            results are reused only if made under it.
     """
 
     folder: Path
@@ -30,6 +32,7 @@ class RunOptions:
     reuse: bool = False
     scheduler: str | None = None
     digest: str = ""
+    key: str = ""
 
 
 #: A case's entry point: run the scenario, store its files in ``options.folder``, and return

@@ -30,10 +30,11 @@ import numpy as np
 
 from bench.cases.options import RunOptions
 from bench.cases.tolerance import BISECTIONS, nominal_tensions, radii_of, summarise
+from bench.provenance import results_key
 from bench.results import write_atomic
 from bench.scenario import Scenario
 from bench.scenario.readings import Reading, apply_reading
-from bench.storage import cached_json, sha256
+from bench.storage import cached_json
 from cdrpm_ref.pairings import SIGN_FLIPS, permutation_of_signs, platform_anchors, screen
 
 #: Smallest feasibility margin [N] for a pairing to count as holding the platform (a margin
@@ -124,7 +125,7 @@ def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
             "worst": [entry(i) for i in order[::-1][:k]],
         }
 
-    key = f"{sha256(scenario.path.read_bytes())} {k} {MARGIN_MIN}"
+    key = f"{results_key(scenario.inputs)} {k} {MARGIN_MIN}"
     result: dict[str, Any] = cached_json(folder / "pairings.json", key, compute)
     return result
 

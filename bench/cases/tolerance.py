@@ -47,6 +47,7 @@ import numpy as np
 
 from bench.cases.options import RunOptions
 from bench.desired import desired_many
+from bench.provenance import results_key
 from bench.scenario import Scenario
 from cdrpm_ref.batch import BatchClosedLoop, BatchGeometry, run_batch
 from cdrpm_ref.rotation import Array, quat_product, quats_to_rotvecs
@@ -109,8 +110,9 @@ class UnitSpec:
         return f"{self.anchor_set}_{self.radius_fixed:.6e}_{self.radius_moving:.6e}"
 
     def digest(self) -> str:
-        """Hash of everything the unit's numbers depend on."""
-        h = hashlib.sha256(self.scenario.path.read_bytes())
+        """Hash of everything the unit's numbers depend on: the scenario's inputs, the code
+        and the libraries (:func:`bench.provenance.results_key`) and the unit's spec."""
+        h = hashlib.sha256(results_key(self.scenario.inputs).encode())
         h.update(repr((self.samples, self.key, self.backend, self.cable_density)).encode())
         return h.hexdigest()[:16]
 

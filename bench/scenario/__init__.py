@@ -25,7 +25,7 @@ import numpy as np
 
 from bench.degenerate import refuse_degenerate
 from bench.desired import SinusoidTrajectory
-from bench.inputs import read_toml
+from bench.inputs import file_sha256, read_toml
 from bench.limits import check_scenario
 from cdrpm_ref.rotation import Array
 
@@ -58,6 +58,7 @@ from .sections import (
     read_tolerance,
     read_trajectory,
     read_workspace,
+    robot_file,
 )
 from .table import ScenarioError, Table, readonly
 
@@ -130,11 +131,22 @@ def _display(path: Path) -> str:
     return str(path)
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def _inputs(path: Path, top: Table) -> tuple[tuple[Path, str], ...]:
+    """The scenario file and the robot file it names, each with its digest (both already
+    read and checked)."""
+    named = robot_file(top, path.parent)
+    files = (path,) if named is None else (path, named)
+    return tuple((f, file_sha256(f)) for f in files)
+
+
+def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
     """Read, validate and build one scenario file.
 
     Args:
         path: a ``.toml`` file following ``docs/scenarios.md``.
+        within: the cable_effects files whose ``pd_scenario`` led here, outermost first
+            (empty for a file named by the user); a file that leads back to one of them is
+            refused.
 
     Returns:
         The frozen scenario, with the robot built and every default applied.
@@ -148,7 +160,7 @@ def load_scenario(path: str | Path) -> Scenario:
     data = read_toml(p, file)  # UTF-8 TOML from a regular file, refused on one line otherwise
     top = Table(file, "", data)
     if data.get("kind") == "cable_effects":
-        return load_cable_effects(p, top, scenario_id(p), load_scenario)
+        return load_cable_effects(p, top, scenario_id(p), load_scenario, within)
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)
@@ -267,6 +279,7 @@ def load_scenario(path: str | Path) -> Scenario:
         unstretched_lengths=unstretched,
         warnings=warnings,
         readings=readings,
+        inputs=_inputs(p, top),
     )
     if readings is not None:  # every reading's overrides are checked before anything runs
         from .readings import apply_reading
@@ -312,6 +325,7 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
         engine_settings={},
         comparison=Comparison(position_tolerance(robot), ORIENTATION_TOLERANCE, 0.0, True),
         workspace=study,
+        inputs=_inputs(path, top),
     )
 
 

@@ -15,6 +15,8 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+from bench.inputs import file_sha256
+
 from .schema import CableEffectsStudy, Scenario
 from .table import ScenarioError, Table
 
@@ -23,7 +25,11 @@ KEYS = ("kind", "description", "pd_scenario", "bead_chain", "cables", "window")
 
 
 def load_cable_effects(
-    path: Path, top: Table, scenario_id: str, load: Callable[[Path], Scenario]
+    path: Path,
+    top: Table,
+    scenario_id: str,
+    load: Callable[[Path, tuple[Path, ...]], Scenario],
+    within: tuple[Path, ...] = (),
 ) -> Scenario:
     """The scenario: the PD scenario's, with this file's id, kind, description and study.
 
@@ -31,11 +37,15 @@ def load_cable_effects(
         path: this file.
         top: its top-level table.
         scenario_id: its id.
-        load: the scenario loader, for the PD scenario.
+        load: the scenario loader, for the PD scenario (given the chain of files that led to
+            it).
+        within: the cable_effects files whose ``pd_scenario`` led to this one, outermost
+            first.
 
     Raises:
-        ScenarioError: a key outside :data:`KEYS`, a bad value, or a PD scenario that is
-            missing or of another kind; naming the file and the key.
+        ScenarioError: a key outside :data:`KEYS`, a bad value, a PD scenario that is
+            missing or of another kind, or one that leads back to this file (a cycle);
+            naming the file and the key.
     """
     for k in top.data:
         if k not in KEYS:
@@ -52,6 +62,14 @@ def load_cable_effects(
     pd_path = Path(os.path.normpath(path.parent / name))
     if not pd_path.is_file():
         raise top.error("pd_scenario", f"{name!r}: no such scenario file ({pd_path})")
+    chain = (*within, path)
+    seen = [os.path.realpath(p) for p in chain]
+    if os.path.realpath(pd_path) in seen:
+        start = seen.index(os.path.realpath(pd_path))
+        cycle = " -> ".join(str(p) for p in (*chain[start:], pd_path))
+        raise top.error(
+            "pd_scenario", f"{name!r} leads back to itself (a cycle: {cycle}); name a pd scenario"
+        )
     cables = top.table("cables", required=True)
     cables.expect("density", "stiffness")
     density = cables.number("density", positive=True, unit="kg/m")
@@ -65,7 +83,7 @@ def load_cable_effects(
     bead_chain = top.boolean("bead_chain", False)
     top.finish()
     try:
-        base = load(pd_path)
+        base = load(pd_path, chain)
     except ScenarioError as exc:
         raise top.error("pd_scenario", f"{name!r}: {exc}") from None
     if base.kind != "pd":
@@ -83,4 +101,5 @@ def load_cable_effects(
         description=" ".join(description.split()),
         engines=(),
         cable_effects=study,
+        inputs=((path, file_sha256(path)), *base.inputs),
     )

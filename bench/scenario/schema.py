@@ -306,6 +306,10 @@ class Scenario:
         readings: the readings of a ``tolerance_readings`` study
             (:class:`bench.scenario.readings.ReadingsTable`), else None.
         cable_effects: the cable-effects study (cable_effects kind), else None.
+        inputs: every file read to make the scenario, each with the SHA-256 of its bytes
+            when read: the scenario file first, then the robot file it names, and for a
+            cable_effects study its PD scenario's inputs. Stored results are reused only for
+            the same inputs (:func:`bench.provenance.results_key`).
     """
 
     id: str
@@ -346,6 +350,7 @@ class Scenario:
 
     readings: Any = None
     cable_effects: CableEffectsStudy | None = None
+    inputs: tuple[tuple[Path, str], ...] = ()
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""

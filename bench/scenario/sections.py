@@ -131,12 +131,25 @@ def read_robot(top: Table, folder: Path | None = None) -> Robot:
     return _build_robot(table)
 
 
+def robot_file(top: Table, folder: Path | None = None) -> Path | None:
+    """The robot file named by ``robot.file`` (relative to ``folder``, the scenario's
+    folder), or None when the ``[robot]`` table names none."""
+    table = top.table("robot", required=True)
+    return _named_file(table, folder) if table.has("file") else None
+
+
+def _named_file(table: Table, folder: Path | None) -> Path:
+    """The path of ``robot.file``, relative to ``folder`` unless absolute."""
+    path = Path(table.string("file"))
+    if not path.is_absolute() and folder is not None:
+        path = Path(os.path.normpath(folder / path))  # shown in messages: no "a/../"
+    return path
+
+
 def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]:
     """The file named by ``robot.file`` and its ``[robot]`` table."""
     name = table.string("file")
-    path = Path(name)
-    if not path.is_absolute() and folder is not None:
-        path = Path(os.path.normpath(folder / path))  # shown in messages: no "a/../"
+    path = _named_file(table, folder)
     if not path.exists():
         raise table.error("file", f"{name!r}: no such robot file ({path})")
     data = read_toml(path, str(path))  # UTF-8 TOML from a regular file, as scenario files
