@@ -200,13 +200,16 @@ def load_npz_verified(
         accept: whether its meta is for the wanted spec (False: stale, recomputed silently).
 
     Returns:
-        ``(meta, arrays)``, or None when absent, stale or damaged (damage is reported).
+        ``(meta, arrays)``, or None when absent, stale or damaged (damage is reported). A file
+        whose meta is for another spec is stale, whatever its arrays hold (they are not read).
     """
     if not path.exists():
         return None
     try:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
+            if isinstance(meta, dict) and not accept(meta):
+                return None
             arrays = {name: np.array(data[name]) for name in names}
         # files stored before the digest was added are checked by their format alone
         legacy = isinstance(meta, dict) and "content_sha256" not in meta

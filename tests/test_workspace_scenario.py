@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +18,7 @@ import pytest
 from bench.cases import workspace as case
 from bench.cases.options import RunOptions
 from bench.scenario import SCENARIO_ROOT, ScenarioError, find_scenarios, load_scenario
-from cdrpm_ref.workspace import CRITERIA, MarginTable
+from cdrpm_ref.workspace import CRITERIA
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"
 
@@ -219,8 +220,8 @@ def _interrupt_after(monkeypatch: pytest.MonkeyPatch, target: Any, name: str, ca
     original = getattr(target, name)
     count = {"n": 0}
 
-    def save(self: Any, path: Path) -> None:
-        original(self, path)
+    def save(*args: Any) -> None:
+        original(*args)
         count["n"] += 1
         if count["n"] >= calls:
             raise KeyboardInterrupt
@@ -237,19 +238,18 @@ def test_an_interrupted_run_resumes_to_the_same_table(
     folder.mkdir(parents=True)
     options = RunOptions(folder=folder)
     with monkeypatch.context() as m:  # stopped in the geometric method
-        _interrupt_after(m, MarginTable, "save", 2)
+        _interrupt_after(m, case, "save_margins", 2)
         with pytest.raises(KeyboardInterrupt):
             case.run(s, options, chunk_size=16, lp_chunk_size=16)
-    stored = MarginTable.load(folder / case.MARGIN_STORE)
-    assert stored is not None
-    assert stored.done == 32
+    with np.load(folder / case.MARGIN_STORE) as data:
+        assert int(data["done"]) == 32
     with monkeypatch.context() as m:  # then in the LP method
         _interrupt_after(m, case.LpStore, "save", 3)
         with pytest.raises(KeyboardInterrupt):
             case.run(s, options, chunk_size=16, lp_chunk_size=16)
     assert not (folder / case.CSV_FILE).exists()
     with np.load(folder / case.LP_STORE) as data:
-        assert json.loads(str(data["meta"]))["done"] == 48
+        assert int(data["done"]) == 48
     resumed = cli("run", str(path), "--out", str(tmp_path), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     fresh = cli("run", str(path), "--out", str(tmp_path / "fresh"), cwd=tmp_path)
@@ -260,6 +260,61 @@ def test_an_interrupted_run_resumes_to_the_same_table(
     again = cli("run", str(path), "--out", str(tmp_path), "--fresh", cwd=tmp_path)
     assert again.returncode == 0
     assert (folder / case.CSV_FILE).read_bytes() == a
+
+
+@pytest.fixture(scope="module")
+def clean_workspace(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The small workspace file and the results folder of an undisturbed run of it."""
+    root = tmp_path_factory.mktemp("clean_workspace")
+    path = write(root, SMALL)
+    proc = cli("run", str(path), "--out", str(root / "out"), cwd=root)
+    assert proc.returncode == 0, proc.stderr
+    return path, root / "out"
+
+
+def _edited(path: Path) -> None:
+    """One margin or LP flag changed, the file still a valid ``.npz`` with its meta."""
+    with np.load(path) as data:
+        arrays = {name: np.array(data[name]) for name in data.files}
+    name = next(n for n in arrays if n.startswith(("margin_", "flag_")))
+    arrays[name] = arrays[name].copy()
+    arrays[name][0] = 1 - arrays[name][0] if arrays[name].dtype == bool else arrays[name][0] + 1
+    np.savez(path, **arrays)  # type: ignore[arg-type]
+
+
+_DAMAGES = {
+    "truncated": lambda p: p.write_bytes(p.read_bytes()[: p.stat().st_size // 2]),
+    "empty": lambda p: p.write_bytes(b""),
+    "byte flipped": lambda p: p.write_bytes(
+        (lambda b: b[: len(b) // 2] + bytes([b[len(b) // 2] ^ 0x01]) + b[len(b) // 2 + 1 :])(
+            p.read_bytes()
+        )
+    ),
+    "edited": _edited,
+}
+
+
+@pytest.mark.parametrize("store", [case.MARGIN_STORE, case.LP_STORE])
+@pytest.mark.parametrize("damage", list(_DAMAGES))
+def test_a_damaged_workspace_store_is_reported_and_recomputed(
+    store: str, damage: str, clean_workspace: tuple[Path, Path], tmp_path: Path
+) -> None:
+    """A truncated, empty, byte-flipped or edited store: one line, computed again, the clean
+    run's table; the rerun after that reuses the stores silently."""
+    path, clean = clean_workspace
+    out = tmp_path / "out"
+    shutil.copytree(clean, out)
+    table = (clean / "results" / "ws" / case.CSV_FILE).read_bytes()
+    target = out / "results" / "ws" / store
+    _DAMAGES[damage](target)
+    proc = cli("run", str(path), "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert f"damaged, recomputing: {target}" in proc.stderr
+    assert (out / "results" / "ws" / case.CSV_FILE).read_bytes() == table
+    if damage == "truncated":
+        again = cli("run", str(path), "--out", str(out), cwd=tmp_path)
+        assert again.returncode == 0, again.stderr
+        assert "damaged" not in again.stderr
 
 
 @pytest.mark.slow

@@ -13,8 +13,10 @@ Files in the results folder:
   methods are complete.
 * ``workspace_margins.npz`` and ``workspace_lp.npz``: the two methods' results, stored after
   every chunk of poses, so that an interrupted run resumes where it stopped and gives the
-  same CSV. They belong to one problem and one grid (a digest): a changed scenario starts
-  afresh.
+  same CSV. They belong to one problem, one grid and one key of the inputs (a digest in their
+  meta): a changed scenario, robot file, library or code starts afresh. Their arrays carry a
+  SHA-256 (:func:`bench.storage.save_npz_verified`): a truncated, flipped or edited store is
+  reported (``damaged, recomputing: <path>``) and computed again.
 
 Both methods run chunk by chunk on this machine, or on a Dask cluster (``--scheduler``),
 one task per chunk (:func:`cdrpm_ref.workspace.margins_chunk`, :func:`lp_chunk`).
@@ -24,8 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import json
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -37,6 +37,7 @@ import numpy as np
 from bench.cases.options import RunOptions
 from bench.results import write_atomic
 from bench.scenario import Scenario
+from bench.storage import damaged, load_npz_verified, save_npz_verified
 from cdrpm_ref.rotation import Array
 from cdrpm_ref.workspace import (
     CHUNK_SIZE,
@@ -102,29 +103,67 @@ class LpStore:
         return LpTable(tuple(self.flags), self.flags, self.rank_ratio, dict(self.trouble))
 
     def save(self, path: Path) -> None:
-        """Store atomically (``.npz``)."""
-        tmp = path.with_name(path.name + ".tmp.npz")
-        meta = {"done": self.done, "digest": self.digest, "trouble": self.trouble}
+        """Store atomically (``.npz``, verified when read back)."""
+        criteria = tuple(self.flags)
         arrays: dict[str, Any] = {f"flag_{c}": f for c, f in self.flags.items()}
-        np.savez(tmp, rank_ratio=self.rank_ratio, meta=np.array(json.dumps(meta)), **arrays)
-        os.replace(tmp, path)
+        arrays["rank_ratio"] = self.rank_ratio
+        arrays["done"] = np.array(self.done, dtype=np.int64)
+        arrays["trouble"] = np.array([self.trouble[c] for c in criteria], dtype=np.int64)
+        save_npz_verified(path, arrays, {"digest": self.digest, "criteria": list(criteria)})
 
     @classmethod
     def load(cls, path: Path, criteria: tuple[str, ...], n: int, digest: str) -> LpStore | None:
-        """The stored answers of this problem and grid, or None."""
-        if not path.exists():
+        """The stored answers of this problem, grid and key, or None (absent, stale, or
+        damaged: reported on one line)."""
+        names = (*(f"flag_{c}" for c in criteria), "rank_ratio", "done", "trouble")
+        arrays = _load_store(path, names, criteria, n, digest)
+        if arrays is None:
             return None
-        try:
-            with np.load(path) as data:
-                meta = json.loads(str(data["meta"]))
-                flags = {c: np.array(data[f"flag_{c}"], dtype=bool) for c in criteria}
-                ratio = np.array(data["rank_ratio"])
-        except (OSError, KeyError, ValueError):
-            return None
-        if meta.get("digest") != digest or len(ratio) != n:
-            return None
-        trouble = {c: int(meta["trouble"].get(c, 0)) for c in criteria}
-        return cls(flags, ratio, trouble, int(meta["done"]), digest)
+        flags = {c: arrays[f"flag_{c}"].astype(bool) for c in criteria}
+        trouble = {c: int(t) for c, t in zip(criteria, arrays["trouble"], strict=True)}
+        return cls(flags, arrays["rank_ratio"], trouble, int(arrays["done"]), digest)
+
+
+def save_margins(path: Path, table: MarginTable) -> None:
+    """Store the geometric method's table atomically (``.npz``, verified when read)."""
+    arrays: dict[str, Any] = {f"margin_{c}": m for c, m in table.margins.items()}
+    arrays["rank_ratio"] = table.rank_ratio
+    arrays["done"] = np.array(table.done, dtype=np.int64)
+    save_npz_verified(path, arrays, {"digest": table.digest, "criteria": list(table.criteria)})
+
+
+def load_margins(path: Path, criteria: tuple[str, ...], n: int, digest: str) -> MarginTable | None:
+    """The geometric method's stored table of this problem, grid and key, or None (absent,
+    stale, or damaged: reported on one line)."""
+    names = (*(f"margin_{c}" for c in criteria), "rank_ratio", "done")
+    arrays = _load_store(path, names, criteria, n, digest)
+    if arrays is None:
+        return None
+    margins = {c: arrays[f"margin_{c}"] for c in criteria}
+    return MarginTable(criteria, margins, arrays["rank_ratio"], int(arrays["done"]), digest)
+
+
+def _load_store(
+    path: Path, names: tuple[str, ...], criteria: tuple[str, ...], n: int, digest: str
+) -> dict[str, Array] | None:
+    """A workspace store's arrays, verified by their digest and checked for ``n`` poses
+    (each per-pose array of length n, ``0 <= done <= n``); None when absent, stale (another
+    digest or criteria) or damaged (reported)."""
+    stored = load_npz_verified(
+        path, names, lambda m: m.get("digest") == digest and m.get("criteria") == list(criteria)
+    )
+    if stored is None:
+        return None
+    _, arrays = stored
+    per_pose = [a for name, a in arrays.items() if name not in ("done", "trouble")]
+    done = arrays["done"]
+    ok = all(a.shape == (n,) for a in per_pose) and done.shape == () and 0 <= int(done) <= n
+    if "trouble" in arrays:
+        ok = ok and arrays["trouble"].shape == (len(criteria),)
+    if not ok:
+        damaged(path)
+        return None
+    return arrays
 
 
 def lp_chunk(
@@ -199,18 +238,15 @@ def _margins(
     path: Path,
     chunk_size: int,
     client: Any,
+    digest: str,
 ) -> MarginTable:
-    """The geometric method, resumed from ``path`` and stored there after every chunk."""
+    """The geometric method, resumed from ``path`` (if stored under ``digest``) and stored
+    there after every chunk."""
     from tqdm import tqdm
 
-    digest = problem.digest() + grid.digest()
     n = len(grid)
-    stored = MarginTable.load(path, digest)
-    table = (
-        stored
-        if stored is not None and len(stored) == n
-        else MarginTable.empty(problem.criteria, n, digest)
-    )
+    stored = load_margins(path, problem.criteria, n, digest)
+    table = stored if stored is not None else MarginTable.empty(problem.criteria, n, digest)
 
     def apply(a: int, b: int, result: tuple[dict[str, Array], Array]) -> None:
         margins, ratio = result
@@ -218,7 +254,7 @@ def _margins(
             table.margins[c][a:b] = margins[c]
         table.rank_ratio[a:b] = ratio
         table.done = b
-        table.save(path)
+        save_margins(path, table)
 
     with tqdm(
         total=n,
@@ -234,12 +270,17 @@ def _margins(
 
 
 def _lp(
-    problem: WorkspaceProblem, grid: PoseGrid, path: Path, chunk_size: int, client: Any
+    problem: WorkspaceProblem,
+    grid: PoseGrid,
+    path: Path,
+    chunk_size: int,
+    client: Any,
+    digest: str,
 ) -> LpStore:
-    """The LP method, resumed from ``path`` and stored there after every chunk."""
+    """The LP method, resumed from ``path`` (if stored under ``digest``) and stored there
+    after every chunk."""
     from tqdm import tqdm
 
-    digest = problem.digest() + grid.digest()
     n = len(grid)
     store = LpStore.load(path, problem.criteria, n, digest) or LpStore.empty(
         problem.criteria, n, digest
@@ -330,12 +371,13 @@ def run(
         from distributed import Client
 
         client = Client(options.scheduler, timeout=30)
+    digest = problem.digest() + grid.digest() + options.key  # what the stores belong to
     try:
         start = time.perf_counter()
-        margins = _margins(problem, grid, stores[0], chunk_size, client)
+        margins = _margins(problem, grid, stores[0], chunk_size, client, digest)
         margin_s = time.perf_counter() - start
         start = time.perf_counter()
-        lp = _lp(problem, grid, stores[1], lp_chunk_size, client)
+        lp = _lp(problem, grid, stores[1], lp_chunk_size, client, digest)
         lp_s = time.perf_counter() - start
     finally:
         if client is not None:
