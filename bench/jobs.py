@@ -228,7 +228,8 @@ def run_scenarios(
     done: list[Finished] = []
     if jobs == 1 or len(scenarios) == 1:
         for scenario in scenarios:
-            with running(lambda: interrupted_line(out, [d.id for d in done])):
+            folder = out / "results" / scenario.id
+            with running(lambda: interrupted_line(out, [d.id for d in done]), folder):
                 finished = run_one(scenario, *args)
             done.append(finished)
             print(f"{finished.line}  [{finished.wall_s:.1f} s]", flush=True)
@@ -252,11 +253,14 @@ def _pool(scenarios: list[Scenario], args: tuple[Any, ...], jobs: int) -> list[F
                disable=not sys.stderr.isatty())  # fmt: skip
     try:
         with running(lambda: interrupted_line(out, [d.id for d in done])):
-            pending: set[Future[Finished]] = {pool.submit(run_one, s, *args) for s in order}
+            of = {pool.submit(run_one, s, *args): s for s in order}
+            pending: set[Future[Finished]] = set(of)
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for future in finished:
-                    item = future.result()  # a worker's failure is raised here
+                    folder = out / "results" / of[future].id
+                    with running(lambda: interrupted_line(out, [d.id for d in done]), folder):
+                        item = future.result()  # a worker's failure is raised here
                     done.append(item)
                     bar.update(1)
                     bar.write(f"{item.line}  [{item.wall_s:.1f} s]", file=sys.stdout)

@@ -354,6 +354,70 @@ def test_ctrl_c_exits_130_says_what_is_stored_and_resumes(tmp_path: Path) -> Non
     assert (folder / "reference.csv").stat().st_mtime_ns == stamp, "the stored run is reused"
 
 
+# ------------------------------------------------------------------- no traceback
+def _runaway(folder: Path) -> Path:
+    """A real input on which the reference engine raises: released at 1e300 m/s, its RK4
+    state overflows in the first step (massless cables: no second reference run)."""
+    return _open_loop_file(
+        folder,
+        duration=0.01,
+        engines={"reference": {"method": "RK4", "timestep": 0.001}},
+        **{"robot.cable_density": 0.0, "initial.velocity": [1e300, 0.0, 0.0]},
+    )
+
+
+def test_an_engine_failure_is_one_line_naming_its_traceback_file(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    proc = cdrpm(str(_runaway(tmp_path)), "--out", str(out))
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    details = out / "results" / "six" / "reference.traceback.txt"
+    assert lines[0] == (
+        "cdrpm-bench: six: engine reference failed: IntegrationError: reference RK4: "
+        f"non-finite state (in summary.json; traceback in {details})"
+    )
+    assert details.read_text().startswith("Traceback (most recent call last):")
+    assert "IntegrationError: reference RK4: non-finite state" in details.read_text()
+    summary = json.loads((out / "results" / "six" / "summary.json").read_text())
+    assert summary["engines"]["reference"]["error"].startswith("IntegrationError")
+    assert summary["passed"] is False
+    # CDRPM_TRACEBACK=1 shows it on stderr as well
+    shown = subprocess.run(
+        [str(CLI), "run", str(_runaway(tmp_path)), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "CDRPM_TRACEBACK": "1"},
+    )
+    assert shown.returncode == 1
+    assert "Traceback (most recent call last):" in shown.stderr
+
+
+def test_an_unexpected_error_of_another_command_is_one_line_naming_its_file(
+    tmp_path: Path,
+) -> None:
+    """``mjcf --out`` below a plain file: the OSError is no bad input the command checks, so
+    it is an unexpected error: one line, exit 1, the traceback in a temporary file."""
+    (tmp_path / "plain").write_text("a file\n")
+    scenario = _open_loop_file(tmp_path / "s")
+    proc = subprocess.run(
+        [str(CLI), "mjcf", str(scenario), "--out", str(tmp_path / "plain" / "model")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "TMPDIR": str(tmp_path)},
+    )
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("cdrpm-bench: unexpected error: NotADirectoryError: ")
+    written = sorted(tmp_path.glob("cdrpm-bench-*.traceback.txt"))
+    assert len(written) == 1
+    assert lines[0].endswith(f"(traceback in {written[0]})")
+    assert "NotADirectoryError" in written[0].read_text()
+
+
 # ---------------------------------------------------------------- degenerate robots
 def test_open_loop_runs_a_degenerate_robot_with_a_warning(tmp_path: Path) -> None:
     scenario = _open_loop_file(

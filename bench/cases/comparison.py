@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import sys
 import time
-import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -24,6 +23,7 @@ from bench.cases.cable_inertia import cable_inertia
 from bench.cases.options import RunOptions
 from bench.engines import ENGINES, make_engine
 from bench.engines.base import Engine
+from bench.exits import write_traceback
 from bench.results import EngineRun, compare, write_run
 from bench.scenario import Scenario
 from bench.storage import load_run_verified
@@ -158,11 +158,19 @@ def run_engines(
             runs[name] = stored
             continue
         plant = robot.replace(cable_density=0.0) if name == MASSLESS else robot
+        details = folder / f"{name}.traceback.txt"
         try:
             runs[name] = simulate_engine(scenario, name, plant, simulate)
+            details.unlink(missing_ok=True)  # of an earlier run that failed
         except Exception as exc:  # a solver failure is recorded, the other engines go on
             runs[name] = _failed(scenario, name, exc)
-            traceback.print_exc(file=sys.stderr)
+            where = write_traceback(exc, folder, details.name)
+            print(
+                f"cdrpm-bench: {scenario.id}: engine {name} failed: {runs[name].error}"
+                f" (in summary.json; traceback in {where})".splitlines()[0],
+                file=sys.stderr,
+                flush=True,
+            )
         write_run(folder, plant, runs[name], options.digest, options.key)
     comparisons: dict[str, Any] = {}
     cmp = scenario.comparison
