@@ -68,7 +68,8 @@ def load_cable_effects(
         start = seen.index(os.path.realpath(pd_path))
         cycle = " -> ".join(str(p) for p in (*chain[start:], pd_path))
         raise top.error(
-            "pd_scenario", f"{name!r} leads back to itself (a cycle: {cycle}); name a pd scenario"
+            "pd_scenario",
+            f'{name!r} closes a cycle of pd_scenario files ({cycle}); name a kind = "pd" file',
         )
     cables = top.table("cables", required=True)
     cables.expect("density", "stiffness")
