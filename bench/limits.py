@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from bench.engines import ENGINES
+
 if TYPE_CHECKING:
     from bench.scenario import Scenario
 
@@ -53,6 +55,14 @@ LIMITS: dict[str, Limit] = {
 }
 
 
+def _shown(value: float) -> str:
+    """A count for messages, 3 significant digits; an integer beyond any float by its power
+    of ten."""
+    if isinstance(value, int) and value >= 10**300:
+        return f"~1e+{len(str(value)) - 1}"
+    return f"{value:.3g}" if math.isfinite(value) else "more than 1e+300"
+
+
 def _check(file: str, key: str, name: str, value: float, allow_large: bool, detail: str) -> None:
     from bench.scenario import ScenarioError
 
@@ -60,7 +70,7 @@ def _check(file: str, key: str, name: str, value: float, allow_large: bool, deta
     bound = limit.of(allow_large)
     if value <= bound:
         return
-    amount = f"{value:.3g}" if math.isfinite(value) else "more than 1e+300"
+    amount = _shown(value)
     if allow_large:
         hint = "even with allow_large = true"
     else:
@@ -72,19 +82,47 @@ def _check(file: str, key: str, name: str, value: float, allow_large: bool, deta
     )
 
 
-def check_grid_points(file: str, key: str, points: float, allow_large: bool) -> None:
-    """Refuse a workspace grid of more than the ``grid_points`` limit.
+def check_grid_points(
+    file: str, key: str, points: float, allow_large: bool, shape: str = ""
+) -> None:
+    """Refuse a workspace grid of more than the ``grid_points`` limit, before anything is
+    allocated.
 
     Args:
         file: the file as shown in messages.
         key: the dotted key that sets the grid's size.
-        points: number of poses in the grid.
-        allow_large: the scenario's ``allow_large``.
+        points: number of poses in the grid (a Python int: exact at any size).
+        allow_large: the workspace's ``allow_large``.
+        shape: how the count is made, for the message.
 
     Raises:
         ScenarioError: above the limit.
     """
-    _check(file, key, "grid_points", points, allow_large, "the grid")
+    detail = f"the grid of {shape}" if shape else "the grid"
+    _check(file, key, "grid_points", points, allow_large, detail)
+
+
+def check_stiff_steps(file: str, key: str, steps: float, allow_large: bool, detail: str) -> None:
+    """Refuse elastic cables so stiff that a stable fixed-step run would take more than the
+    ``steps`` limit: ``steps`` is the run's duration over the largest stable RK4 step of the
+    stiffest axial mode (:func:`bench.scenario.elastic.axial_omega_max`).
+
+    Raises:
+        ScenarioError: above the limit, naming ``key``.
+    """
+    _check(file, key, "steps", steps, allow_large, detail)
+
+
+def _study_runs(scenario: Scenario, name: str) -> int:
+    """Runs of an engine's step counted in a scenario: 1, or for an engine the step study
+    runs again at ``timestep / d`` (the reference, a fixed-step engine), the sum of the
+    divisions d (d = 1 is its own run)."""
+    divisions = scenario.comparison.step_divisions
+    if not divisions:
+        return 1
+    settings = scenario.engine_settings[name]
+    studied = name == "reference" or ENGINES[name].fixed_step(settings) is not None
+    return sum(divisions) if studied else 1
 
 
 def check_scenario(scenario: Scenario, file: str) -> None:
@@ -133,11 +171,9 @@ def check_scenario(scenario: Scenario, file: str) -> None:
         steps = grid.duration / step
         if not math.isfinite(steps):
             steps = math.inf
-        _check(
-            file,
-            "time.duration",
-            "steps",
-            steps,
-            big,
-            f"{grid.duration:g} s at a step of {step:g} s (engines.{name})",
-        )
+        detail = f"{grid.duration:g} s at a step of {step:g} s (engines.{name})"
+        _check(file, "time.duration", "steps", steps, big, detail)
+        runs = _study_runs(scenario, name)
+        if runs > 1:  # the step study runs the engine again at timestep / d, for every d
+            detail += f", run at timestep / d for d in {list(scenario.comparison.step_divisions)}"
+            _check(file, "comparison.step_divisions", "steps", steps * runs, big, detail)

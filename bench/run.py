@@ -11,6 +11,7 @@ in :data:`bench.cases.CASES`.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -74,7 +75,11 @@ def run_scenario(
     )
     entries = CASES[scenario.kind](scenario, options)
     passed = bool(entries.pop("passed"))
-    summary = {**_header(scenario, digest, key), **entries, "provenance": provenance()}
+    warnings = [*entries.pop("warnings", scenario.warnings), *scenario.robot_warnings]
+    summary = {**_header(scenario, digest, key), **entries, "warnings": warnings}
+    summary["provenance"] = provenance()
     summary["passed"] = passed
     write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    for line in warnings:
+        print(f"cdrpm-bench: warning: {scenario.id}: {line}", file=sys.stderr, flush=True)
     return summary

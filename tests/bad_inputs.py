@@ -320,6 +320,143 @@ CASES: list[Case] = [
 ]
 
 
+# ======================================================================================
+# Limits that hold, recursion, elastic stiffness, workspace keys (docs/failures.md)
+# ======================================================================================
+_WORKSPACE = """kind = "workspace"
+description = "a grid"
+{robot}
+[workspace]
+orientations = {orientations}
+x = [-0.5, 0.5, {nx}]
+y = [-0.5, 0.5, {ny}]
+z = [-0.5, 0.5, {nz}]
+{extra}
+"""
+
+
+def _workspace(
+    tmp: Path,
+    nx: int,
+    ny: int = 1,
+    nz: int = 1,
+    orientations: int = 1,
+    extra: str = "",
+    robot: str = '[robot]\npreset = "kntu_cdrpm"',
+) -> list[str]:
+    """A workspace file of ``orientations x nx x ny x nz`` poses (the y and z counts 1
+    unless given, which needs the axis's start and stop equal: then 0)."""
+    text = _WORKSPACE.format(
+        robot=robot,
+        orientations=[[0.0, 0.0, 0.1 * k] for k in range(orientations)],
+        nx=nx,
+        ny=ny,
+        nz=nz,
+        extra=extra,
+    )
+    if ny == 1:
+        text = text.replace("y = [-0.5, 0.5, 1]", "y = [0.0, 0.0, 1]")
+    if nz == 1:
+        text = text.replace("z = [-0.5, 0.5, 1]", "z = [0.0, 0.0, 1]")
+    return _write(tmp, "grid.toml", text.encode())
+
+
+def _shipped(tmp: Path, rel: str, edits: dict[str, str]) -> list[str]:
+    """A shipped scenario with whole lines replaced: ``{line start: new line}``."""
+    lines = (SCENARIO_ROOT / rel).read_text().splitlines()
+    for start, new in edits.items():
+        hits = [i for i, ln in enumerate(lines) if ln.startswith(start)]
+        assert len(hits) == 1, (rel, start)
+        lines[hits[0]] = new
+    return _write(tmp, Path(rel).name, ("\n".join(lines) + "\n").encode())
+
+
+def _effects(tmp: Path, name: str, pd_scenario: str) -> Path:
+    """The KNTU cable_effects study, as ``name``, naming ``pd_scenario``."""
+    line = {"pd_scenario": f'pd_scenario = "{pd_scenario}"'}
+    return Path(_shipped(tmp, "cable_effects/kntu_cdrpm.toml", line)[0]).rename(tmp / name)
+
+
+def _robot_file_with(tmp: Path, line: str) -> list[str]:
+    """An open loop whose robot file carries ``line``."""
+    robot = (SCENARIO_ROOT.parents[1] / "models" / "kntu_cdrpm" / "robot.toml").read_text()
+    (tmp / "robot.toml").write_text(robot.replace("[robot]\n", f"[robot]\n{line}\n", 1))
+    text = changed("open_loop", {"robot": {"file": "robot.toml"}})
+    return _write(tmp, "six.toml", text.encode())
+
+
+_FREE = "open_loop/elastic_free_vibration.toml"
+_STEPS = "open_loop/elastic_slack_steps.toml"
+_POSITION = "pd/elastic_six_dof_position.toml"
+_STIFF = {"cable_stiffness": "cable_stiffness = 1e15"}
+_LARGE = 'kind = "open_loop"\nallow_large = true'
+
+MAKERS.update(
+    {
+        "grid 2e6": lambda t: _workspace(t, 2000, 1000),
+        "grid 3e6 over orientations": lambda t: _workspace(t, 1000, 1000, orientations=3),
+        "grid 5.6e22 large": lambda t: _workspace(
+            t, 40_000_000, 40_000_000, 35_000, extra="allow_large = true"
+        ),
+        "grid 1e9 large": lambda t: _workspace(t, 1000, 1000, 1000, extra="allow_large = true"),
+        "grid over int64 large": lambda t: _workspace(
+            t, 2**40, 2**40, 2**40, extra="allow_large = true"
+        ),
+        "grid 1e400": lambda t: _workspace(t, 10**400, extra="allow_large = true"),
+        "grid with stiffness": lambda t: _workspace(
+            t, 3, robot='[robot]\npreset = "kntu_cdrpm"\ncable_stiffness = 1e5'
+        ),
+        "grid with damping": lambda t: _workspace(
+            t, 3, robot='[robot]\npreset = "kntu_cdrpm"\ncable_damping = 10.0'
+        ),
+        "effects names itself": lambda t: [str(_effects(t, "self.toml", "self.toml"))],
+        "effects cycle of two": lambda t: [
+            str(_effects(t, "b.toml", "a.toml")),
+            str(_effects(t, "a.toml", "b.toml")),
+        ][1:],
+        "stiff held winches": lambda t: _shipped(t, _FREE, _STIFF),
+        "stiff position winches": lambda t: _shipped(t, _POSITION, _STIFF),
+        "stiff even large": lambda t: _shipped(
+            t,
+            _FREE,
+            {**_STIFF, "duration": "duration = 1000.0", "kind": _LARGE},
+        ),
+        "step study 900 s": lambda t: _shipped(
+            t,
+            _STEPS,
+            {
+                "duration": "duration = 900.0",
+                "sample_dt": "sample_dt = 0.01",
+                "step_divisions": "step_divisions = [1, 2, 4, 8, 16, 32, 64]",
+            },
+        ),
+        "robot file stiffness": lambda t: _robot_file_with(t, "cable_stiffness = 1e5"),
+        "grid just over 1e8": lambda t: _workspace(t, 10**8 + 1, extra="allow_large = true"),
+    }
+)
+
+CASES += [
+    ("grid of 2e6 poses", "grid 2e6", {}, [], "above the limit of 1e+06"),
+    ("grid over orientations", "grid 3e6 over orientations", {}, [], "3 orientations"),
+    ("grid 5.6e22 with allow_large", "grid 5.6e22 large", {}, [], "even with allow_large"),
+    ("grid 1e9 with allow_large", "grid 1e9 large", {}, [], "even with allow_large"),
+    ("grid over int64", "grid over int64 large", {}, [], "1.33e+36"),
+    ("grid count 1e400", "grid 1e400", {}, [], "~1e+400"),
+    ("workspace stiffness", "grid with stiffness", {}, [], "robot.cable_stiffness"),
+    ("workspace damping", "grid with damping", {}, [], "robot.cable_damping"),
+    ("pd_scenario names itself", "effects names itself", {}, [], "self.toml: pd_scenario: "),
+    ("pd_scenario cycle", "effects cycle of two", {}, [], "closes a cycle of pd_scenario"),
+    ("EA 1e15 held winches", "stiff held winches", {}, [], "robot.cable_stiffness: 1e+15 N"),
+    ("EA 1e15 position winches", "stiff position winches", {}, [], "robot.cable_stiffness"),
+    ("EA 1e15 over 1000 s", "stiff even large", {}, [], "even with allow_large"),
+    ("step study 900 s to dt/64", "step study 900 s", {}, [], "comparison.step_divisions"),
+    ("robot file stiffness", "robot file stiffness", {}, [], "robot.cable_stiffness"),
+    ("cable of zero length", "open_loop", {"initial.position": [0.9, 1.9, 0.9]}, [], "cable 1"),
+    ("grid of 1e8 + 1 poses", "grid just over 1e8", {}, [], "even with allow_large"),
+]
+# ======================================================================================
+
+
 def build(case: Case, tmp: Path) -> tuple[list[str], Path]:
     """The command-line arguments of a case (after ``run``) and its results folder."""
     name, base, change, args, _ = case

@@ -443,6 +443,41 @@ def test_open_loop_on_a_sound_robot_has_no_warning(tmp_path: Path) -> None:
     assert summary["warnings"] == []
 
 
+_PRESET_FRAME = [[sx, sy, sz] for sx in (1.0, -1.0) for sy in (2.0, -2.0) for sz in (1.0, -1.0)]
+
+
+@pytest.mark.parametrize(
+    ("change", "warning"),
+    [
+        (
+            {"robot.frame_anchors": [_PRESET_FRAME[0], *_PRESET_FRAME[:7]]},
+            "robot.frame_anchors: cables 1 and 2: their frame anchors coincide",
+        ),
+        (
+            {"initial.position": [1.5, 0.0, 0.0]},
+            "initial.position: at the initial pose 8 platform anchor(s) lie outside the box of "
+            "the frame anchors ([-1, -2, -1] to [1, 2, 1] m, extended along gravity)",
+        ),
+        (
+            {"robot.frame_anchors": [[0.0, 0.0, 0.5 * k - 2.0] for k in range(8)]},
+            "robot.frame_anchors: every anchor lies on one line",
+        ),
+    ],
+    ids=["coincident frame anchors", "platform outside the frame", "frame anchors on a line"],
+)
+def test_an_odd_robot_runs_with_a_warning_in_the_summary_and_on_stderr(
+    change: dict[str, object], warning: str, tmp_path: Path
+) -> None:
+    scenario = _open_loop_file(tmp_path, duration=0.02, engines=["reference"], **change)
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode in (0, 1), proc.stderr  # it runs; its comparisons are its own
+    summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
+    found = [w for w in summary["warnings"] if w.startswith(warning)]
+    assert len(found) == 1, summary["warnings"]
+    assert f"cdrpm-bench: warning: six: {found[0]}" in proc.stderr.splitlines()
+    assert "Traceback" not in proc.stderr
+
+
 # ------------------------------------------------------------------- a faulty cluster
 @pytest.mark.slow  # a two-worker LocalCluster and two short sweeps: ~40 s
 def test_a_killed_dask_worker_loses_and_duplicates_no_sample(tmp_path: Path) -> None:

@@ -32,6 +32,7 @@ from cdrpm_ref.rotation import Array
 from .cable_effects import load_cable_effects
 from .defaults import ORIENTATION_TOLERANCE, position_tolerance
 from .elastic import check_elastic, check_step_study, read_cables
+from .geometry import geometry_warnings, refuse_zero_cables
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -241,6 +242,7 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
         else trajectory.components(0.0)
     )
     position, rotation_vector, velocity, angular_velocity = read_initial(top, start)
+    refuse_zero_cables(top, robot, position, rotation_vector, "initial.position")
     disturbance = read_disturbance(top)
     comparison = read_comparison(top, grid, robot)
     top.finish()
@@ -250,7 +252,7 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
     warnings = check_elastic(
         top, robot, gravity, cables, unstretched, pd, grid,
         np.concatenate([position, rotation_vector]), engines, engine_settings,
-        bool(comparison.step_divisions),
+        bool(comparison.step_divisions), allow_large,
     )  # fmt: skip
 
     readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
@@ -280,6 +282,7 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
         warnings=warnings,
         readings=readings,
         inputs=_inputs(p, top),
+        robot_warnings=geometry_warnings(robot, gravity, position, rotation_vector),
     )
     if readings is not None:  # every reading's overrides are checked before anything runs
         from .readings import apply_reading
@@ -303,6 +306,11 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
             )
     gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
     robot = read_robot(top, path.parent)
+    for k in ("cable_stiffness", "cable_damping"):
+        if k in top.data.get("robot", {}):
+            raise top.error(
+                f"robot.{k}", 'not for kind = "workspace": its workspaces are of rigid cables'
+            )
     study = read_workspace(top, robot, gravity)
     top.finish()
     zero = np.zeros(3)
@@ -326,6 +334,7 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
         comparison=Comparison(position_tolerance(robot), ORIENTATION_TOLERANCE, 0.0, True),
         workspace=study,
         inputs=_inputs(path, top),
+        robot_warnings=geometry_warnings(robot, gravity, None, None),
     )
 
 

@@ -5,7 +5,10 @@ EA [N] and c [N s/m] are one number or one per cable (``docs/scenarios.md``). Th
 mode (:mod:`cdrpm_ref.elastic_modal`) sets the fixed steps (:mod:`cdrpm_ref.elastic_step`):
 an engine whose ``timestep`` the file leaves unset gets the accuracy default
 ``omega_max dt <= 0.05`` (shortened to divide the interval it must reach), and a step the file
-sets above RK4's stability limit is refused with the bound in the message.
+sets above RK4's stability limit is refused with the bound in the message. The stiffest axial
+mode with every cable taut (:func:`axial_omega_max`) bounds the default too (it stays
+RK4-stable when a cable clipped at the equilibrium comes off its limit), and cables so stiff
+that a stable run would exceed the step limit are refused.
 """
 
 from __future__ import annotations
@@ -15,13 +18,21 @@ from typing import Any
 import numpy as np
 
 from bench.engines import ENGINES as ENGINE_CLASSES
-from cdrpm_ref.dynamics import Model
+from bench.limits import check_stiff_steps
+from cdrpm_ref.dynamics import Model, make_state
 from cdrpm_ref.elastic import ElasticCables, unstretched_lengths
 from cdrpm_ref.elastic_modal import ElasticModes, modal_analysis
-from cdrpm_ref.elastic_step import check_step, default_step, sampling_warning
+from cdrpm_ref.elastic_step import (
+    ACCURACY,
+    RK4_IMAGINARY_LIMIT,
+    check_step,
+    default_step,
+    sampling_warning,
+)
 from cdrpm_ref.errors import CdrpmError
+from cdrpm_ref.kinematics import jacobian_from_geometry
 from cdrpm_ref.robot import Robot
-from cdrpm_ref.rotation import Array
+from cdrpm_ref.rotation import Array, quat_to_matrix, rotvec_to_quat
 
 from .schema import Comparison, PdController, TimeGrid
 from .table import Table
@@ -99,6 +110,27 @@ def start_matrix(
     return a
 
 
+def axial_omega_max(
+    robot: Robot, gravity: Array, cables: ElasticCables, lengths: Array, pose: Array
+) -> float:
+    """Angular frequency [rad/s] of the stiffest mode of the cables' axial springs alone, every
+    cable taut and inside its limits, about ``pose`` (6,) ``[position [m]; rotation vector
+    [rad]]``: the square root of the largest eigenvalue of ``M^-1 J^T diag(EA / l) J``, with
+    ``l`` the winch lengths (n,) [m] and M with the plant's cable mass.
+
+    A modal analysis at an equilibrium leaves out the cables clipped at ``tension_max`` (they
+    carry no stiffness there); the first motion off the limit brings their EA back. This
+    bound holds wherever the platform goes near ``pose``.
+    """
+    quat = rotvec_to_quat(pose[3:])
+    jac = jacobian_from_geometry(robot.geometry(pose[:3], quat_to_matrix(quat)))
+    ea, _ = cables.per_cable(robot.n_cables)
+    springs = jac.T @ ((ea / np.asarray(lengths))[:, None] * jac)
+    mass = Model(robot, gravity).mass_matrix(make_state(pose[:3], quat, np.zeros(3), np.zeros(3)))
+    largest = float(np.linalg.eigvals(np.linalg.solve(mass, springs)).real.max())
+    return float(np.sqrt(max(0.0, largest)))
+
+
 def check_elastic(
     top: Table,
     robot: Robot,
@@ -111,6 +143,7 @@ def check_elastic(
     engines: tuple[str, ...],
     settings: dict[str, dict[str, Any]],
     step_study: bool = False,
+    allow_large: bool = False,
 ) -> tuple[str, ...]:
     """The checks of elastic cables against the rest of the file, and their fixed steps.
 
@@ -124,7 +157,10 @@ def check_elastic(
 
     Raises:
         ScenarioError: ``unstretched_lengths`` or ``winch = "position"`` with rigid cables,
-            winch lengths that hold no equilibrium, or a step above the stability limit.
+            winch lengths that hold no equilibrium, a step above the stability limit, or a
+            ``cable_stiffness`` so high that a stable fixed-step run over ``time.duration``
+            would need more steps than the limit in force (:func:`axial_omega_max`,
+            ``bench/limits.py``).
     """
     if cables is None:
         if unstretched is not None:
@@ -156,7 +192,20 @@ def check_elastic(
         matrices = [start_matrix(p, gravity, cables, lengths, pose) for p in plants]
     eigenvalues = np.concatenate([np.linalg.eigvals(a) for a in matrices])
     omega_max = float(np.abs(eigenvalues).max())
+    axial = max(axial_omega_max(p, gravity, cables, lengths, pose) for p in plants)
+    check_stiff_steps(
+        top.file,
+        "robot.cable_stiffness",
+        grid.duration * axial / RK4_IMAGINARY_LIMIT,
+        allow_large,
+        f"{float(np.max(cables.per_cable(robot.n_cables)[0])):g} N: the stiffest axial mode "
+        f"({axial:.3g} rad/s, every cable taut) needs a step below "
+        f"{RK4_IMAGINARY_LIMIT / axial:.3g} s for RK4's stability; over time.duration = "
+        f"{grid.duration:g} s that",
+    )
     interval = grid.sample_dt if pd is None else min(grid.sample_dt, pd.control_period)
+    # the accuracy default (omega dt <= 0.05) for this omega is RK4-stable for the axial bound
+    resolved = axial * ACCURACY / RK4_IMAGINARY_LIMIT
     given = top.data.get("engines")
     for name in engines:
         if "timestep" not in settings[name]:
@@ -165,8 +214,9 @@ def check_elastic(
             step_study and name == "reference"
         )
         user = isinstance(given, dict) and "timestep" in given.get(name, {})
-        if not user:
-            settings[name] = {**settings[name], "timestep": default_step(omega_max, interval)}
+        if not user:  # accurate for the modes, and stable for the axial springs
+            step = default_step(max(omega_max, resolved), interval)
+            settings[name] = {**settings[name], "timestep": step}
             continue
         if not rk4:
             continue

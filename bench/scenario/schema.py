@@ -310,6 +310,9 @@ class Scenario:
             when read: the scenario file first, then the robot file it names, and for a
             cable_effects study its PD scenario's inputs. Stored results are reused only for
             the same inputs (:func:`bench.provenance.results_key`).
+        robot_warnings: what is odd about the robot's geometry (coincident anchors, anchors
+            on one line, a platform outside the frame's box at the start;
+            :mod:`bench.scenario.geometry`), for the summary's ``warnings``.
     """
 
     id: str
@@ -351,6 +354,7 @@ class Scenario:
     readings: Any = None
     cable_effects: CableEffectsStudy | None = None
     inputs: tuple[tuple[Path, str], ...] = ()
+    robot_warnings: tuple[str, ...] = ()
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""

@@ -20,6 +20,7 @@ from bench.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
 from bench.engines import ENGINES as ENGINE_CLASSES
 from bench.engines.base import SettingError
 from bench.inputs import read_toml
+from bench.limits import check_grid_points
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
@@ -158,6 +159,14 @@ def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]
         raise ScenarioError(str(path), "robot", "missing, expected a [robot] table")
     if "file" in base:
         raise ScenarioError(str(path), "robot.file", "a robot file cannot name another one")
+    for k in ("cable_stiffness", "cable_damping"):  # read from the scenario's table only
+        if k in base:
+            raise ScenarioError(
+                str(path),
+                f"robot.{k}",
+                "not in a robot file (the robot's rigid description): give it in the "
+                "scenario's [robot] table, beside file",
+            )
     return str(path), base
 
 
@@ -543,6 +552,9 @@ def read_workspace(top: Table, robot: Robot, gravity: Array) -> WorkspaceStudy:
     moment_length = table.number("moment_length", None, positive=True, unit="m")
     allow_large = table.boolean("allow_large", False)
     table.finish()
+    poses = len(orientations) * x[2] * y[2] * z[2]  # Python ints: no overflow, no allocation
+    shape = f"{len(orientations)} orientations x {x[2]} x {y[2]} x {z[2]} positions"
+    check_grid_points(top.file, "workspace", poses, allow_large, shape)
     study = WorkspaceStudy(
         wrench_min=lo,
         wrench_max=hi,
