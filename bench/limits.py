@@ -73,6 +73,8 @@ def _check(file: str, key: str, name: str, value: float, allow_large: bool, deta
     amount = _shown(value)
     if allow_large:
         hint = "even with allow_large = true"
+    elif value > limit.large:
+        hint = f"and above {limit.large:.3g}, the limit even with allow_large = true"
     else:
         hint = f"allow_large = true raises it to {limit.large:.3g}"
     raise ScenarioError(

@@ -83,14 +83,23 @@ def test_defaults_gravity_alone_and_the_robots_moment_length(tmp_path: Path) -> 
 
 
 def test_a_large_grid_needs_allow_large(tmp_path: Path) -> None:
-    text = SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 5000]")
-    text = text.replace("y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 5000]")
-    with pytest.raises(ScenarioError) as info:
+    """3e6 poses: over the limit of 1e6, within the large one of 1e8 (bench/limits.py)."""
+    text = SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 1000]")
+    text = text.replace("y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 500]")
+    with pytest.raises(ScenarioError, match=r"3e\+06 poses of the workspace grid") as info:
         load_scenario(write(tmp_path, text))
-    assert info.value.key == "workspace.allow_large"
+    assert info.value.key == "workspace"
     s = load_scenario(write(tmp_path, text + "allow_large = true\n"))
     assert s.workspace is not None
-    assert len(s.workspace.grid()) == 2 * 5000 * 5000 * 3
+    assert len(s.workspace.grid()) == 2 * 1000 * 500 * 3
+
+
+def test_a_grid_over_the_large_limit_is_refused_even_with_allow_large(tmp_path: Path) -> None:
+    """1.5e8 poses, over 1e8: refused with allow_large too, before any pose is made."""
+    text = SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 5000]")
+    text = text.replace("y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 5000]")
+    with pytest.raises(ScenarioError, match=r"1.5e\+08 poses .*\(even with allow_large"):
+        load_scenario(write(tmp_path, text + "allow_large = true\n"))
 
 
 BAD = [
@@ -113,8 +122,8 @@ BAD = [
         SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 5000]").replace(
             "y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 5000]"
         ),
-        "workspace.allow_large",
-        "more than",
+        "workspace",
+        "1.5e+08 poses of the workspace grid",
     ),
     (SMALL + "orientations_deg = 1\n", "workspace.orientations_deg", "unknown key"),
     (SMALL + "moment_length = -1.0\n", "workspace.moment_length", "must be > 0"),
