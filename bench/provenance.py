@@ -123,14 +123,20 @@ def results_key(inputs: tuple[tuple[Path, str], ...]) -> str:
         keeps its results), this package's version, the Python version, the versions of the
         libraries of :data:`LIBRARIES` and the digest of the code (:func:`code_sha256`).
     """
-    record = {
-        "inputs": [digest for _, digest in inputs],
+    record = {"inputs": [digest for _, digest in inputs], **_making()}
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
+
+
+@functools.cache
+def _making() -> dict[str, Any]:
+    """The package's, Python's and the libraries' versions and the code's digest: what makes
+    the results besides their inputs (read once per process)."""
+    return {
         "package": versions(("cdrpm-bench",))["cdrpm-bench"],
         "python": platform.python_version(),
         "libraries": versions(),
         "code": code_sha256(),
     }
-    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()
 
 
 def provenance(extra_packages: tuple[str, ...] = ()) -> dict[str, Any]:
