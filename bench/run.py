@@ -80,6 +80,6 @@ def run_scenario(
     summary["provenance"] = provenance()
     summary["passed"] = passed
     write_atomic(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
-    for line in warnings:
+    for line in scenario.robot_warnings:  # the others are the summary's and the report's
         print(f"cdrpm-bench: warning: {scenario.id}: {line}", file=sys.stderr, flush=True)
     return summary
