@@ -394,6 +394,70 @@ def test_ctrl_c_exits_130_says_what_is_stored_and_resumes(tmp_path: Path) -> Non
     assert (folder / "reference.csv").stat().st_mtime_ns == stamp, "the stored run is reused"
 
 
+# ------------------------------------------------------------------- no traceback
+def _runaway(folder: Path) -> Path:
+    """A real input on which the reference engine raises: released at 1e300 m/s, its RK4
+    state overflows in the first step (massless cables: no second reference run)."""
+    return _open_loop_file(
+        folder,
+        duration=0.01,
+        engines={"reference": {"method": "RK4", "timestep": 0.001}},
+        **{"robot.cable_density": 0.0, "initial.velocity": [1e300, 0.0, 0.0]},
+    )
+
+
+def test_an_engine_failure_is_one_line_naming_its_traceback_file(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    proc = cdrpm(str(_runaway(tmp_path)), "--out", str(out))
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    details = out / "results" / "six" / "reference.traceback.txt"
+    assert lines[0] == (
+        "cdrpm-bench: six: engine reference failed: IntegrationError: reference RK4: "
+        f"non-finite state (in summary.json; traceback in {details})"
+    )
+    assert details.read_text().startswith("Traceback (most recent call last):")
+    assert "IntegrationError: reference RK4: non-finite state" in details.read_text()
+    summary = json.loads((out / "results" / "six" / "summary.json").read_text())
+    assert summary["engines"]["reference"]["error"].startswith("IntegrationError")
+    assert summary["passed"] is False
+    # CDRPM_TRACEBACK=1 shows it on stderr as well
+    shown = subprocess.run(
+        [str(CLI), "run", str(_runaway(tmp_path)), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "CDRPM_TRACEBACK": "1"},
+    )
+    assert shown.returncode == 1
+    assert "Traceback (most recent call last):" in shown.stderr
+
+
+def test_an_unexpected_error_of_another_command_is_one_line_naming_its_file(
+    tmp_path: Path,
+) -> None:
+    """``mjcf --out`` below a plain file: the OSError is no bad input the command checks, so
+    it is an unexpected error: one line, exit 1, the traceback in a temporary file."""
+    (tmp_path / "plain").write_text("a file\n")
+    scenario = _open_loop_file(tmp_path / "s")
+    proc = subprocess.run(
+        [str(CLI), "mjcf", str(scenario), "--out", str(tmp_path / "plain" / "model")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "TMPDIR": str(tmp_path)},
+    )
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("cdrpm-bench: unexpected error: NotADirectoryError: ")
+    written = sorted(tmp_path.glob("cdrpm-bench-*.traceback.txt"))
+    assert len(written) == 1
+    assert lines[0].endswith(f"(traceback in {written[0]})")
+    assert "NotADirectoryError" in written[0].read_text()
+
+
 # ---------------------------------------------------------------- degenerate robots
 def test_open_loop_runs_a_degenerate_robot_with_a_warning(tmp_path: Path) -> None:
     scenario = _open_loop_file(
@@ -417,6 +481,41 @@ def test_open_loop_on_a_sound_robot_has_no_warning(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
     assert summary["warnings"] == []
+
+
+_PRESET_FRAME = [[sx, sy, sz] for sx in (1.0, -1.0) for sy in (2.0, -2.0) for sz in (1.0, -1.0)]
+
+
+@pytest.mark.parametrize(
+    ("change", "warning"),
+    [
+        (
+            {"robot.frame_anchors": [_PRESET_FRAME[0], *_PRESET_FRAME[:7]]},
+            "robot.frame_anchors: cables 1 and 2: their frame anchors coincide",
+        ),
+        (
+            {"initial.position": [1.5, 0.0, 0.0]},
+            "initial.position: at the initial pose 8 platform anchor(s) lie outside the box of "
+            "the frame anchors ([-1, -2, -1] to [1, 2, 1] m, extended along gravity)",
+        ),
+        (
+            {"robot.frame_anchors": [[0.0, 0.0, 0.5 * k - 2.0] for k in range(8)]},
+            "robot.frame_anchors: every anchor lies on one line",
+        ),
+    ],
+    ids=["coincident frame anchors", "platform outside the frame", "frame anchors on a line"],
+)
+def test_an_odd_robot_runs_with_a_warning_in_the_summary_and_on_stderr(
+    change: dict[str, object], warning: str, tmp_path: Path
+) -> None:
+    scenario = _open_loop_file(tmp_path, duration=0.02, engines=["reference"], **change)
+    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    assert proc.returncode in (0, 1), proc.stderr  # it runs; its comparisons are its own
+    summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
+    found = [w for w in summary["warnings"] if w.startswith(warning)]
+    assert len(found) == 1, summary["warnings"]
+    assert f"cdrpm-bench: warning: six: {found[0]}" in proc.stderr.splitlines()
+    assert "Traceback" not in proc.stderr
 
 
 # ------------------------------------------------------------------- a faulty cluster

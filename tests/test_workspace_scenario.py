@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +18,7 @@ import pytest
 from bench.cases import workspace as case
 from bench.cases.options import RunOptions
 from bench.scenario import SCENARIO_ROOT, ScenarioError, find_scenarios, load_scenario
-from cdrpm_ref.workspaces.geometric import CRITERIA, MarginTable
+from cdrpm_ref.workspaces.geometric import CRITERIA
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"
 
@@ -82,14 +83,23 @@ def test_defaults_gravity_alone_and_the_robots_moment_length(tmp_path: Path) -> 
 
 
 def test_a_large_grid_needs_allow_large(tmp_path: Path) -> None:
-    text = SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 5000]")
-    text = text.replace("y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 5000]")
-    with pytest.raises(ScenarioError) as info:
+    """3e6 poses: over the limit of 1e6, within the large one of 1e8 (bench/scenario/limits.py)."""
+    text = SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 1000]")
+    text = text.replace("y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 500]")
+    with pytest.raises(ScenarioError, match=r"3e\+06 poses of the workspace grid") as info:
         load_scenario(write(tmp_path, text))
-    assert info.value.key == "workspace.allow_large"
+    assert info.value.key == "workspace"
     s = load_scenario(write(tmp_path, text + "allow_large = true\n"))
     assert s.workspace is not None
-    assert len(s.workspace.grid()) == 2 * 5000 * 5000 * 3
+    assert len(s.workspace.grid()) == 2 * 1000 * 500 * 3
+
+
+def test_a_grid_over_the_large_limit_is_refused_even_with_allow_large(tmp_path: Path) -> None:
+    """1.5e8 poses, over 1e8: refused with allow_large too, before any pose is made."""
+    text = SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 5000]")
+    text = text.replace("y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 5000]")
+    with pytest.raises(ScenarioError, match=r"1.5e\+08 poses .*\(even with allow_large"):
+        load_scenario(write(tmp_path, text + "allow_large = true\n"))
 
 
 BAD = [
@@ -112,8 +122,8 @@ BAD = [
         SMALL.replace("x = [-0.9, 0.9, 3]", "x = [-0.9, 0.9, 5000]").replace(
             "y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 5000]"
         ),
-        "workspace.allow_large",
-        "more than",
+        "workspace",
+        "1.5e+08 poses of the workspace grid",
     ),
     (SMALL + "orientations_deg = 1\n", "workspace.orientations_deg", "unknown key"),
     (SMALL + "moment_length = -1.0\n", "workspace.moment_length", "must be > 0"),
@@ -219,8 +229,8 @@ def _interrupt_after(monkeypatch: pytest.MonkeyPatch, target: Any, name: str, ca
     original = getattr(target, name)
     count = {"n": 0}
 
-    def save(self: Any, path: Path) -> None:
-        original(self, path)
+    def save(*args: Any) -> None:
+        original(*args)
         count["n"] += 1
         if count["n"] >= calls:
             raise KeyboardInterrupt
@@ -237,19 +247,18 @@ def test_an_interrupted_run_resumes_to_the_same_table(
     folder.mkdir(parents=True)
     options = RunOptions(folder=folder)
     with monkeypatch.context() as m:  # stopped in the geometric method
-        _interrupt_after(m, MarginTable, "save", 2)
+        _interrupt_after(m, case, "save_margins", 2)
         with pytest.raises(KeyboardInterrupt):
             case.run(s, options, chunk_size=16, lp_chunk_size=16)
-    stored = MarginTable.load(folder / case.MARGIN_STORE)
-    assert stored is not None
-    assert stored.done == 32
+    with np.load(folder / case.MARGIN_STORE) as data:
+        assert int(data["done"]) == 32
     with monkeypatch.context() as m:  # then in the LP method
         _interrupt_after(m, case.LpStore, "save", 3)
         with pytest.raises(KeyboardInterrupt):
             case.run(s, options, chunk_size=16, lp_chunk_size=16)
     assert not (folder / case.CSV_FILE).exists()
     with np.load(folder / case.LP_STORE) as data:
-        assert json.loads(str(data["meta"]))["done"] == 48
+        assert int(data["done"]) == 48
     resumed = cli("run", str(path), "--out", str(tmp_path), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     fresh = cli("run", str(path), "--out", str(tmp_path / "fresh"), cwd=tmp_path)
@@ -260,6 +269,61 @@ def test_an_interrupted_run_resumes_to_the_same_table(
     again = cli("run", str(path), "--out", str(tmp_path), "--fresh", cwd=tmp_path)
     assert again.returncode == 0
     assert (folder / case.CSV_FILE).read_bytes() == a
+
+
+@pytest.fixture(scope="module")
+def clean_workspace(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The small workspace file and the results folder of an undisturbed run of it."""
+    root = tmp_path_factory.mktemp("clean_workspace")
+    path = write(root, SMALL)
+    proc = cli("run", str(path), "--out", str(root / "out"), cwd=root)
+    assert proc.returncode == 0, proc.stderr
+    return path, root / "out"
+
+
+def _edited(path: Path) -> None:
+    """One margin or LP flag changed, the file still a valid ``.npz`` with its meta."""
+    with np.load(path) as data:
+        arrays = {name: np.array(data[name]) for name in data.files}
+    name = next(n for n in arrays if n.startswith(("margin_", "flag_")))
+    arrays[name] = arrays[name].copy()
+    arrays[name][0] = 1 - arrays[name][0] if arrays[name].dtype == bool else arrays[name][0] + 1
+    np.savez(path, **arrays)  # type: ignore[arg-type]
+
+
+_DAMAGES = {
+    "truncated": lambda p: p.write_bytes(p.read_bytes()[: p.stat().st_size // 2]),
+    "empty": lambda p: p.write_bytes(b""),
+    "byte flipped": lambda p: p.write_bytes(
+        (lambda b: b[: len(b) // 2] + bytes([b[len(b) // 2] ^ 0x01]) + b[len(b) // 2 + 1 :])(
+            p.read_bytes()
+        )
+    ),
+    "edited": _edited,
+}
+
+
+@pytest.mark.parametrize("store", [case.MARGIN_STORE, case.LP_STORE])
+@pytest.mark.parametrize("damage", list(_DAMAGES))
+def test_a_damaged_workspace_store_is_reported_and_recomputed(
+    store: str, damage: str, clean_workspace: tuple[Path, Path], tmp_path: Path
+) -> None:
+    """A truncated, empty, byte-flipped or edited store: one line, computed again, the clean
+    run's table; the rerun after that reuses the stores silently."""
+    path, clean = clean_workspace
+    out = tmp_path / "out"
+    shutil.copytree(clean, out)
+    table = (clean / "results" / "ws" / case.CSV_FILE).read_bytes()
+    target = out / "results" / "ws" / store
+    _DAMAGES[damage](target)
+    proc = cli("run", str(path), "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert f"damaged, recomputing: {target}" in proc.stderr
+    assert (out / "results" / "ws" / case.CSV_FILE).read_bytes() == table
+    if damage == "truncated":
+        again = cli("run", str(path), "--out", str(out), cwd=tmp_path)
+        assert again.returncode == 0, again.stderr
+        assert "damaged" not in again.stderr
 
 
 @pytest.mark.slow

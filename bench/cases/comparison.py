@@ -3,7 +3,7 @@ kinds that simulate engine by engine (open loop, PD).
 
 A kind gives its per-engine loop (a :data:`Simulate` function: drive an engine, already
 loaded with the plant robot, through the scenario) and, optionally, metrics per run. This
-module makes the engines, reuses stored runs of an unchanged scenario file, adds the
+module makes the engines, reuses stored runs of unchanged inputs, adds the
 massless reference run where an engine carries no cable mass, stores every run
 (:mod:`bench.store.results`), compares each engine with its reference, and measures the effect and
 the inertia of the cables.
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import sys
 import time
-import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -25,6 +24,7 @@ from bench.cases.options import RunOptions
 from bench.cases.progress import progress_bar
 from bench.engines import ENGINES, make_engine
 from bench.engines.base import Engine
+from bench.runner.exits import write_traceback
 from bench.scenario import Scenario
 from bench.store.results import EngineRun, compare, load_run_verified, write_run
 from cdrpm_ref import Robot
@@ -142,18 +142,26 @@ def run_engines(
         stored = (
             None
             if options.fresh
-            else load_run_verified(folder, name, options.digest, n, robot.n_cables)
+            else load_run_verified(folder, name, options.key, n, robot.n_cables)
         )
         if stored is not None:
             runs[name] = stored
             continue
         plant = robot.replace(cable_density=0.0) if name == MASSLESS else robot
+        details = folder / f"{name}.traceback.txt"
         try:
             runs[name] = simulate_engine(scenario, name, plant, simulate)
+            details.unlink(missing_ok=True)  # of an earlier run that failed
         except Exception as exc:  # a solver failure is recorded, the other engines go on
             runs[name] = _failed(scenario, name, exc)
-            traceback.print_exc(file=sys.stderr)
-        write_run(folder, plant, runs[name], options.digest)
+            where = write_traceback(exc, folder, details.name)
+            print(
+                f"cdrpm-bench: {scenario.id}: engine {name} failed: {runs[name].error}"
+                f" (in summary.json; traceback in {where})".splitlines()[0],
+                file=sys.stderr,
+                flush=True,
+            )
+        write_run(folder, plant, runs[name], options.digest, options.key)
     comparisons: dict[str, Any] = {}
     cmp = scenario.comparison
     for name in names:

@@ -43,8 +43,9 @@ from bench.cases.tolerance import (
 from bench.scenario import Scenario
 from bench.scenario.readings import READING_FIELDS, Reading, apply_reading
 from bench.scenario.schema import BISECTIONS
+from bench.store.provenance import results_key
 from bench.store.results import write_atomic
-from bench.store.storage import cached_json, sha256
+from bench.store.storage import cached_json
 from cdrpm_ref.rigid.pairings import SIGN_FLIPS, permutation_of_signs, platform_anchors, screen
 
 #: Smallest feasibility margin [N] for a pairing to count as holding the platform (a margin
@@ -132,7 +133,7 @@ def _pairings(scenario: Scenario, folder: Path) -> dict[str, Any]:
             "worst": [entry(i) for i in order[::-1][:k]],
         }
 
-    key = f"{sha256(scenario.path.read_bytes())} {k} {MARGIN_MIN}"
+    key = f"{results_key(scenario.inputs)} {k} {MARGIN_MIN}"
     result: dict[str, Any] = cached_json(folder / "pairings.json", key, compute)
     return result
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from bench.scenario.degenerate import refuse_degenerate
 from bench.scenario.desired import SinusoidTrajectory
-from bench.scenario.inputs import read_toml
+from bench.scenario.inputs import file_sha256, read_toml
 from bench.scenario.limits import check_scenario
 from cdrpm_ref.rigid.dynamics import make_state
 from cdrpm_ref.rotation import Array, rotvec_to_quat
@@ -35,6 +35,7 @@ from cdrpm_ref.rotation import Array, rotvec_to_quat
 from .cable_effects import load_cable_effects
 from .defaults import ORIENTATION_TOLERANCE, position_tolerance
 from .elastic import check_elastic, check_step_study, read_cables
+from .geometry import geometry_warnings, refuse_zero_cables
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -61,6 +62,7 @@ from .sections import (
     read_tolerance,
     read_trajectory,
     read_workspace,
+    robot_file,
 )
 from .table import ScenarioError, Table, readonly
 
@@ -133,11 +135,22 @@ def _display(path: Path) -> str:
     return str(path)
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def _inputs(path: Path, top: Table) -> tuple[tuple[Path, str], ...]:
+    """The scenario file and the robot file it names, each with its digest (both already
+    read and checked)."""
+    named = robot_file(top, path.parent)
+    files = (path,) if named is None else (path, named)
+    return tuple((f, file_sha256(f)) for f in files)
+
+
+def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
     """Read, validate and build one scenario file.
 
     Args:
         path: a ``.toml`` file following ``docs/scenarios.md``.
+        within: the cable_effects files whose ``pd_scenario`` led here, outermost first
+            (empty for a file named by the user); a file that leads back to one of them is
+            refused.
 
     Returns:
         The frozen scenario, with the robot built and every default applied.
@@ -151,7 +164,7 @@ def load_scenario(path: str | Path) -> Scenario:
     data = read_toml(p, file)  # UTF-8 TOML from a regular file, refused on one line otherwise
     top = Table(file, "", data)
     if data.get("kind") == "cable_effects":
-        return load_cable_effects(p, top, scenario_id(p), load_scenario)
+        return load_cable_effects(p, top, scenario_id(p), load_scenario, within)
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)
@@ -232,6 +245,7 @@ def load_scenario(path: str | Path) -> Scenario:
         else trajectory.components(0.0)
     )
     position, rotation_vector, velocity, angular_velocity = read_initial(top, start)
+    refuse_zero_cables(top, robot, position, rotation_vector, "initial.position")
     disturbance = read_disturbance(top)
     comparison = read_comparison(top, grid, robot)
     top.finish()
@@ -243,6 +257,7 @@ def load_scenario(path: str | Path) -> Scenario:
         np.concatenate([position, rotation_vector]),
         make_state(position, rotvec_to_quat(rotation_vector), velocity, angular_velocity),
         disturbance, comparison, engines, engine_settings, bool(comparison.step_divisions),
+        allow_large,
     )  # fmt: skip
 
     readonly(gravity, position, rotation_vector, velocity, angular_velocity, disturbance)
@@ -272,6 +287,8 @@ def load_scenario(path: str | Path) -> Scenario:
         warnings=warnings,
         readings=readings,
         fixed_step=fixed_step,
+        inputs=_inputs(p, top),
+        robot_warnings=geometry_warnings(robot, gravity, position, rotation_vector),
     )
     if readings is not None:  # every reading's overrides are checked before anything runs
         from .readings import apply_reading
@@ -295,6 +312,11 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
             )
     gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
     robot = read_robot(top, path.parent)
+    for k in ("cable_stiffness", "cable_damping"):
+        if k in top.data.get("robot", {}):
+            raise top.error(
+                f"robot.{k}", 'not for kind = "workspace": its workspaces are of rigid cables'
+            )
     study = read_workspace(top, robot, gravity)
     top.finish()
     zero = np.zeros(3)
@@ -317,6 +339,8 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
         engine_settings={},
         comparison=Comparison(position_tolerance(robot), ORIENTATION_TOLERANCE, 0.0, True),
         workspace=study,
+        inputs=_inputs(path, top),
+        robot_warnings=geometry_warnings(robot, gravity, None, None),
     )
 
 

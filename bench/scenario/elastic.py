@@ -7,7 +7,10 @@ an engine whose ``timestep`` the file leaves unset gets the accuracy default
 ``omega_max dt <= 0.05`` (shortened to divide the interval it must reach), halved on an open
 loop on held winches until the error estimated through its slack events is within half the
 comparison's tolerances (:func:`cdrpm_ref.elasticity.step.slack_step`), and a step the file sets
-above RK4's stability limit is refused with the bound in the message.
+above RK4's stability limit is refused with the bound in the message. The stiffest axial
+mode with every cable taut (:func:`axial_omega_max`) bounds the default too (it stays
+RK4-stable when a cable clipped at the equilibrium comes off its limit), and cables so stiff
+that a stable run would exceed the step limit are refused.
 """
 
 from __future__ import annotations
@@ -17,9 +20,12 @@ from typing import Any
 import numpy as np
 
 from bench.engines import ENGINES as ENGINE_CLASSES
+from bench.scenario.limits import check_stiff_steps
 from cdrpm_ref.elasticity.law import ElasticCables, unstretched_lengths
 from cdrpm_ref.elasticity.modal import ElasticModes, modal_analysis
 from cdrpm_ref.elasticity.step import (
+    ACCURACY,
+    RK4_IMAGINARY_LIMIT,
     SLACK_FRACTION,
     SlackStep,
     check_step,
@@ -28,9 +34,10 @@ from cdrpm_ref.elasticity.step import (
     slack_step,
 )
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.rigid.dynamics import Model
+from cdrpm_ref.rigid.dynamics import Model, make_state
+from cdrpm_ref.rigid.kinematics import jacobian_from_geometry
 from cdrpm_ref.rigid.robot import Robot
-from cdrpm_ref.rotation import Array
+from cdrpm_ref.rotation import Array, quat_to_matrix, rotvec_to_quat
 
 from .schema import Comparison, PdController, TimeGrid
 from .table import Table
@@ -108,6 +115,27 @@ def start_matrix(
     return a
 
 
+def axial_omega_max(
+    robot: Robot, gravity: Array, cables: ElasticCables, lengths: Array, pose: Array
+) -> float:
+    """Angular frequency [rad/s] of the stiffest mode of the cables' axial springs alone, every
+    cable taut and inside its limits, about ``pose`` (6,) ``[position [m]; rotation vector
+    [rad]]``: the square root of the largest eigenvalue of ``M^-1 J^T diag(EA / l) J``, with
+    ``l`` the winch lengths (n,) [m] and M with the plant's cable mass.
+
+    A modal analysis at an equilibrium leaves out the cables clipped at ``tension_max`` (they
+    carry no stiffness there); the first motion off the limit brings their EA back. This
+    bound holds wherever the platform goes near ``pose``.
+    """
+    quat = rotvec_to_quat(pose[3:])
+    jac = jacobian_from_geometry(robot.geometry(pose[:3], quat_to_matrix(quat)))
+    ea, _ = cables.per_cable(robot.n_cables)
+    springs = jac.T @ ((ea / np.asarray(lengths))[:, None] * jac)
+    mass = Model(robot, gravity).mass_matrix(make_state(pose[:3], quat, np.zeros(3), np.zeros(3)))
+    largest = float(np.linalg.eigvals(np.linalg.solve(mass, springs)).real.max())
+    return float(np.sqrt(max(0.0, largest)))
+
+
 def check_elastic(
     top: Table,
     robot: Robot,
@@ -123,6 +151,7 @@ def check_elastic(
     engines: tuple[str, ...],
     settings: dict[str, dict[str, Any]],
     step_study: bool = False,
+    allow_large: bool = False,
 ) -> tuple[tuple[str, ...], SlackStep | None]:
     """The checks of elastic cables against the rest of the file, and their fixed steps.
 
@@ -149,6 +178,7 @@ def check_elastic(
         engines: the engines that run.
         settings: their resolved settings, by name (defaults filled in place).
         step_study: whether the file has ``comparison.step_divisions``.
+        allow_large: whether the file allows large runs (the step limit in force).
 
     Returns:
         The warnings for the summary (a ``sample_dt`` coarser than ``1 / (4 f_max)``), and
@@ -156,7 +186,10 @@ def check_elastic(
 
     Raises:
         ScenarioError: ``unstretched_lengths`` or ``winch = "position"`` with rigid cables,
-            winch lengths that hold no equilibrium, or a step above the stability limit.
+            winch lengths that hold no equilibrium, a step above the stability limit, or a
+            ``cable_stiffness`` so high that a stable fixed-step run over ``time.duration``
+            would need more steps than the limit in force (:func:`axial_omega_max`,
+            ``bench/scenario/limits.py``).
     """
     if cables is None:
         if unstretched is not None:
@@ -188,7 +221,20 @@ def check_elastic(
         matrices = [start_matrix(p, gravity, cables, lengths, pose) for p in plants]
     eigenvalues = np.concatenate([np.linalg.eigvals(a) for a in matrices])
     omega_max = float(np.abs(eigenvalues).max())
+    axial = max(axial_omega_max(p, gravity, cables, lengths, pose) for p in plants)
+    check_stiff_steps(
+        top.file,
+        "robot.cable_stiffness",
+        grid.duration * axial / RK4_IMAGINARY_LIMIT,
+        allow_large,
+        f"{float(np.max(cables.per_cable(robot.n_cables)[0])):g} N: the stiffest axial mode "
+        f"({axial:.3g} rad/s, every cable taut) needs a step below "
+        f"{RK4_IMAGINARY_LIMIT / axial:.3g} s for RK4's stability; over time.duration = "
+        f"{grid.duration:g} s that",
+    )
     interval = grid.sample_dt if pd is None else min(grid.sample_dt, pd.control_period)
+    # the accuracy default (omega dt <= 0.05) for this omega is RK4-stable for the axial bound
+    resolved = axial * ACCURACY / RK4_IMAGINARY_LIMIT
     given = top.data.get("engines")
     rk4: dict[str, bool] = {}
     unset: list[str] = []
@@ -207,7 +253,8 @@ def check_elastic(
             check_step(float(settings[name]["timestep"]), eigenvalues, "timestep")
         except CdrpmError as exc:
             raise top.error(f"engines.{name}.timestep", str(exc).partition(": ")[2]) from None
-    step = default_step(omega_max, interval)
+    # accurate for the modes, and stable for the axial springs
+    step = default_step(max(omega_max, resolved), interval)
     estimate = None
     fixed = [name for name in unset if rk4[name]]
     if unstretched is not None and fixed:

@@ -318,6 +318,13 @@ class Scenario:
         cable_effects: the cable-effects study (cable_effects kind), else None.
         fixed_step: on held winches, the error estimate behind the default fixed step
             through slack events (:func:`cdrpm_ref.elasticity.step.slack_step`), else None.
+        inputs: every file read to make the scenario, each with the SHA-256 of its bytes
+            when read: the scenario file first, then the robot file it names, and for a
+            cable_effects study its PD scenario's inputs. Stored results are reused only for
+            the same inputs (:func:`bench.store.provenance.results_key`).
+        robot_warnings: what is odd about the robot's geometry (coincident anchors, anchors
+            on one line, a platform outside the frame's box at the start;
+            :mod:`bench.scenario.geometry`), for the summary's ``warnings``.
     """
 
     id: str
@@ -359,6 +366,8 @@ class Scenario:
     readings: Any = None
     cable_effects: CableEffectsStudy | None = None
     fixed_step: SlackStep | None = None
+    inputs: tuple[tuple[Path, str], ...] = ()
+    robot_warnings: tuple[str, ...] = ()
 
     def initial_state(self) -> Array:
         """(13,) state ``[g [m], q wxyz (B -> A), v [m/s], omega [rad/s]]``, all in A."""

@@ -22,6 +22,7 @@ from bench.engines.base import SettingError
 from bench.robots.names import name_problem
 from bench.scenario.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
 from bench.scenario.inputs import read_toml
+from bench.scenario.limits import check_grid_points
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
@@ -132,12 +133,25 @@ def read_robot(top: Table, folder: Path | None = None) -> Robot:
     return _build_robot(table)
 
 
+def robot_file(top: Table, folder: Path | None = None) -> Path | None:
+    """The robot file named by ``robot.file`` (relative to ``folder``, the scenario's
+    folder), or None when the ``[robot]`` table names none."""
+    table = top.table("robot", required=True)
+    return _named_file(table, folder) if table.has("file") else None
+
+
+def _named_file(table: Table, folder: Path | None) -> Path:
+    """The path of ``robot.file``, relative to ``folder`` unless absolute."""
+    path = Path(table.string("file"))
+    if not path.is_absolute() and folder is not None:
+        path = Path(os.path.normpath(folder / path))  # shown in messages: no "a/../"
+    return path
+
+
 def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]:
     """The file named by ``robot.file`` and its ``[robot]`` table."""
     name = table.string("file")
-    path = Path(name)
-    if not path.is_absolute() and folder is not None:
-        path = Path(os.path.normpath(folder / path))  # shown in messages: no "a/../"
+    path = _named_file(table, folder)
     if not path.exists():
         raise table.error("file", f"{name!r}: no such robot file ({path})")
     data = read_toml(path, str(path))  # UTF-8 TOML from a regular file, as scenario files
@@ -146,6 +160,14 @@ def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]
         raise ScenarioError(str(path), "robot", "missing, expected a [robot] table")
     if "file" in base:
         raise ScenarioError(str(path), "robot.file", "a robot file cannot name another one")
+    for k in ("cable_stiffness", "cable_damping"):  # read from the scenario's table only
+        if k in base:
+            raise ScenarioError(
+                str(path),
+                f"robot.{k}",
+                "not in a robot file (the robot's rigid description): give it in the "
+                "scenario's [robot] table, beside file",
+            )
     return str(path), base
 
 
@@ -535,6 +557,9 @@ def read_workspace(top: Table, robot: Robot, gravity: Array) -> WorkspaceStudy:
     moment_length = table.number("moment_length", None, positive=True, unit="m")
     allow_large = table.boolean("allow_large", False)
     table.finish()
+    poses = len(orientations) * x[2] * y[2] * z[2]  # Python ints: no overflow, no allocation
+    shape = f"{len(orientations)} orientations x {x[2]} x {y[2]} x {z[2]} positions"
+    check_grid_points(top.file, "workspace", poses, allow_large, shape)
     study = WorkspaceStudy(
         wrench_min=lo,
         wrench_max=hi,

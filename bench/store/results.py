@@ -92,9 +92,12 @@ def write_atomic(path: Path, text: str) -> None:
     write_text_atomic(path, text)
 
 
-def write_run(folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str = "") -> None:
+def write_run(
+    folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str = "", inputs_sha256: str = ""
+) -> None:
     """``<engine>.csv`` (the samples) and ``<engine>.json`` (the run's metadata, with the
-    SHA-256 of the CSV and of the scenario file it was run from, checked when read back)."""
+    SHA-256 of the CSV, of the scenario file it was run from, and the key of every input that
+    shaped it, :func:`bench.store.provenance.results_key`; checked when read back)."""
     lengths, rates = cable_table(robot, run.states)
     table = np.column_stack([run.t, run.states, lengths, rates, run.tensions])
     data = csv_bytes(columns(robot.n_cables), table)
@@ -108,6 +111,7 @@ def write_run(folder: Path, robot: Robot, run: EngineRun, scenario_sha256: str =
         "error": run.error,
         "csv_sha256": sha256(data),
         "scenario_sha256": scenario_sha256,
+        "inputs_sha256": inputs_sha256,
     }
     write_atomic(folder / f"{run.engine}.json", json.dumps(meta, indent=2) + "\n")
 
@@ -208,21 +212,22 @@ def compare(
 
 # -------------------------------------------------------------------------- engine runs
 def load_run_verified(
-    folder: Path, engine: str, scenario_sha256: str, n_samples: int, n_cables: int
+    folder: Path, engine: str, key: str, n_samples: int, n_cables: int
 ) -> Any | None:
-    """A stored engine run (``<engine>.csv`` and ``.json``, see :mod:`bench.store.results`) of this
-    very scenario file, verified, or None.
+    """A stored engine run (``<engine>.csv`` and ``.json``, see :mod:`bench.store.results`)
+    made from these very inputs, verified, or None.
 
     Args:
         folder: the scenario's results folder.
         engine: the engine run's name.
-        scenario_sha256: digest of the scenario file the run must come from.
+        key: the key of the inputs the run must come from (``inputs_sha256``,
+            :func:`bench.store.provenance.results_key`).
         n_samples: output samples the run must hold.
         n_cables: cables of the robot (the CSV has 14 + 3 n columns).
 
     Returns:
-        The :class:`bench.store.results.EngineRun`, or None when absent, stale (another scenario
-        file or a failed run) or damaged (reported on one line).
+        The :class:`bench.store.results.EngineRun`, or None when absent, stale (other inputs,
+        or a failed run) or damaged (reported on one line).
     """
     meta_path, csv_path = folder / f"{engine}.json", folder / f"{engine}.csv"
     if not (meta_path.exists() and csv_path.exists()):
@@ -235,9 +240,9 @@ def load_run_verified(
     if not ok:
         damaged(meta_path)
         return None
-    # a run stored before digests were recorded cannot tell its scenario file: run it again
+    # a run stored before its inputs' key was recorded cannot tell its inputs: run it again
     legacy = "csv_sha256" not in meta
-    if legacy or meta.get("scenario_sha256") != scenario_sha256 or meta.get("error") is not None:
+    if legacy or meta.get("inputs_sha256") != key or meta.get("error") is not None:
         return None
     try:
         data = csv_path.read_bytes()
