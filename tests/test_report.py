@@ -805,9 +805,8 @@ def test_scenario_sections_built_on_workers_equal_those_built_here(results: Path
     built = {}
     for jobs in (1, 2):
         report = Report(inputs)
-        with fg.deferred(jobs) as batch:
+        with fg.deferred(jobs):
             sections = scenario_sections(report, inputs.scenarios)()
-            fg.substitute(sections, batch.resolve())
         built[jobs] = (sections, report.pictures.queued())
     here, apart = built[1], built[2]
     assert [s.id for s in apart[0]] == [s.id for s in here[0]]

@@ -19,7 +19,6 @@ one section per library robot and the performance table.
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +65,7 @@ def render_html(context: dict[str, Any]) -> str:
         trim_blocks=True,
         lstrip_blocks=True,
         undefined=jinja2.StrictUndefined,
+        finalize=fg.resolved,  # a figure a worker saved is printed as its data URI
     )
     context = dict(context, css=(TEMPLATES / "report.css").read_text())
     return env.get_template("report.html.j2").render(**context).lstrip()
@@ -75,14 +75,10 @@ def build_context(inputs: Inputs, jobs: int = 1) -> dict[str, Any]:
     """Every section of the page, pictures drawn and figures saved (on ``jobs`` worker
     processes, while MuJoCo's children draw the pictures)."""
     start = time.perf_counter()
-    with fg.deferred(jobs) as batch:
+    with fg.deferred(jobs):  # ends when the workers have saved every figure
         context = _sections(inputs)
-        with ThreadPoolExecutor(1) as drawing:
-            shots = context.pop("_pictures")
-            pictures = drawing.submit(shots.draw)
-            uris = batch.resolve()
-            pictures.result()
-    context = fg.substitute(context, uris)
+        shots = context.pop("_pictures")
+        shots.draw()
     robot = context["robot"]
     if not robot.get("uri"):
         robot["reason"] = shots.failure or "not rendered"

@@ -1,7 +1,8 @@
 """The report's plots, drawn with matplotlib and returned as SVG data URIs.
 
 Every function takes plain arrays (no file reading) and returns a ``data:image/svg+xml``
-URI, so the page embeds each figure and needs no other file. Axes carry their quantity and
+URI (:data:`Uri`: the future of it while a worker saves the figure, :func:`deferred`), so
+the page embeds each figure and needs no other file. Axes carry their quantity and
 unit; times are in s, positions in m, angles in rad, forces in N.
 """
 
@@ -9,11 +10,12 @@ from __future__ import annotations
 
 import base64
 import contextlib
-import dataclasses
 import io
 import math
+import multiprocessing
 import pickle
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
 import matplotlib
@@ -105,8 +107,12 @@ def svg_uri(fig: Figure) -> str:
     return "data:image/svg+xml;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
+#: A figure's data URI, or the future of it while a worker saves it (:func:`deferred`).
+Uri = str | Future[str]
+
+
 def _save_pickled(blob: bytes) -> str:
-    """A pickled figure saved as an SVG data URI (in a worker process)."""
+    """A pickled figure saved as a data URI (in a worker process)."""
     fig = pickle.loads(blob)
     try:
         return svg_uri(fig)
@@ -114,106 +120,63 @@ def _save_pickled(blob: bytes) -> str:
         plt.close(fig)
 
 
-class FigureBatch:
-    """Figures saved on worker processes while the page is built: while a batch is open
-    (:func:`deferred`), :func:`to_uri` pickles each figure, hands it to a worker at once and
-    returns a placeholder; :meth:`resolve` waits for them all and gives each placeholder its
-    data URI. With one job, or a figure that cannot be pickled, the figure is saved here."""
-
-    def __init__(self, jobs: int) -> None:
-        self.jobs = jobs
-        self._pool: Any = None
-        self._pending: dict[str, Any] = {}
-
-    def add(self, fig: Figure) -> str:
-        """Queue a figure; returns its placeholder (a string no figure URI can equal)."""
-        _prepared(fig)
-        if self.jobs <= 1:
-            return svg_uri(fig)
-        try:
-            blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
-        except (pickle.PicklingError, TypeError, AttributeError):
-            return svg_uri(fig)
-        token = f"cdrpm-figure:{len(self._pending)}"
-        self._pending[token] = self._workers().submit(_save_pickled, blob)
-        return token
-
-    def _workers(self) -> Any:
-        if self._pool is None:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
-            context = multiprocessing.get_context("spawn")  # no fork of a threaded parent
-            self._pool = ProcessPoolExecutor(self.jobs, context)
-        return self._pool
-
-    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run ``fn(*args)`` on one of the batch's workers (a picklable function and
-        arguments); returns its future, or None with one job (the caller runs it then)."""
-        if self.jobs <= 1:
-            return None
-        return self._workers().submit(fn, *args)
-
-    def resolve(self) -> dict[str, str]:
-        """Wait for every queued figure; placeholder -> data URI."""
-        try:
-            return {token: future.result() for token, future in self._pending.items()}
-        finally:
-            self.close()
-
-    def close(self) -> None:
-        """Stop the workers (queued figures not yet saved are dropped)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-        self._pending.clear()
-
-
-_BATCH: list[FigureBatch] = []
+_POOLS: list[ProcessPoolExecutor] = []
 
 
 @contextlib.contextmanager
-def deferred(jobs: int) -> Iterator[FigureBatch]:
-    """Open a :class:`FigureBatch` for the figures made inside the block."""
-    batch = FigureBatch(jobs)
-    _BATCH.append(batch)
+def deferred(jobs: int) -> Iterator[ProcessPoolExecutor | None]:
+    """Save the figures made inside the block on ``jobs`` worker processes: :func:`saved`
+    returns a future there. Yields the pool (None with one job: figures are saved at once).
+    The block ends when every figure is saved; on an error, figures not yet saved are
+    dropped."""
+    if jobs <= 1:
+        yield None
+        return
+    # spawned, not forked: the parent runs threads (the pictures' children are waited on)
+    pool = ProcessPoolExecutor(jobs, multiprocessing.get_context("spawn"))
+    _POOLS.append(pool)
     try:
-        yield batch
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
     finally:
-        _BATCH.remove(batch)
-        batch.close()
+        _POOLS.remove(pool)
+        pool.shutdown(wait=True)
 
 
-def substitute(value: Any, uris: Mapping[str, str]) -> Any:
-    """``value`` with every placeholder replaced by its URI: strings are returned replaced;
-    dicts, lists and dataclass objects (a page's sections) are changed in place."""
-    if isinstance(value, str):
-        return uris.get(value, value)
-    if isinstance(value, dict):
-        for k, v in value.items():
-            value[k] = substitute(v, uris)
-    elif isinstance(value, list):
-        value[:] = [substitute(v, uris) for v in value]
-    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
-        for f in dataclasses.fields(value):
-            replaced = substitute(getattr(value, f.name), uris)
-            if isinstance(replaced, str):
-                object.__setattr__(value, f.name, replaced)
-    return value
+def current_pool() -> ProcessPoolExecutor | None:
+    """The worker pool of the innermost open :func:`deferred` block, if any."""
+    return _POOLS[-1] if _POOLS else None
 
 
-def current_batch() -> FigureBatch | None:
-    """The innermost open :func:`deferred` batch, if any."""
-    return _BATCH[-1] if _BATCH else None
+def saved(fig: Figure) -> Uri:
+    """Close a figure and return its data URI, or, inside :func:`deferred`, the future of it
+    (a figure that cannot be pickled is saved at once)."""
+    try:
+        _prepared(fig)
+        if _POOLS:
+            try:
+                blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                return svg_uri(fig)
+            return _POOLS[-1].submit(_save_pickled, blob)
+        return svg_uri(fig)
+    finally:
+        plt.close(fig)
 
 
 def to_uri(fig: Figure) -> str:
-    """Close a figure and return it as an SVG data URI, or, inside :func:`deferred`, as a
-    placeholder that the batch resolves."""
+    """Close a figure and return its data URI, saved at once (also inside :func:`deferred`)."""
     try:
-        return _BATCH[-1].add(fig) if _BATCH else svg_uri(fig)
+        return svg_uri(fig)
     finally:
         plt.close(fig)
+
+
+def resolved(value: Any) -> Any:
+    """``value``, or its result if it is a future (a figure saved by a worker)."""
+    return value.result() if isinstance(value, Future) else value
 
 
 def png_uri(png: bytes) -> str:
@@ -258,7 +221,7 @@ def _floor(y: Array) -> Array:
     return np.maximum(np.asarray(y, dtype=float), LOG_FLOOR)
 
 
-def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
+def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> Uri:
     """Every engine's pose against time, overlaid: x, y, z [m] and the rotation vector [rad].
 
     Args:
@@ -282,7 +245,7 @@ def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
     fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
     _fixed_layout(fig, -(-len(names) // ncol), wspace=0.3)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def differences(
@@ -290,7 +253,7 @@ def differences(
     tolerances: tuple[float | None, float | None],
     compare_until: float | None,
     title: str,
-) -> str:
+) -> Uri:
     """Differences between runs on a log scale, against time.
 
     Args:
@@ -327,10 +290,10 @@ def differences(
     fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
     _fixed_layout(fig, -(-len(names) // ncol), wspace=0.32)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
+def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> Uri:
     """Cable tensions against time: one colour per cable, one line style per engine.
 
     Args:
@@ -365,10 +328,10 @@ def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
         1.0 - 0.35 / height), fontsize=7.5, frameon=False, ncol=1,
     )  # fmt: skip
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def free_vibration(panels: Sequence[dict[str, Any]]) -> str:
+def free_vibration(panels: Sequence[dict[str, Any]]) -> Uri:
     """Fig. 4: the vertical position of G after release, with the predicted period.
 
     Args:
@@ -403,10 +366,10 @@ def free_vibration(panels: Sequence[dict[str, Any]]) -> str:
     axes[-1, 0].set_xlabel("time t [s]")
     handles, names = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, names, loc="outside lower center", ncol=4)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def cable_inertia(t: Array, tension: Array, radial: Array, title: str) -> str:
+def cable_inertia(t: Array, tension: Array, radial: Array, title: str) -> Uri:
     """Fig. 6: each cable's tension and radial inertial force, and their ratio.
 
     Args:
@@ -447,14 +410,14 @@ def cable_inertia(t: Array, tension: Array, radial: Array, title: str) -> str:
     for ax in axes:
         ax.set_xlabel("time t [s]")
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def tracking(
     errors: Mapping[str, tuple[Array, Array, Array]],
     bounds: tuple[float | None, float | None],
     title: str,
-) -> str:
+) -> Uri:
     """Closed-loop tracking errors against time, log scale, with the paper's bounds.
 
     Args:
@@ -479,7 +442,7 @@ def tracking(
     fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
     _fixed_layout(fig, -(-len(names) // ncol), wspace=0.32)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def _set_colour(name: str) -> str:
@@ -496,7 +459,7 @@ def ats(
     radii: Mapping[str, float | None],
     paper: Mapping[str, float | None],
     title: str,
-) -> str:
+) -> Uri:
     """Fig. 9: tracking error against the ATS radius, frame against platform anchors.
 
     Args:
@@ -545,10 +508,10 @@ def ats(
     ]
     fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 5))
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def ats_components(curves: Mapping[str, Mapping[str, Any]], title: str) -> str:
+def ats_components(curves: Mapping[str, Mapping[str, Any]], title: str) -> Uri:
     """Fig. 9 by component: each anchor set's error split into x, y, z [m] and r_x, r_y, r_z
     [rad], against the ATS radius.
 
@@ -580,7 +543,7 @@ def ats_components(curves: Mapping[str, Mapping[str, Any]], title: str) -> str:
             if ax.lines:
                 ax.legend(loc="upper left", ncol=3)
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def integrators(
@@ -588,7 +551,7 @@ def integrators(
     wall: Sequence[float | None],
     position: Sequence[float | None],
     orientation: Sequence[float | None],
-) -> str:
+) -> Uri:
     """IDA against the explicit integrators: difference from the baseline and wall time.
 
     Args:
@@ -621,7 +584,7 @@ def integrators(
         ax.invert_yaxis()
     handles, names = axes[0].get_legend_handles_labels()
     fig.legend(handles, names, loc="outside lower center", ncol=2)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def bars(
@@ -630,7 +593,7 @@ def bars(
     xlabel: str,
     title: str,
     log: bool = True,
-) -> str:
+) -> Uri:
     """Horizontal bars, one group per label and one bar per series.
 
     Args:
@@ -662,7 +625,7 @@ def bars(
     if len(series) > 1:
         ax.legend(loc="lower right")
     ax.set_title(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def ratios(
@@ -670,7 +633,7 @@ def ratios(
     values: Sequence[float | None],
     targets: Sequence[tuple[str, float] | None],
     title: str,
-) -> str:
+) -> Uri:
     """Performance ratios against their targets: one bar per ratio on a log axis, the target
     as a black mark, the bar green where the target is met, red where it is not, grey where
     the ratio has no target.
@@ -725,4 +688,4 @@ def ratios(
     ]
     fig.legend(handles=handles, loc="outside lower center", ncol=4)
     ax.set_title(title)
-    return to_uri(fig)
+    return saved(fig)

@@ -49,8 +49,8 @@ class Section:
         """A sub-heading."""
         self.blocks.append({"kind": "heading", "text": text})
 
-    def figure(self, uri: str, alt: str, caption: str) -> None:
-        """A figure (an SVG or PNG data URI)."""
+    def figure(self, uri: fg.Uri, alt: str, caption: str) -> None:
+        """A figure (an SVG or PNG data URI, or the future of one: :func:`fg.deferred`)."""
         self.blocks.append({"kind": "figure", "uri": uri, "alt": alt, "caption": caption})
 
     def table(self, t: dict[str, Any]) -> None:

@@ -33,7 +33,7 @@ def margin_slices(
     rows: Sequence[tuple[str, int]],
     title: str,
     paths: Mapping[str, Array] | None = None,
-) -> str:
+) -> fg.Uri:
     """Heat maps of a margin [N] on x–y slices at several z and on the x–z slice at the
     middle y, one row per orientation; the boundary (margin = 0) is drawn in black.
 
@@ -92,7 +92,7 @@ def margin_slices(
                             0.8 * span_y))  # fmt: skip
         fig.colorbar(mesh, cax=bar, label="margin [N]")
     fig.suptitle(title)
-    return fg.to_uri(fig)
+    return fg.saved(fig)
 
 
 def boundary_points(flags: Array) -> Array:

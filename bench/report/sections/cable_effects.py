@@ -31,7 +31,7 @@ def _effects(s: ScenarioResults) -> dict[str, dict[str, Any]]:
     return effects if isinstance(effects, dict) else {}
 
 
-def _figure(items: list[ScenarioResults], bounds: dict[str, float]) -> str:
+def _figure(items: list[ScenarioResults], bounds: dict[str, float]) -> fg.Uri:
     """Two panels (position, orientation): one row per robot and effect, the static offset
     and the dynamic error on a log axis, the bounds as vertical lines."""
     labels = [f"{s.summary.get('robot', s.id)} · {e}" for s in items for e in EFFECTS]
@@ -72,7 +72,7 @@ def _figure(items: list[ScenarioResults], bounds: dict[str, float]) -> str:
     handles, names = axes[1].get_legend_handles_labels()
     fig.legend(handles, names, loc="outside lower center", ncol=4, fontsize=7)
     fig.suptitle("Each cable effect: static offset at home, largest error along the PD window")
-    return fg.to_uri(fig)
+    return fg.saved(fig)
 
 
 def _bead_chain(s: ScenarioResults) -> list[dict[str, str]]:

@@ -26,7 +26,7 @@ def _elastic(report: Report) -> list[ScenarioResults]:
     return [s for s in report.inputs.scenarios if s.summary.get("cables")]
 
 
-def mode_shapes_figure(frequencies: list[float], shapes: list[list[float]], title: str) -> str:
+def mode_shapes_figure(frequencies: list[float], shapes: list[list[float]], title: str) -> fg.Uri:
     """Bars of each mode shape's six components, ``[dg [m]; dtheta [rad]]`` with
     ``phi^T M phi = 1``, each mode scaled to its largest component, one panel per mode."""
     plt = fg.plt
@@ -41,7 +41,7 @@ def mode_shapes_figure(frequencies: list[float], shapes: list[list[float]], titl
         ax.set_ylim(-1.05, 1.05)
     axes[0].set_ylabel("component / largest")
     fig.suptitle(title, fontsize=9)
-    return fg.to_uri(fig)
+    return fg.saved(fig)
 
 
 def _frequencies(sec: Section, items: list[ScenarioResults]) -> None:

@@ -105,17 +105,18 @@ def scenario_section(report: Report, s: ScenarioResults) -> Section:
 def scenario_sections(
     report: Report, scenarios: list[ScenarioResults]
 ) -> Callable[[], list[Section]]:
-    """Start :func:`scenario_section` for every scenario, on the open figure batch's workers
-    when it has them (each loads its tables, draws and saves its figures there); returns the
-    function that waits for the sections, in order, their pictures queued on ``report``."""
-    batch = fg.current_batch()
-    if batch is None or batch.jobs <= 1 or not scenarios:
+    """Start :func:`scenario_section` for every scenario, on the workers of the open
+    :func:`fg.deferred` block when there is one (each loads its tables, draws and saves its
+    figures there); returns the function that waits for the sections, in order, their
+    pictures queued on ``report``."""
+    pool = fg.current_pool()
+    if pool is None or not scenarios:
         built = [scenario_section(report, s) for s in scenarios]
         return lambda: built
     # each scenario pickled here, at once, as its folder and summary: the pool's feeder thread
     # would pickle the objects themselves later, while other sections fill their caches
     futures = [
-        batch.submit(section_apart, pickle.dumps(ScenarioResults(s.folder, s.summary)))
+        pool.submit(section_apart, pickle.dumps(ScenarioResults(s.folder, s.summary)))
         for s in scenarios
     ]
 
