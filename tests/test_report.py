@@ -246,8 +246,9 @@ def test_html_is_self_contained(report: tuple[Path, Path]) -> None:
     html = index.read_text()
     assert pdf.stat().st_size > 0
     # no external resource of any kind: every src is a data URI, no link/script/import
-    assert re.findall(r'\bsrc="(?!data:image/(?:svg\+xml|png);base64,)', html) == []
-    assert re.search(r"<link\b|<script\b|@import|url\(\s*['\"]?(?!data:)", html) is None
+    assert re.findall(r'\bsrc="(?!data:image/(?:svg\+xml,|png;base64,))', html) == []
+    # (an SVG's url(#id), %23 in its data URI, names one of its own elements)
+    assert re.search(r"<link\b|<script\b|@import|url\(\s*['\"]?(?!data:|%23)", html) is None
     assert re.search(r'href="(?!#)', html) is None, "links go to anchors on the page only"
     figures = re.findall(r'<img src="data:image/svg\+xml', html)
     assert len(figures) >= 10, f"{len(figures)} SVG figures"

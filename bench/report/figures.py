@@ -14,9 +14,11 @@ import io
 import math
 import multiprocessing
 import pickle
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
+from urllib.parse import quote
 
 import matplotlib
 
@@ -24,14 +26,34 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from markupsafe import Markup  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
+from PIL import Image  # noqa: E402  (matplotlib's own image library)
 
 from cdrpm_ref.rotation import Array  # noqa: E402
 
 #: Points per plotted line; longer series are decimated (max envelope for errors).
-MAX_POINTS = 600
+MAX_POINTS = 300
+
+#: A dashed or dotted line that turns up and down more often than every
+#: :data:`MIN_TURN_SPACING_PT` along the page and whose drawn path is more than
+#: :data:`MAX_WIGGLE` times as long as it is wide is drawn solid: it is an oscillation packed
+#: into a band, where no dash can be seen, while Chromium's PDF writes each dash as a path of
+#: its own (one such figure cost 2.0 MB of PDF, 65 kB with solid lines; ``docs/report.md``).
+MAX_WIGGLE = 3.0
+MIN_TURN_SPACING_PT = 2.0
+
+#: Dash patterns [in line widths], three times matplotlib's: every dash costs a path in
+#: Chromium's PDF, and a smooth line keeps as clear a pattern with a third of the dashes.
+plt.rcParams.update(
+    {
+        "lines.dashed_pattern": [11.1, 4.8],
+        "lines.dashdot_pattern": [19.2, 4.8, 3.0, 4.8],
+        "lines.dotted_pattern": [3.0, 4.95],
+    }
+)
 
 #: Floor of the log-scale error plots [m or rad]: exact agreement (0) is drawn here.
 LOG_FLOOR = 1e-17
@@ -56,6 +78,9 @@ plt.rcParams.update(
         "axes.spines.top": False,
         "axes.spines.right": False,
         "svg.fonttype": "none",
+        # the one font the page and the PDF have (fonts-dejavu-core): a short font-family in
+        # each of the SVG's text elements
+        "font.sans-serif": ["DejaVu Sans"],
         "svg.hashsalt": "cdrpm-bench",
         "lines.linewidth": 1.2,
     }
@@ -90,21 +115,191 @@ def _power_of_ten(value: float, _pos: int | None = None) -> str:
 _POWER_OF_TEN = FuncFormatter(_power_of_ten)
 
 
+def _drawn(line: Line2D) -> Array:
+    """A line's points as drawn (display units), at the figure's current layout."""
+    ax = line.axes
+    if ax is not None:
+        ax.viewLim  # noqa: B018  (brings the limits up to date for the transform)
+    xy = line.get_transform().transform(line.get_xydata())
+    return xy[np.all(np.isfinite(xy), axis=1)]
+
+
+def wiggle(line: Line2D) -> float:
+    """How many times longer a line's drawn path is than its horizontal extent (1 for a
+    horizontal line, about 1 to 2 for a smooth curve; 0 for a line with no extent)."""
+    xy = _drawn(line)
+    if len(xy) < 2:
+        return 0.0
+    width = float(np.ptp(xy[:, 0]))
+    length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    return length / width if width > 0 else 0.0
+
+
+def turn_spacing(line: Line2D, dpi: float) -> float:
+    """The mean horizontal distance [pt] between the points where a line turns from rising
+    to falling or back, at the figure's resolution ``dpi`` [dots per inch] (inf if it never
+    turns)."""
+    xy = _drawn(line)
+    rise = np.sign(np.diff(xy[:, 1]))
+    rise = rise[rise != 0]
+    turns = int(np.count_nonzero(rise[1:] != rise[:-1]))
+    return float(np.ptp(xy[:, 0])) * 72.0 / dpi / turns if turns else math.inf
+
+
 def _prepared(fig: Figure) -> Figure:
-    """Log axes labelled ``10⁻⁸`` (no minor labels): the figure as it is saved."""
+    """The figure as it is saved: log axes labelled ``10⁻⁸`` (no minor labels); a dashed line
+    packed into a band (:data:`MAX_WIGGLE`) drawn solid."""
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "log":
                 axis.set_major_formatter(_POWER_OF_TEN)
                 axis.set_minor_formatter(NullFormatter())
+        for line in ax.get_lines():
+            dashed = line.get_linestyle() not in ("-", "None", "")
+            if (
+                dashed
+                and wiggle(line) > MAX_WIGGLE
+                and turn_spacing(line, fig.dpi) < MIN_TURN_SPACING_PT
+            ):
+                line.set_linestyle("-")
     return fig
 
 
+#: Resolution of the coordinates an SVG keeps [pt]: a tenth of a point (35 µm on paper, below
+#: the dot of a 600 dpi printer; a sixth of a CSS pixel on the page).
+RESOLUTION_PT = 0.1
+
+_TAG = re.compile(r"<(/?)(\w+)([^>]*)>")
+_BARE_GROUP = re.compile(r'\s*(id="[^"]*")?\s*')
+_PATH = re.compile(r'\bd="([^"]*)"')
+_PLACE = re.compile(r'\b(x|y|width|height|transform)="([^"]*)"')
+_STYLE_QUOTED = re.compile(r'\bstyle="[^"]*"')
+_QUOTED = re.compile(r'\b([\w:-]+)="([^"\']*)"')
+_NUMBER = re.compile(r"-?\d+\.\d+")
+_STEP = re.compile(r"([MLQCz])([^MLQCz]*)")
+
+#: Characters percent-encoded in an SVG data URI: those of URL syntax, the page's attribute
+#: quote, the start of an HTML entity, tags, and any outside printable ASCII (UTF-8 bytes).
+#: The SVG quotes its own attributes with ``'``, which needs no escape in the page.
+_UNSAFE = re.compile(r"""[%#"&<>]|[^\x20-\x7e]""")
+
+
+def _text(units: int) -> str:
+    """A coordinate in :data:`RESOLUTION_PT` units, written short (``-.5``, ``12``)."""
+    text = f"{units * RESOLUTION_PT:.1f}".removesuffix(".0")
+    return text.replace("0.", ".", 1) if text.startswith(("0.", "-0.")) else text
+
+
+def _relative(d: str) -> str:
+    """SVG path data (matplotlib's absolute M, L, Q, C and z) written relative, at
+    :data:`RESOLUTION_PT`: each point is rounded where it is, so no error accumulates."""
+    out: list[str] = []
+    x = y = start_x = start_y = 0
+    for command, args in _STEP.findall(d):
+        if command == "z":
+            out.append("z")
+            x, y = start_x, start_y
+            continue
+        units = [round(float(v) / RESOLUTION_PT) for v in args.split()]
+        pairs = zip(units[0::2], units[1::2], strict=True)  # c and q: from the segment's start
+        out.append(
+            command.lower()
+            + " ".join(f"{_text(a - x)} {_text(b - y)}" for a, b in pairs).replace(" -", "-")
+        )
+        x, y = units[-2], units[-1]
+        if command == "M":
+            start_x, start_y = x, y
+    return "".join(out)
+
+
+def _compact(svg: str) -> str:
+    """Matplotlib's SVG with the same drawing in fewer bytes: line breaks and indentation
+    dropped, the metadata too, groups that carry nothing but an id unwrapped, the no-op
+    ``rotate(-0 ...)`` of horizontal text dropped, path data relative and positions at
+    :data:`RESOLUTION_PT`; styles and the text between tags (tick labels) are kept as they
+    are."""
+    svg = re.sub(r"\s*\n\s*", " ", svg)
+    svg = re.sub(r"<metadata>.*?</metadata>", "", svg, flags=re.S)
+    svg = re.sub(r"^<\?xml[^>]*\?>\s*(<!DOCTYPE[^>]*>)?\s*", "", svg)  # UTF-8 is the default
+    svg = re.sub(r' transform="rotate\(-0 [^")]*\)"', "", svg)
+    kept: list[bool] = []
+
+    def tag(m: re.Match[str]) -> str:
+        closing, name, attrs = m.groups()
+        if name == "g":
+            if closing:
+                return m.group() if kept.pop() else ""
+            if attrs.endswith("/"):  # an empty group: drawn as nothing
+                return ""
+            kept.append(_BARE_GROUP.fullmatch(attrs) is None)
+            if not kept[-1]:
+                return ""
+        if name == "svg":
+            return m.group()
+        attrs = _PATH.sub(lambda p: f'd="{_relative(p.group(1))}"', attrs)
+        attrs = _PLACE.sub(
+            lambda p: (
+                f'{p.group(1)}="'
+                + _NUMBER.sub(lambda n: _text(round(float(n.group()) / RESOLUTION_PT)), p.group(2))
+                + '"'
+            ),
+            attrs,
+        )
+        # font names made of words need no quotes in CSS: the style can take ' quotes
+        attrs = _STYLE_QUOTED.sub(lambda p: re.sub(r"'([A-Za-z ]+)'", r"\1", p.group()), attrs)
+        attrs = _QUOTED.sub(r"\1='\2'", attrs)
+        return f"<{closing}{name}{attrs}>"
+
+    svg = _TAG.sub(tag, svg)
+    svg = _classes(svg)
+    # blanks between tags go, but inside a text element, where they may be a space shown
+    pieces = re.split(r"(<text\b.*?</text>)", svg, flags=re.S)
+    return "".join(p if p.startswith("<text") else re.sub(r">\s+<", "><", p) for p in pieces)
+
+
+_STYLE = re.compile(r"""\bstyle='([^']*)'""")
+
+
+def _classes(svg: str) -> str:
+    """Every style that two elements or more share given once, as a class in the SVG's own
+    style sheet (a class outranks the sheet's ``*`` rule as the inline style did), and each
+    style's blanks after ``:``, ``;`` and ``,`` dropped."""
+    styles = [re.sub(r"([:;,]) ", r"\1", m) for m in _STYLE.findall(svg)]
+    counts: dict[str, int] = {}
+    for style in styles:
+        counts[style] = counts.get(style, 0) + 1
+    if "</style>" not in svg:  # no sheet to hold the classes
+        return svg
+    shared = sorted((st for st, n in counts.items() if n > 1), key=lambda st: -counts[st])
+    names = {st: _class_name(k) for k, st in enumerate(shared)}
+
+    def attribute(m: re.Match[str]) -> str:
+        style = re.sub(r"([:;,]) ", r"\1", m.group(1))
+        return f"class='{names[style]}'" if style in names else f"style='{style}'"
+
+    svg = _STYLE.sub(attribute, svg)
+    sheet = "".join(f".{name}{{{style}}}" for style, name in names.items())
+    return svg.replace("</style>", sheet + "</style>", 1) if sheet else svg
+
+
+def _class_name(k: int) -> str:
+    """``a``, ``b``, ..., ``z``, ``ba``, ...: a short class name for the k-th style."""
+    name = ""
+    while True:
+        name = "abcdefghijklmnopqrstuvwxyz"[k % 26] + name
+        k //= 26
+        if k == 0:
+            return name
+
+
 def svg_uri(fig: Figure) -> str:
-    """A figure saved as an SVG data URI (the figure is left open)."""
+    """A figure saved as an SVG data URI (the figure is left open): the SVG text itself
+    (:func:`_compact`), percent-encoded where it must be (a third smaller than base64)."""
     buf = io.BytesIO()
     _prepared(fig).savefig(buf, format="svg", metadata={"Date": None})
-    return "data:image/svg+xml;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    text = _compact(buf.getvalue().decode("utf-8"))
+    # nothing in it that HTML escapes but ', which needs none in a "-quoted attribute
+    return Markup("data:image/svg+xml," + _UNSAFE.sub(lambda m: quote(m.group(), safe=""), text))
 
 
 #: A figure's data URI, or the future of it while a worker saves it (:func:`deferred`).
@@ -177,6 +372,15 @@ def to_uri(fig: Figure) -> str:
 def resolved(value: Any) -> Any:
     """``value``, or its result if it is a future (a figure saved by a worker)."""
     return value.result() if isinstance(value, Future) else value
+
+
+def small_png(png: bytes) -> bytes:
+    """A PNG with its colours reduced to a palette of 256 (a picture's shading and edges
+    show no difference; a third of the bytes), or the PNG itself when that is no smaller."""
+    with Image.open(io.BytesIO(png)) as image:
+        buf = io.BytesIO()
+        image.convert("RGB").quantize(256).save(buf, format="PNG", optimize=True)
+    return buf.getvalue() if buf.tell() < len(png) else png
 
 
 def png_uri(png: bytes) -> str:

@@ -98,7 +98,7 @@ class Pictures:
                 self.failure = str(exc)
                 return
             for (_, item), png in zip(jobs, pngs, strict=True):
-                item["uri"] = fg.png_uri(png)
+                item["uri"] = fg.png_uri(fg.small_png(png))
 
         if self._jobs:
             with ThreadPoolExecutor(len(self._jobs)) as pool:  # threads wait on children
