@@ -163,7 +163,7 @@ def test_a_line_dashed_beyond_sight_is_drawn_solid() -> None:
     slow.plot(t, np.sin(2 * np.pi * 0.5 * t), "--")
     assert fg.wiggle(fast.lines[0]) > fg.MAX_WIGGLE
     assert fg.turn_spacing(fast.lines[0], fig.dpi) < fg.MIN_TURN_SPACING_PT
-    assert fg.turn_spacing(slow.lines[0], fig.dpi) > 10 * fg.MIN_TURN_SPACING_PT
+    assert fg.turn_spacing(slow.lines[0], fig.dpi) > fg.MIN_TURN_SPACING_PT
     svg = _svg(fg.to_uri(fig))
     assert svg.count("stroke-dasharray") == 1, "the smooth curve alone is dashed"
 

@@ -38,12 +38,13 @@ from cdrpm_ref.rotation import Array  # noqa: E402
 MAX_POINTS = 300
 
 #: A dashed or dotted line that turns up and down more often than every
-#: :data:`MIN_TURN_SPACING_PT` along the page and whose drawn path is more than
-#: :data:`MAX_WIGGLE` times as long as it is wide is drawn solid: it is an oscillation packed
-#: into a band, where no dash can be seen, while Chromium's PDF writes each dash as a path of
-#: its own (one such figure cost 2.0 MB of PDF, 65 kB with solid lines; ``docs/report.md``).
+#: :data:`MIN_TURN_SPACING_PT` along the page (about one period of the dash patterns below, so
+#: a dash spans a rise and a fall and the pattern cannot be followed) and whose drawn path is
+#: more than :data:`MAX_WIGGLE` times as long as it is wide is drawn solid: Chromium's PDF
+#: writes each dash as a path of its own (one oscillation's figure cost 2.0 MB of PDF, 65 kB
+#: with solid lines; ``docs/report.md``).
 MAX_WIGGLE = 3.0
-MIN_TURN_SPACING_PT = 2.0
+MIN_TURN_SPACING_PT = 20.0
 
 #: Dash patterns [in line widths], three times matplotlib's: every dash costs a path in
 #: Chromium's PDF, and a smooth line keeps as clear a pattern with a third of the dashes.
@@ -254,7 +255,9 @@ def _compact(svg: str) -> str:
     svg = _classes(svg)
     # blanks between tags go, but inside a text element, where they may be a space shown
     pieces = re.split(r"(<text\b.*?</text>)", svg, flags=re.S)
-    return "".join(p if p.startswith("<text") else re.sub(r">\s+<", "><", p) for p in pieces)
+    return "".join(
+        p if p.startswith("<text") else re.sub(r">\s+<", "><", p.strip()) for p in pieces
+    )
 
 
 _STYLE = re.compile(r"""\bstyle='([^']*)'""")
