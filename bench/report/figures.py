@@ -47,12 +47,14 @@ MAX_WIGGLE = 3.0
 MIN_TURN_SPACING_PT = 20.0
 
 #: Dash patterns [in line widths], three times matplotlib's: every dash costs a path in
-#: Chromium's PDF, and a smooth line keeps as clear a pattern with a third of the dashes.
+#: Chromium's PDF, and a smooth line keeps as clear a pattern with a third of the dashes. A
+#: legend's line is twice matplotlib's length, to show a whole dash-dot period.
 plt.rcParams.update(
     {
         "lines.dashed_pattern": [11.1, 4.8],
         "lines.dashdot_pattern": [19.2, 4.8, 3.0, 4.8],
         "lines.dotted_pattern": [3.0, 4.95],
+        "legend.handlelength": 4.0,
     }
 )
 
@@ -526,7 +528,7 @@ def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> Uri:
     ]
     # margins in inches, the legend in the right one (no constrained layout: see
     # _fixed_layout)
-    legend = 1.45
+    legend = 1.75
     fig.subplots_adjust(
         left=0.75 / width, right=1.0 - legend / width, top=1.0 - 0.4 / height, bottom=0.5 / height
     )
