@@ -1,7 +1,8 @@
 """The report's plots, drawn with matplotlib and returned as SVG data URIs.
 
 Every function takes plain arrays (no file reading) and returns a ``data:image/svg+xml``
-URI, so the page embeds each figure and needs no other file. Axes carry their quantity and
+URI (:data:`Uri`: the future of it while a worker saves the figure, :func:`deferred`), so
+the page embeds each figure and needs no other file. Axes carry their quantity and
 unit; times are in s, positions in m, angles in rad, forces in N.
 """
 
@@ -9,12 +10,15 @@ from __future__ import annotations
 
 import base64
 import contextlib
-import dataclasses
 import io
 import math
+import multiprocessing
 import pickle
-from collections.abc import Callable, Iterator, Mapping, Sequence
+import re
+from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
+from urllib.parse import quote
 
 import matplotlib
 
@@ -22,14 +26,37 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from markupsafe import Markup  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
+from PIL import Image  # noqa: E402  (matplotlib's own image library)
 
 from cdrpm_ref.rotation import Array  # noqa: E402
 
 #: Points per plotted line; longer series are decimated (max envelope for errors).
-MAX_POINTS = 600
+MAX_POINTS = 300
+
+#: A dashed or dotted line that turns up and down more often than every
+#: :data:`MIN_TURN_SPACING_PT` along the page (about one period of the dash patterns below, so
+#: a dash spans a rise and a fall and the pattern cannot be followed) and whose drawn path is
+#: more than :data:`MAX_WIGGLE` times as long as it is wide is drawn solid: Chromium's PDF
+#: writes each dash as a path of its own (one oscillation's figure cost 2.0 MB of PDF, 65 kB
+#: with solid lines; ``docs/report.md``).
+MAX_WIGGLE = 3.0
+MIN_TURN_SPACING_PT = 20.0
+
+#: Dash patterns [in line widths], three times matplotlib's: every dash costs a path in
+#: Chromium's PDF, and a smooth line keeps as clear a pattern with a third of the dashes. A
+#: legend's line is twice matplotlib's length, to show a whole dash-dot period.
+plt.rcParams.update(
+    {
+        "lines.dashed_pattern": [11.1, 4.8],
+        "lines.dashdot_pattern": [19.2, 4.8, 3.0, 4.8],
+        "lines.dotted_pattern": [3.0, 4.95],
+        "legend.handlelength": 4.0,
+    }
+)
 
 #: Floor of the log-scale error plots [m or rad]: exact agreement (0) is drawn here.
 LOG_FLOOR = 1e-17
@@ -54,6 +81,9 @@ plt.rcParams.update(
         "axes.spines.top": False,
         "axes.spines.right": False,
         "svg.fonttype": "none",
+        # the one font the page and the PDF have (fonts-dejavu-core): a short font-family in
+        # each of the SVG's text elements
+        "font.sans-serif": ["DejaVu Sans"],
         "svg.hashsalt": "cdrpm-bench",
         "lines.linewidth": 1.2,
     }
@@ -88,25 +118,201 @@ def _power_of_ten(value: float, _pos: int | None = None) -> str:
 _POWER_OF_TEN = FuncFormatter(_power_of_ten)
 
 
+def _drawn(line: Line2D) -> Array:
+    """A line's points as drawn (display units), at the figure's current layout."""
+    ax = line.axes
+    if ax is not None:
+        ax.viewLim  # noqa: B018  (brings the limits up to date for the transform)
+    xy = line.get_transform().transform(line.get_xydata())
+    return xy[np.all(np.isfinite(xy), axis=1)]
+
+
+def wiggle(line: Line2D) -> float:
+    """How many times longer a line's drawn path is than its horizontal extent (1 for a
+    horizontal line, about 1 to 2 for a smooth curve; 0 for a line with no extent)."""
+    xy = _drawn(line)
+    if len(xy) < 2:
+        return 0.0
+    width = float(np.ptp(xy[:, 0]))
+    length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    return length / width if width > 0 else 0.0
+
+
+def turn_spacing(line: Line2D, dpi: float) -> float:
+    """The mean horizontal distance [pt] between the points where a line turns from rising
+    to falling or back, at the figure's resolution ``dpi`` [dots per inch] (inf if it never
+    turns)."""
+    xy = _drawn(line)
+    rise = np.sign(np.diff(xy[:, 1]))
+    rise = rise[rise != 0]
+    turns = int(np.count_nonzero(rise[1:] != rise[:-1]))
+    return float(np.ptp(xy[:, 0])) * 72.0 / dpi / turns if turns else math.inf
+
+
 def _prepared(fig: Figure) -> Figure:
-    """Log axes labelled ``10⁻⁸`` (no minor labels): the figure as it is saved."""
+    """The figure as it is saved: log axes labelled ``10⁻⁸`` (no minor labels); a dashed line
+    packed into a band (:data:`MAX_WIGGLE`) drawn solid."""
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "log":
                 axis.set_major_formatter(_POWER_OF_TEN)
                 axis.set_minor_formatter(NullFormatter())
+        for line in ax.get_lines():
+            dashed = line.get_linestyle() not in ("-", "None", "")
+            if (
+                dashed
+                and wiggle(line) > MAX_WIGGLE
+                and turn_spacing(line, fig.dpi) < MIN_TURN_SPACING_PT
+            ):
+                line.set_linestyle("-")
     return fig
 
 
+#: Resolution of the coordinates an SVG keeps [pt]: a tenth of a point (35 µm on paper, below
+#: the dot of a 600 dpi printer; a sixth of a CSS pixel on the page).
+RESOLUTION_PT = 0.1
+
+_TAG = re.compile(r"<(/?)(\w+)([^>]*)>")
+_BARE_GROUP = re.compile(r'\s*(id="[^"]*")?\s*')
+_PATH = re.compile(r'\bd="([^"]*)"')
+_PLACE = re.compile(r'\b(x|y|width|height|transform)="([^"]*)"')
+_STYLE_QUOTED = re.compile(r'\bstyle="[^"]*"')
+_QUOTED = re.compile(r'\b([\w:-]+)="([^"\']*)"')
+_NUMBER = re.compile(r"-?\d+\.\d+")
+_STEP = re.compile(r"([MLQCz])([^MLQCz]*)")
+
+#: Characters percent-encoded in an SVG data URI: those of URL syntax, the page's attribute
+#: quote, the start of an HTML entity, tags, and any outside printable ASCII (UTF-8 bytes).
+#: The SVG quotes its own attributes with ``'``, which needs no escape in the page.
+_UNSAFE = re.compile(r"""[%#"&<>]|[^\x20-\x7e]""")
+
+
+def _text(units: int) -> str:
+    """A coordinate in :data:`RESOLUTION_PT` units, written short (``-.5``, ``12``)."""
+    text = f"{units * RESOLUTION_PT:.1f}".removesuffix(".0")
+    return text.replace("0.", ".", 1) if text.startswith(("0.", "-0.")) else text
+
+
+def _relative(d: str) -> str:
+    """SVG path data (matplotlib's absolute M, L, Q, C and z) written relative, at
+    :data:`RESOLUTION_PT`: each point is rounded where it is, so no error accumulates."""
+    out: list[str] = []
+    x = y = start_x = start_y = 0
+    for command, args in _STEP.findall(d):
+        if command == "z":
+            out.append("z")
+            x, y = start_x, start_y
+            continue
+        units = [round(float(v) / RESOLUTION_PT) for v in args.split()]
+        pairs = zip(units[0::2], units[1::2], strict=True)  # c and q: from the segment's start
+        out.append(
+            command.lower()
+            + " ".join(f"{_text(a - x)} {_text(b - y)}" for a, b in pairs).replace(" -", "-")
+        )
+        x, y = units[-2], units[-1]
+        if command == "M":
+            start_x, start_y = x, y
+    return "".join(out)
+
+
+def _compact(svg: str) -> str:
+    """Matplotlib's SVG with the same drawing in fewer bytes: line breaks and indentation
+    dropped, the metadata too, groups that carry nothing but an id unwrapped, the no-op
+    ``rotate(-0 ...)`` of horizontal text dropped, path data relative and positions at
+    :data:`RESOLUTION_PT`; styles and the text between tags (tick labels) are kept as they
+    are."""
+    svg = re.sub(r"\s*\n\s*", " ", svg)
+    svg = re.sub(r"<metadata>.*?</metadata>", "", svg, flags=re.S)
+    svg = re.sub(r"^<\?xml[^>]*\?>\s*(<!DOCTYPE[^>]*>)?\s*", "", svg)  # UTF-8 is the default
+    svg = re.sub(r' transform="rotate\(-0 [^")]*\)"', "", svg)
+    kept: list[bool] = []
+
+    def tag(m: re.Match[str]) -> str:
+        closing, name, attrs = m.groups()
+        if name == "g":
+            if closing:
+                return m.group() if kept.pop() else ""
+            if attrs.endswith("/"):  # an empty group: drawn as nothing
+                return ""
+            kept.append(_BARE_GROUP.fullmatch(attrs) is None)
+            if not kept[-1]:
+                return ""
+        if name == "svg":
+            return m.group()
+        attrs = _PATH.sub(lambda p: f'd="{_relative(p.group(1))}"', attrs)
+        attrs = _PLACE.sub(
+            lambda p: (
+                f'{p.group(1)}="'
+                + _NUMBER.sub(lambda n: _text(round(float(n.group()) / RESOLUTION_PT)), p.group(2))
+                + '"'
+            ),
+            attrs,
+        )
+        # font names made of words need no quotes in CSS: the style can take ' quotes
+        attrs = _STYLE_QUOTED.sub(lambda p: re.sub(r"'([A-Za-z ]+)'", r"\1", p.group()), attrs)
+        attrs = _QUOTED.sub(r"\1='\2'", attrs)
+        return f"<{closing}{name}{attrs}>"
+
+    svg = _TAG.sub(tag, svg)
+    svg = _classes(svg)
+    # blanks between tags go, but inside a text element, where they may be a space shown
+    pieces = re.split(r"(<text\b.*?</text>)", svg, flags=re.S)
+    return "".join(
+        p if p.startswith("<text") else re.sub(r">\s+<", "><", p.strip()) for p in pieces
+    )
+
+
+_STYLE = re.compile(r"""\bstyle='([^']*)'""")
+
+
+def _classes(svg: str) -> str:
+    """Every style that two elements or more share given once, as a class in the SVG's own
+    style sheet (a class outranks the sheet's ``*`` rule as the inline style did), and each
+    style's blanks after ``:``, ``;`` and ``,`` dropped."""
+    styles = [re.sub(r"([:;,]) ", r"\1", m) for m in _STYLE.findall(svg)]
+    counts: dict[str, int] = {}
+    for style in styles:
+        counts[style] = counts.get(style, 0) + 1
+    if "</style>" not in svg:  # no sheet to hold the classes
+        return svg
+    shared = sorted((st for st, n in counts.items() if n > 1), key=lambda st: -counts[st])
+    names = {st: _class_name(k) for k, st in enumerate(shared)}
+
+    def attribute(m: re.Match[str]) -> str:
+        style = re.sub(r"([:;,]) ", r"\1", m.group(1))
+        return f"class='{names[style]}'" if style in names else f"style='{style}'"
+
+    svg = _STYLE.sub(attribute, svg)
+    sheet = "".join(f".{name}{{{style}}}" for style, name in names.items())
+    return svg.replace("</style>", sheet + "</style>", 1) if sheet else svg
+
+
+def _class_name(k: int) -> str:
+    """``a``, ``b``, ..., ``z``, ``ba``, ...: a short class name for the k-th style."""
+    name = ""
+    while True:
+        name = "abcdefghijklmnopqrstuvwxyz"[k % 26] + name
+        k //= 26
+        if k == 0:
+            return name
+
+
 def svg_uri(fig: Figure) -> str:
-    """A figure saved as an SVG data URI (the figure is left open)."""
+    """A figure saved as an SVG data URI (the figure is left open): the SVG text itself
+    (:func:`_compact`), percent-encoded where it must be (a third smaller than base64)."""
     buf = io.BytesIO()
     _prepared(fig).savefig(buf, format="svg", metadata={"Date": None})
-    return "data:image/svg+xml;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    text = _compact(buf.getvalue().decode("utf-8"))
+    # nothing in it that HTML escapes but ', which needs none in a "-quoted attribute
+    return Markup("data:image/svg+xml," + _UNSAFE.sub(lambda m: quote(m.group(), safe=""), text))
+
+
+#: A figure's data URI, or the future of it while a worker saves it (:func:`deferred`).
+Uri = str | Future[str]
 
 
 def _save_pickled(blob: bytes) -> str:
-    """A pickled figure saved as an SVG data URI (in a worker process)."""
+    """A pickled figure saved as a data URI (in a worker process)."""
     fig = pickle.loads(blob)
     try:
         return svg_uri(fig)
@@ -114,106 +320,72 @@ def _save_pickled(blob: bytes) -> str:
         plt.close(fig)
 
 
-class FigureBatch:
-    """Figures saved on worker processes while the page is built: while a batch is open
-    (:func:`deferred`), :func:`to_uri` pickles each figure, hands it to a worker at once and
-    returns a placeholder; :meth:`resolve` waits for them all and gives each placeholder its
-    data URI. With one job, or a figure that cannot be pickled, the figure is saved here."""
-
-    def __init__(self, jobs: int) -> None:
-        self.jobs = jobs
-        self._pool: Any = None
-        self._pending: dict[str, Any] = {}
-
-    def add(self, fig: Figure) -> str:
-        """Queue a figure; returns its placeholder (a string no figure URI can equal)."""
-        _prepared(fig)
-        if self.jobs <= 1:
-            return svg_uri(fig)
-        try:
-            blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
-        except (pickle.PicklingError, TypeError, AttributeError):
-            return svg_uri(fig)
-        token = f"cdrpm-figure:{len(self._pending)}"
-        self._pending[token] = self._workers().submit(_save_pickled, blob)
-        return token
-
-    def _workers(self) -> Any:
-        if self._pool is None:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
-            context = multiprocessing.get_context("spawn")  # no fork of a threaded parent
-            self._pool = ProcessPoolExecutor(self.jobs, context)
-        return self._pool
-
-    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run ``fn(*args)`` on one of the batch's workers (a picklable function and
-        arguments); returns its future, or None with one job (the caller runs it then)."""
-        if self.jobs <= 1:
-            return None
-        return self._workers().submit(fn, *args)
-
-    def resolve(self) -> dict[str, str]:
-        """Wait for every queued figure; placeholder -> data URI."""
-        try:
-            return {token: future.result() for token, future in self._pending.items()}
-        finally:
-            self.close()
-
-    def close(self) -> None:
-        """Stop the workers (queued figures not yet saved are dropped)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-        self._pending.clear()
-
-
-_BATCH: list[FigureBatch] = []
+_POOLS: list[ProcessPoolExecutor] = []
 
 
 @contextlib.contextmanager
-def deferred(jobs: int) -> Iterator[FigureBatch]:
-    """Open a :class:`FigureBatch` for the figures made inside the block."""
-    batch = FigureBatch(jobs)
-    _BATCH.append(batch)
+def deferred(jobs: int) -> Iterator[ProcessPoolExecutor | None]:
+    """Save the figures made inside the block on ``jobs`` worker processes: :func:`saved`
+    returns a future there. Yields the pool (None with one job: figures are saved at once).
+    The block ends when every figure is saved; on an error, figures not yet saved are
+    dropped."""
+    if jobs <= 1:
+        yield None
+        return
+    # spawned, not forked: the parent runs threads (the pictures' children are waited on)
+    pool = ProcessPoolExecutor(jobs, multiprocessing.get_context("spawn"))
+    _POOLS.append(pool)
     try:
-        yield batch
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
     finally:
-        _BATCH.remove(batch)
-        batch.close()
+        _POOLS.remove(pool)
+        pool.shutdown(wait=True)
 
 
-def substitute(value: Any, uris: Mapping[str, str]) -> Any:
-    """``value`` with every placeholder replaced by its URI: strings are returned replaced;
-    dicts, lists and dataclass objects (a page's sections) are changed in place."""
-    if isinstance(value, str):
-        return uris.get(value, value)
-    if isinstance(value, dict):
-        for k, v in value.items():
-            value[k] = substitute(v, uris)
-    elif isinstance(value, list):
-        value[:] = [substitute(v, uris) for v in value]
-    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
-        for f in dataclasses.fields(value):
-            replaced = substitute(getattr(value, f.name), uris)
-            if isinstance(replaced, str):
-                object.__setattr__(value, f.name, replaced)
-    return value
+def current_pool() -> ProcessPoolExecutor | None:
+    """The worker pool of the innermost open :func:`deferred` block, if any."""
+    return _POOLS[-1] if _POOLS else None
 
 
-def current_batch() -> FigureBatch | None:
-    """The innermost open :func:`deferred` batch, if any."""
-    return _BATCH[-1] if _BATCH else None
+def saved(fig: Figure) -> Uri:
+    """Close a figure and return its data URI, or, inside :func:`deferred`, the future of it
+    (a figure that cannot be pickled is saved at once)."""
+    try:
+        _prepared(fig)
+        if _POOLS:
+            try:
+                blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                return svg_uri(fig)
+            return _POOLS[-1].submit(_save_pickled, blob)
+        return svg_uri(fig)
+    finally:
+        plt.close(fig)
 
 
 def to_uri(fig: Figure) -> str:
-    """Close a figure and return it as an SVG data URI, or, inside :func:`deferred`, as a
-    placeholder that the batch resolves."""
+    """Close a figure and return its data URI, saved at once (also inside :func:`deferred`)."""
     try:
-        return _BATCH[-1].add(fig) if _BATCH else svg_uri(fig)
+        return svg_uri(fig)
     finally:
         plt.close(fig)
+
+
+def resolved(value: Any) -> Any:
+    """``value``, or its result if it is a future (a figure saved by a worker)."""
+    return value.result() if isinstance(value, Future) else value
+
+
+def small_png(png: bytes) -> bytes:
+    """A PNG with its colours reduced to a palette of 256 (a picture's shading and edges
+    show no difference; a third of the bytes), or the PNG itself when that is no smaller."""
+    with Image.open(io.BytesIO(png)) as image:
+        buf = io.BytesIO()
+        image.convert("RGB").quantize(256).save(buf, format="PNG", optimize=True)
+    return buf.getvalue() if buf.tell() < len(png) else png
 
 
 def png_uri(png: bytes) -> str:
@@ -258,7 +430,7 @@ def _floor(y: Array) -> Array:
     return np.maximum(np.asarray(y, dtype=float), LOG_FLOOR)
 
 
-def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
+def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> Uri:
     """Every engine's pose against time, overlaid: x, y, z [m] and the rotation vector [rad].
 
     Args:
@@ -282,7 +454,7 @@ def trajectories(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
     fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
     _fixed_layout(fig, -(-len(names) // ncol), wspace=0.3)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def differences(
@@ -290,7 +462,7 @@ def differences(
     tolerances: tuple[float | None, float | None],
     compare_until: float | None,
     title: str,
-) -> str:
+) -> Uri:
     """Differences between runs on a log scale, against time.
 
     Args:
@@ -327,10 +499,10 @@ def differences(
     fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
     _fixed_layout(fig, -(-len(names) // ncol), wspace=0.32)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
+def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> Uri:
     """Cable tensions against time: one colour per cable, one line style per engine.
 
     Args:
@@ -356,7 +528,7 @@ def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
     ]
     # margins in inches, the legend in the right one (no constrained layout: see
     # _fixed_layout)
-    legend = 1.45
+    legend = 1.75
     fig.subplots_adjust(
         left=0.75 / width, right=1.0 - legend / width, top=1.0 - 0.4 / height, bottom=0.5 / height
     )
@@ -365,10 +537,10 @@ def tensions(runs: Mapping[str, tuple[Array, Array]], title: str) -> str:
         1.0 - 0.35 / height), fontsize=7.5, frameon=False, ncol=1,
     )  # fmt: skip
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def free_vibration(panels: Sequence[dict[str, Any]]) -> str:
+def free_vibration(panels: Sequence[dict[str, Any]]) -> Uri:
     """Fig. 4: the vertical position of G after release, with the predicted period.
 
     Args:
@@ -403,10 +575,10 @@ def free_vibration(panels: Sequence[dict[str, Any]]) -> str:
     axes[-1, 0].set_xlabel("time t [s]")
     handles, names = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, names, loc="outside lower center", ncol=4)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def cable_inertia(t: Array, tension: Array, radial: Array, title: str) -> str:
+def cable_inertia(t: Array, tension: Array, radial: Array, title: str) -> Uri:
     """Fig. 6: each cable's tension and radial inertial force, and their ratio.
 
     Args:
@@ -447,14 +619,14 @@ def cable_inertia(t: Array, tension: Array, radial: Array, title: str) -> str:
     for ax in axes:
         ax.set_xlabel("time t [s]")
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def tracking(
     errors: Mapping[str, tuple[Array, Array, Array]],
     bounds: tuple[float | None, float | None],
     title: str,
-) -> str:
+) -> Uri:
     """Closed-loop tracking errors against time, log scale, with the paper's bounds.
 
     Args:
@@ -479,7 +651,7 @@ def tracking(
     fig.legend(handles, names, loc="lower center", ncol=ncol, frameon=False)
     fig.suptitle(title)
     _fixed_layout(fig, -(-len(names) // ncol), wspace=0.32)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def _set_colour(name: str) -> str:
@@ -496,7 +668,7 @@ def ats(
     radii: Mapping[str, float | None],
     paper: Mapping[str, float | None],
     title: str,
-) -> str:
+) -> Uri:
     """Fig. 9: tracking error against the ATS radius, frame against platform anchors.
 
     Args:
@@ -545,10 +717,10 @@ def ats(
     ]
     fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 5))
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
-def ats_components(curves: Mapping[str, Mapping[str, Any]], title: str) -> str:
+def ats_components(curves: Mapping[str, Mapping[str, Any]], title: str) -> Uri:
     """Fig. 9 by component: each anchor set's error split into x, y, z [m] and r_x, r_y, r_z
     [rad], against the ATS radius.
 
@@ -580,7 +752,7 @@ def ats_components(curves: Mapping[str, Mapping[str, Any]], title: str) -> str:
             if ax.lines:
                 ax.legend(loc="upper left", ncol=3)
     fig.suptitle(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def integrators(
@@ -588,7 +760,7 @@ def integrators(
     wall: Sequence[float | None],
     position: Sequence[float | None],
     orientation: Sequence[float | None],
-) -> str:
+) -> Uri:
     """IDA against the explicit integrators: difference from the baseline and wall time.
 
     Args:
@@ -621,7 +793,7 @@ def integrators(
         ax.invert_yaxis()
     handles, names = axes[0].get_legend_handles_labels()
     fig.legend(handles, names, loc="outside lower center", ncol=2)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def bars(
@@ -630,7 +802,7 @@ def bars(
     xlabel: str,
     title: str,
     log: bool = True,
-) -> str:
+) -> Uri:
     """Horizontal bars, one group per label and one bar per series.
 
     Args:
@@ -662,7 +834,7 @@ def bars(
     if len(series) > 1:
         ax.legend(loc="lower right")
     ax.set_title(title)
-    return to_uri(fig)
+    return saved(fig)
 
 
 def ratios(
@@ -670,7 +842,7 @@ def ratios(
     values: Sequence[float | None],
     targets: Sequence[tuple[str, float] | None],
     title: str,
-) -> str:
+) -> Uri:
     """Performance ratios against their targets: one bar per ratio on a log axis, the target
     as a black mark, the bar green where the target is met, red where it is not, grey where
     the ratio has no target.
@@ -725,4 +897,4 @@ def ratios(
     ]
     fig.legend(handles=handles, loc="outside lower center", ncol=4)
     ax.set_title(title)
-    return to_uri(fig)
+    return saved(fig)

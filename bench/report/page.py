@@ -49,8 +49,8 @@ class Section:
         """A sub-heading."""
         self.blocks.append({"kind": "heading", "text": text})
 
-    def figure(self, uri: str, alt: str, caption: str) -> None:
-        """A figure (an SVG or PNG data URI)."""
+    def figure(self, uri: fg.Uri, alt: str, caption: str) -> None:
+        """A figure (an SVG or PNG data URI, or the future of one: :func:`fg.deferred`)."""
         self.blocks.append({"kind": "figure", "uri": uri, "alt": alt, "caption": caption})
 
     def table(self, t: dict[str, Any]) -> None:
@@ -98,7 +98,7 @@ class Pictures:
                 self.failure = str(exc)
                 return
             for (_, item), png in zip(jobs, pngs, strict=True):
-                item["uri"] = fg.png_uri(png)
+                item["uri"] = fg.png_uri(fg.small_png(png))
 
         if self._jobs:
             with ThreadPoolExecutor(len(self._jobs)) as pool:  # threads wait on children
