@@ -350,8 +350,8 @@ def build(case: Case, tmp: Path) -> tuple[list[str], Path]:
 # only then).
 # =============================================================================================
 ROOT = SCENARIO_ROOT.parents[1]
-_PRESET_FILE = ROOT / "models" / "kntu_cdrpm" / "robot.toml"
-CASPR_SOURCE = ROOT / "models" / "acrobot" / "caspr"
+_PRESET_FILE = ROOT / "bench" / "models" / "kntu_cdrpm" / "robot.toml"
+CASPR_SOURCE = ROOT / "bench" / "models" / "acrobot" / "caspr"
 _RESULTS = ROOT / "reports" / "results"
 _LONG_NAME = "r" * 65
 

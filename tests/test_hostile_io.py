@@ -30,7 +30,7 @@ from cdrpm_ref.elasticity.law import ElasticCables
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = Path(sys.executable).parent / "cdrpm-bench"
-SHIPPED_XML = sorted((ROOT / "models").rglob("*.xml"))
+SHIPPED_XML = sorted((ROOT / "bench" / "models").rglob("*.xml"))
 #: Names the rule admits that a careless writer would still get wrong.
 LEGAL = ["a-b", "KNTU-CDRPM.v2", "_", "x.y-z_0", "0", "a.-b", "r" * NAME_MAX]
 #: Names the rule refuses.
@@ -262,7 +262,7 @@ def test_import_caspr_replaces_an_earlier_import_only_with_force(tmp_path: Path)
     assert tree(tmp_path) == before
     done = cdrpm("import-caspr", str(CASPR_SOURCE), "--out", str(out), "--force")
     assert done.returncode == 0, done.stderr
-    shipped = (ROOT / "models" / "acrobot" / "robot.toml").read_text()
+    shipped = (ROOT / "bench" / "models" / "acrobot" / "robot.toml").read_text()
     assert (out / "robot.toml").read_text() == shipped
     assert (out / "notes.txt").read_text() == "mine\n"  # files it does not write stay
     assert "`--force`" in (ROOT / "README.md").read_text()

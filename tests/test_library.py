@@ -1,4 +1,4 @@
-"""The robot library: every model imported from CASPR (``models/<robot>/caspr/``) is what the
+"""The robot library: every model imported from CASPR (``bench/models/<robot>/caspr/``) is what the
 importer makes of its sources, loads in MuJoCo and Pinocchio, and gives the same cable lengths
 and Jacobian on the three engines at home and at ten seeded random poses in its workspace box.
 
@@ -28,7 +28,7 @@ from cdrpm_ref import Robot, make_state
 from cdrpm_ref.rotation import matrix_to_quat
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = ROOT / "models"
+MODELS = ROOT / "bench" / "models"
 IMPORTED = sorted(p.parent for p in MODELS.glob("*/caspr"))
 GRAVITY = np.array([0.0, 0.0, -9.81])
 ROUNDOFF = 1e-12  # [m] see the module docstring
@@ -58,9 +58,9 @@ def test_model_folder_is_the_importers_output(folder: Path) -> None:
         assert_same_text_to_roundoff(
             (folder / name).read_text(),
             text,
-            f"models/{folder.name}/{name} drifted from the importer; regenerate with "
-            f"`cdrpm-bench import-caspr models/{folder.name}/caspr --out models/{folder.name} "
-            "--force`",
+            f"bench/models/{folder.name}/{name} drifted from the importer; regenerate with "
+            f"`cdrpm-bench import-caspr bench/models/{folder.name}/caspr "
+            f"--out bench/models/{folder.name} --force`",
         )
 
 

@@ -20,7 +20,7 @@ from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.rigid.dynamics import make_state
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = ROOT / "models"
+MODELS = ROOT / "bench" / "models"
 #: The generated MJCF files (a model's ``caspr/`` folder holds its CASPR sources, not MJCF).
 SHIPPED = sorted(MODELS.glob("*/*.xml"))
 PRESET = MODELS / "kntu_cdrpm"
@@ -82,12 +82,12 @@ def test_committed_preset_matches_the_generator() -> None:
     ]:
         assert path.read_text() == text, (
             f"{path.relative_to(ROOT)} drifted from bench.robots.mjcf; "
-            "regenerate with `python -m bench.robots.preset models/kntu_cdrpm`"
+            "regenerate with `python -m bench.robots.preset bench/models/kntu_cdrpm`"
         )
 
 
 def test_preset_robot_file_is_the_importers_writer_on_the_preset(tmp_path: Path) -> None:
-    """``models/kntu_cdrpm/robot.toml`` is what the importer's writer makes of the preset, and
+    """``bench/models/kntu_cdrpm/robot.toml`` is what the importer's writer makes of the preset, and
     reading it back (as a scenario's ``[robot] file`` does) gives the preset's robot, every
     field equal, its name included; ``python -m bench.robots.preset`` writes it and the README names
     it."""
@@ -97,8 +97,8 @@ def test_preset_robot_file_is_the_importers_writer_on_the_preset(tmp_path: Path)
 
     path = PRESET / "robot.toml"
     assert path.read_text() == preset_robot_toml(), (
-        "models/kntu_cdrpm/robot.toml drifted from the preset; regenerate with "
-        "`python -m bench.robots.preset models/kntu_cdrpm`"
+        "bench/models/kntu_cdrpm/robot.toml drifted from the preset; regenerate with "
+        "`python -m bench.robots.preset bench/models/kntu_cdrpm`"
     )
     loaded = read_robot(Table(str(path), "", tomllib.loads(path.read_text())), PRESET)
     preset = Robot.kntu_cdrpm()

@@ -203,7 +203,7 @@ def test_the_open_loop_stores_its_statics_and_the_section_draws_the_robot(
     from bench.scenario import load_scenario
 
     src = ROOT / "bench" / "scenarios" / "library" / "acrobot" / "static_balance.toml"
-    text = src.read_text().replace('file = "../../../../models/', f'file = "{ROOT}/models/')
+    text = src.read_text().replace('file = "../../../models/', f'file = "{ROOT}/bench/models/')
     text = re.sub(r"(?m)^duration = .*$", "duration = 0.02", text)
     text = re.sub(r"(?m)^compare_until = .*$", "compare_until = 0.02", text)
     path = tmp_path / "scenarios" / "library" / "acrobot" / "static_balance.toml"

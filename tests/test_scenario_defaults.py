@@ -77,7 +77,7 @@ def test_the_presets_defaults_are_the_numbers_it_always_had(tmp_path: Path) -> N
         assert radii(robot, "fixed").tolist() == list(DEFAULT_RADII)
         assert radii(robot, "moving").tolist() == list(DEFAULT_RADII)
     file = tmp_path / "robot.toml"
-    file.write_text((ROOT / "models" / "kntu_cdrpm" / "robot.toml").read_text())
+    file.write_text((ROOT / "bench" / "models" / "kntu_cdrpm" / "robot.toml").read_text())
     text = PD.format(robot='file = "robot.toml"') + "[tolerance]\n"
     s = load_scenario(_write(tmp_path, text.replace('kind = "pd"', 'kind = "tolerance"')))
     assert s.pd is not None
@@ -144,8 +144,8 @@ def test_a_library_pd_scenario_without_gains_runs_stably_on_the_defaults(
     assert re.search(r"(?m)^k[pd] *=", pd_table) is None, "the file sets a gain"
     short = tmp_path / "scenarios" / "library" / "ipanema_1" / "pd_circle.toml"
     short.parent.mkdir(parents=True)
-    models = ROOT / "models"
-    text = text.replace('file = "../../../../models/', f'file = "{models}/')
+    models = ROOT / "bench" / "models"
+    text = text.replace('file = "../../../models/', f'file = "{models}/')
     short.write_text(re.sub(r"(?m)^duration = .*$", "duration = 0.2", text))
     scenario = load_scenario(short)
     assert scenario.pd is not None

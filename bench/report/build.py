@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import ThreadPoolExecutor
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +48,8 @@ from bench.report.sections.workspace import workspace_section
 from bench.store.provenance import available_cpus
 from bench.store.results import write_atomic
 
-TEMPLATES = Path(__file__).resolve().parent / "templates"
+#: The page's template and style sheet: package data of ``bench.report``.
+TEMPLATES = Path(str(files("bench.report").joinpath("templates")))
 
 
 def _count(n: int, noun: str) -> str:

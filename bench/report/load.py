@@ -14,6 +14,7 @@ import hashlib
 import json
 from dataclasses import dataclass, field
 from functools import cached_property
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -25,8 +26,10 @@ from bench.store.storage import read_summary
 from cdrpm_ref import CdrpmError
 from cdrpm_ref.rotation import Array, orientation_error_many, rotvec_to_quat_many
 
-#: Repository root, against which a summary's relative scenario path is also tried.
-ROOT = Path(__file__).resolve().parents[2]
+#: The folder holding the ``bench`` package (a checkout's root, or an installation's
+#: ``site-packages``), against which a summary's relative scenario path is also tried: a
+#: shipped scenario's stored path, ``bench/scenarios/...``, names the package's own copy.
+ROOT = Path(str(files("bench"))).parent
 
 DEMO_FILE = "reference_demo.json"
 PERF_FILE = "perf.json"

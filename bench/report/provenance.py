@@ -13,13 +13,19 @@ from importlib import metadata
 
 from bench.report.cells import commit_text
 from bench.report.chromium import find_chromium
-from bench.store.provenance import git_state
+from bench.store.provenance import git_state, package_version
 
 
 def git_commit() -> str:
     """The checkout's commit and the state of its work tree, e.g. ``4ea0dca (clean work
-    tree)``; "clean" only when git says no tracked file has changed."""
-    return commit_text(*git_state())
+    tree)``; "clean" only when git says no tracked file has changed. Outside a checkout, no
+    commit and the installed version: ``no git commit (installed cdrpm-bench 0.1.0)``."""
+    commit, modified = git_state()
+    if commit is None:
+        version = package_version()
+        where = f"installed cdrpm-bench {version}" if version else "not a git checkout"
+        return f"no git commit ({where})"
+    return commit_text(commit, modified)
 
 
 def tool_versions() -> str:

@@ -23,10 +23,11 @@ import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from bench.robots import MODELS_ROOT
 from cdrpm_ref import CdrpmError
 
 #: The shipped model: the robot file and the scene that includes it.
-MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "kntu_cdrpm"
+MODEL_DIR = MODELS_ROOT / "kntu_cdrpm"
 
 #: OpenGL backends tried in turn when ``MUJOCO_GL`` is not set: software first.
 BACKENDS = ("osmesa", "egl")

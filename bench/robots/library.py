@@ -1,6 +1,6 @@
 """Scenarios for every robot of the library, generated from templates.
 
-For each model folder ``models/<robot>/`` imported from CASPR (its ``robot.toml`` beside a
+For each model folder ``bench/models/<robot>/`` imported from CASPR (its ``robot.toml`` beside a
 ``caspr/`` folder), five scenarios under
 ``bench/scenarios/library/<robot>/``:
 
@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.robots import MODELS_ROOT
 from bench.scenario.defaults import pd_gains
 from bench.scenario.schema import SCENARIO_ROOT
 from bench.scenario.sections import read_robot
@@ -52,8 +53,6 @@ from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rigid.stiffness import modes
 from cdrpm_ref.rotation import matrix_to_quat
 
-#: The library of model folders.
-MODELS_ROOT: Path = Path(__file__).resolve().parents[2] / "models"
 #: Where the generated scenarios go.
 LIBRARY_ROOT: Path = SCENARIO_ROOT / "library"
 GRAVITY = 9.81  # [m/s^2] along -z of A
@@ -132,7 +131,7 @@ def scenarios(folder: Path) -> dict[str, str]:
     step = next((s for s in _STEPS if fastest * s <= 1.0 / STEPS_PER_RADIAN), _STEPS[-1])
     verdict = "stable" if m.stable else "unstable"
     eig = ", ".join(f"{v.real:.4g}" for v in vals)
-    rel = f"../../../../models/{name}/robot.toml"
+    rel = f"../../../models/{name}/robot.toml"
     common = [
         "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
         "",

@@ -44,7 +44,7 @@ every attribute value; the header comments are made safe by :func:`xml_comment` 
 no control character), so every file written is well-formed XML whatever the robot's name.
 
 Regenerate the shipped preset (its MJCF, scene and ``robot.toml``) with
-``python -m bench.robots.preset models/kntu_cdrpm``.
+``python -m bench.robots.preset bench/models/kntu_cdrpm``.
 """
 
 from __future__ import annotations

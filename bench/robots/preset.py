@@ -1,4 +1,4 @@
-"""The shipped preset's model folder: ``python -m bench.robots.preset models/kntu_cdrpm``
+"""The shipped preset's model folder: ``python -m bench.robots.preset bench/models/kntu_cdrpm``
 writes the KNTU CDRPM's MJCF and scene (:mod:`bench.robots.mjcf`) and its ``robot.toml``
 (:func:`bench.robots.caspr.write.preset_robot_toml`). SI units, radians.
 """
@@ -15,7 +15,7 @@ from cdrpm_ref import Robot
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: write the preset's model into a folder (``models/kntu_cdrpm``): its
+    """Command line: write the preset's model into a folder (``bench/models/kntu_cdrpm``): its
     MJCF, its scene and its ``robot.toml`` (by the importer's writer,
     :func:`bench.robots.caspr.write.preset_robot_toml`)."""
     parser = argparse.ArgumentParser(
@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
         description="Write the MJCF model and robot.toml of the KNTU CDRPM preset (crossed "
         "pairing).",
     )
-    parser.add_argument("folder", type=Path, help="output folder, e.g. models/kntu_cdrpm")
+    parser.add_argument("folder", type=Path, help="output folder, e.g. bench/models/kntu_cdrpm")
     parser.add_argument("--pairing", default="crossed", help="crossed (the preset) or plain")
     args = parser.parse_args(argv)
     paths = write_model(Robot.kntu_cdrpm(pairing=args.pairing), args.folder)

@@ -13,8 +13,11 @@ loading files). Every public name is importable from ``bench.scenario``. The tra
 in :mod:`bench.scenario.desired`, each engine's settings in the engine (:mod:`bench.engines`).
 
 A scenario's id comes from its path relative to :data:`SCENARIO_ROOT`: ``pd/figure8.toml`` ->
-``pd.figure8``. Every problem is raised as a :class:`ScenarioError` whose one-line message
-names the file and the dotted key, e.g.
+``pd.figure8``; a shipped study's (:data:`STUDIES_ROOT`) is its file's stem. The shipped
+scenarios and studies are package data, so :func:`find_scenarios` takes an id
+(:func:`shipped_path`) wherever it takes a path, from any working folder. Every problem is
+raised as a :class:`ScenarioError` whose one-line message names the file and the dotted key,
+e.g.
 ``bench/scenarios/pd/x.toml: open_loop.tensions: 7 values, expected 8``.
 """
 
@@ -41,6 +44,7 @@ from .schema import (
     KINDS,
     PAPER_ORIENTATION_TARGET,
     SCENARIO_ROOT,
+    STUDIES_ROOT,
     Comparison,
     PdController,
     Scenario,
@@ -70,6 +74,7 @@ __all__ = [
     "KINDS",
     "PAPER_ORIENTATION_TARGET",
     "SCENARIO_ROOT",
+    "STUDIES_ROOT",
     "Comparison",
     "PdController",
     "Scenario",
@@ -79,6 +84,7 @@ __all__ = [
     "ToleranceStudy",
     "WorkspaceStudy",
     "find_scenarios",
+    "shipped_path",
     "load_scenario",
     "load_scenarios",
     "scenario_id",
@@ -320,24 +326,52 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
     )
 
 
+def shipped_path(name: str | Path) -> Path | None:
+    """The shipped scenario file or folder a dotted id names, or None when it names none.
+
+    ``open_loop.six_dof`` is ``open_loop/six_dof.toml`` under :data:`SCENARIO_ROOT`,
+    ``open_loop`` that folder (every scenario in it), ``tolerance_readings`` the study
+    ``tolerance_readings.toml`` under :data:`STUDIES_ROOT`. A name holding a path separator, an
+    empty part or a ``.toml`` suffix is a path, never an id.
+    """
+    text = str(name)
+    parts = text.split(".")
+    if "/" in text or "\\" in text or text.endswith(".toml") or not all(parts):
+        return None
+    for root in (SCENARIO_ROOT, STUDIES_ROOT):
+        base = root.joinpath(*parts)
+        file = base.with_name(base.name + ".toml")
+        if file.is_file():
+            return file
+        if root == SCENARIO_ROOT and base.is_dir():
+            return base
+    return None
+
+
 def find_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) -> list[Path]:
     """Scenario files named by ``paths``: a file is taken as is, a folder gives its ``*.toml``
-    files at any depth, sorted. Duplicates are dropped, first occurrence kept.
+    files at any depth, sorted; a name that is no existing path but a shipped scenario's id
+    (:func:`shipped_path`) gives that scenario, or that folder's. Duplicates are dropped,
+    first occurrence kept.
 
     Raises:
-        ScenarioError: a path does not exist.
+        ScenarioError: a path does not exist and names no shipped scenario.
     """
     items = [paths] if isinstance(paths, str | Path) else list(paths)
     found: list[Path] = []
     seen: set[Path] = set()
     for item in items:
         p = Path(item)
+        if not p.exists():
+            p = shipped_path(item) or p
         if p.is_dir():
             files = sorted(p.rglob("*.toml"))
         elif p.exists():  # a FIFO or a device is refused by load_scenario, never opened here
             files = [p]
         else:
-            raise ScenarioError(_display(p), None, "no such file or folder")
+            raise ScenarioError(
+                _display(p), None, "no such file or folder, nor a shipped scenario's id"
+            )
         for f in files:
             key = f.resolve()
             if key not in seen:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
 from typing import Any, cast, get_args
 
@@ -27,8 +28,12 @@ from cdrpm_ref.workspaces.geometric import PoseGrid, WorkspaceProblem
 
 from .defaults import RADII_PRESET
 
-#: The folder of the shipped scenarios; ids are paths relative to it.
-SCENARIO_ROOT: Path = Path(__file__).resolve().parents[1] / "scenarios"
+#: The folder of the shipped scenarios (package data, ``bench/scenarios/``); ids are paths
+#: relative to it.
+SCENARIO_ROOT: Path = Path(str(files("bench").joinpath("scenarios")))
+#: The folder of the shipped studies (package data, ``bench/studies/``), run like scenarios;
+#: the id of one is its file's stem.
+STUDIES_ROOT: Path = Path(str(files("bench").joinpath("studies")))
 
 #: Scenario kinds (each is run by its case module in ``bench/cases/``).
 KINDS: tuple[str, ...] = (

@@ -1,8 +1,14 @@
-"""What made a result: the commit and the state of its work tree, library versions, CPU, date.
+"""What made a result: the package's version, the commit and the state of its work tree,
+library versions, CPU, date.
 
 One helper for the summaries, the benchmark and the report. The state of the work tree counts
 tracked files outside ``reports/`` only: the main job writes its results and report there, so
 a run of committed code into ``reports/`` is still a run of a clean tree.
+
+The commit is the checkout's only when this package is the checkout's own code: the folder
+above the package must be the top of a git work tree. An installed package (in a
+``site-packages`` folder, even one inside some other checkout) has no commit; its provenance
+then says so (``commit`` None) and names the installed version (``package_version``).
 """
 
 from __future__ import annotations
@@ -15,8 +21,11 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-#: The checkout's root (the folder above this package).
+#: The folder above this package: a checkout's root when the package runs from one.
 ROOT = Path(__file__).resolve().parents[2]
+
+#: The distribution whose version the provenance names.
+DISTRIBUTION = "cdrpm-bench"
 
 #: Tracked paths whose changes do not make the work tree "modified": generated output.
 GENERATED = ("reports",)
@@ -37,16 +46,31 @@ def _git(*args: str, root: Path = ROOT) -> str | None:
         return None
 
 
-def git_state(root: Path = ROOT) -> tuple[str, bool | None]:
-    """The short commit of the checkout at ``root`` (this package's by default), and whether
-    tracked files outside the generated folders have changed since it (None when git cannot
-    tell)."""
+def git_state(root: Path = ROOT) -> tuple[str | None, bool | None]:
+    """The short commit of the checkout whose top is ``root`` (this package's by default), and
+    whether tracked files outside the generated folders have changed since it.
+
+    ``(None, None)`` when ``root`` is not the top of a git work tree (an installed package, or
+    no git at all): a folder inside another checkout is not that checkout's code.
+    """
+    top = _git("rev-parse", "--show-toplevel", root=root)
+    if top is None or Path(top).resolve() != Path(root).resolve():
+        return None, None
     commit = _git("rev-parse", "--short", "HEAD", root=root)
     excluded = [f":(exclude){path}" for path in GENERATED]
     dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".", *excluded, root=root)
     if commit is None or dirty is None:
-        return commit or "unknown", None
+        return commit, None
     return commit, bool(dirty)
+
+
+def package_version() -> str | None:
+    """The installed version of this package (``cdrpm-bench``), None when it is not installed
+    (its code run from a checkout through ``PYTHONPATH`` alone)."""
+    try:
+        return metadata.version(DISTRIBUTION)
+    except metadata.PackageNotFoundError:
+        return None
 
 
 def available_cpus() -> int:
@@ -70,8 +94,9 @@ def _cpu() -> str:
 
 
 def provenance(extra_packages: tuple[str, ...] = ()) -> dict[str, Any]:
-    """Commit and work-tree state, library versions, CPU and date, for every summary and
-    report; ``extra_packages`` adds versions to the list."""
+    """The package's version, commit and work-tree state (both None outside a checkout),
+    library versions, CPU and date, for every summary and report; ``extra_packages`` adds
+    versions to the list."""
     commit, modified = git_state()
     versions = {}
     for pkg in ("numpy", "scipy", "mujoco", "pin", "scikit-sundae", "daqp", *extra_packages):
@@ -80,6 +105,7 @@ def provenance(extra_packages: tuple[str, ...] = ()) -> dict[str, Any]:
         except metadata.PackageNotFoundError:
             versions[pkg] = "absent"
     return {
+        "package_version": package_version(),
         "commit": commit,
         "worktree_modified": modified,
         "python": platform.python_version(),

@@ -22,7 +22,7 @@ def header(report: Report) -> dict[str, Any]:
     robot: dict[str, Any] = {
         "alt": "The KNTU CDRPM rendered by MuJoCo: a cubic platform held by eight cables "
         "inside a 2 x 4 x 2 m frame",
-        "caption": "The robot as the engines see it: models/kntu_cdrpm/scene.xml, drawn "
+        "caption": "The robot as the engines see it: bench/models/kntu_cdrpm/scene.xml, drawn "
         "offscreen by MuJoCo (software OpenGL) at the home pose, G at the centre of the "
         "frame.",
     }

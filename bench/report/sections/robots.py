@@ -1,4 +1,4 @@
-"""One section per robot of the library (``models/<robot>/robot.toml``): its picture drawn by
+"""One section per robot of the library (``bench/models/<robot>/robot.toml``): its picture drawn by
 MuJoCo at the home pose, where the model comes from, and its scenarios' results gathered from
 their stored summaries, each with its verdict.
 
@@ -25,17 +25,18 @@ import numpy as np
 
 import bench.robots.mjcf as mjcf
 from bench.report.cells import cell, fmt, table, verdict
-from bench.report.load import ROOT, ScenarioResults
+from bench.report.load import ScenarioResults
 from bench.report.page import Report, Section
 from bench.report.paper import PAPER_ORIENTATION_BOUND, PAPER_POSITION_BOUND
 from bench.report.render import View
+from bench.robots import MODELS_ROOT
 from bench.scenario.sections import read_robot
 from bench.scenario.table import Table
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.rotation import matrix_to_quat
 
-#: The robot library.
-MODELS = ROOT / "models"
+#: The robot library (package data).
+MODELS = MODELS_ROOT
 #: The preset's folder: its scenarios are the paper's, not generated ones.
 PRESET = "kntu_cdrpm"
 #: The preset's scenarios that play the library's parts.

@@ -14,7 +14,7 @@ comments and in the README.
 
 :func:`robot_file` is the one writer of a ``robot.toml``: the importer's
 (:func:`robot_toml`) and the KNTU preset's (:func:`preset_robot_toml`, written into
-``models/kntu_cdrpm`` by ``python -m bench.robots.preset models/kntu_cdrpm``).
+``bench/models/kntu_cdrpm`` by ``python -m bench.robots.preset bench/models/kntu_cdrpm``).
 """
 
 from __future__ import annotations
@@ -137,7 +137,7 @@ def robot_toml(conv: Converted, model: CasprModel) -> str:
 
 
 def preset_robot_toml(pairing: str = "crossed") -> str:
-    """The text of ``models/kntu_cdrpm/robot.toml``: the preset
+    """The text of ``bench/models/kntu_cdrpm/robot.toml``: the preset
     ``Robot.kntu_cdrpm(pairing)`` (Table I of the paper) written by :func:`robot_file`, its
     workspace box the frame anchors' box with any orientation (as for a CASPR model without
     joint bounds)."""
@@ -146,7 +146,8 @@ def preset_robot_toml(pairing: str = "crossed") -> str:
     box = Workspace(frame.min(axis=0), frame.max(axis=0), np.full(3, -np.pi), np.full(3, np.pi))
     header = [
         f"# {robot.name}: the preset Robot.kntu_cdrpm({pairing!r}) (Table I of the paper),",
-        "# written by `python -m bench.robots.preset models/kntu_cdrpm`; do not edit, regenerate.",
+        "# written by `python -m bench.robots.preset bench/models/kntu_cdrpm`; do not edit,",
+        "# regenerate.",
         "# SI units, radians. Frame A is the paper's fixed frame at the frame's centroid, z up;",
         "# B is at the centre of mass G.",
     ]
