@@ -127,7 +127,7 @@ def test_the_installed_script_imports_the_installed_package(site: Path, tmp_path
     probe = (
         "import json, bench, cdrpm_ref\n"
         "from bench.scenario import SCENARIO_ROOT, STUDIES_ROOT\n"
-        "from bench.robots import MODELS_ROOT\n"
+        "from bench.robots.folders import MODELS_ROOT\n"
         "from bench.report.build import TEMPLATES\n"
         "print(json.dumps([bench.__file__, cdrpm_ref.__file__, str(SCENARIO_ROOT),\n"
         "    str(STUDIES_ROOT), str(MODELS_ROOT), str(TEMPLATES)]))\n"

@@ -23,7 +23,7 @@ import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from bench.robots import MODELS_ROOT
+from bench.robots.folders import MODELS_ROOT
 from cdrpm_ref import CdrpmError
 
 #: The shipped model: the robot file and the scene that includes it.

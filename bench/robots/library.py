@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.robots import MODELS_ROOT
+from bench.robots.folders import MODELS_ROOT
 from bench.scenario.defaults import pd_gains
 from bench.scenario.schema import SCENARIO_ROOT
 from bench.scenario.sections import read_robot

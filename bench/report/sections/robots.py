@@ -29,7 +29,7 @@ from bench.report.load import ScenarioResults
 from bench.report.page import Report, Section
 from bench.report.paper import PAPER_ORIENTATION_BOUND, PAPER_POSITION_BOUND
 from bench.report.render import View
-from bench.robots import MODELS_ROOT
+from bench.robots.folders import MODELS_ROOT
 from bench.scenario.sections import read_robot
 from bench.scenario.table import Table
 from cdrpm_ref import CdrpmError, Robot
