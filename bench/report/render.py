@@ -74,17 +74,9 @@ class View:
 
 
 def shipped_model() -> tuple[str, str, str]:
-    """The shipped MJCF: (model name, robot file text, scene file text).
-
-    Where the package is installed without the repository's ``models/``, the same files are
-    generated from the preset (``tests/test_models.py`` keeps the two identical).
-    """
-    if not (MODEL_DIR / "scene.xml").exists():
-        import bench.robots.mjcf as mjcf
-        from cdrpm_ref import Robot
-
-        robot = Robot.kntu_cdrpm()
-        return "kntu_cdrpm", mjcf.robot_mjcf(robot), mjcf.scene_mjcf(robot)
+    """The shipped MJCF: (model name, robot file text, scene file text), read from the
+    package data ``bench/models/kntu_cdrpm/`` (``tests/test_models.py`` keeps it the preset's
+    generated model)."""
     scene = (MODEL_DIR / "scene.xml").read_text()
     match = re.search(r'<include file="([^"]+)\.xml"/>', scene)
     name = match.group(1) if match else "kntu_cdrpm"

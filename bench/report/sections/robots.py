@@ -84,12 +84,12 @@ def _source(folder: Path) -> str:
         )
         return (
             "Imported from CASPR's model library (BSD 3-Clause) by cdrpm-bench import-caspr: "
-            f"models/{folder.name}/caspr/ ({', '.join(files) or 'its XML files'}), converted "
-            f"into models/{folder.name}/robot.toml and its MJCF."
+            f"bench/models/{folder.name}/caspr/ ({', '.join(files) or 'its XML files'}), converted "
+            f"into bench/models/{folder.name}/robot.toml and its MJCF."
         )
     return (
         "The paper's robot (Table I), the preset Robot.kntu_cdrpm() with the crossed "
-        f"pairing, written as models/{folder.name}/robot.toml by the importer's writer."
+        f"pairing, written as bench/models/{folder.name}/robot.toml by the importer's writer."
     )
 
 
@@ -134,7 +134,7 @@ def _picture(report: Report, sec: Section, name: str, robot: Robot) -> None:
         "kind": "figure",
         "alt": f"{name} drawn by MuJoCo at its home pose",
         "caption": f"{name} drawn offscreen by MuJoCo from the MJCF generated for "
-        f"models/{name}/robot.toml, at the home pose: the frame's anchors and edges, the "
+        f"bench/models/{name}/robot.toml, at the home pose: the frame's anchors and edges, the "
         "cables, the platform.",
     }
     report.pictures.add(model, view, block)  # fills block["uri"] when drawn
@@ -318,7 +318,7 @@ def robot_section(report: Report, folder: Path, found: dict[str, ScenarioResults
     try:
         robot = _robot(folder)
     except (OSError, ValueError, CdrpmError) as exc:
-        sec.missing(f"models/{name}/robot.toml cannot be read: {exc}")
+        sec.missing(f"bench/models/{name}/robot.toml cannot be read: {exc}")
         robot = None
     if robot is not None and any(s is not None for s in mine.values()):
         _picture(report, sec, name, robot)
