@@ -34,8 +34,17 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser(
         "list", help="list the shipped scenarios", description="List the shipped scenarios."
     )
-    run = sub.add_parser("run", help="run scenarios", description="Run scenario files or folders.")
-    run.add_argument("paths", nargs="+", type=Path, help="scenario files or folders")
+    run = sub.add_parser(
+        "run",
+        help="run scenarios",
+        description="Run scenario files or folders, or shipped scenarios by id (see list).",
+    )
+    run.add_argument(
+        "paths",
+        nargs="+",
+        type=Path,
+        help="scenario files or folders, or ids of shipped scenarios (open_loop.six_dof)",
+    )
     run.add_argument(
         "--engine", action="append", choices=sorted(ENGINES), help="run only these engines"
     )
