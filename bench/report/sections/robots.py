@@ -1,4 +1,4 @@
-"""One section per robot of the library (``models/<robot>/robot.toml``): its picture drawn by
+"""One section per robot of the library (``bench/models/<robot>/robot.toml``): its picture drawn by
 MuJoCo at the home pose, where the model comes from, and its scenarios' results gathered from
 their stored summaries, each with its verdict.
 
@@ -25,17 +25,18 @@ import numpy as np
 
 import bench.robots.mjcf as mjcf
 from bench.report.cells import cell, fmt, table, verdict
-from bench.report.load import ROOT, ScenarioResults
+from bench.report.load import ScenarioResults
 from bench.report.page import Report, Section
 from bench.report.paper import PAPER_ORIENTATION_BOUND, PAPER_POSITION_BOUND
 from bench.report.render import View
+from bench.robots.folders import MODELS_ROOT
 from bench.scenario.sections import read_robot
 from bench.scenario.table import Table
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.rotation import matrix_to_quat
 
-#: The robot library.
-MODELS = ROOT / "models"
+#: The robot library (package data).
+MODELS = MODELS_ROOT
 #: The preset's folder: its scenarios are the paper's, not generated ones.
 PRESET = "kntu_cdrpm"
 #: The preset's scenarios that play the library's parts.
@@ -83,12 +84,12 @@ def _source(folder: Path) -> str:
         )
         return (
             "Imported from CASPR's model library (BSD 3-Clause) by cdrpm-bench import-caspr: "
-            f"models/{folder.name}/caspr/ ({', '.join(files) or 'its XML files'}), converted "
-            f"into models/{folder.name}/robot.toml and its MJCF."
+            f"bench/models/{folder.name}/caspr/ ({', '.join(files) or 'its XML files'}), converted "
+            f"into bench/models/{folder.name}/robot.toml and its MJCF."
         )
     return (
         "The paper's robot (Table I), the preset Robot.kntu_cdrpm() with the crossed "
-        f"pairing, written as models/{folder.name}/robot.toml by the importer's writer."
+        f"pairing, written as bench/models/{folder.name}/robot.toml by the importer's writer."
     )
 
 
@@ -133,7 +134,7 @@ def _picture(report: Report, sec: Section, name: str, robot: Robot) -> None:
         "kind": "figure",
         "alt": f"{name} drawn by MuJoCo at its home pose",
         "caption": f"{name} drawn offscreen by MuJoCo from the MJCF generated for "
-        f"models/{name}/robot.toml, at the home pose: the frame's anchors and edges, the "
+        f"bench/models/{name}/robot.toml, at the home pose: the frame's anchors and edges, the "
         "cables, the platform.",
     }
     report.pictures.add(model, view, block)  # fills block["uri"] when drawn
@@ -317,7 +318,7 @@ def robot_section(report: Report, folder: Path, found: dict[str, ScenarioResults
     try:
         robot = _robot(folder)
     except (OSError, ValueError, CdrpmError) as exc:
-        sec.missing(f"models/{name}/robot.toml cannot be read: {exc}")
+        sec.missing(f"bench/models/{name}/robot.toml cannot be read: {exc}")
         robot = None
     if robot is not None and any(s is not None for s in mine.values()):
         _picture(report, sec, name, robot)
