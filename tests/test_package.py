@@ -65,8 +65,10 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for package in ("bench", "cdrpm_ref"):
         shutil.copytree(ROOT / package, src / package, ignore=skip)
     dist = tmp_path_factory.mktemp("dist")
+    # the build backend is the lock's setuptools, installed in this venv (no download)
+    command = [str(BIN / "uv"), "build", "--quiet", "--wheel", "--no-build-isolation"]
     subprocess.run(
-        [str(BIN / "uv"), "build", "--quiet", "--wheel", "--out-dir", str(dist), str(src)],
+        [*command, "--python", sys.executable, "--out-dir", str(dist), str(src)],
         check=True,
         capture_output=True,
         text=True,

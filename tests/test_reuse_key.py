@@ -22,7 +22,7 @@ from bench.store.provenance import results_key
 
 CLI = Path(sys.executable).parent / "cdrpm-bench"
 ROOT = Path(__file__).resolve().parents[1]
-ROBOT = ROOT / "models" / "kntu_cdrpm" / "robot.toml"
+ROBOT = ROOT / "bench" / "models" / "kntu_cdrpm" / "robot.toml"
 
 
 def cdrpm(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:

@@ -19,7 +19,6 @@ one section per library robot and the performance table.
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
