@@ -136,6 +136,38 @@ def test_block_equations_equal_the_model(rng: np.random.Generator, cable_model: 
         assert np.allclose(one, ref, rtol=0, atol=1e-14), _max_error(one, ref)
 
 
+@pytest.mark.parametrize("cable_model", ["stretching", "inextensible"])
+def test_block_and_scalar_kernels_share_their_arithmetic(
+    rng: np.random.Generator, cable_model: CableModel
+) -> None:
+    """The block right-hand side and RK4 step equal the scalar kernel's bit for bit: both call
+    the same inlined per-cable and per-sample functions of ``cdrpm_ref.kernels.sample``, in the
+    same order, lane by lane (heavy cables, 0.05 kg/m, so the cable terms count)."""
+    S = bn.LANES + 3
+    geo = perturbed(rng, S, 0.05, 0.02)
+    loop = make_loop(geo, geo, geo, rho=0.05, cable_model=cable_model)
+    y = np.concatenate(
+        [rng.normal(0, 0.05, (S, 3)), rng.normal(size=(S, 4)), rng.normal(0, 0.5, (S, 6))], 1
+    )
+    y[:, 3:7] /= np.linalg.norm(y[:, 3:7], axis=1, keepdims=True)
+    tau = rng.uniform(50.0, 150.0, (S, ROBOT.n_cables))
+    wrench = rng.normal(size=6)
+    dy = bn.block_derivatives(loop, y, tau, wrench)
+    step = bn.block_derivatives(loop, y, tau, wrench, h=1e-3)
+    for s in range(S):
+        args = (
+            geo.frame_anchors[s], geo.platform_anchors[s], ROBOT.mass, ROBOT.inertia, 0.05,
+            loop.kappa, GRAVITY,
+        )  # fmt: skip
+        got = np.empty(13)
+        bn.derivative(
+            *args, y[s], tau[s], wrench, got, np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6))
+        )
+        assert np.array_equal(dy[s], got), _max_error(dy[s], got)
+        one = bn.rk4_step_numba(*args, y[s], 1e-3, tau[s], wrench)
+        assert np.array_equal(step[s], one), _max_error(step[s], one)
+
+
 def test_rk4_run_holds_the_tensions_over_its_steps(rng: np.random.Generator) -> None:
     """``rk4_run_numba`` over 5 steps equals 5 ``Model`` RK4 steps, each renormalised."""
     y = np.r_[0.01, -0.02, 0.0, 1.0, 0.02, 0.0, -0.01, 0.1, 0.0, -0.05, 0.2, -0.1, 0.3]

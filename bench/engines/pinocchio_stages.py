@@ -30,7 +30,14 @@ import numpy as np
 from numba import njit
 
 from cdrpm_ref.elasticity.compiled import count_instant, law_tension
-from cdrpm_ref.kernels.sample import quat_rows
+from cdrpm_ref.kernels.sample import (
+    cable_motion,
+    cross,
+    quat_rows,
+    rotate,
+    rotate_back,
+    unit_vector,
+)
 from cdrpm_ref.rotation import Array
 
 #: Rows of the work array.
@@ -38,6 +45,26 @@ X, STAGE, FORCE, RATE, SUM, RAW = 0, 1, 2, 3, 4, 5
 ROWS = 6
 
 _jit = njit(cache=True, error_model="numpy", boundscheck=False)
+_jit_inline = njit(cache=True, error_model="numpy", boundscheck=False, inline="always")
+
+
+@_jit_inline
+def _cable_in_b(
+    rows: tuple[tuple[float, float, float], ...],
+    gx: float,
+    gy: float,
+    gz: float,
+    anchors: Array,
+    n: int,
+    i: int,
+) -> tuple[float, float, float, float, float, float, float]:
+    """Cable i in B at G ``g`` [m] (in A) with the rotation rows B -> A: the platform anchor
+    ``e_i`` [m], the unit vector of ``s_i = e_i - R^T (a_i - g)`` (A_i to B_i) and its length
+    [m]."""
+    ex, ey, ez = anchors[n + i, 0], anchors[n + i, 1], anchors[n + i, 2]
+    dx, dy, dz = rotate_back(rows, anchors[i, 0] - gx, anchors[i, 1] - gy, anchors[i, 2] - gz)
+    length, ux, uy, uz = unit_vector(ex - dx, ey - dy, ez - dz)
+    return ex, ey, ez, ux, uy, uz, length
 
 
 @_jit
@@ -52,36 +79,28 @@ def _stage_terms(w: Array, anchors: Array, inputs: Array) -> None:
     x, y, z, s = qx / norm, qy / norm, qz / norm, qw / norm
     w[STAGE, 3], w[STAGE, 4], w[STAGE, 5], w[STAGE, 6] = x, y, z, s
     # rotation B -> A of the normalised quaternion (as cdrpm_ref.rotation.quat_to_matrix)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(s, x, y, z)
+    rows = quat_rows(s, x, y, z)
     gx, gy, gz = raw[0], raw[1], raw[2]
     fx = fy = fz = nx = ny = nz = 0.0
     for i in range(n):
-        dx, dy, dz = anchors[i, 0] - gx, anchors[i, 1] - gy, anchors[i, 2] - gz
-        ex, ey, ez = anchors[n + i, 0], anchors[n + i, 1], anchors[n + i, 2]
-        # cable vector A_i -> B_i in B: e_i - R^T (a_i - g)
-        sx = ex - (r00 * dx + r10 * dy + r20 * dz)
-        sy = ey - (r01 * dx + r11 * dy + r21 * dz)
-        sz = ez - (r02 * dx + r12 * dy + r22 * dz)
-        scale = -inputs[i] / np.sqrt(sx * sx + sy * sy + sz * sz)
-        px, py, pz = scale * sx, scale * sy, scale * sz  # pull on the platform, in B
+        ex, ey, ez, ux, uy, uz, _ = _cable_in_b(rows, gx, gy, gz, anchors, n, i)
+        t = -inputs[i]
+        px, py, pz = t * ux, t * uy, t * uz  # pull on the platform, in B
         fx += px
         fy += py
         fz += pz
-        nx += ey * pz - ez * py
-        ny += ez * px - ex * pz
-        nz += ex * py - ey * px
+        mx, my, mz = cross(ex, ey, ez, px, py, pz)
+        nx += mx
+        ny += my
+        nz += mz
     d = inputs[n:]
     # disturbance to B: R^T F, R^T torque
-    w[FORCE, 0] = fx + r00 * d[0] + r10 * d[1] + r20 * d[2]
-    w[FORCE, 1] = fy + r01 * d[0] + r11 * d[1] + r21 * d[2]
-    w[FORCE, 2] = fz + r02 * d[0] + r12 * d[1] + r22 * d[2]
-    w[FORCE, 3] = nx + r00 * d[3] + r10 * d[4] + r20 * d[5]
-    w[FORCE, 4] = ny + r01 * d[3] + r11 * d[4] + r21 * d[5]
-    w[FORCE, 5] = nz + r02 * d[3] + r12 * d[4] + r22 * d[5]
+    f0, f1, f2 = rotate_back(rows, d[0], d[1], d[2])
+    m0, m1, m2 = rotate_back(rows, d[3], d[4], d[5])
+    w[FORCE, 0], w[FORCE, 1], w[FORCE, 2] = fx + f0, fy + f1, fz + f2
+    w[FORCE, 3], w[FORCE, 4], w[FORCE, 5] = nx + m0, ny + m1, nz + m2
     vx, vy, vz, wx, wy, wz = raw[7], raw[8], raw[9], raw[10], raw[11], raw[12]
-    w[RATE, 0] = r00 * vx + r01 * vy + r02 * vz
-    w[RATE, 1] = r10 * vx + r11 * vy + r12 * vz
-    w[RATE, 2] = r20 * vx + r21 * vy + r22 * vz
+    w[RATE, 0], w[RATE, 1], w[RATE, 2] = rotate(rows, vx, vy, vz)
     # dq/dt = 1/2 q * [0, w_B] (Hamilton product, xyzw order), on the raw quaternion
     w[RATE, 3] = 0.5 * (qw * wx + qy * wz - qz * wy)
     w[RATE, 4] = 0.5 * (qw * wy + qz * wx - qx * wz)
@@ -143,22 +162,12 @@ def cable_kinematics(x: Array, anchors: Array, lengths: Array, rates: Array) -> 
     n = anchors.shape[0] // 2
     qx, qy, qz, qw = x[3], x[4], x[5], x[6]
     norm = np.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(
-        qw / norm, qx / norm, qy / norm, qz / norm
-    )
+    rows = quat_rows(qw / norm, qx / norm, qy / norm, qz / norm)
     vx, vy, vz, wx, wy, wz = x[7], x[8], x[9], x[10], x[11], x[12]
     for i in range(n):
-        dx, dy, dz = anchors[i, 0] - x[0], anchors[i, 1] - x[1], anchors[i, 2] - x[2]
-        ex, ey, ez = anchors[n + i, 0], anchors[n + i, 1], anchors[n + i, 2]
-        sx = ex - (r00 * dx + r10 * dy + r20 * dz)
-        sy = ey - (r01 * dx + r11 * dy + r21 * dz)
-        sz = ez - (r02 * dx + r12 * dy + r22 * dz)
-        length = np.sqrt(sx * sx + sy * sy + sz * sz)
-        bx = vx + wy * ez - wz * ey
-        by = vy + wz * ex - wx * ez
-        bz = vz + wx * ey - wy * ex
+        ex, ey, ez, ux, uy, uz, length = _cable_in_b(rows, x[0], x[1], x[2], anchors, n, i)
         lengths[i] = length
-        rates[i] = (sx * bx + sy * by + sz * bz) / length
+        rates[i] = cable_motion(ex, ey, ez, ux, uy, uz, vx, vy, vz, wx, wy, wz)[3]
 
 
 @_jit

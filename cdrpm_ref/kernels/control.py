@@ -18,16 +18,27 @@ from cdrpm_ref.kernels.lanes import (
     _M,
     _OK,
     _R,
-    _ROT,
     _ROWS,
     _W,
     _X,
     L,
-    _inertia_entries,
     _rotations_block,
+    _rows,
     _solve6,
 )
-from cdrpm_ref.kernels.sample import _jit, _jit_parallel
+from cdrpm_ref.kernels.sample import (
+    _jit,
+    _jit_parallel,
+    cable_coefficients,
+    cable_force,
+    cable_motion,
+    cable_vector,
+    cross,
+    inertia_entries,
+    jacobian_row,
+    sym_times,
+    twist_rate,
+)
 from cdrpm_ref.rigid.dynamics import STATE_SIZE
 from cdrpm_ref.rigid.force_distribution import DEFAULT_TOL
 from cdrpm_ref.rotation import Array
@@ -111,41 +122,21 @@ def _control_block(
     """
     n = fa.shape[0]
     _rotations_block(yd, sc)
-    third = 1.0 / 3.0
-    kc = kappa - third
-    ka = (1.0 - kappa) * rho
-    kb = (kappa - 0.5) * rho
-    rho3 = rho / 3.0
+    coefficients = cable_coefficients(rho, kappa)
     # accumulators: F (3), M (3), the Gram matrix J^T J (21, lower triangle row by row)
     for j in range(_ACC * L, (_ACC + 27) * L):
         sc[j] = 0.0
     for i in range(n):
         for ln in range(L):
-            r00 = sc[(_ROT + 0) * L + ln]
-            r01 = sc[(_ROT + 1) * L + ln]
-            r02 = sc[(_ROT + 2) * L + ln]
-            r10 = sc[(_ROT + 3) * L + ln]
-            r11 = sc[(_ROT + 4) * L + ln]
-            r12 = sc[(_ROT + 5) * L + ln]
-            r20 = sc[(_ROT + 6) * L + ln]
-            r21 = sc[(_ROT + 7) * L + ln]
-            r22 = sc[(_ROT + 8) * L + ln]
             vx, vy, vz = yd[7 * L + ln], yd[8 * L + ln], yd[9 * L + ln]
             wx, wy, wz = yd[10 * L + ln], yd[11 * L + ln], yd[12 * L + ln]
-            px_, py_, pz_ = pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln]
-            ex = r00 * px_ + r01 * py_ + r02 * pz_
-            ey = r10 * px_ + r11 * py_ + r12 * pz_
-            ez = r20 * px_ + r21 * py_ + r22 * pz_
-            sx = yd[0 * L + ln] + ex - fa[i, 0, ln]
-            sy = yd[1 * L + ln] + ey - fa[i, 1, ln]
-            sz = yd[2 * L + ln] + ez - fa[i, 2, ln]
-            length = np.sqrt(sx * sx + sy * sy + sz * sz)
-            ux, uy, uz = sx / length, sy / length, sz / length
-            jx = ey * uz - ez * uy
-            jy = ez * ux - ex * uz
-            jz = ex * uy - ey * ux
+            ex, ey, ez, length, ux, uy, uz = cable_vector(
+                _rows(sc, ln), yd[0 * L + ln], yd[1 * L + ln], yd[2 * L + ln],
+                pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln], fa[i, 0, ln], fa[i, 1, ln], fa[i, 2, ln],
+            )  # fmt: skip
+            j0, j1, j2, jx, jy, jz = jacobian_row(ex, ey, ez, ux, uy, uz)
             length_d[i * L + ln] = length
-            rate_d[i * L + ln] = ux * vx + uy * vy + uz * vz + jx * wx + jy * wy + jz * wz
+            rate_d[i * L + ln] = twist_rate(j0, j1, j2, jx, jy, jz, vx, vy, vz, wx, wy, wz)
             b = i * 6 * L + ln
             jac[b + 0 * L] = ux
             jac[b + 1 * L] = uy
@@ -153,36 +144,26 @@ def _control_block(
             jac[b + 3 * L] = jx
             jac[b + 4 * L] = jy
             jac[b + 5 * L] = jz
-            a0, a1, a2 = ad[0 * L + ln], ad[1 * L + ln], ad[2 * L + ln]
-            a3, a4, a5 = ad[3 * L + ln], ad[4 * L + ln], ad[5 * L + ln]
-            qx = wy * ez - wz * ey
-            qy = wz * ex - wx * ez
-            qz = wx * ey - wy * ex
-            sdx, sdy, sdz = vx + qx, vy + qy, vz + qz
-            rate = sdx * ux + sdy * uy + sdz * uz
-            px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
-            # s'' = a + alpha x E + w x (w x E)
-            ddx = a0 + (a4 * ez - a5 * ey) + (wy * qz - wz * qy)
-            ddy = a1 + (a5 * ex - a3 * ez) + (wz * qx - wx * qz)
-            ddz = a2 + (a3 * ey - a4 * ex) + (wx * qy - wy * qx)
-            m = rho * length
-            mt = m / 3.0
-            c = m * kc
-            perp2 = px * px + py * py + pz * pz
-            axial = ka * rate * rate + kb * perp2
-            hr = rho3 * rate
-            ta = axial + c * (ux * ddx + uy * ddy + uz * ddz)
-            # force of the cable on the platform with tau = 0: -(rho L P s'') - h
-            bix = -(ta * ux + mt * ddx + hr * px)
-            biy = -(ta * uy + mt * ddy + hr * py)
-            biz = -(ta * uz + mt * ddz + hr * pz)
+            qx, qy, qz, rate, px, py, pz = cable_motion(
+                ex, ey, ez, ux, uy, uz, vx, vy, vz, wx, wy, wz
+            )
+            # s'' = a + alpha x E + omega x (omega x E)
+            alx, aly, alz = cross(ad[3 * L + ln], ad[4 * L + ln], ad[5 * L + ln], ex, ey, ez)
+            cx, cy, cz = cross(wx, wy, wz, qx, qy, qz)
+            _, _, bx, by, bz = cable_force(
+                coefficients, rho, 0.0, length, ux, uy, uz, rate, px, py, pz,
+                ad[0 * L + ln] + alx + cx, ad[1 * L + ln] + aly + cy, ad[2 * L + ln] + alz + cz,
+            )  # fmt: skip
+            # force of the cable on the platform with tau = 0: -b_i
+            bix, biy, biz = -bx, -by, -bz
+            tx, ty, tz = cross(ex, ey, ez, bix, biy, biz)
             a = _ACC * L + ln
             sc[a + 0 * L] += bix
             sc[a + 1 * L] += biy
             sc[a + 2 * L] += biz
-            sc[a + 3 * L] += ey * biz - ez * biy
-            sc[a + 4 * L] += ez * bix - ex * biz
-            sc[a + 5 * L] += ex * biy - ey * bix
+            sc[a + 3 * L] += tx
+            sc[a + 4 * L] += ty
+            sc[a + 5 * L] += tz
             sc[a + 6 * L] += ux * ux
             sc[a + 7 * L] += uy * ux
             sc[a + 8 * L] += uy * uy
@@ -213,27 +194,18 @@ def _control_block(
     gx, gy, gz = mass * gravity[0], mass * gravity[1], mass * gravity[2]
     # the wrench w of inverse dynamics into rows _W, and r = w + J^T tau_m into rows _R
     for ln in range(L):
-        ia00, ia01, ia02, ia11, ia12, ia22 = _inertia_entries(
-            sc[(_ROT + 0) * L + ln], sc[(_ROT + 1) * L + ln], sc[(_ROT + 2) * L + ln],
-            sc[(_ROT + 3) * L + ln], sc[(_ROT + 4) * L + ln], sc[(_ROT + 5) * L + ln],
-            sc[(_ROT + 6) * L + ln], sc[(_ROT + 7) * L + ln], sc[(_ROT + 8) * L + ln],
-            inertia,
-        )  # fmt: skip
+        ia = inertia_entries(_rows(sc, ln), inertia)
         wx, wy, wz = yd[10 * L + ln], yd[11 * L + ln], yd[12 * L + ln]
-        a3, a4, a5 = ad[3 * L + ln], ad[4 * L + ln], ad[5 * L + ln]
-        lx = ia00 * wx + ia01 * wy + ia02 * wz
-        ly = ia01 * wx + ia11 * wy + ia12 * wz
-        lz = ia02 * wx + ia12 * wy + ia22 * wz
+        lx, ly, lz = sym_times(ia, wx, wy, wz)
+        ix, iy, iz = sym_times(ia, ad[3 * L + ln], ad[4 * L + ln], ad[5 * L + ln])
+        gx_, gy_, gz_ = cross(wx, wy, wz, lx, ly, lz)
         a = _ACC * L + ln
         sc[(_W + 0) * L + ln] = mass * ad[0 * L + ln] - gx - sc[a + 0 * L]
         sc[(_W + 1) * L + ln] = mass * ad[1 * L + ln] - gy - sc[a + 1 * L]
         sc[(_W + 2) * L + ln] = mass * ad[2 * L + ln] - gz - sc[a + 2 * L]
-        w3 = ia00 * a3 + ia01 * a4 + ia02 * a5 + (wy * lz - wz * ly)
-        w4 = ia01 * a3 + ia11 * a4 + ia12 * a5 + (wz * lx - wx * lz)
-        w5 = ia02 * a3 + ia12 * a4 + ia22 * a5 + (wx * ly - wy * lx)
-        sc[(_W + 3) * L + ln] = w3 - sc[a + 3 * L]
-        sc[(_W + 4) * L + ln] = w4 - sc[a + 4 * L]
-        sc[(_W + 5) * L + ln] = w5 - sc[a + 5 * L]
+        sc[(_W + 3) * L + ln] = ix + gx_ - sc[a + 3 * L]
+        sc[(_W + 4) * L + ln] = iy + gy_ - sc[a + 4 * L]
+        sc[(_W + 5) * L + ln] = iz + gz_ - sc[a + 5 * L]
     for j in range(6 * L):
         sc[_R * L + j] = sc[_W * L + j]
     for i in range(n):

@@ -8,9 +8,11 @@ value for counts; the 6x6 Cholesky solve unrolled into scalars, :func:`_solve6`)
 compiler turns the arithmetic of the lanes into packed vector instructions. Sums over the
 cables accumulate in the rows of a scratch array ``sc`` (``_ROWS`` rows).
 
-The equations and their order of operations are those of the per-sample kernels of
-:mod:`cdrpm_ref.kernels.sample` (:class:`cdrpm_ref.rigid.dynamics.Model` rearranged): the block
-right-hand side is ``Model.derivative`` for each lane, the block RK4 step the per-sample one.
+The equations are the inlined per-cable and per-sample functions of
+:mod:`cdrpm_ref.kernels.sample` (:class:`cdrpm_ref.rigid.dynamics.Model` rearranged), called
+lane by lane: the block right-hand side is the scalar kernel's for each lane, bit for bit, the
+block RK4 step the per-sample one. Inlined, they leave the lane loops straight-line code that
+LLVM still vectorises.
 Frames and state layout are those of :mod:`cdrpm_ref.rigid.dynamics`.
 """
 
@@ -18,7 +20,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdrpm_ref.kernels.sample import _jit, _jit_inline, quat_rows
+from cdrpm_ref.kernels.sample import (
+    _jit,
+    _jit_inline,
+    cable_coefficients,
+    cable_force,
+    cable_motion,
+    cable_vector,
+    cross,
+    inertia_entries,
+    jacobian_row,
+    mass_matrix,
+    mass_terms,
+    platform_rhs,
+    quat_rate,
+    rotation_rows,
+    twist_rate,
+)
 from cdrpm_ref.rigid.dynamics import STATE_SIZE
 from cdrpm_ref.rotation import Array
 
@@ -46,51 +64,38 @@ _ROWS = max(_ACC + _N_ACC, _OK + 1)
 
 # ======================================================================== per lane
 @_jit_inline
-def _rotation_entries(
-    w: float, x: float, y: float, z: float
-) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """Row-major entries of the rotation B -> A of the quaternion ``[w, x, y, z]``
-    (normalised here), from :data:`cdrpm_ref.kernels.sample.quat_rows`."""
-    inv = 1.0 / np.sqrt(w * w + x * x + y * y + z * z)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = quat_rows(
-        w * inv, x * inv, y * inv, z * inv
+def _rows(sc: Array, ln: int) -> tuple[tuple[float, float, float], ...]:
+    """Rows of lane ``ln``'s rotation B -> A from the scratch rows ``_ROT``."""
+    return (
+        (sc[(_ROT + 0) * L + ln], sc[(_ROT + 1) * L + ln], sc[(_ROT + 2) * L + ln]),
+        (sc[(_ROT + 3) * L + ln], sc[(_ROT + 4) * L + ln], sc[(_ROT + 5) * L + ln]),
+        (sc[(_ROT + 6) * L + ln], sc[(_ROT + 7) * L + ln], sc[(_ROT + 8) * L + ln]),
     )
-    return r00, r01, r02, r10, r11, r12, r20, r21, r22
 
 
 @_jit_inline
-def _inertia_entries(
-    r00: float,
-    r01: float,
-    r02: float,
-    r10: float,
-    r11: float,
-    r12: float,
-    r20: float,
-    r21: float,
-    r22: float,
-    inertia: Array,
-) -> tuple[float, float, float, float, float, float]:
-    """Entries 00 01 02 11 12 22 of ``R I R^T`` [kg m^2] for the row-major rotation entries
-    ``r_ij`` and the (3, 3) inertia in B, as :func:`cdrpm_ref.kernels.sample._inertia_world`."""
-    i00, i01, i02 = inertia[0, 0], inertia[0, 1], inertia[0, 2]
-    i10, i11, i12 = inertia[1, 0], inertia[1, 1], inertia[1, 2]
-    i20, i21, i22 = inertia[2, 0], inertia[2, 1], inertia[2, 2]
-    a0 = r00 * i00 + r01 * i10 + r02 * i20
-    a1 = r00 * i01 + r01 * i11 + r02 * i21
-    a2 = r00 * i02 + r01 * i12 + r02 * i22
-    e00 = a0 * r00 + a1 * r01 + a2 * r02
-    e01 = a0 * r10 + a1 * r11 + a2 * r12
-    e02 = a0 * r20 + a1 * r21 + a2 * r22
-    a0 = r10 * i00 + r11 * i10 + r12 * i20
-    a1 = r10 * i01 + r11 * i11 + r12 * i21
-    a2 = r10 * i02 + r11 * i12 + r12 * i22
-    e11 = a0 * r10 + a1 * r11 + a2 * r12
-    e12 = a0 * r20 + a1 * r21 + a2 * r22
-    a0 = r20 * i00 + r21 * i10 + r22 * i20
-    a1 = r20 * i01 + r21 * i11 + r22 * i21
-    a2 = r20 * i02 + r21 * i12 + r22 * i22
-    return e00, e01, e02, e11, e12, a0 * r20 + a1 * r21 + a2 * r22  # fmt: skip
+def _inertia(sc: Array, ln: int) -> tuple[float, float, float, float, float, float]:
+    """Lane ``ln``'s ``R I R^T`` entries 00 01 02 11 12 22 from the scratch rows ``_IA``."""
+    return (
+        sc[(_IA + 0) * L + ln], sc[(_IA + 1) * L + ln], sc[(_IA + 2) * L + ln],
+        sc[(_IA + 3) * L + ln], sc[(_IA + 4) * L + ln], sc[(_IA + 5) * L + ln],
+    )  # fmt: skip
+
+
+@_jit_inline
+def _mass_sums(sc: Array, ln: int) -> tuple[float, ...]:
+    """Lane ``ln``'s 32 sums of :func:`cdrpm_ref.kernels.sample.mass_terms`, rows ``_ACC + 6``
+    on."""
+    a = (_ACC + 6) * L + ln
+    return (
+        sc[a + 0 * L], sc[a + 1 * L], sc[a + 2 * L], sc[a + 3 * L], sc[a + 4 * L], sc[a + 5 * L],
+        sc[a + 6 * L], sc[a + 7 * L], sc[a + 8 * L], sc[a + 9 * L], sc[a + 10 * L],
+        sc[a + 11 * L], sc[a + 12 * L], sc[a + 13 * L], sc[a + 14 * L], sc[a + 15 * L],
+        sc[a + 16 * L], sc[a + 17 * L], sc[a + 18 * L], sc[a + 19 * L], sc[a + 20 * L],
+        sc[a + 21 * L], sc[a + 22 * L], sc[a + 23 * L], sc[a + 24 * L], sc[a + 25 * L],
+        sc[a + 26 * L], sc[a + 27 * L], sc[a + 28 * L], sc[a + 29 * L], sc[a + 30 * L],
+        sc[a + 31 * L],
+    )  # fmt: skip
 
 
 @_jit_inline
@@ -178,7 +183,7 @@ def _rotations_block(y: Array, sc: Array) -> None:
     """Rotations of the block's quaternions (rows 3-6 of the flat (13 LANES) state ``y``) into
     the scratch rows ``_ROT``."""
     for ln in range(L):
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation_entries(
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation_rows(
             y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln]
         )
         sc[(_ROT + 0) * L + ln] = r00
@@ -223,15 +228,9 @@ def _derivative_block(
         dy: (13 LANES,) flat output.
         sc: (_ROWS LANES,) scratch.
     """
-    n = fa.shape[0]
     _rotations_block(y, sc)
     for ln in range(L):
-        r00, r01, r02 = sc[(_ROT + 0) * L + ln], sc[(_ROT + 1) * L + ln], sc[(_ROT + 2) * L + ln]
-        r10, r11, r12 = sc[(_ROT + 3) * L + ln], sc[(_ROT + 4) * L + ln], sc[(_ROT + 5) * L + ln]
-        r20, r21, r22 = sc[(_ROT + 6) * L + ln], sc[(_ROT + 7) * L + ln], sc[(_ROT + 8) * L + ln]
-        ia00, ia01, ia02, ia11, ia12, ia22 = _inertia_entries(
-            r00, r01, r02, r10, r11, r12, r20, r21, r22, inertia
-        )
+        ia00, ia01, ia02, ia11, ia12, ia22 = inertia_entries(_rows(sc, ln), inertia)
         sc[(_IA + 0) * L + ln] = ia00
         sc[(_IA + 1) * L + ln] = ia01
         sc[(_IA + 2) * L + ln] = ia02
@@ -240,151 +239,80 @@ def _derivative_block(
         sc[(_IA + 5) * L + ln] = ia22
     for j in range(_ACC * L, (_ACC + _N_ACC) * L):
         sc[j] = 0.0
-    third = 1.0 / 3.0
-    kc = kappa - third
-    ka = (1.0 - kappa) * rho
-    kb = (kappa - 0.5) * rho
-    rho3 = rho * third
-    for i in range(n):
+    coefficients = cable_coefficients(rho, kappa)
+    for i in range(fa.shape[0]):
         for ln in range(L):
-            r00 = sc[(_ROT + 0) * L + ln]
-            r01 = sc[(_ROT + 1) * L + ln]
-            r02 = sc[(_ROT + 2) * L + ln]
-            r10 = sc[(_ROT + 3) * L + ln]
-            r11 = sc[(_ROT + 4) * L + ln]
-            r12 = sc[(_ROT + 5) * L + ln]
-            r20 = sc[(_ROT + 6) * L + ln]
-            r21 = sc[(_ROT + 7) * L + ln]
-            r22 = sc[(_ROT + 8) * L + ln]
-            px_, py_, pz_ = pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln]
-            ex = r00 * px_ + r01 * py_ + r02 * pz_
-            ey = r10 * px_ + r11 * py_ + r12 * pz_
-            ez = r20 * px_ + r21 * py_ + r22 * pz_
-            sx = y[0 * L + ln] + ex - fa[i, 0, ln]
-            sy = y[1 * L + ln] + ey - fa[i, 1, ln]
-            sz = y[2 * L + ln] + ez - fa[i, 2, ln]
-            length = np.sqrt(sx * sx + sy * sy + sz * sz)
-            inv = 1.0 / length
-            ux, uy, uz = sx * inv, sy * inv, sz * inv
+            ex, ey, ez, length, ux, uy, uz = cable_vector(
+                _rows(sc, ln), y[0 * L + ln], y[1 * L + ln], y[2 * L + ln],
+                pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln], fa[i, 0, ln], fa[i, 1, ln], fa[i, 2, ln],
+            )  # fmt: skip
             wx, wy, wz = y[10 * L + ln], y[11 * L + ln], y[12 * L + ln]
-            # w x E and the velocity of B_i
-            qx = wy * ez - wz * ey
-            qy = wz * ex - wx * ez
-            qz = wx * ey - wy * ex
-            sdx, sdy, sdz = y[7 * L + ln] + qx, y[8 * L + ln] + qy, y[9 * L + ln] + qz
-            rate = sdx * ux + sdy * uy + sdz * uz
-            px, py, pz = sdx - rate * ux, sdy - rate * uy, sdz - rate * uz
-            # centripetal w x (w x E)
-            cx = wy * qz - wz * qy
-            cy = wz * qx - wx * qz
-            cz = wx * qy - wy * qx
-            m = rho * length
-            mt = m * third
-            c = m * kc
-            perp2 = px * px + py * py + pz * pz
-            axial = ka * rate * rate + kb * perp2
-            hr = rho3 * rate
-            uc = ux * cx + uy * cy + uz * cz
-            ta = tensions[i * L + ln] + axial + c * uc
-            # b_i = tau u + rho L P centripetal + h
-            bix = ta * ux + mt * cx + hr * px
-            biy = ta * uy + mt * cy + hr * py
-            biz = ta * uz + mt * cz + hr * pz
-            jx = ey * uz - ez * uy
-            jy = ez * ux - ex * uz
-            jz = ex * uy - ey * ux
-            cux, cuy, cuz = c * ux, c * uy, c * uz
-            cjx, cjy, cjz = c * jx, c * jy, c * jz
+            qx, qy, qz, rate, px, py, pz = cable_motion(
+                ex, ey, ez, ux, uy, uz, y[7 * L + ln], y[8 * L + ln], y[9 * L + ln], wx, wy, wz
+            )
+            cx, cy, cz = cross(wx, wy, wz, qx, qy, qz)  # centripetal omega x (omega x E)
+            mt, c, bix, biy, biz = cable_force(
+                coefficients, rho, tensions[i * L + ln], length, ux, uy, uz, rate, px, py, pz,
+                cx, cy, cz,
+            )  # fmt: skip
+            tx, ty, tz = cross(ex, ey, ez, bix, biy, biz)
+            _, _, _, jx, jy, jz = jacobian_row(ex, ey, ez, ux, uy, uz)
+            m = mass_terms(mt, c, ex, ey, ez, ux, uy, uz, jx, jy, jz)
             a = _ACC * L + ln
             sc[a + 0 * L] += bix
             sc[a + 1 * L] += biy
             sc[a + 2 * L] += biz
-            sc[a + 3 * L] += ey * biz - ez * biy
-            sc[a + 4 * L] += ez * bix - ex * biz
-            sc[a + 5 * L] += ex * biy - ey * bix
-            sc[a + 6 * L] += mt
-            sc[a + 7 * L] += mt * ex
-            sc[a + 8 * L] += mt * ey
-            sc[a + 9 * L] += mt * ez
-            sc[a + 10 * L] += mt * ex * ex
-            sc[a + 11 * L] += mt * ey * ey
-            sc[a + 12 * L] += mt * ez * ez
-            sc[a + 13 * L] += mt * ex * ey
-            sc[a + 14 * L] += mt * ex * ez
-            sc[a + 15 * L] += mt * ey * ez
-            sc[a + 16 * L] += mt * (ex * ex + ey * ey + ez * ez)
-            sc[a + 17 * L] += cux * ux
-            sc[a + 18 * L] += cuy * uy
-            sc[a + 19 * L] += cuz * uz
-            sc[a + 20 * L] += cux * uy
-            sc[a + 21 * L] += cux * uz
-            sc[a + 22 * L] += cuy * uz
-            sc[a + 23 * L] += cux * jx
-            sc[a + 24 * L] += cux * jy
-            sc[a + 25 * L] += cux * jz
-            sc[a + 26 * L] += cuy * jx
-            sc[a + 27 * L] += cuy * jy
-            sc[a + 28 * L] += cuy * jz
-            sc[a + 29 * L] += cuz * jx
-            sc[a + 30 * L] += cuz * jy
-            sc[a + 31 * L] += cuz * jz
-            sc[a + 32 * L] += cjx * jx
-            sc[a + 33 * L] += cjy * jy
-            sc[a + 34 * L] += cjz * jz
-            sc[a + 35 * L] += cjx * jy
-            sc[a + 36 * L] += cjx * jz
-            sc[a + 37 * L] += cjy * jz
-    fgx = wrench[0] + mass * gravity[0]
-    fgy = wrench[1] + mass * gravity[1]
-    fgz = wrench[2] + mass * gravity[2]
+            sc[a + 3 * L] += tx
+            sc[a + 4 * L] += ty
+            sc[a + 5 * L] += tz
+            # constant indices: each product of mass_terms fuses with its sum (FMA)
+            sc[a + 6 * L] += m[0]
+            sc[a + 7 * L] += m[1]
+            sc[a + 8 * L] += m[2]
+            sc[a + 9 * L] += m[3]
+            sc[a + 10 * L] += m[4]
+            sc[a + 11 * L] += m[5]
+            sc[a + 12 * L] += m[6]
+            sc[a + 13 * L] += m[7]
+            sc[a + 14 * L] += m[8]
+            sc[a + 15 * L] += m[9]
+            sc[a + 16 * L] += m[10]
+            sc[a + 17 * L] += m[11]
+            sc[a + 18 * L] += m[12]
+            sc[a + 19 * L] += m[13]
+            sc[a + 20 * L] += m[14]
+            sc[a + 21 * L] += m[15]
+            sc[a + 22 * L] += m[16]
+            sc[a + 23 * L] += m[17]
+            sc[a + 24 * L] += m[18]
+            sc[a + 25 * L] += m[19]
+            sc[a + 26 * L] += m[20]
+            sc[a + 27 * L] += m[21]
+            sc[a + 28 * L] += m[22]
+            sc[a + 29 * L] += m[23]
+            sc[a + 30 * L] += m[24]
+            sc[a + 31 * L] += m[25]
+            sc[a + 32 * L] += m[26]
+            sc[a + 33 * L] += m[27]
+            sc[a + 34 * L] += m[28]
+            sc[a + 35 * L] += m[29]
+            sc[a + 36 * L] += m[30]
+            sc[a + 37 * L] += m[31]
     for ln in range(L):
         a = _ACC * L + ln
-        bx, by, bz = sc[a + 0 * L], sc[a + 1 * L], sc[a + 2 * L]
-        tx, ty, tz = sc[a + 3 * L], sc[a + 4 * L], sc[a + 5 * L]
-        m3 = sc[a + 6 * L]
-        mex, mey, mez = sc[a + 7 * L], sc[a + 8 * L], sc[a + 9 * L]
-        pxx, pyy, pzz = sc[a + 10 * L], sc[a + 11 * L], sc[a + 12 * L]
-        pxy, pxz, pyz = sc[a + 13 * L], sc[a + 14 * L], sc[a + 15 * L]
-        pe2 = sc[a + 16 * L]
-        ia00, ia01, ia02 = sc[(_IA + 0) * L + ln], sc[(_IA + 1) * L + ln], sc[(_IA + 2) * L + ln]
-        ia11, ia12, ia22 = sc[(_IA + 3) * L + ln], sc[(_IA + 4) * L + ln], sc[(_IA + 5) * L + ln]
+        ia = _inertia(sc, ln)
         wx, wy, wz = y[10 * L + ln], y[11 * L + ln], y[12 * L + ln]
-        mt0 = mass + m3
-        lx = ia00 * wx + ia01 * wy + ia02 * wz
-        ly = ia01 * wx + ia11 * wy + ia12 * wz
-        lz = ia02 * wx + ia12 * wy + ia22 * wz
+        f0, f1, f2, f3, f4, f5 = platform_rhs(
+            mass, gravity, wrench, ia, wx, wy, wz,
+            sc[a + 0 * L], sc[a + 1 * L], sc[a + 2 * L],
+            sc[a + 3 * L], sc[a + 4 * L], sc[a + 5 * L],
+        )  # fmt: skip
+        (a00, a10, a11, a20, a21, a22, a30, a31, a32, a33, a40, a41, a42, a43, a44,
+         a50, a51, a52, a53, a54, a55) = mass_matrix(mass, ia, _mass_sums(sc, ln))  # fmt: skip
         x0, x1, x2, x3, x4, x5, _, _ = _solve6(
-            mt0 + sc[a + 17 * L],
-            sc[a + 20 * L],
-            mt0 + sc[a + 18 * L],
-            sc[a + 21 * L],
-            sc[a + 22 * L],
-            mt0 + sc[a + 19 * L],
-            # rows 3-5, columns 0-2: the transpose of the top-right block
-            # [[c00, mez + c01, -mey + c02], [-mez + c10, c11, mex + c12],
-            #  [mey + c20, -mex + c21, c22]]
-            sc[a + 23 * L],
-            -mez + sc[a + 26 * L],
-            mey + sc[a + 29 * L],
-            ia00 + pe2 - pxx + sc[a + 32 * L],
-            mez + sc[a + 24 * L],
-            sc[a + 27 * L],
-            -mex + sc[a + 30 * L],
-            ia01 - pxy + sc[a + 35 * L],
-            ia11 + pe2 - pyy + sc[a + 33 * L],
-            -mey + sc[a + 25 * L],
-            mex + sc[a + 28 * L],
-            sc[a + 31 * L],
-            ia02 - pxz + sc[a + 36 * L],
-            ia12 - pyz + sc[a + 37 * L],
-            ia22 + pe2 - pzz + sc[a + 34 * L],
-            fgx - bx,
-            fgy - by,
-            fgz - bz,
-            wrench[3] - (wy * lz - wz * ly) - tx,
-            wrench[4] - (wz * lx - wx * lz) - ty,
-            wrench[5] - (wx * ly - wy * lx) - tz,
-        )
+            a00, a10, a11, a20, a21, a22, a30, a31, a32, a33, a40, a41, a42, a43, a44,
+            a50, a51, a52, a53, a54, a55, f0, f1, f2, f3, f4, f5,
+        )  # fmt: skip
         dy[7 * L + ln] = x0
         dy[8 * L + ln] = x1
         dy[9 * L + ln] = x2
@@ -394,11 +322,13 @@ def _derivative_block(
         dy[0 * L + ln] = y[7 * L + ln]
         dy[1 * L + ln] = y[8 * L + ln]
         dy[2 * L + ln] = y[9 * L + ln]
-        qw, qx, qy, qz = y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln]
-        dy[3 * L + ln] = -0.5 * (wx * qx + wy * qy + wz * qz)
-        dy[4 * L + ln] = 0.5 * (qw * wx + wy * qz - wz * qy)
-        dy[5 * L + ln] = 0.5 * (qw * wy + wz * qx - wx * qz)
-        dy[6 * L + ln] = 0.5 * (qw * wz + wx * qy - wy * qx)
+        dq0, dq1, dq2, dq3 = quat_rate(
+            y[3 * L + ln], y[4 * L + ln], y[5 * L + ln], y[6 * L + ln], wx, wy, wz
+        )
+        dy[3 * L + ln] = dq0
+        dy[4 * L + ln] = dq1
+        dy[5 * L + ln] = dq2
+        dy[6 * L + ln] = dq3
 
 
 @_jit
@@ -473,35 +403,15 @@ def _measure_pd_block(
     _rotations_block(y, sc)
     for i in range(fa.shape[0]):
         for ln in range(L):
-            r00 = sc[(_ROT + 0) * L + ln]
-            r01 = sc[(_ROT + 1) * L + ln]
-            r02 = sc[(_ROT + 2) * L + ln]
-            r10 = sc[(_ROT + 3) * L + ln]
-            r11 = sc[(_ROT + 4) * L + ln]
-            r12 = sc[(_ROT + 5) * L + ln]
-            r20 = sc[(_ROT + 6) * L + ln]
-            r21 = sc[(_ROT + 7) * L + ln]
-            r22 = sc[(_ROT + 8) * L + ln]
-            px_, py_, pz_ = pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln]
-            ex = r00 * px_ + r01 * py_ + r02 * pz_
-            ey = r10 * px_ + r11 * py_ + r12 * pz_
-            ez = r20 * px_ + r21 * py_ + r22 * pz_
-            sx = y[0 * L + ln] + ex - fa[i, 0, ln]
-            sy = y[1 * L + ln] + ey - fa[i, 1, ln]
-            sz = y[2 * L + ln] + ez - fa[i, 2, ln]
-            length = np.sqrt(sx * sx + sy * sy + sz * sz)
-            ux, uy, uz = sx / length, sy / length, sz / length
-            jx = ey * uz - ez * uy
-            jy = ez * ux - ex * uz
-            jz = ex * uy - ey * ux
-            rate = (
-                ux * y[7 * L + ln]
-                + uy * y[8 * L + ln]
-                + uz * y[9 * L + ln]
-                + jx * y[10 * L + ln]
-                + jy * y[11 * L + ln]
-                + jz * y[12 * L + ln]
-            )
+            ex, ey, ez, length, ux, uy, uz = cable_vector(
+                _rows(sc, ln), y[0 * L + ln], y[1 * L + ln], y[2 * L + ln],
+                pa[i, 0, ln], pa[i, 1, ln], pa[i, 2, ln], fa[i, 0, ln], fa[i, 1, ln], fa[i, 2, ln],
+            )  # fmt: skip
+            j0, j1, j2, j3, j4, j5 = jacobian_row(ex, ey, ez, ux, uy, uz)
+            rate = twist_rate(
+                j0, j1, j2, j3, j4, j5, y[7 * L + ln], y[8 * L + ln], y[9 * L + ln],
+                y[10 * L + ln], y[11 * L + ln], y[12 * L + ln],
+            )  # fmt: skip
             j = i * L + ln
             raw = tau_ff[j] + kp * (length - length_d[j]) + kd * (rate - rate_d[j])
             t = min(max(raw, tmin), tmax)
