@@ -94,18 +94,25 @@ def test_the_stored_problems_reach_every_path() -> None:
 
 
 # --------------------------------------------------------------------- equations
-@pytest.mark.parametrize("cable_model", ["stretching", "inextensible"])
-def test_block_equations_equal_the_model(rng: np.random.Generator, cable_model: CableModel) -> None:
-    """11 samples (a full block and a partial one), random states, tensions and wrench."""
-    S = 2 * bn.LANES - 5
-    geo = perturbed(rng, S, 0.05, 0.02)
-    loop = make_loop(geo, geo, geo, cable_model=cable_model)
+def _random_inputs(rng: np.random.Generator, S: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """S random plant states (unit quaternions), (S, n) tensions in [50, 150] N and a random
+    (6,) disturbance wrench."""
     y = np.concatenate(
         [rng.normal(0, 0.05, (S, 3)), rng.normal(size=(S, 4)), rng.normal(0, 0.5, (S, 6))], 1
     )
     y[:, 3:7] /= np.linalg.norm(y[:, 3:7], axis=1, keepdims=True)
     tau = rng.uniform(50.0, 150.0, (S, ROBOT.n_cables))
     wrench = rng.normal(size=6)
+    return y, tau, wrench
+
+
+@pytest.mark.parametrize("cable_model", ["stretching", "inextensible"])
+def test_block_equations_equal_the_model(rng: np.random.Generator, cable_model: CableModel) -> None:
+    """11 samples (a full block and a partial one), random states, tensions and wrench."""
+    S = 2 * bn.LANES - 5
+    geo = perturbed(rng, S, 0.05, 0.02)
+    loop = make_loop(geo, geo, geo, cable_model=cable_model)
+    y, tau, wrench = _random_inputs(rng, S)
     dy = bn.block_derivatives(loop, y, tau, wrench)
     step = bn.block_derivatives(loop, y, tau, wrench, h=1e-3)
     kappa = loop.kappa
@@ -146,12 +153,7 @@ def test_block_and_scalar_kernels_share_their_arithmetic(
     S = bn.LANES + 3
     geo = perturbed(rng, S, 0.05, 0.02)
     loop = make_loop(geo, geo, geo, rho=0.05, cable_model=cable_model)
-    y = np.concatenate(
-        [rng.normal(0, 0.05, (S, 3)), rng.normal(size=(S, 4)), rng.normal(0, 0.5, (S, 6))], 1
-    )
-    y[:, 3:7] /= np.linalg.norm(y[:, 3:7], axis=1, keepdims=True)
-    tau = rng.uniform(50.0, 150.0, (S, ROBOT.n_cables))
-    wrench = rng.normal(size=6)
+    y, tau, wrench = _random_inputs(rng, S)
     dy = bn.block_derivatives(loop, y, tau, wrench)
     step = bn.block_derivatives(loop, y, tau, wrench, h=1e-3)
     for s in range(S):

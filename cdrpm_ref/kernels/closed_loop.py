@@ -17,9 +17,9 @@ vector instructions:
 A sample count that does not fill the last block is padded with copies of the last sample,
 computed and dropped. Floating-point options are those of the per-sample kernels of
 :mod:`cdrpm_ref.kernels.sample`: FMA contraction only, no other fast-math; the results equal
-the scalar kernel's (``tests/test_batch.py`` holds them). Functions are cached on disk: the
-first call in a fresh environment compiles them (:func:`warm_up` does it and returns the
-time); later processes load them.
+the scalar kernel's bit for bit (``tests/test_batch.py`` holds them). Functions are cached on
+disk: the first call in a fresh environment compiles them (:func:`warm_up` does it and returns
+the time); later processes load them.
 
 The single-sample integrator is :func:`rk4_run_numba` (from :mod:`cdrpm_ref.kernels.sample`):
 ``steps`` RK4 steps of one state under held tensions, returning the final state.
