@@ -249,7 +249,11 @@ def coordinate_name(group: str, cable: int, axis: int) -> str:
 
 
 def describe_combination(
-    layout: Layout, direction: Array, cable_directions: Array, min_share: float = 0.1
+    layout: Layout,
+    direction: Array,
+    cable_directions: Array,
+    min_share: float = 0.1,
+    max_terms: int = 6,
 ) -> str:
     """A parameter combination in words, e.g. ``+0.71 frame anchor 3 along its cable +0.71
     offset 3``.
@@ -267,6 +271,7 @@ def describe_combination(
         cable_directions: (2, n, 3) mean unit cable directions, in A for frame anchors (row 0)
             and in B for platform anchors (row 1).
         min_share: the smallest block norm named, relative to the whole.
+        max_terms: the most blocks named, the largest; the others are counted.
     """
     v = np.asarray(direction, dtype=float)
     v = v / np.linalg.norm(v)
@@ -296,6 +301,8 @@ def describe_combination(
         else:
             vec = ", ".join(f"{c:.2f}" for c in unit)
             terms.append(f"{size:+.2f} {name} {i} along ({vec})")
+    if len(terms) > max_terms:
+        return " ".join(terms[:max_terms]) + f" (and {len(terms) - max_terms} smaller terms)"
     return " ".join(terms)
 
 

@@ -1,5 +1,5 @@
 """Simulated calibration studies: a built robot drawn from the drawing, pose designs, noisy
-measurements.
+measurements, and the time a calibration takes (``python -m cdrpm_ref.calibration.study``).
 
 Units and frames as in :mod:`cdrpm_ref.calibration.model`: lengths [m] with frame anchors in
 A and platform anchors in B, poses of B in A as positions [m] and unit quaternions
@@ -8,12 +8,14 @@ A and platform anchors in B, poses of B in A as positions [m] and unit quaternio
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from cdrpm_ref.calibration.identify import _noise, whitening
+from cdrpm_ref.calibration.identify import _noise, calibrate_external, calibrate_self, whitening
 from cdrpm_ref.calibration.model import (
+    GROUPS,
     KinematicParameters,
     Layout,
     _finite,
@@ -23,6 +25,7 @@ from cdrpm_ref.calibration.model import (
     predicted_readings,
 )
 from cdrpm_ref.errors import CdrpmError
+from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array, quat_multiply_many, quat_to_matrix_many, rotvec_to_quat_many
 
 
@@ -185,3 +188,46 @@ def measure(
     measured_p = positions + sp * rng.normal(size=positions.shape)
     turn = rotvec_to_quat_many(sa * rng.normal(size=positions.shape))
     return Measurements(readings, measured_p, quat_multiply_many(turn, quaternions))
+
+
+def timing(runs: int = 5, n_poses: int = 200) -> dict[str, float]:
+    """Median wall times [s] of calibrating the KNTU preset from ``n_poses`` poses, all three
+    groups: external (readings 10 um, positions 20 um, orientations 20 urad) and
+    self-calibration (readings 10 um, guesses 2 mm and 2 mrad off), over ``runs`` runs each
+    after one warm-up."""
+    drawing = KinematicParameters.drawing(
+        Robot.kntu_cdrpm().frame_anchors, Robot.kntu_cdrpm().platform_anchors
+    )
+    built = built_parameters(drawing, 5e-3, 2e-3, (-0.05, 0.05), seed=1)
+    pos, quat = box_poses(
+        n_poses, np.array([-0.5, -1.0, -0.5]), np.array([0.5, 1.0, 0.5]), 0.5, seed=2
+    )
+    data = measure(built, pos, quat, 1e-5, 2e-5, 2e-5, seed=3)
+    exact = measure(built, pos, quat, 1e-5, 0.0, 0.0, seed=3)
+    rng = np.random.default_rng(4)
+    guess_p = pos + rng.normal(0.0, 2e-3, pos.shape)
+    guess_q = quat_multiply_many(rotvec_to_quat_many(rng.normal(0.0, 2e-3, pos.shape)), quat)
+
+    def external() -> object:
+        return calibrate_external(
+            drawing, data.positions, data.quaternions, data.readings, GROUPS, 1e-5, 2e-5, 2e-5
+        )
+
+    def self_calibration() -> object:
+        return calibrate_self(drawing, exact.readings, guess_p, guess_q, GROUPS, 1e-5)
+
+    out = {}
+    for name, run in (("external", external), ("self", self_calibration)):
+        run()
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            run()
+            times.append(time.perf_counter() - start)
+        out[name] = float(np.median(times))
+    return out
+
+
+if __name__ == "__main__":
+    for kind, seconds in timing().items():
+        print(f"{kind}: 8 cables x 200 poses, 56 parameters, median {seconds:.3f} s")
