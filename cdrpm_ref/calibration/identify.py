@@ -545,9 +545,11 @@ def calibrate_self(
         method="trf",
         tr_solver="lsmr",
         x_scale="jac",
-        xtol=1e-15,
-        ftol=1e-15,
-        gtol=1e-15,
+        xtol=1e-12,
+        ftol=1e-10,
+        gtol=1e-12,
+        max_nfev=200,
+        tr_options={"atol": 1e-12, "btol": 1e-12},
     )
     params, pos, quats, _ = state(sol.x)
     ident = _self_identifiability(params, layout, pos, quats, sl)

@@ -1,5 +1,5 @@
 """Simulated calibration studies: a built robot drawn from the drawing, pose designs, noisy
-measurements, and the time a calibration takes (``python -m cdrpm_ref.calibration.study``).
+measurements, and the time a calibration takes (:func:`timing`).
 
 Units and frames as in :mod:`cdrpm_ref.calibration.model`: lengths [m] with frame anchors in
 A and platform anchors in B, poses of B in A as positions [m] and unit quaternions
@@ -226,8 +226,3 @@ def timing(runs: int = 5, n_poses: int = 200) -> dict[str, float]:
             times.append(time.perf_counter() - start)
         out[name] = float(np.median(times))
     return out
-
-
-if __name__ == "__main__":
-    for kind, seconds in timing().items():
-        print(f"{kind}: 8 cables x 200 poses, 56 parameters, median {seconds:.3f} s")
