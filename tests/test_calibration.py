@@ -18,6 +18,7 @@ from cdrpm_ref.calibration import (
     built_parameters,
     calibrate_external,
     calibrate_self,
+    gauge_coordinates,
     greedy_poses,
     identifiability,
     measure,
@@ -133,6 +134,33 @@ def test_self_calibration_recovers_the_robot_up_to_the_gauge() -> None:
     assert np.max(np.abs(cal.positions - p_est)) < 1e-9
     # the rigid motions are not the identity: the gauge was needed
     assert np.max(np.abs(ta)) > 1e-4
+
+
+def test_self_calibration_covariance_matches_a_monte_carlo_over_noise_seeds() -> None:
+    """100 noise seeds of readings at 10 um, frame anchors and offsets estimated from the
+    readings alone at 40 poses (guesses at the true poses): the empirical standard deviation of
+    each coordinate lies within 20 % of the reported one (the poses projected out of the
+    normal equations), every error within 5 of them. The built robot has the datum's
+    coordinates where drawn, so that its frame is the gauge's and no alignment is needed."""
+    groups = ("frame_anchors", "offsets")
+    held = gauge_coordinates(DRAWING, groups)
+    anchors = built_parameters(DRAWING, 5e-3, 0.0, (-0.05, 0.05), seed=1)
+    fa = anchors.frame_anchors.copy()
+    for _, i, a in held:
+        fa[i, a] = DRAWING.frame_anchors[i, a]
+    truth = KinematicParameters(fa, anchors.platform_anchors, anchors.offsets)
+    pos, quat = box_poses(40, LOW, HIGH, 0.5, seed=5)
+    layout = Layout.of(groups, 8, held)
+    errors, stds = [], []
+    for seed in range(100):
+        data = measure(truth, pos, quat, 1e-5, 0.0, 0.0, seed=200 + seed)
+        cal = calibrate_self(DRAWING, data.readings, pos, quat, groups, 1e-5)
+        errors.append(cal.estimate - layout.vector(truth))
+        stds.append(cal.std)
+    err, std = np.array(errors), np.array(stds)
+    ratio = err.std(axis=0, ddof=1) / std.mean(axis=0)
+    assert np.all(np.abs(ratio - 1.0) < 0.2), ratio
+    assert np.all(np.abs(err) < 5 * std)
 
 
 def test_a_small_pose_range_leaves_an_anchor_along_its_cable_against_its_offset() -> None:
