@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from console import in_process
 
 from bench.cases import cable_effects as ce
 from bench.report.load import collect
@@ -105,9 +106,7 @@ def test_bad_input_exits_2_naming_file_and_key(
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace(edit[0], edit[1]))
     out = tmp_path / "out"
-    proc = subprocess.run(
-        [str(CLI), "run", str(bad), "--out", str(out)], capture_output=True, text=True
-    )
+    proc = in_process("run", str(bad), "--out", str(out))
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
@@ -121,11 +120,7 @@ def test_a_pd_scenario_of_another_kind_is_refused(tmp_path: Path) -> None:
     other = (SCENARIO_ROOT / "open_loop" / "six_dof.toml").as_posix()
     bad = tmp_path / "bad.toml"
     bad.write_text(re.sub(r'pd_scenario = ".*"', f'pd_scenario = "{other}"', text))
-    proc = subprocess.run(
-        [str(CLI), "run", str(bad), "--out", str(tmp_path / "out")],
-        capture_output=True,
-        text=True,
-    )
+    proc = in_process("run", str(bad), "--out", str(tmp_path / "out"))
     assert proc.returncode == 2
     assert "pd_scenario" in proc.stderr
     assert not (tmp_path / "out").exists()

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from console import in_process
 
 from bench.cli import main
 from bench.scenario import SCENARIO_ROOT
@@ -132,11 +133,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path, edit: str, key: str) ->
         text = edit + text
     scenario.write_text(text)
     out = tmp_path / "out"
-    proc = subprocess.run(
-        [sys.executable, "-m", "bench.cli", "run", str(scenario), "--out", str(out)],
-        capture_output=True,
-        text=True,
-    )
+    proc = in_process("run", str(scenario), "--out", str(out))
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1

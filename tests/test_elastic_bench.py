@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from console import in_process
 
 from bench.cases.elastic import law_counts, observed_order, pairwise_orders
 from bench.cases.pd import PdLaw, run_closed_loop
@@ -103,9 +103,7 @@ def test_bad_elastic_input_exits_2_with_one_line(
     """Each refusal: exit status 2, one line naming the file and the key, nothing written."""
     bad = _edited(tmp_path, src, *edits)
     out = tmp_path / "out"
-    proc = subprocess.run(
-        [str(CLI), "run", str(bad), "--out", str(out)], capture_output=True, text=True
-    )
+    proc = in_process("run", str(bad), "--out", str(out))
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2, proc.stderr
     assert len(lines) == 1, lines

@@ -205,14 +205,14 @@ def test_mjcf_without_out_refuses_a_name_that_leaves_the_folder(name: str, tmp_p
     name = str(tmp_path / "elsewhere") if name == "ABSOLUTE" else name
     scenario = _named(tmp_path, name)
     before = tree(tmp_path)
-    line = one_line(cdrpm("mjcf", str(scenario), cwd=work))
+    line = one_line(in_process("mjcf", str(scenario), cwd=work))
     assert "named.toml: robot.name" in line
     assert tree(tmp_path) == before
 
 
 def test_mjcf_without_out_writes_into_mjcf_model_name(tmp_path: Path) -> None:
     scenario = _named(tmp_path, "KNTU-CDRPM.v2")
-    done = cdrpm("mjcf", str(scenario), cwd=tmp_path)
+    done = in_process("mjcf", str(scenario), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     folder = tmp_path / "mjcf" / "KNTU_CDRPM_v2"
     assert sorted(p.name for p in folder.iterdir()) == ["KNTU_CDRPM_v2.xml", "scene.xml"]
@@ -235,7 +235,7 @@ def test_a_newline_in_caspr_file_names_injects_no_line(tmp_path: Path) -> None:
     prefix = 'ACRO\nname = "evil"\n[x]\nBOT'
     folder = _caspr_copy(tmp_path, prefix)
     out = tmp_path / "out"
-    done = cdrpm("import-caspr", str(folder), "--out", str(out))
+    done = in_process("import-caspr", str(folder), "--out", str(out))
     assert done.returncode == 0, done.stderr
     data = tomllib.loads((out / "robot.toml").read_text())
     assert set(data) == {"robot", "workspace"}
@@ -253,11 +253,11 @@ def test_a_newline_in_caspr_file_names_injects_no_line(tmp_path: Path) -> None:
 
 def test_import_caspr_replaces_an_earlier_import_only_with_force(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    assert cdrpm("import-caspr", str(CASPR_SOURCE), "--out", str(out)).returncode == 0
+    assert in_process("import-caspr", str(CASPR_SOURCE), "--out", str(out)).returncode == 0
     (out / "robot.toml").write_text("# edited by hand\n")
     (out / "notes.txt").write_text("mine\n")
     before = tree(tmp_path)
-    line = one_line(cdrpm("import-caspr", str(CASPR_SOURCE), "--out", str(out)))
+    line = one_line(in_process("import-caspr", str(CASPR_SOURCE), "--out", str(out)))
     assert f"{out / 'robot.toml'} exists; --force replaces it" in line
     assert tree(tmp_path) == before
     done = cdrpm("import-caspr", str(CASPR_SOURCE), "--out", str(out), "--force")
@@ -271,7 +271,7 @@ def test_import_caspr_replaces_an_earlier_import_only_with_force(tmp_path: Path)
 def test_perf_refuses_its_out_before_any_measurement(tmp_path: Path) -> None:
     """The benchmark's progress lines (``perf: ...``) would come first: there are none."""
     (tmp_path / "file").write_text("x\n")
-    proc = cdrpm("perf", "--quick", "--out", str(tmp_path / "file"))
+    proc = in_process("perf", "--quick", "--out", str(tmp_path / "file"))
     line = one_line(proc)
     assert "file: exists and is not a folder" in line
     assert "perf: " not in proc.stderr

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from console import in_process
 
 from bench.cases.tolerance import draws
 from bench.scenario import load_scenario
@@ -59,9 +60,7 @@ def test_shipped_table_loads_with_at_least_40_readings() -> None:
 def test_bad_reading_exits_2_naming_file_and_key(tmp_path: Path, row: str, key: str) -> None:
     path = _small(tmp_path, row)
     out = tmp_path / "out"
-    proc = subprocess.run(
-        [str(CLI), "run", str(path), "--out", str(out)], capture_output=True, text=True
-    )
+    proc = in_process("run", str(path), "--out", str(out))
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1

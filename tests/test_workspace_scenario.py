@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from console import in_process
 
 from bench.cases import workspace as case
 from bench.cases.options import RunOptions
@@ -158,7 +159,7 @@ def test_bad_input_through_the_console_script(tmp_path: Path, text: str, key: st
     """Exit status 2, one line naming the file and the key, nothing written."""
     path = write(tmp_path, text)
     out = tmp_path / "out"
-    done = cli("run", str(path), "--out", str(out), cwd=tmp_path)
+    done = in_process("run", str(path), "--out", str(out), cwd=tmp_path)
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
     # the file as given, relative to the working folder
@@ -177,7 +178,7 @@ def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
 
 def test_a_run_writes_the_table_and_the_summary(tmp_path: Path) -> None:
     path = write(tmp_path, SMALL)
-    done = cli("run", str(path), "--out", str(tmp_path), cwd=tmp_path)
+    done = in_process("run", str(path), "--out", str(tmp_path), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("PASS ws  90 poses")
     folder = tmp_path / "results" / "ws"
@@ -276,7 +277,7 @@ def clean_workspace(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Pat
     """The small workspace file and the results folder of an undisturbed run of it."""
     root = tmp_path_factory.mktemp("clean_workspace")
     path = write(root, SMALL)
-    proc = cli("run", str(path), "--out", str(root / "out"), cwd=root)
+    proc = in_process("run", str(path), "--out", str(root / "out"), cwd=root)
     assert proc.returncode == 0, proc.stderr
     return path, root / "out"
 
@@ -316,12 +317,12 @@ def test_a_damaged_workspace_store_is_reported_and_recomputed(
     table = (clean / "results" / "ws" / case.CSV_FILE).read_bytes()
     target = out / "results" / "ws" / store
     _DAMAGES[damage](target)
-    proc = cli("run", str(path), "--out", str(out), cwd=tmp_path)
+    proc = in_process("run", str(path), "--out", str(out), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert f"damaged, recomputing: {target}" in proc.stderr
     assert (out / "results" / "ws" / case.CSV_FILE).read_bytes() == table
     if damage == "truncated":
-        again = cli("run", str(path), "--out", str(out), cwd=tmp_path)
+        again = in_process("run", str(path), "--out", str(out), cwd=tmp_path)
         assert again.returncode == 0, again.stderr
         assert "damaged" not in again.stderr
 
