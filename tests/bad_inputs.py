@@ -379,7 +379,7 @@ def _effects(tmp: Path, name: str, pd_scenario: str) -> Path:
 
 def _robot_file_with(tmp: Path, line: str) -> list[str]:
     """An open loop whose robot file carries ``line``."""
-    robot = (SCENARIO_ROOT.parents[1] / "models" / "kntu_cdrpm" / "robot.toml").read_text()
+    robot = (SCENARIO_ROOT.parent / "models" / "kntu_cdrpm" / "robot.toml").read_text()
     (tmp / "robot.toml").write_text(robot.replace("[robot]\n", f"[robot]\n{line}\n", 1))
     text = changed("open_loop", {"robot": {"file": "robot.toml"}})
     return _write(tmp, "six.toml", text.encode())

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from bench.engines import ENGINES as ENGINE_CLASSES
-from bench.scenario.limits import check_stiff_steps
+from bench.scenario.limits import LIMITS, check_stiff_steps
 from cdrpm_ref.elasticity.law import ElasticCables, unstretched_lengths
 from cdrpm_ref.elasticity.modal import ElasticModes, modal_analysis
 from cdrpm_ref.elasticity.step import (
@@ -41,6 +41,11 @@ from cdrpm_ref.rotation import Array, quat_to_matrix, rotvec_to_quat
 
 from .schema import Comparison, PdController, TimeGrid
 from .table import Table
+
+#: Most accuracy steps a held-winch run may take for its fixed step to be estimated through
+#: its slack events when the file loads (:func:`held_step`; the estimate runs the plant at
+#: least twice, each halving of the step doubling it): a few seconds of compiled RK4.
+ESTIMATE_STEPS = 1e6
 
 
 def read_cables(top: Table, robot: Robot) -> ElasticCables | None:
@@ -257,7 +262,12 @@ def check_elastic(
     step = default_step(max(omega_max, resolved), interval)
     estimate = None
     fixed = [name for name in unset if rk4[name]]
-    if unstretched is not None and fixed:
+    # the estimate runs the whole plant at least twice while the file loads: a run longer
+    # than ESTIMATE_STEPS accuracy steps keeps the accuracy step, with a warning (and a run
+    # over the step limit is refused by the size checks that follow, bench/scenario/limits.py)
+    steps = grid.duration / step
+    within = steps <= min(ESTIMATE_STEPS, LIMITS["steps"].of(allow_large))
+    if unstretched is not None and fixed and within:
         # the plant of each fixed-step engine: with cable mass for the reference only
         models = {
             ENGINE_CLASSES[name].cable_mass and robot.cable_density > 0: Model(
@@ -276,6 +286,11 @@ def check_elastic(
     for name in unset:
         settings[name] = {**settings[name], "timestep": step}
     warnings = []
+    if unstretched is not None and fixed and not within:
+        warnings.append(
+            f"{steps:.3g} steps of {step:.6g} s: too long a run for the error estimate "
+            f"through slack events (at most {ESTIMATE_STEPS:.0e} steps); the accuracy step is used"
+        )
     if estimate is not None and not estimate.met:
         warnings.append(
             f"no fixed step down to {estimate.step:.6g} s has an estimated error within "
