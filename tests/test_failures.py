@@ -8,6 +8,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import resource
 import shutil
 import signal
 import subprocess
@@ -437,25 +438,32 @@ def test_an_engine_failure_is_one_line_naming_its_traceback_file(tmp_path: Path)
 def test_an_unexpected_error_of_another_command_is_one_line_naming_its_file(
     tmp_path: Path,
 ) -> None:
-    """``mjcf --out`` below a plain file: the OSError is no bad input the command checks, so
-    it is an unexpected error: one line, exit 1, the traceback in a temporary file."""
-    (tmp_path / "plain").write_text("a file\n")
+    """``mjcf`` under a file-size limit of 4 KiB (a full disk, as the process sees it): the
+    OSError is no bad input the command checks, so it is an unexpected error: one line, exit 1,
+    the traceback in a temporary file, and no half-written model in the output folder."""
     scenario = _open_loop_file(tmp_path / "s")
+    out = tmp_path / "model"
+
+    def limit_file_size() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
     proc = subprocess.run(
-        [str(CLI), "mjcf", str(scenario), "--out", str(tmp_path / "plain" / "model")],
+        [str(CLI), "mjcf", str(scenario), "--out", str(out)],
         capture_output=True,
         text=True,
         timeout=300,
         env={**os.environ, "TMPDIR": str(tmp_path)},
+        preexec_fn=limit_file_size,
     )
     assert proc.returncode == 1, proc.stderr
     lines = proc.stderr.splitlines()
     assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("cdrpm-bench: unexpected error: NotADirectoryError: ")
+    assert lines[0].startswith("cdrpm-bench: unexpected error: OSError: [Errno 27] File too large")
     written = sorted(tmp_path.glob("cdrpm-bench-*.traceback.txt"))
     assert len(written) == 1
     assert lines[0].endswith(f"(traceback in {written[0]})")
-    assert "NotADirectoryError" in written[0].read_text()
+    assert "File too large" in written[0].read_text()
+    assert sorted(p.name for p in out.iterdir()) == []
 
 
 # ---------------------------------------------------------------- degenerate robots

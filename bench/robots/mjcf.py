@@ -59,6 +59,7 @@ import numpy as np
 
 from bench.robots.names import name_problem
 from bench.store.outputs import check_out_folder, one_line
+from bench.store.storage import write_text_atomic
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.elasticity.law import ElasticCables
 from cdrpm_ref.rotation import Array, matrix_to_quat
@@ -531,7 +532,9 @@ def write_model(
         CdrpmError: a name outside :data:`bench.robots.names.NAME_RULE`, or a robot MuJoCo cannot
             hold (see :func:`robot_mjcf`); an :class:`bench.store.outputs.OutputError` when the
             folder cannot take the two files (see :func:`bench.store.outputs.check_out_folder`).
-            Nothing is written then.
+            Nothing is written then. Each file is written whole or not at all (a temporary
+            file beside it replaces it), so a write that fails part way (a full disk) leaves no
+            half-written model.
     """
     folder = Path(folder)
     stem = folder.name if name is None else name
@@ -545,6 +548,6 @@ def write_model(
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for file, text in texts.items():
-        (folder / file).write_text(text)
+        write_text_atomic(folder / file, text)
         paths.append(folder / file)
     return paths

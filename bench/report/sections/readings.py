@@ -215,7 +215,7 @@ def readings_section(report: Report) -> Section | None:
             "its 5–95 % bootstrap band over the draws, the error that binds first and its "
             "component, the distance to the paper's point in decades, and the peak cable "
             "tension of the nominal closed loop. A radius outside the searched range leaves "
-            "the ratio and the distance undefined ('below range')",
+            "the ratio and the distance undefined: the cell says below range or outside range",
         )
     )
     if rows:
