@@ -332,7 +332,7 @@ def _kind_comparisons(path: Path) -> list[int]:
 
 
 def test_every_scenario_kind_has_a_case_and_runners_do_not_branch_on_it() -> None:
-    from bench.cases import CASES
+    from bench.cases.registry import CASES
     from bench.scenario import KINDS
 
     assert set(CASES) == set(KINDS)

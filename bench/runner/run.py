@@ -5,7 +5,7 @@ kinds, ``<engine>.csv`` and ``<engine>.json`` per engine run, see :mod:`bench.st
 ``summary.json``. A scenario whose inputs have not changed (its file, the files it names, the
 code and the libraries: :func:`bench.store.provenance.results_key`) reuses the runs already stored,
 so an interrupted ``run`` resumes where it stopped. Each kind is run by its case module, looked up
-in :data:`bench.cases.CASES`.
+in :data:`bench.cases.registry.CASES`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from bench.cases import CASES, RunOptions
+from bench.cases import RunOptions
+from bench.cases.registry import CASES
 from bench.scenario import Scenario
 from bench.scenario.inputs import file_sha256
 from bench.store.provenance import provenance, results_key

@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
+import scipy  # its submodules load on first use: scipy.optimize takes about 1 s
 
 from cdrpm_ref.elasticity.law import CLIP_INSTANTS, SLACK_INSTANTS, ElasticCables
 from cdrpm_ref.errors import CdrpmError
@@ -65,7 +65,7 @@ def _ray_limit(lam: complex) -> float:
     grid = np.linspace(1e-6, 3.0, 3001)
     values = np.abs(rk4_amplification(grid * unit)) - 1.0
     k = int(np.argmax(values > 0.0))
-    return float(brentq(gap, grid[k - 1], grid[k], xtol=1e-15, rtol=1e-15)) / size
+    return float(scipy.optimize.brentq(gap, grid[k - 1], grid[k], xtol=1e-15, rtol=1e-15)) / size
 
 
 def rk4_stability_limit(eigenvalues: Array) -> float:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
+import scipy  # its submodules load on first use: scipy.optimize takes about 1 s
 
 from cdrpm_ref.rigid.dynamics import Model, make_state
 from cdrpm_ref.rigid.robot import Robot
@@ -82,7 +82,9 @@ def vertical_equilibrium(model: Model, tensions: Array, bracket: float = 0.9) ->
     """
     zmax = bracket * float(np.min(np.abs(model.robot.frame_anchors[:, 2])))
     return float(
-        brentq(lambda z: vertical_force(model, z, tensions), -zmax, zmax, xtol=1e-15, rtol=1e-15)
+        scipy.optimize.brentq(
+            lambda z: vertical_force(model, z, tensions), -zmax, zmax, xtol=1e-15, rtol=1e-15
+        )
     )
 
 
@@ -115,9 +117,9 @@ def vertical_period(model: Model, tensions: Array, z_start: float = 0.0) -> tupl
         return vertical_potential(model, z, tensions) - v_start
 
     if other_side < z0:
-        z_turn = brentq(gap, lo, z0 - 1e-12, xtol=1e-15)
+        z_turn = scipy.optimize.brentq(gap, lo, z0 - 1e-12, xtol=1e-15)
     else:
-        z_turn = brentq(gap, z0 + 1e-12, hi, xtol=1e-15)
+        z_turn = scipy.optimize.brentq(gap, z0 + 1e-12, hi, xtol=1e-15)
     a, b = sorted((z_start, z_turn))
     mass = model.robot.mass
     mid, half = 0.5 * (a + b), 0.5 * (b - a)
