@@ -11,30 +11,28 @@ LOCK   := requirements.lock
 # uv installs the lock; its own version is the lock's, so the tool that installs is pinned too.
 UV_VERSION := $(shell sed -n 's/^uv==\([^ ]*\).*/\1/p' $(LOCK))
 
-.PHONY: setup bytecode system-deps report readings test lint lock clean
+.PHONY: setup system-deps report readings test lint lock clean
 
 # Debian packages the report and its tests need: chromium prints report.pdf and opens the page
 # in the test; poppler-utils gives pdftotext; libosmesa6 (and libegl-mesa0) let MuJoCo render
 # offscreen without GPU or display; the DejaVu fonts set the page and the figures.
 SYSTEM_DEPS := chromium poppler-utils libosmesa6 libegl-mesa0 fonts-dejavu-core
 
+# Python caches the bytecode of what it imports (in .venv and the checkout's __pycache__): a
+# shell that sets PYTHONDONTWRITEBYTECODE would make every process compile its imports again,
+# about 1.5 s a command, hundreds of times in the tests.
+unexport PYTHONDONTWRITEBYTECODE
+
 # The venv holds exactly the lock's packages (sync removes others), then the project itself.
-# Every package is compiled to bytecode once here: a shell that sets PYTHONDONTWRITEBYTECODE
-# would otherwise make every process compile its imports again (about 1.5 s a command).
 $(STAMP): $(LOCK) pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/uv --version 2>/dev/null | grep -q "^uv $(UV_VERSION)\b" || \
 	    $(BIN)/python -m pip install --quiet --disable-pip-version-check "uv==$(UV_VERSION)"
-	$(BIN)/uv pip sync --quiet --compile-bytecode --python $(BIN)/python --require-hashes $(LOCK)
+	$(BIN)/uv pip sync --quiet --python $(BIN)/python --require-hashes $(LOCK)
 	$(BIN)/uv pip install --quiet --python $(BIN)/python --no-deps -e .
 	touch $(STAMP)
 
 setup: $(STAMP)
-
-# The project's own bytecode, refreshed before each run (a fraction of a second; Python
-# recompiles a module whose source is newer anyway).
-bytecode: $(STAMP)
-	@$(BIN)/python -m compileall -q cdrpm_ref bench
 
 # Installs only what is missing (apt-get update only then); silent when all is there.
 system-deps:
@@ -50,7 +48,7 @@ system-deps:
 	    DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq $$missing >/dev/null; \
 	fi
 
-report: $(STAMP) system-deps bytecode
+report: $(STAMP) system-deps
 	$(BIN)/cdrpm-bench all --out reports
 
 # The readings of the tolerance study (about 2 min on two cores; not part of `make report`):
@@ -66,7 +64,7 @@ lint: $(STAMP)
 # Both cores, one test file per worker at a time (module fixtures and numba caches are shared).
 JOBS ?= 2
 
-test: lint system-deps bytecode
+test: lint system-deps
 	$(BIN)/python -m pytest -n $(JOBS) --dist loadfile
 
 # Exact versions of every runtime and development package, with their hashes, for the Python

@@ -39,6 +39,7 @@ from bench.cases.pd import PdLaw, run_closed_loop
 from bench.engines import make_engine
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.kernels.batch import BatchClosedLoop, BatchGeometry, run_batch
+from cdrpm_ref.kernels.compiled_model import kernel_inputs
 from cdrpm_ref.kernels.data import BatchClosedLoop as TypesLoop
 from cdrpm_ref.rigid.dynamics import CableModel
 from cdrpm_ref.rigid.integrate import rk4_step
@@ -130,16 +131,14 @@ def test_block_equations_equal_the_model(rng: np.random.Generator, cable_model: 
         assert np.allclose(step[s], ref, rtol=0, atol=1e-14), _max_error(step[s], ref)
         # the single-sample compiled right-hand side and integrator, same equations
         got = np.empty(13)
+        inputs = kernel_inputs(model)  # the kernels' writable copies (cdrpm_ref.kernels.sample)
+        assert inputs[5] == kappa
         bn.derivative(
-            robot.frame_anchors, robot.platform_anchors, robot.mass, robot.inertia,
-            robot.cable_density, kappa, GRAVITY, y[s], tau[s], wrench, got,
-            np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6)),
+            *inputs, y[s], tau[s], wrench, got, np.empty((3, 3)), np.empty((3, 3)),
+            np.empty((6, 6)), 0.0,
         )  # fmt: skip
         assert np.allclose(got, want, rtol=1e-12, atol=1e-12), _max_error(got, want)
-        one = bn.rk4_step_numba(
-            robot.frame_anchors, robot.platform_anchors, robot.mass, robot.inertia,
-            robot.cable_density, kappa, GRAVITY, y[s], 1e-3, tau[s], wrench,
-        )  # fmt: skip
+        one = bn.rk4_step_numba(*inputs, y[s], 1e-3, tau[s], wrench, 0.0)
         assert np.allclose(one, ref, rtol=0, atol=1e-14), _max_error(one, ref)
 
 
@@ -158,15 +157,16 @@ def test_block_and_scalar_kernels_share_their_arithmetic(
     step = bn.block_derivatives(loop, y, tau, wrench, h=1e-3)
     for s in range(S):
         args = (
-            geo.frame_anchors[s], geo.platform_anchors[s], ROBOT.mass, ROBOT.inertia, 0.05,
-            loop.kappa, GRAVITY,
+            geo.frame_anchors[s], geo.platform_anchors[s], ROBOT.mass,
+            bn.kernel_array(ROBOT.inertia), 0.05, loop.kappa, bn.kernel_array(GRAVITY),
         )  # fmt: skip
         got = np.empty(13)
         bn.derivative(
-            *args, y[s], tau[s], wrench, got, np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6))
-        )
+            *args, y[s], tau[s], wrench, got, np.empty((3, 3)), np.empty((3, 3)),
+            np.empty((6, 6)), 0.0,
+        )  # fmt: skip
         assert np.array_equal(dy[s], got), _max_error(dy[s], got)
-        one = bn.rk4_step_numba(*args, y[s], 1e-3, tau[s], wrench)
+        one = bn.rk4_step_numba(*args, y[s], 1e-3, tau[s], wrench, 0.0)
         assert np.array_equal(step[s], one), _max_error(step[s], one)
 
 
@@ -181,10 +181,7 @@ def test_rk4_run_holds_the_tensions_over_its_steps(rng: np.random.Generator) -> 
     for _ in range(5):
         want = rk4_step(model, 0.0, want, 1e-3, tau, wrench)
         want[3:7] /= np.linalg.norm(want[3:7])
-    got = bn.rk4_run_numba(
-        ROBOT.frame_anchors, ROBOT.platform_anchors, ROBOT.mass, ROBOT.inertia,
-        ROBOT.cable_density, 0.5, GRAVITY, y, 1e-3, tau, wrench, 5,
-    )  # fmt: skip
+    got = bn.rk4_run_numba(*kernel_inputs(model), y, 1e-3, tau, wrench, 5, 0.0)
     # five 1 ms steps: roundoff, ~1e-16 per step
     assert np.allclose(got, want, rtol=0, atol=1e-13), _max_error(got, want)
 

@@ -10,6 +10,7 @@ import cdrpm_ref.kernels.closed_loop as bn
 from bench.engines import make_engine
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.kernels.batch import BatchClosedLoop
+from cdrpm_ref.kernels.compiled_model import kernel_inputs
 from cdrpm_ref.rigid.dynamics import make_state
 from cdrpm_ref.rigid.integrate import rk4_step
 from cdrpm_ref.rotation import quat_multiply, rotvec_to_quat
@@ -109,21 +110,18 @@ def test_compiled_kernels_carry_the_weight(rng: np.random.Generator) -> None:
     wrench = rng.normal(size=6)
     want = model.derivative(y, tau, wrench)
     got = np.empty(13)
+    inputs = kernel_inputs(model)  # the kernels' writable copies (cdrpm_ref.kernels.sample)
+    assert inputs[5] == 0.5
     bn.derivative(
-        robot.frame_anchors, robot.platform_anchors, robot.mass, robot.inertia,
-        robot.cable_density, 0.5, GRAVITY, y, tau, wrench, got,
-        np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6)), 1.0,
-    )  # fmt: skip
+        *inputs, y, tau, wrench, got, np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6)), 1.0
+    )
     # 1e-12 relative: the same equations, summed in another order
     assert np.allclose(got, want, rtol=1e-12, atol=1e-12)
     ref = y.copy()
     for _ in range(5):
         ref = rk4_step(model, 0.0, ref, 1e-3, tau, wrench)
         ref[3:7] /= np.linalg.norm(ref[3:7])
-    run = bn.rk4_run_numba(
-        robot.frame_anchors, robot.platform_anchors, robot.mass, robot.inertia,
-        robot.cable_density, 0.5, GRAVITY, y, 1e-3, tau, wrench, 5, 1.0,
-    )  # fmt: skip
+    run = bn.rk4_run_numba(*inputs, y, 1e-3, tau, wrench, 5, 1.0)
     # five 1 ms steps: roundoff, ~1e-16 per step
     assert np.allclose(run, ref, rtol=0, atol=1e-13)
 

@@ -12,6 +12,7 @@ import bench.engines.conventions as cv
 import bench.robots.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
 from cdrpm_ref.elasticity.law import ElasticCables, LawResult
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.rotation import Array
 
 from .base import Choice, Engine, Positive, Setting
@@ -201,8 +202,8 @@ class MujocoEngine(Engine):
         n = self.robot.n_cables
         self._set_inputs(np.zeros(n), wrench)
         moving = bool(np.any(lengths_rate != 0.0))
-        tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
-        rate = np.ascontiguousarray(lengths_rate, dtype=float)
+        tmax = kernel_array(self.robot.tension_max)
+        rate = kernel_array(lengths_rate)
         out = np.empty((t_out.size, 13))
         elapsed = 0.0
         law = self.law_counts
@@ -210,7 +211,7 @@ class MujocoEngine(Engine):
         ea, c = self._ea, self._c
         if not moving:
             self._set_winches(lengths_start, lengths_rate)
-        held = np.ascontiguousarray(lengths_start, dtype=float)
+        held = kernel_array(lengths_start)
         model, data, tendons = self.model, self.data, self._tendons
         step, fwd_position, fwd_velocity = (
             mujoco.mj_step, mujoco.mj_fwdPosition, mujoco.mj_fwdVelocity

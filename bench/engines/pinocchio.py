@@ -18,6 +18,7 @@ import bench.engines.pinocchio_stages as st
 import bench.robots.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
 from cdrpm_ref.elasticity.law import ElasticCables, LawResult
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .base import Choice, Engine, Positive, Setting, dop853_counted
@@ -240,8 +241,8 @@ class PinocchioEngine(Engine):
         n = self.robot.n_cables
         self._stage_setup(np.zeros(n), wrench)
         t0 = self._t
-        tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
-        rate = np.ascontiguousarray(lengths_rate, dtype=float)
+        tmax = kernel_array(self.robot.tension_max)
+        rate = kernel_array(lengths_rate)
         law = self.law_counts
         anchors, ea, c, inputs = self._anchors, self._ea, self._c, self._inputs
 

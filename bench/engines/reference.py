@@ -18,6 +18,7 @@ from cdrpm_ref.elasticity.law import (
     tension_history,
 )
 from cdrpm_ref.kernels.compiled_model import CompiledModel, KernelInputs, kernel_inputs
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.rigid.kinematics import jacobian_from_geometry
 from cdrpm_ref.rotation import Array, quat_to_matrix
 from cdrpm_ref.sag.quasi_static import QuasiStaticCatenary
@@ -141,10 +142,10 @@ class ReferenceEngine(Engine):
             raise CdrpmError(f"reference.timestep: {dt} s does not divide every output interval")
         fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
         weight = 1.0 if self.model.robot.cable_weight else 0.0
-        tau = np.ascontiguousarray(tensions, dtype=float)
-        wr = np.ascontiguousarray(wrench, dtype=float)
+        tau = kernel_array(tensions)
+        wr = kernel_array(wrench)
         out = np.empty((t_out.size, 13))
-        y = np.ascontiguousarray(self._y, dtype=float)
+        y = kernel_array(self._y)
         for k in range(t_out.size):
             h = (edges[k + 1] - edges[k]) / counts[k]
             y = rk4_run_numba(
@@ -220,9 +221,9 @@ class ReferenceEngine(Engine):
         from cdrpm_ref.elasticity.compiled import count_at_state, elastic_derivative
 
         fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
-        rate = np.ascontiguousarray(lengths_rate, dtype=float)
-        wr = np.ascontiguousarray(wrench, dtype=float)
-        tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
+        rate = kernel_array(lengths_rate)
+        wr = kernel_array(wrench)
+        tmax = kernel_array(self.robot.tension_max)
         t0 = self._t
         counts = self.law_counts
 
@@ -262,15 +263,15 @@ class ReferenceEngine(Engine):
         ):
             raise CdrpmError(f"reference.timestep: {dt} s does not divide every output interval")
         fa, pa, mass, inertia, rho, kappa, gravity = self._kernel_inputs()
-        wr = np.ascontiguousarray(wrench, dtype=float)
-        rate = np.ascontiguousarray(lengths_rate, dtype=float)
+        wr = kernel_array(wrench)
+        rate = kernel_array(lengths_rate)
         law = self.law_counts
         out = np.empty((t_out.size, 13))
-        y = np.ascontiguousarray(self._y, dtype=float)
-        tmax = np.ascontiguousarray(self.robot.tension_max, dtype=float)
+        y = kernel_array(self._y)
+        tmax = kernel_array(self.robot.tension_max)
         for k in range(t_out.size):
             h = (edges[k + 1] - edges[k]) / counts[k]
-            l_k = np.ascontiguousarray(lengths_start + rate * (edges[k] - edges[0]))
+            l_k = kernel_array(lengths_start + rate * (edges[k] - edges[0]))
             y = rk4_elastic_run(
                 fa, pa, mass, inertia, rho, kappa, gravity, y, h, int(counts[k]), l_k, rate,
                 self._ea, self._c, tmax, wr, law.last, law.counts, law.times,

@@ -67,6 +67,8 @@ def measure_open_loop(work: Workload, log: Callable[[str], None]) -> dict[str, A
 
     from bench.engines import make_engine
     from cdrpm_ref.kernels.closed_loop import rk4_run_numba
+    from cdrpm_ref.kernels.compiled_model import kernel_inputs
+    from cdrpm_ref.kernels.data import kernel_array
 
     scenario = load_scenario(SCENARIO_ROOT / "open_loop" / "six_dof.toml")
     robot, gravity = scenario.robot, scenario.gravity
@@ -132,10 +134,10 @@ def measure_open_loop(work: Workload, log: Callable[[str], None]) -> dict[str, A
     log(f"reference numpy RK4 {med:.2f} s")
 
     # numba single sample: the same RK4, compiled, cable inertia included
-    kappa = model.kappa
-    args = (robot.frame_anchors, robot.platform_anchors, robot.mass, robot.inertia,
-            robot.cable_density, kappa, gravity, y0, STEP, tau, np.zeros(6))  # fmt: skip
-    final = rk4_run_numba(*args, steps)
+    fa, pa, mass, inertia, rho, kappa, g = kernel_inputs(model)
+    y_in, tau_in = kernel_array(y0), kernel_array(tau)
+    args = (fa, pa, mass, inertia, rho, kappa, g, y_in, STEP, tau_in, np.zeros(6))
+    final = rk4_run_numba(*args, steps, 0.0)
 
     # MuJoCo: its own RK4 at 1 ms, mj_step in C for the whole run (no per-step call)
     engine = make_engine("mujoco", robot, gravity, {"integrator": "RK4", "timestep": STEP})
@@ -147,7 +149,7 @@ def measure_open_loop(work: Workload, log: Callable[[str], None]) -> dict[str, A
         mujoco.mj_step(mj_model, mj_data, steps)
 
     timed = interleaved(
-        {"numba": lambda: rk4_run_numba(*args, steps), "mujoco": mujoco_run}, work.repeats
+        {"numba": lambda: rk4_run_numba(*args, steps, 0.0), "mujoco": mujoco_run}, work.repeats
     )
     med, times = timed["numba"]
     out["rk4_numba"] = entry(

@@ -236,7 +236,7 @@ def rk4_elastic_run(
             law_at_state(fa, pa, yt, l0, l_rate, ea, c, tension_max, tau)
             derivative(
                 fa, pa, mass, inertia, rho, kappa, gravity, yt, tau, wrench, k, rot, inertia_a,
-                mm,
+                mm, 0.0,
             )  # fmt: skip
             weight = 1.0 if stage == 0 or stage == 3 else 2.0
             for j in range(13):
@@ -280,6 +280,6 @@ def elastic_derivative(
     law_at_state(fa, pa, y, l0, l0_rate, ea, c, tension_max, tau)
     derivative(
         fa, pa, mass, inertia, rho, kappa, gravity, y, tau, wrench, dy, np.empty((3, 3)),
-        np.empty((3, 3)), np.empty((6, 6)),
+        np.empty((3, 3)), np.empty((6, 6)), 0.0,
     )  # fmt: skip
     return dy

@@ -27,6 +27,7 @@ import scipy  # its submodules load on first use: scipy.optimize takes about 1 s
 
 from cdrpm_ref.elasticity.law import CLIP_INSTANTS, SLACK_INSTANTS, ElasticCables
 from cdrpm_ref.errors import CdrpmError
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.rigid.dynamics import Model
 from cdrpm_ref.rotation import Array, orientation_error_many
 
@@ -257,15 +258,15 @@ def held_rk4(
     n = model.robot.n_cables
     fa, pa, mass, inertia, rho, kappa, gravity = kernel_inputs(model)
     ea, c = cables.per_cable(n)
-    held = np.ascontiguousarray(lengths, dtype=float)
+    held = kernel_array(lengths)
     still = np.zeros(n)
-    tmax = np.ascontiguousarray(model.robot.tension_max, dtype=float)
-    wr = np.ascontiguousarray(wrench, dtype=float)
+    tmax = kernel_array(model.robot.tension_max)
+    wr = kernel_array(wrench)
     last = np.zeros((2, n), dtype=np.int64)
     counts = np.zeros((4, n), dtype=np.int64)
     spent = np.zeros((2, n))
     out = np.empty((times.size, 13))
-    out[0] = y = np.ascontiguousarray(y0, dtype=float)
+    out[0] = y = kernel_array(y0)
     for k in range(1, times.size):
         steps = max(1, int(round((times[k] - times[k - 1]) / dt)))
         y = rk4_elastic_run(

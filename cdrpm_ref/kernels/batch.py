@@ -50,6 +50,7 @@ from cdrpm_ref.kernels.data import (
     BatchGeometry,
     BatchResult,
     PdGains,
+    kernel_array,
 )
 from cdrpm_ref.rigid.dynamics import STATE_SIZE
 from cdrpm_ref.rotation import Array
@@ -78,8 +79,8 @@ def _check_inputs(
     sample_every: int,
 ) -> tuple[Array, Array, Array, Array]:
     S = loop.n_samples
-    ys = np.ascontiguousarray(desired_states, dtype=float)
-    ad = np.ascontiguousarray(desired_accels, dtype=float)
+    ys = kernel_array(desired_states)
+    ad = kernel_array(desired_accels)
     if ys.ndim != 2 or ys.shape[1] != STATE_SIZE or ys.shape[0] < 1:
         raise CdrpmError(f"desired_states: shape {ys.shape}, expected (K + 1, {STATE_SIZE})")
     if ad.shape != (ys.shape[0], 6):

@@ -34,7 +34,7 @@ from numba import prange
 
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.kernels.control import _control_block, _tables
-from cdrpm_ref.kernels.data import BatchClosedLoop, BatchGeometry, BatchResult
+from cdrpm_ref.kernels.data import BatchClosedLoop, BatchGeometry, BatchResult, kernel_array
 from cdrpm_ref.kernels.lanes import (
     _ROWS,
     LANES,
@@ -43,7 +43,13 @@ from cdrpm_ref.kernels.lanes import (
     _measure_pd_block,
     _rk4_block,
 )
-from cdrpm_ref.kernels.sample import _jit, _jit_parallel, derivative, rk4_run_numba, rk4_step_numba
+from cdrpm_ref.kernels.sample import (
+    _jit,
+    _jit_parallel,
+    derivative,
+    rk4_run_numba,
+    rk4_step_numba,
+)
 from cdrpm_ref.rigid.dynamics import KAPPA, STATE_SIZE, Model
 from cdrpm_ref.rotation import Array
 
@@ -235,8 +241,8 @@ def block_derivatives(
         (S, 13) ``dy/dt`` (as ``Model.derivative``) or the states after the step.
     """
     S = loop.n_samples
-    yb = _blocks(np.ascontiguousarray(y, dtype=float)).reshape(-1, STATE_SIZE * L)
-    tb = _blocks(np.ascontiguousarray(tensions, dtype=float)).reshape(yb.shape[0], -1)
+    yb = _blocks(kernel_array(y)).reshape(-1, STATE_SIZE * L)
+    tb = _blocks(kernel_array(tensions)).reshape(yb.shape[0], -1)
     out = np.empty_like(yb)
     geo = loop.force_geometry
     _derivatives(
@@ -250,7 +256,7 @@ def block_derivatives(
         yb,
         float(h),
         tb,
-        np.ascontiguousarray(wrench, dtype=float),
+        kernel_array(wrench),
         out,
     )
     return _lanes(out, S, STATE_SIZE)
@@ -301,7 +307,7 @@ def run_batch_numba(
             ff_tab,
             infeas_tab,
         )
-    y_blocks = _blocks(np.ascontiguousarray(y0, dtype=float)).reshape(-1, STATE_SIZE * L)
+    y_blocks = _blocks(kernel_array(y0)).reshape(-1, STATE_SIZE * L)
     _loops(
         _blocks(loop.force_geometry.frame_anchors),
         _blocks(loop.force_geometry.platform_anchors),
@@ -331,7 +337,7 @@ def run_batch_numba(
         desired_states,
         desired_accels,
         y_blocks,
-        np.ascontiguousarray(wrench, dtype=float),
+        kernel_array(wrench),
         int(sample_every),
         states,
         tensions,
@@ -373,8 +379,8 @@ def law_table(
     if robot.cable_weight:
         raise CdrpmError("robot.cable_weight: true, but the compiled law table has no cable weight")
     tmin, tmax = robot.scalar_limits("robot.tension_min")
-    ys = np.ascontiguousarray(desired_states, dtype=float)
-    ad = np.ascontiguousarray(desired_accels, dtype=float)
+    ys = kernel_array(desired_states)
+    ad = kernel_array(desired_accels)
     rows, n = ys.shape[0], robot.n_cables
     lengths, rates, tau_ff = (np.empty((rows, n)) for _ in range(3))
     infeasible = np.zeros(rows, dtype=np.int64)
@@ -433,10 +439,9 @@ def warm_up() -> float:
         )
         run_batch_numba(loop, ys, ad, np.tile(ys[0], (2, 1)), np.zeros(6), 1)
     tau = np.full(robot.n_cables, 100.0)
-    args = (robot.frame_anchors, robot.platform_anchors, robot.mass, robot.inertia)
-    kappa = KAPPA["stretching"]
-    rk4_step_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6))
-    rk4_run_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6), 2)
-    # the reference engine passes the cable-weight factor: its own specialisation
-    rk4_run_numba(*args, robot.cable_density, kappa, g, ys[0], 1e-3, tau, np.zeros(6), 2, 0.0)
+    fa, pa = kernel_array(robot.frame_anchors), kernel_array(robot.platform_anchors)
+    inertia = kernel_array(robot.inertia)
+    args = (fa, pa, robot.mass, inertia, robot.cable_density, KAPPA["stretching"], g)
+    rk4_step_numba(*args, ys[0], 1e-3, tau, np.zeros(6), 0.0)
+    rk4_run_numba(*args, ys[0], 1e-3, tau, np.zeros(6), 2, 0.0)
     return time.perf_counter() - start

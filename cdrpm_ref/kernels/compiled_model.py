@@ -16,6 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.kernels.sample import derivative as _derivative
 from cdrpm_ref.rigid.dynamics import STATE_SIZE, Model
 from cdrpm_ref.rotation import Array
@@ -54,11 +55,11 @@ class CompiledModel(Model):
         tensions [N], disturbance wrench at G in A [N; N m] (zero if None)."""
         inputs, (rot, inertia_a, mm) = self._kernel
         dy = np.empty(STATE_SIZE)
-        wr = np.zeros(6) if wrench is None else np.ascontiguousarray(wrench, dtype=float)
+        wr = np.zeros(6) if wrench is None else kernel_array(wrench)
         _derivative(
             *inputs,
-            np.ascontiguousarray(y, dtype=float),
-            np.ascontiguousarray(tensions, dtype=float),
+            kernel_array(y),
+            kernel_array(tensions),
             wr,
             dy,
             rot,

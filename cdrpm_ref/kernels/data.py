@@ -50,6 +50,23 @@ class PdGains(Protocol):
 FEEDFORWARDS = ("inverse_dynamics", "none")
 
 
+# ================================================================== kernel inputs
+# Numba compiles one specialisation of a kernel per combination of argument types, and a
+# read-only array is a type of its own: a kernel called once with the robot's (read-only)
+# anchors and once with a copy of them compiles twice, seconds of LLVM work each. The
+# convention that keeps one specialisation: every array a kernel is given is C-contiguous,
+# float64 and writable. ``cdrpm_ref.kernels.compiled_model.kernel_inputs`` copies the robot's
+# read-only arrays once per model; per-call inputs (states, tensions, wrenches, lengths) go
+# through :func:`kernel_array`.
+
+
+def kernel_array(a: object) -> Array:
+    """``a`` as a kernel's per-call input: a C-contiguous, writable float64 array (``a``
+    itself when it already is one, else a copy); values and units unchanged."""
+    out = np.ascontiguousarray(a, dtype=float)
+    return out if out.flags.writeable else out.copy()
+
+
 # =============================================================================== data
 @dataclass(frozen=True)
 class BatchGeometry:

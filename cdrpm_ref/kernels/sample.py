@@ -531,7 +531,7 @@ def derivative(
     rot: Array,
     inertia_a: Array,
     mm: Array,
-    weight: float = 0.0,
+    weight: float,
 ) -> None:
     """Explicit right-hand side ``dy/dt`` (13,) of one plant state, as ``Model.derivative``.
 
@@ -630,7 +630,7 @@ def rk4_step_numba(
     h: float,
     tensions: Array,
     wrench: Array,
-    weight: float = 0.0,
+    weight: float,
 ) -> Array:
     """One classical RK4 step of one plant state (cable inertia included), as
     ``cdrpm_ref.rigid.integrate.rk4_step`` followed by the quaternion's renormalisation.
@@ -652,9 +652,13 @@ def rk4_step_numba(
     Returns:
         (13,) the state after the step.
     """
-    return rk4_run_numba(
-        fa, pa, mass, inertia, rho, kappa, gravity, y, h, tensions, wrench, 1, weight
-    )
+    work, rot, inertia_a, mm = _scratch()
+    out = y.copy()
+    _rk4_step(
+        fa, pa, mass, inertia, rho, kappa, gravity, out, h, tensions, wrench, work, rot,
+        inertia_a, mm, weight,
+    )  # fmt: skip
+    return out
 
 
 @_jit
@@ -671,7 +675,7 @@ def rk4_run_numba(
     tensions: Array,
     wrench: Array,
     steps: int,
-    weight: float = 0.0,
+    weight: float,
 ) -> Array:
     """``steps`` RK4 steps of :func:`rk4_step_numba` under held inputs (a fixed-step open-loop
     run without a call per step); returns the final (13,) state."""

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from cdrpm_ref.errors import CdrpmError
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 from cdrpm_ref.workspaces.poses import MAX_POSES, PoseArrays, PoseGrid, Poses
@@ -343,8 +344,8 @@ def _kernel_inputs(problem: WorkspaceProblem) -> dict[str, Any]:
         centre, half = problem.required_box(c)
         centres[i], halves[i] = centre * scale, half * scale
     return {
-        "frame_anchors": np.ascontiguousarray(robot.frame_anchors),
-        "platform_anchors": np.ascontiguousarray(robot.platform_anchors),
+        "frame_anchors": kernel_array(robot.frame_anchors),
+        "platform_anchors": kernel_array(robot.platform_anchors),
         "tension_min": np.full(n, robot.tension_min),
         "tension_max": np.full(n, robot.tension_max),
         "inv_moment_length": 1.0 / problem.length,
@@ -381,8 +382,8 @@ def margins_chunk(
     kernel(
         inputs["frame_anchors"],
         inputs["platform_anchors"],
-        np.ascontiguousarray(positions, dtype=float),
-        np.ascontiguousarray(rotations, dtype=float),
+        kernel_array(positions),
+        kernel_array(rotations),
         np.ascontiguousarray(rotation_index, dtype=np.int64),
         inputs["tension_min"],
         inputs["tension_max"],
