@@ -19,7 +19,13 @@ from pathlib import Path
 from bench.runner.exits import RuntimeFailure, exit_status, running
 from bench.runner.jobs import run_scenarios
 from bench.runner.plan import check_out
-from bench.scenario import ENGINES, SCENARIO_ROOT, find_scenarios, load_scenario
+from bench.scenario import (
+    ENGINES,
+    SCENARIO_ROOT,
+    describe_scenario,
+    find_scenarios,
+    load_scenario,
+)
 from bench.store.outputs import check_out_folder
 from bench.store.provenance import available_cpus
 from bench.store.storage import DEFAULT_WAIT_S
@@ -205,8 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "list":
             for path in find_scenarios([SCENARIO_ROOT]):
-                scenario = load_scenario(path)
-                print(f"{scenario.id:32s} {scenario.kind:10s} {scenario.description}")
+                sid, kind, description = describe_scenario(path)
+                print(f"{sid:32s} {kind:10s} {description}")
             return 0
         if args.command == "run":
             a = args

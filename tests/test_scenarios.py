@@ -16,6 +16,7 @@ from bench.scenario import (
     SCENARIO_ROOT,
     Scenario,
     ScenarioError,
+    describe_scenario,
     find_scenarios,
     load_scenario,
     scenario_id,
@@ -554,3 +555,23 @@ def test_robot_file_errors_name_the_robot_file(tmp_path: Path) -> None:
     robot_file.write_text('[robot]\npreset = "kntu_cdrpm"\nmass = 7.0\n')
     s = load_scenario(write(tmp_path, text.replace('file = "robots', 'mass = 8.0\nfile = "robots')))
     assert s.robot.mass == 8.0  # the scenario's key beside file wins
+
+
+def test_the_listing_reads_what_the_full_load_builds() -> None:
+    """``describe_scenario`` (what ``list`` shows, read without building) gives every shipped
+    file's id, kind and description as ``load_scenario`` does; its errors name the key."""
+    files = find_scenarios()
+    assert len(files) > 50
+    for path in files:
+        s = load_scenario(path)
+        assert describe_scenario(path) == (s.id, s.kind, s.description), path
+
+
+def test_the_listing_refuses_a_file_without_kind(tmp_path: Path) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text('description = "no kind"\n')
+    with pytest.raises(ScenarioError, match="kind"):
+        describe_scenario(path)
+    path.write_text('kind = "sideways"\ndescription = "x"\n')
+    with pytest.raises(ScenarioError, match="kind"):
+        describe_scenario(path)

@@ -68,7 +68,7 @@ from .sections import (
     read_workspace,
     robot_file,
 )
-from .table import ScenarioError, Table, readonly
+from .table import ScenarioError, Table, read_description, readonly
 
 __all__ = [
     "DEFAULT_RADII",
@@ -85,6 +85,7 @@ __all__ = [
     "TimeGrid",
     "ToleranceStudy",
     "WorkspaceStudy",
+    "describe_scenario",
     "find_scenarios",
     "shipped_path",
     "load_scenario",
@@ -149,6 +150,22 @@ def _inputs(path: Path, top: Table) -> tuple[tuple[Path, str], ...]:
     return tuple((f, file_sha256(f)) for f in files)
 
 
+def describe_scenario(path: str | Path) -> tuple[str, str, str]:
+    """The id, kind and description of a scenario file, read without building it: what
+    ``cdrpm-bench list`` shows. No robot is built, no engine loaded and no step estimated;
+    :func:`load_scenario` checks the rest of the file.
+
+    Raises:
+        ScenarioError: the file is missing or not TOML, or its ``kind`` or ``description`` is
+            missing or wrong.
+    """
+    p = Path(path)
+    file = _display(p)
+    top = Table(file, "", read_toml(p, file))
+    kind = top.string("kind", choices=KINDS)
+    return scenario_id(p), kind, read_description(top)
+
+
 def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
     """Read, validate and build one scenario file.
 
@@ -175,9 +192,7 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
 
     kind = top.string("kind", choices=KINDS)
     allow_large = top.boolean("allow_large", False)
-    description = top.string("description")
-    if not description.strip():
-        raise top.error("description", "empty")
+    description = read_description(top)
     if kind == "workspace":
         return _load_workspace(p, top, description)
     top.forbid("workspace", 'only for kind = "workspace"')
@@ -271,7 +286,7 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
         id=scenario_id(p),
         path=p,
         kind=kind,
-        description=" ".join(description.split()),
+        description=description,
         engines=engines,
         gravity=gravity,
         robot=robot,
@@ -331,7 +346,7 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
         id=scenario_id(path),
         path=path,
         kind="workspace",
-        description=" ".join(description.split()),
+        description=description,
         engines=(),
         gravity=gravity,
         robot=robot,

@@ -18,7 +18,7 @@ from pathlib import Path
 from bench.scenario.inputs import file_sha256
 
 from .schema import CableEffectsStudy, Scenario
-from .table import ScenarioError, Table
+from .table import ScenarioError, Table, read_description
 
 #: The top-level keys of a cable_effects scenario.
 KEYS = ("kind", "description", "pd_scenario", "bead_chain", "cables", "window")
@@ -55,9 +55,7 @@ def load_cable_effects(
             )  # fmt: skip
     top.expect(*KEYS)
     top.string("kind", choices=("cable_effects",))
-    description = top.string("description")
-    if not description.strip():
-        raise top.error("description", "empty")
+    description = read_description(top)
     name = top.string("pd_scenario")
     pd_path = Path(os.path.normpath(path.parent / name))
     if not pd_path.is_file():
@@ -99,7 +97,7 @@ def load_cable_effects(
         id=scenario_id,
         path=path,
         kind="cable_effects",
-        description=" ".join(description.split()),
+        description=description,
         engines=(),
         cable_effects=study,
         inputs=((path, file_sha256(path)), *base.inputs),

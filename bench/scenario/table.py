@@ -66,6 +66,19 @@ def whole_multiple(big: float, small: float) -> bool:
     return ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * max(1.0, ratio)
 
 
+def read_description(top: Table) -> str:
+    """A scenario's ``description``, its lines joined and its runs of spaces made one (a
+    TOML multi-line string reads as one paragraph).
+
+    Raises:
+        ScenarioError: ``description`` is missing, not a string, or empty.
+    """
+    description = top.string("description")
+    if not description.strip():
+        raise top.error("description", "empty")
+    return " ".join(description.split())
+
+
 def readonly(*arrays: Array) -> None:
     """Make arrays read-only (a frozen scenario must not change under its users)."""
     for a in arrays:
