@@ -11,7 +11,7 @@ LOCK   := requirements.lock
 # uv installs the lock; its own version is the lock's, so the tool that installs is pinned too.
 UV_VERSION := $(shell sed -n 's/^uv==\([^ ]*\).*/\1/p' $(LOCK))
 
-.PHONY: setup system-deps report readings test lint lock clean
+.PHONY: setup system-deps report readings test lint kernels lock clean
 
 # Debian packages the report and its tests need: chromium prints report.pdf and opens the page
 # in the test; poppler-utils gives pdftotext; libosmesa6 (and libegl-mesa0) let MuJoCo render
@@ -64,8 +64,14 @@ lint: $(STAMP)
 # Both cores, one test file per worker at a time (module fixtures and numba caches are shared).
 JOBS ?= 2
 
-test: lint system-deps
+# Lint (mypy, one core) and the compile of numba's kernels (tests/numba_cache.py, both cores)
+# side by side; the tests then load the compiled kernels from numba's cache.
+test: $(STAMP) system-deps
+	@$(MAKE) --no-print-directory -j2 lint kernels
 	$(BIN)/python -m pytest -n $(JOBS) --dist loadfile
+
+kernels: $(STAMP)
+	$(BIN)/python tests/numba_cache.py
 
 # Exact versions of every runtime and development package, with their hashes, for the Python
 # the project supports first (3.11). Without UPGRADE, packages already locked keep their versions.

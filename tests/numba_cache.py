@@ -8,7 +8,8 @@ what the bench runs: the batch kernels' and the workspace kernel's own warm-ups,
 samples of shipped scenarios on every engine (the reference's compiled explicit form and
 elastic RK4, the slack-step estimate, Pinocchio's compiled stages). The workers then load the
 compiled code from the cache. Nothing is skipped: a kernel this misses is compiled by the
-first test that calls it, as before.
+first test that calls it, as before. ``make test`` runs this module beside the linters, so that
+the compile shares the cores with mypy; the run from ``conftest.py`` then only loads (about 2 s).
 """
 
 from __future__ import annotations
@@ -47,11 +48,14 @@ with tempfile.TemporaryDirectory() as tmp:
     sys.exit(0 if status in (0, 1) else status)
 """
 
-#: The work of each child process, balanced so that both finish about together: the batch
-#: kernels (the sweep's lane and block layouts) take about as long as all the others.
+#: The work of each child process, balanced so that both finish about together and sharing no
+#: kernel (two processes compiling one kernel at once both pay for it): the batch kernels (the
+#: sweep's lane and block layouts) and the workspace kernel take about as long as the engines'
+#: kernels that the short runs compile.
 GROUPS = (
-    "from cdrpm_ref.kernels.closed_loop import warm_up; warm_up()",
-    "from cdrpm_ref.workspaces.kernel import warm_up; warm_up()\n" + _SHORT_RUNS,
+    "from cdrpm_ref.kernels.closed_loop import warm_up; warm_up(scalar=False)\n"
+    "from cdrpm_ref.workspaces.kernel import warm_up; warm_up()",
+    _SHORT_RUNS,
 )
 
 
@@ -81,3 +85,7 @@ def warm() -> float:
     if failed:
         raise RuntimeError("numba warm-up failed:\n" + "\n".join(failed))
     return time.perf_counter() - start
+
+
+if __name__ == "__main__":  # ``make kernels``: the same warm-up, before pytest starts
+    print(f"numba kernels compiled or loaded: {warm():.1f} s")

@@ -482,7 +482,7 @@ def test_single_open_loop_run_makes_a_shorter_report(results: Path, tmp_path: Pa
     _need(find_chromium() is not None, "chromium")
     alone = tmp_path / "alone" / "open_loop.free_vibration_plain"
     shutil.copytree(results / "results" / "open_loop.free_vibration_plain", alone)
-    index, pdf = build_report([alone], tmp_path / "out")
+    index, pdf = build_report([alone], tmp_path / "out", jobs=1)  # figures saved in process
     html = index.read_text()
     assert pdf.stat().st_size > 0
     assert "open_loop.free_vibration_plain" in html
@@ -729,7 +729,8 @@ def committed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
         shutil.copy(COMMITTED / "reference_demo.json", reports)
     phases = {"scenarios": 300.0, "demo": 17.5, "report": 60.0}  # [s]
     write_main_job(reports, 377.5, phases, 0, False, {"pd.six_dof": 20.0}, 2)
-    _, pdf = build_report([reports / "results"], root / "out")
+    # figures saved in this process: the pool is the fixture ``report``'s, checked there
+    _, pdf = build_report([reports / "results"], root / "out", jobs=1)
     return reports, _pdf_text(pdf)
 
 

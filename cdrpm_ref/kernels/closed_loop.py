@@ -406,9 +406,14 @@ def law_table(
     return lengths, rates, tau_ff, infeasible == 0
 
 
-def warm_up() -> float:
+def warm_up(scalar: bool = True) -> float:
     """Compile (or load from the cache) every kernel on a tiny problem; returns the wall time
-    [s] it took (the compile time in a fresh environment, the cache load time after)."""
+    [s] it took (the compile time in a fresh environment, the cache load time after).
+
+    Args:
+        scalar: also the single-sample RK4 kernels (the reference engine's); False for the
+            batch kernels alone, when another process compiles the engine's at the same time.
+    """
     from cdrpm_ref.rigid.robot import Robot
 
     start = time.perf_counter()
@@ -438,6 +443,8 @@ def warm_up() -> float:
             100.0,
         )
         run_batch_numba(loop, ys, ad, np.tile(ys[0], (2, 1)), np.zeros(6), 1)
+    if not scalar:
+        return time.perf_counter() - start
     tau = np.full(robot.n_cables, 100.0)
     fa, pa = kernel_array(robot.frame_anchors), kernel_array(robot.platform_anchors)
     inertia = kernel_array(robot.inertia)
