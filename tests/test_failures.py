@@ -1,7 +1,9 @@
 """Failure behaviour of the installed ``cdrpm-bench`` command (docs/failures.md): bad input,
 damaged stored results, concurrent runs, run conflicts, Ctrl-C, degenerate robots.
 
-Every case runs the console script on scenarios shortened to a fraction of a second."""
+Every case runs on scenarios shortened to a fraction of a second; what the process itself does
+(exit statuses, signals, locks held by other processes, tracebacks) through the console script,
+the recovery of damaged stored results through ``main`` in this process (tests/console.py)."""
 
 from __future__ import annotations
 
@@ -121,7 +123,7 @@ def _open_loop_file(folder: Path, duration: float = 0.2, **change: object) -> Pa
 def clean_open_loop(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """An undamaged run's results folder, ``<root>/out/results/six``."""
     root = tmp_path_factory.mktemp("clean_open_loop")
-    proc = cdrpm(str(_open_loop_file(root)), "--out", str(root / "out"))
+    proc = in_process("run", str(_open_loop_file(root)), "--out", str(root / "out"))
     assert proc.returncode == 0, proc.stderr
     return root / "out" / "results" / "six"
 
@@ -159,7 +161,7 @@ def test_a_damaged_engine_run_is_recomputed(
     folder = tmp_path / "out" / "results" / "six"
     shutil.copytree(clean_open_loop, folder)
     (folder / name).write_bytes(spoil((folder / name).read_bytes()))
-    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    proc = in_process("run", str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.splitlines() == [DAMAGED + str(folder / name)]
     for csv in clean_open_loop.glob("*.csv"):  # deterministic engines: the same bytes
@@ -179,7 +181,7 @@ def _tolerance_file(folder: Path) -> Path:
 def clean_tolerance(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """An undamaged tolerance study's results folder, ``<root>/out/results/ats``."""
     root = tmp_path_factory.mktemp("clean_tolerance")
-    proc = cdrpm(str(_tolerance_file(root)), "--out", str(root / "out"))
+    proc = in_process("run", str(_tolerance_file(root)), "--out", str(root / "out"))
     assert proc.returncode == 0, proc.stderr
     return root / "out" / "results" / "ats"
 
@@ -209,7 +211,7 @@ def test_a_damaged_sweep_artefact_is_recomputed(
     folder = tmp_path / "out" / "results" / "ats"
     shutil.copytree(clean_tolerance, folder)
     (folder / name).write_bytes(spoil((folder / name).read_bytes()))
-    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    proc = in_process("run", str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.splitlines() == [DAMAGED + str(folder / name)]
     clean = json.loads((clean_tolerance / "summary.json").read_text())
@@ -229,7 +231,7 @@ def test_a_rerun_reuses_the_cross_check(clean_tolerance: Path, tmp_path: Path) -
     folder = tmp_path / "out" / "results" / "ats"
     shutil.copytree(clean_tolerance, folder)
     stamp = (folder / "mujoco_check.json").stat().st_mtime_ns
-    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    proc = in_process("run", str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == "", proc.stderr
     assert (folder / "mujoco_check.json").stat().st_mtime_ns == stamp
