@@ -63,4 +63,4 @@ class Workload:
 FULL = Workload(
     3, 2000, 10.0, RTOL_GRID, 1000, 10.0, 50, ((1000, 10.0), (500, 10.0), (1000, 5.0)), True, 6.0
 )
-QUICK = Workload(2, 200, 1.0, RTOL_GRID[::2], 40, 0.5, 8, ((40, 0.5),), False, 0.5, 10_000, 100)
+QUICK = Workload(2, 200, 0.3, RTOL_GRID[::2], 40, 0.5, 8, ((40, 0.5),), False, 0.5, 10_000, 100)
