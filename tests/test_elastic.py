@@ -777,3 +777,27 @@ def test_rk4_with_the_law_at_every_stage_is_fourth_order() -> None:
         errors.append(max(pose_errors(y, ref)))
     assert errors[0] < 1e-10, f"errors {errors}"
     assert errors[1] < errors[0] / 8, f"errors {errors}"
+
+
+def test_the_history_is_the_law_at_each_sample() -> None:
+    """``tension_history`` (every sample at once) gives, bit for bit, the tensions and the
+    slack and clip masks of the law called at each sample, on moving winches with slack,
+    clipped and linear cables among 400 random states."""
+    robot = Robot.kntu_cdrpm(tension_max=400.0)
+    rng = np.random.default_rng(7)
+    n_states = 400
+    y = np.zeros((n_states, 13))
+    y[:, :3] = rng.normal(0.0, 0.02, (n_states, 3))
+    q = rng.normal(size=(n_states, 4)) * [20.0, 1.0, 1.0, 1.0]
+    y[:, 3:7] = q / np.linalg.norm(q, axis=1, keepdims=True)
+    y[:, 7:] = rng.normal(0.0, 0.3, (n_states, 6))
+    home = robot.cable_lengths(np.zeros(3), np.eye(3))
+    winch = WinchLengths(np.array([0.0, 0.4, 1.0]), np.stack([home, home * 0.998, home * 1.001]))
+    law = ElasticTensions(robot, ElasticCables(2e5, 15.0), winch)
+    t = np.linspace(-0.1, 1.1, n_states)  # before, across and after the winch's table
+    history = tension_history(law, t, y)
+    each = [law.law(float(tk), yk) for tk, yk in zip(t, y, strict=True)]
+    assert np.array_equal(history.tensions, np.array([r.tensions for r in each]))
+    assert np.array_equal(history.slack, np.array([r.slack for r in each]))
+    assert np.array_equal(history.clipped, np.array([r.clipped for r in each]))
+    assert history.slack.any() and history.clipped.any() and (~history.slack).any()

@@ -28,7 +28,7 @@ import numpy as np
 
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.robot import Robot
-from cdrpm_ref.rotation import Array, cross, quat_to_matrix
+from cdrpm_ref.rotation import Array, cross, quat_to_matrix, quat_to_matrix_many
 
 
 def _per_cable(name: str, value: object, n: int) -> Array:
@@ -188,10 +188,12 @@ def cable_law(
 
 def cable_lengths_and_rates(robot: Robot, y: Array) -> tuple[Array, Array]:
     """``(L (n,) [m], dL/dt (n,) [m/s])`` at a state ``y`` (13,) (layout in
-    :mod:`cdrpm_ref.rigid.dynamics`)."""
-    geo = robot.geometry(y[0:3], quat_to_matrix(y[3:7]))
-    sdot = y[7:10] + cross(y[10:13], geo.E)
-    return geo.length, np.einsum("ij,ij->i", sdot, geo.u)
+    :mod:`cdrpm_ref.rigid.dynamics`); ``(N, n)`` each for N states ``y`` (N, 13)."""
+    y = np.asarray(y, dtype=float)
+    rotation = quat_to_matrix(y[3:7]) if y.ndim == 1 else quat_to_matrix_many(y[:, 3:7])
+    geo = robot.geometry(y[..., 0:3], rotation)
+    sdot = y[..., None, 7:10] + cross(y[..., None, 10:13], geo.E)
+    return geo.length, np.einsum("...ij,...ij->...i", sdot, geo.u)
 
 
 @dataclass
@@ -259,12 +261,12 @@ class ElasticTensions:
 def tension_history(law: ElasticTensions, t: Array, y: Array) -> LawResult:
     """The law at the samples of a trajectory: tensions (N, n) [N], slack and clip masks
     (N, n), from times t (N,) [s] and states y (N, 13)."""
-    results = [law.law(float(tk), yk) for tk, yk in zip(t, y, strict=True)]
-    return LawResult(
-        np.array([r.tensions for r in results]),
-        np.array([r.slack for r in results]),
-        np.array([r.clipped for r in results]),
-    )
+    lengths, rates = cable_lengths_and_rates(law.robot, np.asarray(y, dtype=float))
+    assert isinstance(law.winch, WinchLengths)
+    winch = [law.winch(float(tk)) for tk in np.asarray(t, dtype=float)]
+    l0 = np.array([w[0] for w in winch]).reshape(lengths.shape)
+    l0_rate = np.array([w[1] for w in winch]).reshape(lengths.shape)
+    return cable_law(lengths, rates, l0, l0_rate, law._ea, law._c, law.robot.tension_max)
 
 
 #: Rows of :attr:`LawCounts.counts`.
