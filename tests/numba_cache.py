@@ -50,12 +50,12 @@ with tempfile.TemporaryDirectory() as tmp:
 
 #: The work of each child process, balanced so that both finish about together and sharing no
 #: kernel (two processes compiling one kernel at once both pay for it): the batch kernels (the
-#: sweep's lane and block layouts) and the workspace kernel take about as long as the engines'
-#: kernels that the short runs compile.
+#: sweep's lane and block layouts) take about as long as the workspace kernel and the engines'
+#: kernels that the short runs compile (the PD runs come last, when the batch process has
+#: stored the control-table kernel they share).
 GROUPS = (
-    "from cdrpm_ref.kernels.closed_loop import warm_up; warm_up(scalar=False)\n"
-    "from cdrpm_ref.workspaces.kernel import warm_up; warm_up()",
-    _SHORT_RUNS,
+    "from cdrpm_ref.kernels.closed_loop import warm_up; warm_up(scalar=False)",
+    "from cdrpm_ref.workspaces.kernel import warm_up; warm_up()\n" + _SHORT_RUNS,
 )
 
 

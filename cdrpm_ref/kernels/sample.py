@@ -580,28 +580,28 @@ def _rk4_step(
     """One RK4 step of ``y`` in place, quaternion renormalised; ``work`` is (3, 13) scratch;
     ``weight`` as in :func:`derivative`."""
     k, yt, acc = work[0], work[1], work[2]
-    _derivative_inline(
+    derivative(
         fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, k, rot, inertia_a, mm,
         weight,
     )  # fmt: skip
     for j in range(STATE_SIZE):
         acc[j] = k[j]
         yt[j] = y[j] + 0.5 * h * k[j]
-    _derivative_inline(
+    derivative(
         fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm,
         weight,
     )  # fmt: skip
     for j in range(STATE_SIZE):
         acc[j] += 2.0 * k[j]
         yt[j] = y[j] + 0.5 * h * k[j]
-    _derivative_inline(
+    derivative(
         fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm,
         weight,
     )  # fmt: skip
     for j in range(STATE_SIZE):
         acc[j] += 2.0 * k[j]
         yt[j] = y[j] + h * k[j]
-    _derivative_inline(
+    derivative(
         fa, pa, mass, inertia, rho, kappa, gravity, yt, tensions, wrench, k, rot, inertia_a, mm,
         weight,
     )  # fmt: skip
