@@ -800,4 +800,6 @@ def test_the_history_is_the_law_at_each_sample() -> None:
     assert np.array_equal(history.tensions, np.array([r.tensions for r in each]))
     assert np.array_equal(history.slack, np.array([r.slack for r in each]))
     assert np.array_equal(history.clipped, np.array([r.clipped for r in each]))
-    assert history.slack.any() and history.clipped.any() and (~history.slack).any()
+    assert history.slack.any()
+    assert history.clipped.any()
+    assert (~history.slack).any()
