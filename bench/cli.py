@@ -1,4 +1,4 @@
-"""The ``cdrpm-bench`` command: list, run, all, import-caspr, mjcf.
+"""The ``cdrpm-bench`` command: list, run, report, perf, all, validate, import-caspr, mjcf.
 
 Exit status: 0 when every comparison passes, 1 when one fails or an error happens while
 running, 2 for bad input (one line on stderr naming the file and the key; nothing is written),
@@ -107,6 +107,28 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         default=available_cpus(),
         help="worker processes running scenarios (default: the CPUs this process may use)",
+    )
+    check = sub.add_parser(
+        "validate",
+        help="the standard checks of one robot: generated, run on every engine, reported",
+        description="Build the standard suite of ROBOT (static balance, free vibration, a PD "
+        "circle, two workspaces, the cable effects), run it, write DIR/validation.json with a "
+        "verdict per check, and DIR/index.html and DIR/report.pdf.",
+    )
+    check.add_argument(
+        "robot",
+        help="a robot.toml, a model folder, a CASPR model folder, or a library robot's name",
+    )
+    check.add_argument("--out", type=Path, default=Path("validation"), help="output folder")
+    check.add_argument(
+        "--engine", action="append", choices=sorted(ENGINES), help="run only these engines"
+    )
+    check.add_argument(
+        "--quick", action="store_true", help="shorter runs and a coarser workspace grid"
+    )
+    check.add_argument("--fresh", action="store_true", help="ignore stored runs, simulate again")
+    check.add_argument(
+        "--jobs", type=int, default=1, help="worker processes running scenarios (default 1)"
     )
     caspr = sub.add_parser(
         "import-caspr",
@@ -257,6 +279,31 @@ def main(argv: list[str] | None = None) -> int:
             record = write_main_job(args.out, wall, phases, status, args.fresh, each, args.jobs)
             shown = ", ".join(f"{name} {t:.1f} s" for name, t in phases.items())
             print(f"main job: {wall:.1f} s wall ({shown}); recorded in {record}")
+            return status
+        if args.command == "validate":
+            from bench.report.build import build_report
+            from bench.runner.validate import validate
+
+            check_out_folder(args.out, (*REPORT_FILES, "validation.json"))
+            status, record = validate(
+                args.robot, args.out, args.engine, args.quick, args.fresh, args.jobs
+            )
+            data = json.loads(record.read_text())
+            name = data["robot"]["name"]
+            lede = (
+                f"The standard checks of {name} ({data['robot']['as']} {data['robot']['given']})"
+                " on the bench's engines, generated relative to the robot's size, weight and "
+                "limits; the verdict of each check is in validation.json."
+                + (" Quick: shorter runs and a coarser workspace grid." if args.quick else "")
+            )
+            html, pdf = build_report(
+                [args.out / "results"], args.out, args.jobs, (f"cdrpm-bench: {name}", lede)
+            )
+            for v in data["verdicts"]:
+                print(
+                    f"{v['status']:8s} {v['check']}" + (f": {v['reason']}" if v["reason"] else "")
+                )
+            print(f"written {record}\nwritten {html}\nwritten {pdf}")
             return status
         if args.command == "import-caspr":
             from bench.robots.caspr import import_caspr

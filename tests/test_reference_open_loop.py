@@ -8,6 +8,7 @@ import pytest
 from scipy.optimize import brentq
 
 from cdrpm_ref import Model, Robot, simulate
+from cdrpm_ref.kernels.compiled_model import CompiledModel
 from cdrpm_ref.elasticity.step import RK4_IMAGINARY_LIMIT, rk4_amplification, rk4_stability_limit
 from cdrpm_ref.rigid.analysis import measured_period
 from cdrpm_ref.rigid.dynamics import make_state
@@ -107,8 +108,11 @@ def test_energy_is_conserved_without_cable_mass() -> None:
     DOP853 at rtol 1e-11 (E ~ 1e3 J, so ~1e-10 relative: the integrator's local error);
     IDA's drift at rtol 1e-8 is reported and bounded."""
     model = Model(Robot.kntu_cdrpm("plain", cable_density=0.0))
+    # DOP853 on the compiled right-hand side (the same equations to roundoff, tests/
+    # test_compiled_model.py); IDA on the model's own implicit residual
+    compiled = CompiledModel(model.robot, model.gravity, model.cable_model)
     t = np.linspace(0.0, 10.0, 201)
-    traj = simulate(model, REST, t, SIX_DOF_TAU, rtol=1e-11, atol=1e-13)
+    traj = simulate(compiled, REST, t, SIX_DOF_TAU, rtol=1e-11, atol=1e-13)
     energy = np.array([model.energy(y, SIX_DOF_TAU) for y in traj.y])
     drift = float(np.max(np.abs(energy - energy[0])))
     print(f"DOP853 rtol 1e-11: energy drift {drift:.2e} J over 10 s")
@@ -130,10 +134,14 @@ def test_ida_agrees_with_explicit() -> None:
     RK4 at 1 kHz agrees to 1e-6 m, so Runge-Kutta does integrate this model once the
     accelerations are solved for (the paper says it cannot)."""
     model = Model(Robot.kntu_cdrpm("plain"))
+    # the explicit methods on the compiled right-hand side (the same equations to roundoff,
+    # tests/test_compiled_model.py): the implicit residual and the explicit form are then
+    # two separate computations of the model
+    compiled = CompiledModel(model.robot, model.gravity, model.cable_model)
     t = np.linspace(0.0, 5.0, 501)
     ida = simulate(model, REST, t, SIX_DOF_TAU, method="IDA", rtol=1e-10, atol=1e-12)
-    dop = simulate(model, REST, t, SIX_DOF_TAU, method="DOP853", rtol=1e-11, atol=1e-13)
-    rk4 = simulate(model, REST, t, SIX_DOF_TAU, method="RK4", dt=1e-3)
+    dop = simulate(compiled, REST, t, SIX_DOF_TAU, method="DOP853", rtol=1e-11, atol=1e-13)
+    rk4 = simulate(compiled, REST, t, SIX_DOF_TAU, method="RK4", dt=1e-3)
     for other, tol in ((ida, 1e-7), (rk4, 1e-6)):
         pos = float(np.max(np.abs(other.y[:, :3] - dop.y[:, :3])))
         ang = max(

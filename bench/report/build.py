@@ -73,12 +73,17 @@ def render_html(context: dict[str, Any]) -> str:
     return env.get_template("report.html.j2").render(**context).lstrip()
 
 
-def build_context(inputs: Inputs, jobs: int = 1) -> dict[str, Any]:
+def build_context(
+    inputs: Inputs, jobs: int = 1, heading: tuple[str, str] | None = None
+) -> dict[str, Any]:
     """Every section of the page, pictures drawn and figures saved (on ``jobs`` worker
-    processes, while MuJoCo's children draw the pictures)."""
+    processes, while MuJoCo's children draw the pictures); ``heading`` replaces the page's
+    title and lede (the bench's own report by default)."""
     start = time.perf_counter()
     with fg.deferred(jobs):  # ends when the workers have saved every figure
         context = _sections(inputs)
+        if heading is not None:
+            context["title"], context["lede"] = heading
         shots = context.pop("_pictures")
         shots.draw()
     robot = context["robot"]
@@ -146,7 +151,12 @@ def _sections(inputs: Inputs) -> dict[str, Any]:
     }
 
 
-def build_report(results: list[Path], out: Path, jobs: int | None = None) -> tuple[Path, Path]:
+def build_report(
+    results: list[Path],
+    out: Path,
+    jobs: int | None = None,
+    heading: tuple[str, str] | None = None,
+) -> tuple[Path, Path]:
     """Build ``index.html`` and ``report.pdf`` from stored results.
 
     Args:
@@ -156,6 +166,7 @@ def build_report(results: list[Path], out: Path, jobs: int | None = None) -> tup
             each folder.
         out: output folder, created if needed.
         jobs: worker processes saving the figures; None for the CPUs this process may use.
+        heading: the page's title and lede, or None for the bench's own report.
 
     Returns:
         The paths of ``index.html`` and ``report.pdf``.
@@ -169,7 +180,7 @@ def build_report(results: list[Path], out: Path, jobs: int | None = None) -> tup
         raise ReportError(f"--jobs: {jobs}, expected at least 1")
     inputs = collect([Path(p) for p in results])
     out.mkdir(parents=True, exist_ok=True)
-    html = render_html(build_context(inputs, available_cpus() if jobs is None else jobs))
+    html = render_html(build_context(inputs, available_cpus() if jobs is None else jobs, heading))
     index = out / "index.html"
     write_atomic(index, html)
     pdf = print_pdf(index, out / "report.pdf")

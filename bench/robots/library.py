@@ -38,6 +38,7 @@ import argparse
 import math
 import sys
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -114,8 +115,33 @@ def _sig(x: float, digits: int = 3) -> float:
     return float(f"{x:.{digits}g}")
 
 
-def scenarios(folder: Path) -> dict[str, str]:
-    """File name -> text of the generated scenarios of one model folder."""
+@dataclass(frozen=True)
+class Sizes:
+    """Durations [s] and grid of the generated scenarios (:data:`FULL`, or :data:`QUICK` for a
+    first look: shorter runs, a coarser grid)."""
+
+    duration: float
+    pd_duration: float
+    workspace_points: int
+
+
+FULL = Sizes(DURATION, PD_DURATION, WORKSPACE_POINTS)
+QUICK = Sizes(0.2, 0.2, 5)
+
+
+def scenarios(folder: Path, robot_file: str | None = None, sizes: Sizes = FULL) -> dict[str, str]:
+    """File name -> text of the generated scenarios of one model folder.
+
+    Args:
+        folder: the model folder (its ``robot.toml``).
+        robot_file: the ``robot.file`` the scenarios name, relative to where they are
+            written; the library's own path under :data:`LIBRARY_ROOT` when None.
+        sizes: the runs' durations and the workspace grid.
+
+    Raises:
+        CdrpmError: the robot file is bad, or no tensions within the limits hold the platform
+            at home (the force distribution's message).
+    """
     robot = load_robot(folder)
     name = folder.name
     tau = home_tensions(robot)
@@ -125,13 +151,14 @@ def scenarios(folder: Path) -> dict[str, str]:
     size = float(np.linalg.norm(np.ptp(robot.frame_anchors, axis=0)))
     tol = TOLERANCE_PER_METRE * size
     growth = math.sqrt(max(0.0, -float(np.min(vals.real))))
-    window = DURATION if growth == 0.0 else min(DURATION, math.acosh(GROWTH) / growth)
+    window = sizes.duration if growth == 0.0 else min(sizes.duration, math.acosh(GROWTH) / growth)
     window = max(round(window, 3), 0.001)
     fastest = math.sqrt(float(np.max(np.abs(vals))))
     step = next((s for s in _STEPS if fastest * s <= 1.0 / STEPS_PER_RADIAN), _STEPS[-1])
     verdict = "stable" if m.stable else "unstable"
     eig = ", ".join(f"{v.real:.4g}" for v in vals)
-    rel = f"../../../models/{name}/robot.toml"
+    rel = f"../../../models/{name}/robot.toml" if robot_file is None else robot_file
+    duration = sizes.duration
     common = [
         "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
         "",
@@ -148,7 +175,7 @@ def scenarios(folder: Path) -> dict[str, str]:
         f"tensions = {_list(tau)}   # N: QP force distribution at home",
         "",
         "[time]",
-        f"duration = {_num(DURATION)}                           # s",
+        f"duration = {_num(duration)}                           # s",
         "sample_dt = 0.001                          # s",
         "",
         "[comparison]",
@@ -241,7 +268,7 @@ def scenarios(folder: Path) -> dict[str, str]:
             f"pretension = {_num(pretension)}   # N",
             "",
             "[time]",
-            f"duration = {_num(PD_DURATION)}                           # s",
+            f"duration = {_num(sizes.pd_duration)}                           # s",
             "sample_dt = 0.001                          # s",
             "",
             "[comparison]",
@@ -251,11 +278,13 @@ def scenarios(folder: Path) -> dict[str, str]:
             "",
         ]
     )
-    texts.update(workspace_scenarios(folder, robot, rel))
+    texts.update(workspace_scenarios(folder, robot, rel, sizes.workspace_points))
     return texts
 
 
-def workspace_scenarios(folder: Path, robot: Robot, rel: str) -> dict[str, str]:
+def workspace_scenarios(
+    folder: Path, robot: Robot, rel: str, points: int = WORKSPACE_POINTS
+) -> dict[str, str]:
     """File name -> text of the two workspace scenarios of one model folder (module
     docstring): its ``[workspace]`` box of positions [m], the home orientation [rad]."""
     box = tomllib.loads((folder / "robot.toml").read_text()).get("workspace", {})
@@ -264,7 +293,7 @@ def workspace_scenarios(folder: Path, robot: Robot, rel: str) -> dict[str, str]:
     weight = robot.mass * GRAVITY
     reach = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
     force, moment = _sig(WORKSPACE_BOX * weight), _sig(WORKSPACE_BOX * weight * reach)
-    k = WORKSPACE_POINTS
+    k = points
     grid = [
         f"{axis} = [{_num(a)}, {_num(b)}, {k}]" for axis, a, b in zip("xyz", lo, hi, strict=True)
     ]
