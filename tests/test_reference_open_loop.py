@@ -8,8 +8,8 @@ import pytest
 from scipy.optimize import brentq
 
 from cdrpm_ref import Model, Robot, simulate
-from cdrpm_ref.kernels.compiled_model import CompiledModel
 from cdrpm_ref.elasticity.step import RK4_IMAGINARY_LIMIT, rk4_amplification, rk4_stability_limit
+from cdrpm_ref.kernels.compiled_model import CompiledModel
 from cdrpm_ref.rigid.analysis import measured_period
 from cdrpm_ref.rigid.dynamics import make_state
 from cdrpm_ref.rigid.stiffness import (

@@ -48,6 +48,7 @@ from bench.scenario.defaults import pd_gains
 from bench.scenario.schema import SCENARIO_ROOT
 from bench.scenario.sections import read_robot
 from bench.scenario.table import Table
+from cdrpm_ref import CdrpmError
 from cdrpm_ref.rigid.dynamics import Model
 from cdrpm_ref.rigid.force_distribution import distribute
 from cdrpm_ref.rigid.robot import Robot
@@ -100,7 +101,11 @@ def load_robot(folder: Path) -> Robot:
 
 
 def home_tensions(robot: Robot) -> np.ndarray:
-    """(n,) QP tensions [N] holding the platform at home, nearest to about its weight."""
+    """(n,) QP tensions [N] holding the platform at home, nearest to about its weight.
+
+    Raises:
+        CdrpmError: no tensions within the robot's limits hold it there.
+    """
     lo, hi = robot.tension_min, robot.tension_max
     span = float(np.min(hi - lo))
     pretension = float(
@@ -108,7 +113,13 @@ def home_tensions(robot: Robot) -> np.ndarray:
     )
     W = robot.structure_matrix(robot.home_position, robot.home_rotation)
     wrench = np.array([0.0, 0.0, robot.mass * GRAVITY, 0.0, 0.0, 0.0])
-    return distribute(W, wrench, lo, hi, method="qp", pretension=pretension).tensions
+    found = distribute(W, wrench, lo, hi, method="qp", pretension=pretension)
+    if not found.feasible:
+        raise CdrpmError(
+            f"{robot.name}: no tensions within the limits hold the platform at home "
+            f"(|W tau - w| = {float(np.linalg.norm(found.residual)):.3g}; {found.message})"
+        )
+    return found.tensions
 
 
 def _sig(x: float, digits: int = 3) -> float:

@@ -4,7 +4,8 @@
 ``*_bodies.xml`` and one ``*_cables.xml``, imported first into ``DIR/robot/`` as
 ``import-caspr`` does), or the name of a model folder of the package's ``models``.
 
-The suite, written to ``DIR/scenarios/<robot>/`` by the generator of the robot library
+The suite, written to ``DIR/scenarios/<robot>/`` (``<robot>``: the robot file's name, made
+file-safe) by the generator of the robot library
 (:mod:`bench.robots.library`, relative to the robot's size, weight and limits):
 
 * ``static_balance``, ``free_vibration`` (open loop, every engine against the reference);
@@ -31,7 +32,15 @@ from typing import Any
 
 from bench.robots.caspr import import_caspr
 from bench.robots.folders import MODELS_ROOT
-from bench.robots.library import FULL, QUICK, load_robot, scenarios, workspace_scenarios
+from bench.robots.library import (
+    FULL,
+    PD_RAMP,
+    QUICK,
+    load_robot,
+    scenarios,
+    workspace_scenarios,
+)
+from bench.robots.mjcf import model_name
 from bench.runner.jobs import run_scenarios
 from bench.store.results import write_atomic
 from cdrpm_ref import CdrpmError
@@ -45,6 +54,9 @@ CHECKS = {
     "workspace_box": "capacity margin and LP agree pose by pose, under a wrench box",
     "cable_effects": "each cable effect against rigid massless cables, within its bounds",
 }
+#: Checks that run no engine of the registry (the workspaces' two methods; the cable-effects
+#: study's own reference runs): ``--engine`` does not select them.
+ENGINE_FREE = ("workspace_gravity", "workspace_box", "cable_effects")
 #: Checks that need the home balance (the QP tensions at home).
 NEEDS_BALANCE = ("static_balance", "free_vibration")
 #: The record of the verdicts in the output folder.
@@ -95,10 +107,17 @@ def resolve(robot: str, out: Path) -> Target:
     raise CdrpmError(f"ROBOT: {robot}: no such file or folder, and no library robot ({known})")
 
 
-def cable_effects_text(name: str, tension_max: float, pd_file: str) -> str:
-    """The cable-effects study of a robot on its generated PD circle ``pd_file``, with the
-    library's cable rule: 6x19 steel wire rope breaking at five times ``tension_max`` [N],
-    diameter d = sqrt(tension_max / 100 N) mm, 0.004 d^2 kg/m, EA = 4.7e4 d^2 N."""
+def suite_name(target: Target) -> str:
+    """The robot's name as the suite's folder and id prefix: its ``robot.name``, file-safe
+    (:func:`bench.robots.mjcf.model_name`)."""
+    return model_name(load_robot(target.folder).name)
+
+
+def cable_effects_text(name: str, tension_max: float, pd_file: str, window: float) -> str:
+    """The cable-effects study of a robot on its generated PD circle ``pd_file``, compared
+    over ``window`` [s] after as much of the PD's ramp (at most its 0.5 s), with the library's
+    cable rule: 6x19 steel wire rope breaking at five times ``tension_max`` [N], diameter
+    d = sqrt(tension_max / 100 N) mm, 0.004 d^2 kg/m, EA = 4.7e4 d^2 N."""
     d2 = tension_max / 100.0  # d^2 [mm^2]
     return "\n".join(
         [
@@ -118,6 +137,10 @@ def cable_effects_text(name: str, tension_max: float, pd_file: str) -> str:
             f"density = {0.004 * d2:.3g}                        # kg/m, 0.004 d^2",
             f"stiffness = {4.7e4 * d2:.3g}                       # N, EA = 4.7e4 d^2",
             "",
+            "[window]",
+            f"start = {min(PD_RAMP, window)!r}                            # s, into the ramp",
+            f"duration = {window!r}                         # s",
+            "",
         ]
     )
 
@@ -132,7 +155,7 @@ def write_suite(target: Target, out: Path, quick: bool) -> tuple[list[Path], dic
         CdrpmError: the robot file is bad.
     """
     robot = load_robot(target.folder)
-    name = target.folder.name
+    name = suite_name(target)
     folder = out / "scenarios" / name
     folder.mkdir(parents=True, exist_ok=True)
     robot_file = os.path.relpath(target.folder / "robot.toml", folder)
@@ -141,14 +164,14 @@ def write_suite(target: Target, out: Path, quick: bool) -> tuple[list[Path], dic
     try:
         texts = scenarios(target.folder, robot_file, sizes)
     except CdrpmError as exc:  # no home balance: the checks that need it are not run
-        reason = f"no tensions within the limits hold the platform at home ({exc})"
+        reason = str(exc)
         reasons = dict.fromkeys(NEEDS_BALANCE, reason)
         reasons["cable_effects"] = reason  # its PD circle holds home first
         reasons["pd_circle"] = reason
         texts = workspace_scenarios(target.folder, robot, robot_file, sizes.workspace_points)
     if "pd_circle.toml" in texts:
         texts["cable_effects.toml"] = cable_effects_text(
-            name, float(robot.tension_max.max()), "pd_circle.toml"
+            name, float(robot.tension_max.max()), "pd_circle.toml", sizes.pd_duration
         )
     written = []
     for file, text in texts.items():
@@ -209,8 +232,13 @@ def validate(
     """
     target = resolve(robot, out)
     files, reasons = write_suite(target, out, quick)
-    status, _ = run_scenarios(files, out, engines, fresh, jobs=jobs)
-    name = target.folder.name
+    # --engine selects the engines of the checks that compare engines; the others run as they are
+    status = 0
+    free = [f for f in files if f.stem in ENGINE_FREE]
+    for group, selected in (([f for f in files if f not in free], engines), (free, None)):
+        if group:
+            status = max(status, run_scenarios(group, out, selected, fresh, jobs=jobs)[0])
+    name = suite_name(target)
     verdicts = []
     for check in CHECKS:
         path = out / "results" / f"{name}.{check}" / "summary.json"

@@ -1,0 +1,117 @@
+"""``cdrpm-bench validate ROBOT``: the standard checks of one robot (bench/runner/validate.py)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from console import script
+
+from bench.robots.folders import MODELS_ROOT
+from bench.runner.validate import CHECKS, resolve, validate, verdict
+from cdrpm_ref import CdrpmError
+
+ACROBOT = MODELS_ROOT / "acrobot"
+
+
+def _weak_acrobot(folder: Path) -> Path:
+    """The acrobot with 1 N cables: eight of them cannot hold its 9.81 N at home."""
+    folder.mkdir(parents=True)
+    text = (ACROBOT / "robot.toml").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("tension_max = "))
+    path = folder / "robot.toml"
+    path.write_text(text.replace(line, "tension_max = " + str([1.0] * 8)))
+    return path
+
+
+@pytest.mark.slow
+def test_a_caspr_folder_through_the_console_script(tmp_path: Path) -> None:
+    """The acrobot's CASPR sources, --quick on two engines: imported, every check generated,
+    run and passed, the verdicts recorded with their figures within their bounds, and the
+    report written with the robot's name and the quick mode in its heading."""
+    out = tmp_path / "v"
+    proc = script(
+        "validate", str(ACROBOT / "caspr"), "--quick", "--engine", "reference",
+        "--engine", "mujoco", "--out", str(out),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert [ln.split()[:2] for ln in proc.stdout.splitlines() if ln.startswith("pass ")] == [
+        ["pass", check] for check in CHECKS
+    ]
+    record = json.loads((out / "validation.json").read_text())
+    assert record["robot"]["as"] == "CASPR folder"
+    assert record["quick"] is True
+    assert (out / "robot" / "robot.toml").is_file()  # imported as import-caspr does
+    for v in record["verdicts"]:
+        assert v["status"] == "pass", v
+        if v["figure"] is not None:
+            assert v["figure"] <= v["bound"], v
+    html = (out / "index.html").read_text()
+    assert "<h1>cdrpm-bench: acrobot</h1>" in html  # the imported robot's name
+    assert "Quick: shorter runs" in html
+    assert (out / "report.pdf").read_bytes().startswith(b"%PDF")
+
+
+def test_the_robot_is_a_file_a_folder_a_caspr_folder_or_a_library_name(tmp_path: Path) -> None:
+    assert resolve(str(ACROBOT / "robot.toml"), tmp_path).folder == ACROBOT.resolve()
+    assert resolve(str(ACROBOT), tmp_path).kind == "robot.toml"
+    assert resolve("acrobot", tmp_path).folder == ACROBOT
+    caspr = resolve(str(ACROBOT / "caspr"), tmp_path / "out")
+    assert caspr.kind == "CASPR folder"
+    assert (tmp_path / "out" / "robot" / "robot.toml").is_file()
+    with pytest.raises(CdrpmError, match=r"no such file or folder, and no library robot \("):
+        resolve("no_such_robot", tmp_path)
+    with pytest.raises(CdrpmError, match="is a file but not a robot.toml"):
+        resolve(str(ACROBOT / "README.md"), tmp_path)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(CdrpmError, match="neither a robot.toml nor CASPR"):
+        resolve(str(tmp_path / "empty"), tmp_path)
+
+
+@pytest.mark.parametrize("robot", ["no_such_robot", "README.md", "../acrobot"])
+def test_a_bad_robot_exits_2_with_one_line_and_writes_nothing(robot: str, tmp_path: Path) -> None:
+    name = str(ACROBOT / robot) if robot == "README.md" else robot
+    out = tmp_path / "v"
+    proc = script("validate", name, "--out", str(out))
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.splitlines()) == 1, proc.stderr
+    assert proc.stderr.startswith("cdrpm-bench: ROBOT: ")
+    assert not out.exists()
+
+
+def test_no_home_balance_leaves_the_checks_that_need_it_not_run(tmp_path: Path) -> None:
+    """A robot whose cables cannot hold it at home: the workspaces run (and find it holds
+    nowhere), every check that starts from the home balance reads not run, with the reason."""
+    status, path = validate(str(_weak_acrobot(tmp_path / "weak")), tmp_path / "v", quick=True)
+    assert status == 0
+    verdicts = {v["check"]: v for v in json.loads(path.read_text())["verdicts"]}
+    assert set(verdicts) == set(CHECKS)
+    for check in ("static_balance", "free_vibration", "pd_circle", "cable_effects"):
+        assert verdicts[check]["status"] == "not run"
+        assert (
+            "no tensions within the limits hold the platform at home" in verdicts[check]["reason"]
+        )
+    for check in ("workspace_gravity", "workspace_box"):
+        assert verdicts[check]["status"] == "pass"
+    summary = json.loads((tmp_path / "v" / "results" / "acrobot.workspace_gravity" /
+                          "summary.json").read_text())  # fmt: skip
+    assert summary["volume_fraction"]["static"] == [0.0]
+
+
+def test_a_verdict_reads_its_summary() -> None:
+    """The worst engine's position error against its tolerance; a failed summary is a fail;
+    workspaces count their disagreements; a check without a summary is not run."""
+    summary = {
+        "passed": False,
+        "comparisons": {
+            "mujoco_vs_reference": {"max_position_error_m": 3e-9, "position_tolerance_m": 1e-9},
+            "pinocchio_vs_reference": {"max_position_error_m": 1e-12, "position_tolerance_m": 1e-9},
+        },
+    }
+    v = verdict("free_vibration", summary, None)
+    assert (v["status"], v["figure"], v["bound"], v["unit"]) == ("fail", 3e-9, 1e-9, "m")
+    v = verdict("workspace_box", {"passed": True, "disagreements": 2}, None)
+    assert (v["status"], v["figure"], v["bound"], v["unit"]) == ("pass", 2.0, 0.0, "poses")
+    v = verdict("pd_circle", None, "why")
+    assert (v["status"], v["reason"]) == ("not run", "why")
