@@ -53,6 +53,25 @@ def test_a_caspr_folder_through_the_console_script(tmp_path: Path) -> None:
     assert (out / "report.pdf").read_bytes().startswith(b"%PDF")
 
 
+@pytest.mark.slow
+def test_a_library_robot_failing_one_check_exits_1(tmp_path: Path) -> None:
+    """The KNTU by its library name, --quick: a PD circle relative to its size drives a cable
+    slack inside the cable-effects window, where the sag model has no catenary to compute;
+    that check fails with the error's line, the others pass, the exit status is 1 and the
+    report still comes."""
+    out = tmp_path / "v"
+    proc = script("validate", "kntu_cdrpm", "--quick", "--out", str(out))
+    assert proc.returncode == 1, proc.stderr
+    record = json.loads((out / "validation.json").read_text())
+    assert record["robot"]["as"] == "library name"
+    status = {v["check"]: v["status"] for v in record["verdicts"]}
+    assert status == {check: "fail" if check == "cable_effects" else "pass" for check in CHECKS}
+    failed = next(v for v in record["verdicts"] if v["check"] == "cable_effects")
+    assert failed["reason"].startswith("error while running: CdrpmError: tensions: ")
+    assert f"fail     cable_effects: {failed['reason']}" in proc.stdout.splitlines()
+    assert (out / "report.pdf").read_bytes().startswith(b"%PDF")
+
+
 def test_the_robot_is_a_file_a_folder_a_caspr_folder_or_a_library_name(tmp_path: Path) -> None:
     assert resolve(str(ACROBOT / "robot.toml"), tmp_path).folder == ACROBOT.resolve()
     assert resolve(str(ACROBOT), tmp_path).kind == "robot.toml"

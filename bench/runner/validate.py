@@ -16,7 +16,8 @@ file-safe) by the generator of the robot library
 
 It runs like ``cdrpm-bench run`` into ``DIR/results/`` and judges each check in
 ``DIR/validation.json``: ``{"robot", "quick", "verdicts"}``, each verdict ``{check, status,
-figure, bound, unit, reason}`` with ``status`` one of ``pass``, ``fail``, ``not run``. A check
+figure, bound, unit, reason}`` with ``status`` one of ``pass``, ``fail``, ``not run`` (a check
+whose run fails with an error is a ``fail``, its reason the error's line). A check
 the suite cannot build for the robot (no tensions within its limits hold the platform at home:
 no static balance, no free vibration) is ``not run``, with the reason.
 """
@@ -41,6 +42,7 @@ from bench.robots.library import (
     workspace_scenarios,
 )
 from bench.robots.mjcf import model_name
+from bench.runner.exits import RuntimeFailure
 from bench.runner.jobs import run_scenarios
 from bench.store.results import write_atomic
 from cdrpm_ref import CdrpmError
@@ -233,16 +235,27 @@ def validate(
     target = resolve(robot, out)
     files, reasons = write_suite(target, out, quick)
     # --engine selects the engines of the checks that compare engines; the others run as they are
-    status = 0
+    name = suite_name(target)
+    status, errors = 0, {}
     free = [f for f in files if f.stem in ENGINE_FREE]
     for group, selected in (([f for f in files if f not in free], engines), (free, None)):
-        if group:
+        if not group:
+            continue
+        try:
             status = max(status, run_scenarios(group, out, selected, fresh, jobs=jobs)[0])
-    name = suite_name(target)
+        except RuntimeFailure:  # which check: each alone (finished ones are reused)
+            for file in group:
+                try:
+                    status = max(status, run_scenarios([file], out, selected, jobs=1)[0])
+                except RuntimeFailure as exc:
+                    status, errors[file.stem] = 1, f"error while running: {exc}"
     verdicts = []
     for check in CHECKS:
         path = out / "results" / f"{name}.{check}" / "summary.json"
-        summary = json.loads(path.read_text()) if path.is_file() else None
+        summary = json.loads(path.read_text()) if path.is_file() and check not in errors else None
+        if check in errors:
+            verdicts.append(verdict(check, None, errors[check]) | {"status": "fail"})
+            continue
         why = reasons.get(check) or (None if summary else "skipped (--engine)")
         verdicts.append(verdict(check, summary, why))
     record = {
