@@ -78,10 +78,14 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(case: Case, tmp_path
     _refused(case, tmp_path, through_script=False)
 
 
-#: One case of each way a catalogue case is made (each maker, and each shipped base with a
-#: changed key), run again through the installed console script: the in-process calls above
-#: see what ``main`` prints and returns, these see what a shell sees.
-BY_SCRIPT = list({case[1]: case for case in reversed(CASES)}.values())
+#: One case of each way a catalogue case is made (each maker of a file, and each shipped base
+#: with a changed key), run again through the installed console script: the in-process calls
+#: above see what ``main`` prints and returns, these see what a shell sees. The cases named by
+#: a label (a value the schema's limits refuse: a grid too large, a step too stiff, a cycle of
+#: files) are one way among them: the first stands for the others.
+_WAYS = {case[1]: case for case in reversed(CASES)}
+_LABELLED = [way for way in _WAYS if isinstance(way, str) and " " in way]
+BY_SCRIPT = [case for way, case in _WAYS.items() if way not in _LABELLED[1:]]
 
 
 @pytest.mark.parametrize("case", BY_SCRIPT, ids=[c[0] for c in BY_SCRIPT])

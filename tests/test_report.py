@@ -230,9 +230,11 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def report(results: Path) -> tuple[Path, Path]:
-    """The report built from those results, as ``cdrpm-bench all`` would (index, pdf)."""
+    """The report built from those results, as ``cdrpm-bench all`` would (index, pdf), its
+    figures saved in this process (the worker pool's figures are the same:
+    ``test_scenario_sections_built_on_workers_equal_those_built_here``)."""
     _need(find_chromium() is not None, "chromium")
-    index, pdf = build_report([results / "results"], results)
+    index, pdf = build_report([results / "results"], results, jobs=1)
     return index, pdf
 
 
@@ -729,7 +731,7 @@ def committed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
         shutil.copy(COMMITTED / "reference_demo.json", reports)
     phases = {"scenarios": 300.0, "demo": 17.5, "report": 60.0}  # [s]
     write_main_job(reports, 377.5, phases, 0, False, {"pd.six_dof": 20.0}, 2)
-    # figures saved in this process: the pool is the fixture ``report``'s, checked there
+    # figures saved in this process, as in the fixture ``report``
     _, pdf = build_report([reports / "results"], root / "out", jobs=1)
     return reports, _pdf_text(pdf)
 

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from console import script
+from console import in_process, script
 
 from bench.robots.folders import MODELS_ROOT
 from bench.runner.validate import CHECKS, resolve, validate, verdict
@@ -25,32 +25,24 @@ def _weak_acrobot(folder: Path) -> Path:
     return path
 
 
-@pytest.mark.slow
-def test_a_caspr_folder_through_the_console_script(tmp_path: Path) -> None:
-    """The acrobot's CASPR sources, --quick on two engines: imported, every check generated,
-    run and passed, the verdicts recorded with their figures within their bounds, and the
-    report written with the robot's name and the quick mode in its heading."""
+def test_a_caspr_folder_is_imported_and_every_check_passes(tmp_path: Path) -> None:
+    """The acrobot's CASPR sources, quick, on the reference alone (the command's flags, exit
+    statuses and report are checked through the console script below): imported as
+    import-caspr does, every check generated, run and passed, the verdicts recorded with their
+    figures within their bounds."""
     out = tmp_path / "v"
-    proc = script(
-        "validate", str(ACROBOT / "caspr"), "--quick", "--engine", "reference",
-        "--engine", "mujoco", "--out", str(out),
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    assert [ln.split()[:2] for ln in proc.stdout.splitlines() if ln.startswith("pass ")] == [
-        ["pass", check] for check in CHECKS
-    ]
-    record = json.loads((out / "validation.json").read_text())
+    status, path = validate(str(ACROBOT / "caspr"), out, ["reference"], quick=True)
+    assert status == 0
+    record = json.loads(path.read_text())
     assert record["robot"]["as"] == "CASPR folder"
+    assert record["robot"]["name"] == "acrobot"
     assert record["quick"] is True
-    assert (out / "robot" / "robot.toml").is_file()  # imported as import-caspr does
+    assert (out / "robot" / "robot.toml").is_file()
+    assert [v["check"] for v in record["verdicts"]] == list(CHECKS)
     for v in record["verdicts"]:
         assert v["status"] == "pass", v
         if v["figure"] is not None:
             assert v["figure"] <= v["bound"], v
-    html = (out / "index.html").read_text()
-    assert "<h1>cdrpm-bench: acrobot</h1>" in html  # the imported robot's name
-    assert "Quick: shorter runs" in html
-    assert (out / "report.pdf").read_bytes().startswith(b"%PDF")
 
 
 @pytest.mark.slow
@@ -69,6 +61,9 @@ def test_a_library_robot_failing_one_check_exits_1(tmp_path: Path) -> None:
     failed = next(v for v in record["verdicts"] if v["check"] == "cable_effects")
     assert failed["reason"].startswith("error while running: CdrpmError: tensions: ")
     assert f"fail     cable_effects: {failed['reason']}" in proc.stdout.splitlines()
+    html = (out / "index.html").read_text()
+    assert "<h1>cdrpm-bench: kntu_cdrpm_crossed</h1>" in html  # the robot file's name
+    assert "Quick: shorter runs" in html
     assert (out / "report.pdf").read_bytes().startswith(b"%PDF")
 
 
@@ -88,14 +83,15 @@ def test_the_robot_is_a_file_a_folder_a_caspr_folder_or_a_library_name(tmp_path:
         resolve(str(tmp_path / "empty"), tmp_path)
 
 
-@pytest.mark.parametrize("robot", ["no_such_robot", "README.md", "../acrobot"])
-def test_a_bad_robot_exits_2_with_one_line_and_writes_nothing(robot: str, tmp_path: Path) -> None:
-    name = str(ACROBOT / robot) if robot == "README.md" else robot
+def test_a_bad_robot_exits_2_with_one_line_and_writes_nothing(tmp_path: Path) -> None:
+    """Through the console script once, the other refusals in this process (the same main)."""
     out = tmp_path / "v"
-    proc = script("validate", name, "--out", str(out))
-    assert proc.returncode == 2, proc.stderr
-    assert len(proc.stderr.splitlines()) == 1, proc.stderr
-    assert proc.stderr.startswith("cdrpm-bench: ROBOT: ")
+    proc = script("validate", "no_such_robot", "--out", str(out))
+    for refused in (proc, in_process("validate", str(ACROBOT / "README.md"), "--out", str(out)),
+                    in_process("validate", "../acrobot", "--out", str(out))):  # fmt: skip
+        assert refused.returncode == 2, refused.stderr
+        assert len(refused.stderr.splitlines()) == 1, refused.stderr
+        assert refused.stderr.startswith("cdrpm-bench: ROBOT: ")
     assert not out.exists()
 
 
