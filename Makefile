@@ -65,10 +65,11 @@ lint: $(STAMP)
 JOBS ?= 2
 
 # Lint (mypy, one core) and the compile of numba's kernels (tests/numba_cache.py, both cores)
-# side by side; the tests then load the compiled kernels from numba's cache.
+# side by side; the tests then load the compiled kernels from numba's cache. One worker per
+# core, each with one BLAS thread (OpenBLAS threads would otherwise wait on each other).
 test: $(STAMP) system-deps
 	@$(MAKE) --no-print-directory -j2 lint kernels
-	$(BIN)/python -m pytest -n $(JOBS) --dist loadfile
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -n $(JOBS) --dist loadfile
 
 kernels: $(STAMP)
 	$(BIN)/python tests/numba_cache.py

@@ -26,12 +26,12 @@ def _weak_acrobot(folder: Path) -> Path:
 
 
 def test_a_caspr_folder_is_imported_and_every_check_passes(tmp_path: Path) -> None:
-    """The acrobot's CASPR sources, quick, on the reference alone (the command's flags, exit
+    """The acrobot's CASPR sources, quick, on two engines (the command's flags, exit
     statuses and report are checked through the console script below): imported as
     import-caspr does, every check generated, run and passed, the verdicts recorded with their
     figures within their bounds."""
     out = tmp_path / "v"
-    status, path = validate(str(ACROBOT / "caspr"), out, ["reference"], quick=True)
+    status, path = validate(str(ACROBOT / "caspr"), out, ["reference", "mujoco"], quick=True)
     assert status == 0
     record = json.loads(path.read_text())
     assert record["robot"]["as"] == "CASPR folder"
@@ -47,12 +47,13 @@ def test_a_caspr_folder_is_imported_and_every_check_passes(tmp_path: Path) -> No
 
 @pytest.mark.slow
 def test_a_library_robot_failing_one_check_exits_1(tmp_path: Path) -> None:
-    """The KNTU by its library name, --quick: a PD circle relative to its size drives a cable
+    """The KNTU by its library name, --quick, the reference engine alone (--engine): a PD
+    circle relative to its size drives a cable
     slack inside the cable-effects window, where the sag model has no catenary to compute;
     that check fails with the error's line, the others pass, the exit status is 1 and the
     report still comes."""
     out = tmp_path / "v"
-    proc = script("validate", "kntu_cdrpm", "--quick", "--out", str(out))
+    proc = script("validate", "kntu_cdrpm", "--quick", "--engine", "reference", "--out", str(out))
     assert proc.returncode == 1, proc.stderr
     record = json.loads((out / "validation.json").read_text())
     assert record["robot"]["as"] == "library name"

@@ -50,6 +50,9 @@ RANK_TOL = 1e-9
 
 #: How many of the weakest combinations :class:`Identifiability` names.
 N_WEAK = 3
+#: Jacobians of at most this many entries (rows x columns) take dense exact trust-region
+#: steps in self-calibration (an SVD each, milliseconds); larger ones LSMR on the sparse form.
+DENSE_ENTRIES = 2_000_000
 
 #: How many unobservable combinations a refusal names before "and k more".
 _N_NAMED = 3
@@ -486,10 +489,11 @@ def calibrate_self(
 
     The unknowns are the estimated coordinates, less the gauge of :func:`gauge_coordinates`,
     and each pose as a displacement dp [m] of G in A and a rotation vector t [rad] in A
-    (``q = exp(t) q_guess``). ``scipy.optimize.least_squares`` (trust region reflective, its
-    steps by LSMR on the sparse analytic Jacobian: the parameter columns dense, each pose's six
-    columns touching its own n readings, the rotation columns through
-    :func:`cdrpm_ref.calibration.model.left_jacobian`) starts at the drawing and the guesses.
+    (``q = exp(t) q_guess``). ``scipy.optimize.least_squares`` (trust region reflective on the
+    analytic Jacobian: the parameter columns dense, each pose's six columns touching its own n
+    readings, the rotation columns through :func:`cdrpm_ref.calibration.model.left_jacobian`;
+    exact steps while it has at most :data:`DENSE_ENTRIES` entries, LSMR on its sparse form
+    beyond) starts at the drawing and the guesses.
 
     Args:
         drawing: the drawing's parameters, the start, the held values and the datum [m].
@@ -538,18 +542,20 @@ def calibrate_self(
         return scipy.sparse.csr_matrix((data, (rows, cols)), shape=shape)
 
     x0 = np.concatenate([layout.vector(drawing), np.zeros(6 * n_poses)])
+    # a dense exact step (one SVD) while the Jacobian is small; LSMR on the sparse one beyond
+    dense = shape[0] * shape[1] <= DENSE_ENTRIES
     sol = least_squares(
         residual,
         x0,
-        jac=jacobian,
+        jac=(lambda x: jacobian(x).toarray()) if dense else jacobian,
         method="trf",
-        tr_solver="lsmr",
+        tr_solver="exact" if dense else "lsmr",
         x_scale="jac",
         xtol=1e-12,
         ftol=1e-10,
         gtol=1e-12,
         max_nfev=200,
-        tr_options={"atol": 1e-12, "btol": 1e-12},
+        tr_options={} if dense else {"atol": 1e-12, "btol": 1e-12},
     )
     params, pos, quats, _ = state(sol.x)
     ident = _self_identifiability(params, layout, pos, quats, sl)
