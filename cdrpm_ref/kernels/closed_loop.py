@@ -449,6 +449,5 @@ def warm_up(scalar: bool = True) -> float:
     fa, pa = kernel_array(robot.frame_anchors), kernel_array(robot.platform_anchors)
     inertia = kernel_array(robot.inertia)
     args = (fa, pa, robot.mass, inertia, robot.cable_density, KAPPA["stretching"], g)
-    rk4_step_numba(*args, ys[0], 1e-3, tau, np.zeros(6), 0.0)
     rk4_run_numba(*args, ys[0], 1e-3, tau, np.zeros(6), 2, 0.0)
     return time.perf_counter() - start

@@ -420,7 +420,7 @@ def _rotation(y: Array, rot: Array) -> tuple[tuple[float, float, float], ...]:
 @_jit_inline
 def _add(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
     """Entry by entry ``a + b`` of two 38-tuples: the sums over the cables of
-    :func:`_derivative_inline` (``b_i`` (3), ``E_i x b_i`` (3), :func:`mass_terms` (32))."""
+    :func:`derivative` (``b_i`` (3), ``E_i x b_i`` (3), :func:`mass_terms` (32))."""
     return (
         a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4], a[5] + b[5],
         a[6] + b[6], a[7] + b[7], a[8] + b[8], a[9] + b[9], a[10] + b[10], a[11] + b[11],
@@ -433,8 +433,8 @@ def _add(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
     )  # fmt: skip
 
 
-@_jit_inline
-def _derivative_inline(
+@_jit
+def derivative(
     fa: Array,
     pa: Array,
     mass: float,
@@ -451,7 +451,25 @@ def _derivative_inline(
     mm: Array,
     weight: float,
 ) -> None:
-    """Body of :func:`derivative`, inlined into the RK4 step."""
+    """Explicit right-hand side ``dy/dt`` (13,) of one plant state, as ``Model.derivative``.
+
+    Args:
+        fa: (n, 3) frame anchors a_i in A [m].
+        pa: (n, 3) platform anchors e_i in B about G [m].
+        mass: platform mass [kg].
+        inertia: (3, 3) inertia about G in B [kg m^2].
+        rho: cable density [kg/m].
+        kappa: axial effective-mass factor (1/2 stretching, 1 inextensible).
+        gravity: (3,) [m/s^2] in A.
+        y: (13,) state, frame A.
+        tensions: (n,) [N].
+        wrench: (6,) disturbance ``[F; torque]`` at G in A [N; N m].
+        dy: (13,) output.
+        rot: (3, 3) scratch.
+        inertia_a: (3, 3) scratch.
+        mm: (6, 6) scratch.
+        weight: 1.0 when the cables' weight acts (``Robot.cable_weight``), 0.0 otherwise.
+    """
     rows = _rotation(y, rot)
     ia = inertia_entries(rows, inertia)
     ia00, ia01, ia02, ia11, ia12, ia22 = ia
@@ -516,49 +534,6 @@ def _derivative_inline(
 
 
 @_jit
-def derivative(
-    fa: Array,
-    pa: Array,
-    mass: float,
-    inertia: Array,
-    rho: float,
-    kappa: float,
-    gravity: Array,
-    y: Array,
-    tensions: Array,
-    wrench: Array,
-    dy: Array,
-    rot: Array,
-    inertia_a: Array,
-    mm: Array,
-    weight: float,
-) -> None:
-    """Explicit right-hand side ``dy/dt`` (13,) of one plant state, as ``Model.derivative``.
-
-    Args:
-        fa: (n, 3) frame anchors a_i in A [m].
-        pa: (n, 3) platform anchors e_i in B about G [m].
-        mass: platform mass [kg].
-        inertia: (3, 3) inertia about G in B [kg m^2].
-        rho: cable density [kg/m].
-        kappa: axial effective-mass factor (1/2 stretching, 1 inextensible).
-        gravity: (3,) [m/s^2] in A.
-        y: (13,) state, frame A.
-        tensions: (n,) [N].
-        wrench: (6,) disturbance ``[F; torque]`` at G in A [N; N m].
-        dy: (13,) output.
-        rot: (3, 3) scratch.
-        inertia_a: (3, 3) scratch.
-        mm: (6, 6) scratch.
-        weight: 1.0 when the cables' weight acts (``Robot.cable_weight``), 0.0 otherwise.
-    """
-    _derivative_inline(
-        fa, pa, mass, inertia, rho, kappa, gravity, y, tensions, wrench, dy, rot, inertia_a, mm,
-        weight,
-    )  # fmt: skip
-
-
-@_jit
 def _rk4_step(
     fa: Array,
     pa: Array,
@@ -617,7 +592,6 @@ def _scratch() -> tuple[Array, Array, Array, Array]:
     return np.empty((3, STATE_SIZE)), np.empty((3, 3)), np.empty((3, 3)), np.empty((6, 6))
 
 
-@_jit
 def rk4_step_numba(
     fa: Array,
     pa: Array,
@@ -633,7 +607,8 @@ def rk4_step_numba(
     weight: float,
 ) -> Array:
     """One classical RK4 step of one plant state (cable inertia included), as
-    ``cdrpm_ref.rigid.integrate.rk4_step`` followed by the quaternion's renormalisation.
+    ``cdrpm_ref.rigid.integrate.rk4_step`` followed by the quaternion's renormalisation:
+    :func:`rk4_run_numba` of one step, called from Python.
 
     Args:
         fa: (n, 3) frame anchors a_i in A [m].
@@ -652,13 +627,9 @@ def rk4_step_numba(
     Returns:
         (13,) the state after the step.
     """
-    work, rot, inertia_a, mm = _scratch()
-    out = y.copy()
-    _rk4_step(
-        fa, pa, mass, inertia, rho, kappa, gravity, out, h, tensions, wrench, work, rot,
-        inertia_a, mm, weight,
-    )  # fmt: skip
-    return out
+    return rk4_run_numba(
+        fa, pa, mass, inertia, rho, kappa, gravity, y, h, tensions, wrench, 1, weight
+    )
 
 
 @_jit
@@ -677,8 +648,9 @@ def rk4_run_numba(
     steps: int,
     weight: float,
 ) -> Array:
-    """``steps`` RK4 steps of :func:`rk4_step_numba` under held inputs (a fixed-step open-loop
-    run without a call per step); returns the final (13,) state."""
+    """``steps`` classical RK4 steps, each renormalising the quaternion, under held inputs
+    (a fixed-step open-loop run without a call per step); returns the final (13,) state.
+    Arguments as :func:`rk4_step_numba`."""
     work, rot, inertia_a, mm = _scratch()
     out = y.copy()
     for _ in range(steps):
