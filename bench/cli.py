@@ -282,13 +282,12 @@ def main(argv: list[str] | None = None) -> int:
             return status
         if args.command == "validate":
             from bench.report.build import build_report
-            from bench.runner.validate import validate
+            from bench.runner.validate import VALIDATION_FILE, validate
 
-            check_out_folder(args.out, (*REPORT_FILES, "validation.json"))
-            status, record = validate(
+            check_out_folder(args.out, (*REPORT_FILES, VALIDATION_FILE))
+            status, data = validate(
                 args.robot, args.out, args.engine, args.quick, args.fresh, args.jobs
             )
-            data = json.loads(record.read_text())
             name = data["robot"]["name"]
             lede = (
                 f"The standard checks of {name} ({data['robot']['as']} {data['robot']['given']})"
@@ -303,7 +302,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(
                     f"{v['status']:8s} {v['check']}" + (f": {v['reason']}" if v["reason"] else "")
                 )
-            print(f"written {record}\nwritten {html}\nwritten {pdf}")
+            print(f"written {args.out / VALIDATION_FILE}\nwritten {html}\nwritten {pdf}")
             return status
         if args.command == "import-caspr":
             from bench.robots.caspr import import_caspr

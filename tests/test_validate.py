@@ -31,9 +31,9 @@ def test_a_caspr_folder_is_imported_and_every_check_passes(tmp_path: Path) -> No
     import-caspr does, every check generated, run and passed, the verdicts recorded with their
     figures within their bounds."""
     out = tmp_path / "v"
-    status, path = validate(str(ACROBOT / "caspr"), out, ["reference", "mujoco"], quick=True)
+    status, record = validate(str(ACROBOT / "caspr"), out, ["reference", "mujoco"], quick=True)
     assert status == 0
-    record = json.loads(path.read_text())
+    assert json.loads((out / "validation.json").read_text()) == record
     assert record["robot"]["as"] == "CASPR folder"
     assert record["robot"]["name"] == "acrobot"
     assert record["quick"] is True
@@ -93,15 +93,17 @@ def test_a_bad_robot_exits_2_with_one_line_and_writes_nothing(tmp_path: Path) ->
         assert refused.returncode == 2, refused.stderr
         assert len(refused.stderr.splitlines()) == 1, refused.stderr
         assert refused.stderr.startswith("cdrpm-bench: ROBOT: ")
+    jobs = in_process("validate", "acrobot", "--jobs", "0", "--out", str(out))
+    assert (jobs.returncode, jobs.stderr) == (2, "cdrpm-bench: --jobs: 0, expected at least 1\n")
     assert not out.exists()
 
 
 def test_no_home_balance_leaves_the_checks_that_need_it_not_run(tmp_path: Path) -> None:
     """A robot whose cables cannot hold it at home: the workspaces run (and find it holds
     nowhere), every check that starts from the home balance reads not run, with the reason."""
-    status, path = validate(str(_weak_acrobot(tmp_path / "weak")), tmp_path / "v", quick=True)
+    status, record = validate(str(_weak_acrobot(tmp_path / "weak")), tmp_path / "v", quick=True)
     assert status == 0
-    verdicts = {v["check"]: v for v in json.loads(path.read_text())["verdicts"]}
+    verdicts = {v["check"]: v for v in record["verdicts"]}
     assert set(verdicts) == set(CHECKS)
     for check in ("static_balance", "free_vibration", "pd_circle", "cable_effects"):
         assert verdicts[check]["status"] == "not run"

@@ -22,7 +22,7 @@ from typing import Any
 
 from bench.cases.progress import progress_bar
 from bench.runner.exits import running
-from bench.runner.plan import check_out, interrupted_line, selected
+from bench.runner.plan import check_jobs, check_out, interrupted_line, selected
 from bench.scenario import Scenario, find_scenarios, load_scenario
 from bench.scenario.limits import check_scenario
 from bench.store.storage import DEFAULT_WAIT_S, scenario_lock
@@ -218,8 +218,7 @@ def run_scenarios(
         raise CdrpmError(f"--samples: {samples}, expected at least 1")
     if not wait_s >= 0:
         raise CdrpmError(f"--wait: {wait_s:g} s, expected >= 0")
-    if jobs < 1:
-        raise CdrpmError(f"--jobs: {jobs}, expected at least 1")
+    check_jobs(jobs)
     check_out(out)
     scenarios = [_prepared(s, samples) for s in load_all(paths)]
     for s in scenarios:

@@ -23,6 +23,16 @@ def check_out(out: Path) -> None:
             break
 
 
+def check_jobs(jobs: int) -> None:
+    """Refuse a ``--jobs`` below 1 (worker processes), before anything is written.
+
+    Raises:
+        CdrpmError: one line naming the flag and the value.
+    """
+    if jobs < 1:
+        raise CdrpmError(f"--jobs: {jobs}, expected at least 1")
+
+
 def selected(scenarios: list[Scenario], engines: list[str] | None) -> list[Scenario]:
     """The scenarios that run at least one engine selected by ``--engine`` (a tolerance study
     always runs); the others are skipped with a line on stdout.

@@ -19,7 +19,7 @@ It runs like ``cdrpm-bench run`` into ``DIR/results/`` and judges each check in
 figure, bound, unit, reason}`` with ``status`` one of ``pass``, ``fail``, ``not run`` (a check
 whose run fails with an error is a ``fail``, its reason the error's line). A check
 the suite cannot build for the robot (no tensions within its limits hold the platform at home:
-no static balance, no free vibration) is ``not run``, with the reason.
+the checks of :data:`NEEDS_BALANCE`) is ``not run``, with the reason.
 """
 
 from __future__ import annotations
@@ -44,8 +44,9 @@ from bench.robots.library import (
 from bench.robots.mjcf import model_name
 from bench.runner.exits import RuntimeFailure
 from bench.runner.jobs import run_scenarios
+from bench.runner.plan import check_jobs
 from bench.store.results import write_atomic
-from cdrpm_ref import CdrpmError
+from cdrpm_ref import CdrpmError, Robot
 
 #: The checks of the suite, in order: file stem -> what it checks.
 CHECKS = {
@@ -59,8 +60,10 @@ CHECKS = {
 #: Checks that run no engine of the registry (the workspaces' two methods; the cable-effects
 #: study's own reference runs): ``--engine`` does not select them.
 ENGINE_FREE = ("workspace_gravity", "workspace_box", "cable_effects")
-#: Checks that need the home balance (the QP tensions at home).
-NEEDS_BALANCE = ("static_balance", "free_vibration")
+#: Checks that need the home balance: the generator computes the QP tensions at home before
+#: it writes any of them (the open loops run on them, the PD circle and the cable-effects
+#: study on it start from home).
+NEEDS_BALANCE = ("static_balance", "free_vibration", "pd_circle", "cable_effects")
 #: The record of the verdicts in the output folder.
 VALIDATION_FILE = "validation.json"
 
@@ -109,12 +112,6 @@ def resolve(robot: str, out: Path) -> Target:
     raise CdrpmError(f"ROBOT: {robot}: no such file or folder, and no library robot ({known})")
 
 
-def suite_name(target: Target) -> str:
-    """The robot's name as the suite's folder and id prefix: its ``robot.name``, file-safe
-    (:func:`bench.robots.mjcf.model_name`)."""
-    return model_name(load_robot(target.folder).name)
-
-
 def cable_effects_text(name: str, tension_max: float, pd_file: str, window: float) -> str:
     """The cable-effects study of a robot on its generated PD circle ``pd_file``, compared
     over ``window`` [s] after as much of the PD's ramp (at most its 0.5 s), with the library's
@@ -147,17 +144,21 @@ def cable_effects_text(name: str, tension_max: float, pd_file: str, window: floa
     )
 
 
-def write_suite(target: Target, out: Path, quick: bool) -> tuple[list[Path], dict[str, str]]:
-    """Write the suite's scenario files into ``out/scenarios/<robot>/``.
+def write_suite(
+    target: Target, robot: Robot, name: str, out: Path, quick: bool
+) -> tuple[list[Path], dict[str, str]]:
+    """Write the suite's scenario files into ``out/scenarios/<name>/``.
+
+    Args:
+        target: the robot's model folder.
+        robot: the robot of its ``robot.toml``.
+        name: the suite's folder and id prefix.
+        out: the output folder.
+        quick: the library's quick sizes instead of its full ones.
 
     Returns:
         The files written and, for each check that could not be built, the reason.
-
-    Raises:
-        CdrpmError: the robot file is bad.
     """
-    robot = load_robot(target.folder)
-    name = suite_name(target)
     folder = out / "scenarios" / name
     folder.mkdir(parents=True, exist_ok=True)
     robot_file = os.path.relpath(target.folder / "robot.toml", folder)
@@ -166,10 +167,7 @@ def write_suite(target: Target, out: Path, quick: bool) -> tuple[list[Path], dic
     try:
         texts = scenarios(target.folder, robot_file, sizes)
     except CdrpmError as exc:  # no home balance: the checks that need it are not run
-        reason = str(exc)
-        reasons = dict.fromkeys(NEEDS_BALANCE, reason)
-        reasons["cable_effects"] = reason  # its PD circle holds home first
-        reasons["pd_circle"] = reason
+        reasons = dict.fromkeys(NEEDS_BALANCE, str(exc))
         texts = workspace_scenarios(target.folder, robot, robot_file, sizes.workspace_points)
     if "pd_circle.toml" in texts:
         texts["cable_effects.toml"] = cable_effects_text(
@@ -214,7 +212,7 @@ def validate(
     quick: bool = False,
     fresh: bool = False,
     jobs: int = 1,
-) -> tuple[int, Path]:
+) -> tuple[int, dict[str, Any]]:
     """Build, run and judge the suite of ``robot`` into ``out`` (module docstring).
 
     Args:
@@ -227,15 +225,17 @@ def validate(
 
     Returns:
         The exit status (that of ``run``: 0 every check that ran passed, 1 one failed) and the
-        path of ``validation.json``.
+        record written to ``out/validation.json`` (:data:`VALIDATION_FILE`).
 
     Raises:
         CdrpmError: bad input (nothing is written for a robot that cannot be read).
     """
+    check_jobs(jobs)  # before the suite is written
     target = resolve(robot, out)
-    files, reasons = write_suite(target, out, quick)
+    model = load_robot(target.folder)
+    name = model_name(model.name)  # the suite's folder and id prefix, file-safe
+    files, reasons = write_suite(target, model, name, out, quick)
     # --engine selects the engines of the checks that compare engines; the others run as they are
-    name = suite_name(target)
     status, errors = 0, {}
     free = [f for f in files if f.stem in ENGINE_FREE]
     for group, selected in (([f for f in files if f not in free], engines), (free, None)):
@@ -251,11 +251,11 @@ def validate(
                     status, errors[file.stem] = 1, f"error while running: {exc}"
     verdicts = []
     for check in CHECKS:
-        path = out / "results" / f"{name}.{check}" / "summary.json"
-        summary = json.loads(path.read_text()) if path.is_file() and check not in errors else None
         if check in errors:
             verdicts.append(verdict(check, None, errors[check]) | {"status": "fail"})
             continue
+        path = out / "results" / f"{name}.{check}" / "summary.json"
+        summary = json.loads(path.read_text()) if path.is_file() else None
         why = reasons.get(check) or (None if summary else "skipped (--engine)")
         verdicts.append(verdict(check, summary, why))
     record = {
@@ -270,9 +270,8 @@ def validate(
         "exit_status": status,
         "verdicts": verdicts,
     }
-    path = out / VALIDATION_FILE
-    write_atomic(path, json.dumps(record, indent=2) + "\n")
-    return status, path
+    write_atomic(out / VALIDATION_FILE, json.dumps(record, indent=2) + "\n")
+    return status, record
 
 
 __all__ = ["CHECKS", "VALIDATION_FILE", "Target", "resolve", "validate", "verdict"]
