@@ -63,8 +63,7 @@ FEEDFORWARDS = ("inverse_dynamics", "none")
 def kernel_array(a: object) -> Array:
     """``a`` as a kernel's per-call input: a C-contiguous, writable float64 array (``a``
     itself when it already is one, else a copy); values and units unchanged."""
-    out = np.ascontiguousarray(a, dtype=float)
-    return out if out.flags.writeable else out.copy()
+    return np.require(a, dtype=float, requirements="CW")
 
 
 # =============================================================================== data
