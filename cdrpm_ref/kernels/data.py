@@ -63,7 +63,7 @@ FEEDFORWARDS = ("inverse_dynamics", "none")
 def kernel_array(a: object) -> Array:
     """``a`` as a kernel's per-call input: a C-contiguous, writable float64 array (``a``
     itself when it already is one, else a copy); values and units unchanged."""
-    return np.require(a, dtype=float, requirements="CW")
+    return np.require(a, dtype=float, requirements=("C", "W"))
 
 
 # =============================================================================== data
