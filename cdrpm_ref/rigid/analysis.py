@@ -47,6 +47,15 @@ def measured_frequency(t: Array, signal: Array) -> float:
         w = 2.0 * np.pi * p[3]
         return np.asarray(p[0] * np.cos(w * t) + p[1] * np.sin(w * t) + p[2] - signal)
 
+    def jacobian(p: Array) -> Array:
+        """(N, 4) derivatives of the residual by a, b, c and the frequency [Hz]."""
+        phase = 2.0 * np.pi * p[3] * t
+        cos, sin = np.cos(phase), np.sin(phase)
+        rate = 2.0 * np.pi * t * (p[1] * cos - p[0] * sin)
+        return np.column_stack([cos, sin, np.ones_like(t), rate])
+
     scale = max(float(np.abs(x).max()), 1e-300)
-    fit = least_squares(residual, [scale, scale, 0.0, f0], x_scale=[scale, scale, scale, 1.0])
+    fit = least_squares(
+        residual, [scale, scale, 0.0, f0], jac=jacobian, x_scale=[scale, scale, scale, 1.0]
+    )
     return float(fit.x[3])
