@@ -378,9 +378,13 @@ def test_temporary_files_left_by_a_killed_writer_are_removed(tmp_path: Path) -> 
 
 
 # --------------------------------------------------------------------------- Ctrl-C
-@pytest.mark.slow  # a 3 s run, interrupted after its first engine, then resumed: ~20 s
+@pytest.mark.slow  # interrupted after its first engine, then resumed: ~6 s
 def test_ctrl_c_exits_130_says_what_is_stored_and_resumes(tmp_path: Path) -> None:
-    scenario = _open_loop_file(tmp_path, duration=3.0)
+    # MuJoCo at a 2 us step runs 0.5 s in about 3 s, fifteen times the reference's run: the
+    # interrupt falls in MuJoCo's run however slowly the machine runs the test's polling
+    scenario = _open_loop_file(
+        tmp_path, duration=0.5, engines={"reference": {}, "mujoco": {"timestep": 2e-6}}
+    )
     folder = tmp_path / "out" / "results" / "six"
     proc = _popen(str(scenario), "--out", str(tmp_path / "out"))
     deadline = time.monotonic() + 120
