@@ -226,3 +226,18 @@ def test_mujoco_subset_agrees_with_batch(tmp_path: Path, mode: str) -> None:
         assert check["passed"], check
         # the cable mass's share of the errors is measured apart, and is not zero
         assert check["max_difference_cable_mass"]["tracking_position"] > 0
+
+
+@pytest.mark.parametrize("name", ["percentile", "mean", "max"])
+def test_statistic_over_resamples_is_the_statistic_of_each(name: str) -> None:
+    """The statistic over draws along the last axis (the readings' bootstrap) is, bit for bit,
+    the statistic of each row alone, failed (inf) draws included."""
+    sc = load_scenario(SCENARIO_ROOT / "tolerance" / "ats_model.toml")
+    assert sc.tolerance is not None
+    sc = replace(sc, tolerance=replace(sc.tolerance, statistic=name))
+    rng = np.random.default_rng(3)
+    errors_m = rng.lognormal(size=9) * 1e-5
+    errors_m[4] = np.inf
+    rows = errors_m[rng.integers(0, 9, size=(500, 9))]
+    each = [tolerance_case.statistic(row, sc) for row in rows]
+    assert np.array_equal(tolerance_case.statistic_over_draws(rows, sc), each, equal_nan=True)

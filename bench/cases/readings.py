@@ -37,7 +37,7 @@ from bench.cases.tolerance import (
     nominal_tensions,
     radii_of,
     spec_for,
-    statistic,
+    statistic_over_draws,
     summarise,
 )
 from bench.scenario import Scenario
@@ -271,14 +271,11 @@ def ratio_band(
         pos = np.asarray(getattr(unit, f"{prefix}_position"))
         ang = np.asarray(getattr(unit, f"{prefix}_orientation"))
         picks = rng.integers(0, pos.size, size=(BOOTSTRAP, pos.size))
-        scale = [
-            min(
-                tol.target_position_error / statistic(pos[i], sc),
-                tol.target_orientation_error / statistic(ang[i], sc),
-            )
-            for i in picks
-        ]
-        radii[k] = max(pair) * np.asarray(scale)
+        scale = np.minimum(
+            tol.target_position_error / statistic_over_draws(pos[picks], sc),
+            tol.target_orientation_error / statistic_over_draws(ang[picks], sc),
+        )
+        radii[k] = max(pair) * scale
     low, high = np.percentile(radii["fixed"] / radii["moving"], BAND)
     return float(low), float(high)
 

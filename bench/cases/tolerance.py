@@ -373,20 +373,32 @@ def run_unit(spec: UnitSpec) -> UnitResult:
 STAT_KEYS = {"percentile": "p", "mean": "mean", "max": "max"}
 
 
-def statistic(values: Array, scenario: Scenario) -> float:
-    """The study's statistic over draws (``tolerance.statistic``) of per-draw errors."""
+def _over_draws(name: str, values: Array, percentile: float) -> Array:
+    """One statistic (a key of :data:`STAT_KEYS`' values) of per-draw errors along the last
+    axis: ``values`` (..., draws) gives (...)."""
+    if name == "mean":
+        return np.asarray(np.mean(values, axis=-1))
+    if name == "p":
+        return np.asarray(np.percentile(values, percentile, axis=-1))
+    return np.asarray(np.max(values, axis=-1))
+
+
+def statistic_over_draws(values: Array, scenario: Scenario) -> Array:
+    """The study's statistic over draws (``tolerance.statistic``) of per-draw errors along
+    the last axis: ``values`` (..., draws) [m or rad] gives (...), e.g. one per resample."""
     tol = scenario.tolerance
     assert tol is not None
-    return statistics(values, tol.percentile)[STAT_KEYS[tol.statistic]]
+    return _over_draws(STAT_KEYS[tol.statistic], np.asarray(values), tol.percentile)
+
+
+def statistic(values: Array, scenario: Scenario) -> float:
+    """The study's statistic over draws (``tolerance.statistic``) of per-draw errors."""
+    return float(statistic_over_draws(values, scenario))
 
 
 def statistics(values: Array, percentile: float) -> dict[str, float]:
     """Mean, percentile and max of per-draw errors (inf for failed draws propagates)."""
-    return {
-        "mean": float(np.mean(values)),
-        "p": float(np.percentile(values, percentile)),
-        "max": float(np.max(values)),
-    }
+    return {k: float(_over_draws(k, np.asarray(values), percentile)) for k in ("mean", "p", "max")}
 
 
 def passes(result: UnitResult, scenario: Scenario) -> bool:
