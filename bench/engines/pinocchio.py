@@ -263,7 +263,8 @@ class PinocchioEngine(Engine):
                 float(self.settings["atol"]), float(self.settings["timestep"]), count,
             )  # fmt: skip
         else:
-            xs = self._rk4_law(t_out, rhs, count)
+            winch = kernel_array(np.vstack([lengths_start, rate]))
+            xs = self._rk4_law(t_out, winch, count)
         if not np.all(np.isfinite(xs)):
             raise IntegrationError(f"pinocchio {self.settings['method']}: non-finite state")
         xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
@@ -285,35 +286,41 @@ class PinocchioEngine(Engine):
         )
 
     def _rk4_law(
-        self,
-        t_out: Array,
-        rhs: Callable[[float, Array], Array],
-        count: Callable[[float, Array, float], None],
+        self, t_out: Array, winch: Array, count: Callable[[float, Array, float], None]
     ) -> Array:
-        """Classical RK4 on Pinocchio's state with a time-dependent right-hand side
-        ``rhs(t, x)``, the quaternion renormalised after every step, then ``count(t, x, h)``
-        at the step's end."""
-        f = rhs
+        """Classical RK4 on Pinocchio's state with the elastic law at every stage, its winches
+        paid out at ``winch[0] + winch[1] (t - t0)`` (``winch`` (2, n): lengths [m] at the
+        run's start t0 [s] and rates [m/s]), the quaternion renormalised after every step,
+        then ``count(t, x, h)`` at the step's end; each stage is one compiled call and one
+        ``pin.aba`` (:mod:`bench.engines.pinocchio_stages`)."""
         dt = float(self.settings["timestep"])
-        edges = np.concatenate([[self._t], t_out])
+        t0 = self._t
+        edges = np.concatenate([[t0], t_out])
         intervals = np.diff(edges) / dt
         counts = np.rint(intervals).astype(int)
         if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
             raise CdrpmError(f"pinocchio.timestep: {dt} s does not divide every output interval")
-        x = self._x.copy()
+        w, anchors, inputs, aba = self._work, self._anchors, self._inputs, self._stage_aba
+        ea, c, tmax = self._ea, self._c, kernel_array(self.robot.tension_max)
+        prepare, next_stage, finish = st.law_prepare, st.law_next_stage, st.finish
+        w[st.X] = self._x
         out = np.empty((t_out.size, 13))
         for k, steps in enumerate(counts):
             h = (edges[k + 1] - edges[k]) / steps
+            half = 0.5 * h
             for j in range(int(steps)):
                 t = edges[k] + j * h
-                k1 = f(t, x)
-                k2 = f(t + 0.5 * h, x + 0.5 * h * k1)
-                k3 = f(t + 0.5 * h, x + 0.5 * h * k2)
-                k4 = f(t + h, x + h * k3)
-                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                x[3:7] /= np.linalg.norm(x[3:7])
-                count(t + h, x, h)
-            out[k] = x
+                prepare(w, anchors, winch, t - t0, ea, c, tmax, inputs)
+                next_stage(
+                    w, aba(), 1.0, half, anchors, winch, (t + half) - t0, ea, c, tmax, inputs
+                )
+                next_stage(
+                    w, aba(), 2.0, half, anchors, winch, (t + half) - t0, ea, c, tmax, inputs
+                )
+                next_stage(w, aba(), 2.0, h, anchors, winch, (t + h) - t0, ea, c, tmax, inputs)
+                finish(w, aba(), h)
+                count(t + h, w[st.X], h)
+            out[k] = w[st.X]
         return out
 
     def state(self) -> Array:

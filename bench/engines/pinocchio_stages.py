@@ -126,17 +126,63 @@ def derivative(w: Array, ddq: Array, out: Array) -> None:
         out[7 + j] = ddq[j]
 
 
+@_jit_inline
+def _sum_and_move(w: Array, ddq: Array, weight: float, offset: float) -> None:
+    """Add ``weight`` times the current stage's derivative to ``w[SUM]``; the next stage's
+    raw state ``w[RAW] = w[X] + offset * k`` (``offset`` [s]: h/2 or h)."""
+    for j in range(13):
+        k = w[RATE, j] if j < 7 else ddq[j - 7]
+        w[SUM, j] += weight * k
+        w[RAW, j] = w[X, j] + offset * k
+
+
 @_jit
 def next_stage(
     w: Array, ddq: Array, weight: float, offset: float, anchors: Array, inputs: Array
 ) -> None:
     """Add ``weight`` times the current stage's derivative to ``w[SUM]`` and prepare the stage
     at ``w[X] + offset * k`` (``offset`` [s]: h/2 or h)."""
-    for j in range(13):
-        k = w[RATE, j] if j < 7 else ddq[j - 7]
-        w[SUM, j] += weight * k
-        w[RAW, j] = w[X, j] + offset * k
+    _sum_and_move(w, ddq, weight, offset)
     _stage_terms(w, anchors, inputs)
+
+
+@_jit_inline
+def _law_terms(
+    w: Array, anchors: Array, winch: Array, elapsed: float, ea: Array, c: Array,
+    tension_max: Array, inputs: Array,
+) -> None:  # fmt: skip
+    """The law's tensions at the raw stage state ``w[RAW]`` into ``inputs[:n]``, the winches
+    paid out at ``l0 = winch[0] + winch[1] elapsed`` (``winch`` (2, n): start lengths [m] and
+    rates [m/s]; ``elapsed`` [s] since the start), then the stage's terms."""
+    n = anchors.shape[0] // 2
+    l0 = np.empty(n)
+    for i in range(n):
+        l0[i] = winch[0, i] + winch[1, i] * elapsed
+    elastic_tensions(w[RAW], anchors, l0, winch[1], ea, c, tension_max, inputs)
+    _stage_terms(w, anchors, inputs)
+
+
+@_jit
+def law_prepare(
+    w: Array, anchors: Array, winch: Array, elapsed: float, ea: Array, c: Array,
+    tension_max: Array, inputs: Array,
+) -> None:  # fmt: skip
+    """:func:`prepare` with the elastic law's tensions at ``w[X]`` (:func:`_law_terms`)."""
+    for j in range(13):
+        w[RAW, j] = w[X, j]
+        w[SUM, j] = 0.0
+    _law_terms(w, anchors, winch, elapsed, ea, c, tension_max, inputs)
+
+
+@_jit
+def law_next_stage(
+    w: Array, ddq: Array, weight: float, offset: float, anchors: Array, winch: Array,
+    elapsed: float, ea: Array, c: Array, tension_max: Array, inputs: Array,
+) -> None:  # fmt: skip
+    """:func:`next_stage` with the elastic law's tensions at the new stage, ``elapsed`` [s]
+    after the start (:func:`_law_terms`)."""
+    _sum_and_move(w, ddq, weight, offset)
+    _law_terms(w, anchors, winch, elapsed, ea, c, tension_max, inputs)
 
 
 @_jit
