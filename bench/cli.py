@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from bench.robots.checks import CHECKS
 from bench.runner.exits import RuntimeFailure, exit_status, running
 from bench.runner.jobs import run_scenarios
 from bench.runner.plan import check_out
@@ -112,7 +113,8 @@ def _parser() -> argparse.ArgumentParser:
         "validate",
         help="the standard checks of one robot: generated, run on every engine, reported",
         description="Build the standard suite of ROBOT (static balance, free vibration, a PD "
-        "circle, two workspaces, the cable effects), run it, write DIR/validation.json with a "
+        "circle and a six-DOF PD, two workspaces, the cable effects, the elastic cables and "
+        "pulleys it has, a short tolerance study), run it, write DIR/validation.json with a "
         "verdict per check, and DIR/index.html and DIR/report.pdf.",
     )
     check.add_argument(
@@ -129,6 +131,12 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("--fresh", action="store_true", help="ignore stored runs, simulate again")
     check.add_argument(
         "--jobs", type=int, default=1, help="worker processes running scenarios (default 1)"
+    )
+    check.add_argument(
+        "--check",
+        action="append",
+        choices=list(CHECKS),
+        help="run only these checks (the others read not run)",
     )
     caspr = sub.add_parser(
         "import-caspr",
@@ -286,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
 
             check_out_folder(args.out, (*REPORT_FILES, VALIDATION_FILE))
             status, data = validate(
-                args.robot, args.out, args.engine, args.quick, args.fresh, args.jobs
+                args.robot, args.out, args.engine, args.quick, args.fresh, args.jobs, args.check
             )
             name = data["robot"]["name"]
             lede = (

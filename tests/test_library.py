@@ -118,13 +118,16 @@ def test_three_engines_agree_on_lengths_and_jacobian(folder: Path) -> None:
 
 
 def test_library_scenarios_are_the_generators_output() -> None:
-    """Every model folder with a robot.toml has its generated scenarios, unchanged."""
-    from bench.robots.library import LIBRARY_ROOT, library_folders, scenarios
+    """Every model folder with a robot.toml has its generated scenarios, unchanged, and
+    nothing else (the library holds its suite's checks of LIBRARY_CHECKS)."""
+    from bench.robots.library import LIBRARY_ROOT, library_folders, library_scenarios
 
     folders = library_folders()
     assert {p.name for p in IMPORTED} <= {p.name for p in folders}
     for folder in folders:
-        for name, text in scenarios(folder).items():
+        texts = library_scenarios(folder)
+        assert sorted(texts) == sorted(p.name for p in (LIBRARY_ROOT / folder.name).iterdir())
+        for name, text in texts.items():
             path = LIBRARY_ROOT / folder.name / name
             assert_same_text_to_roundoff(
                 path.read_text(), text, f"{path} drifted; run `python -m bench.robots.library`"

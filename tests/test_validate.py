@@ -8,8 +8,9 @@ from pathlib import Path
 import pytest
 from console import in_process, script
 
+from bench.robots.checks import CHECKS, NEEDS_BALANCE
 from bench.robots.folders import MODELS_ROOT
-from bench.runner.validate import CHECKS, resolve, validate, verdict
+from bench.runner.validate import resolve, validate, verdict
 from cdrpm_ref import CdrpmError
 
 ACROBOT = MODELS_ROOT / "acrobot"
@@ -26,20 +27,25 @@ def _weak_acrobot(folder: Path) -> Path:
 
 
 def test_a_caspr_folder_is_imported_and_every_check_passes(tmp_path: Path) -> None:
-    """The acrobot's CASPR sources, quick, on two engines (the command's flags, exit
-    statuses and report are checked through the console script below): imported as
+    """The acrobot's CASPR sources, quick, on two engines (the command's flags, exit statuses
+    and report are checked through the console script below): imported as
     import-caspr does, every check generated, run and passed, the verdicts recorded with their
     figures within their bounds."""
     out = tmp_path / "v"
     status, record = validate(str(ACROBOT / "caspr"), out, ["reference", "mujoco"], quick=True)
     assert status == 0
     assert json.loads((out / "validation.json").read_text()) == record
+    assert record["engines"] == ["reference", "mujoco"]
     assert record["robot"]["as"] == "CASPR folder"
     assert record["robot"]["name"] == "acrobot"
     assert record["quick"] is True
     assert (out / "robot" / "robot.toml").is_file()
     assert [v["check"] for v in record["verdicts"]] == list(CHECKS)
     for v in record["verdicts"]:
+        if v["check"] in ("elastic_free_vibration", "pulleys"):  # rigid cables, no pulleys
+            assert v["status"] == "not run", v
+            assert v["reason"].startswith(("the robot's cables are rigid", "the robot has no")), v
+            continue
         assert v["status"] == "pass", v
         if v["figure"] is not None:
             assert v["figure"] <= v["bound"], v
@@ -58,7 +64,8 @@ def test_a_library_robot_failing_one_check_exits_1(tmp_path: Path) -> None:
     record = json.loads((out / "validation.json").read_text())
     assert record["robot"]["as"] == "library name"
     status = {v["check"]: v["status"] for v in record["verdicts"]}
-    assert status == {check: "fail" if check == "cable_effects" else "pass" for check in CHECKS}
+    expected = dict.fromkeys(CHECKS, "pass") | {"cable_effects": "fail"}
+    assert status == expected | {"elastic_free_vibration": "not run", "pulleys": "not run"}
     failed = next(v for v in record["verdicts"] if v["check"] == "cable_effects")
     assert failed["reason"].startswith("error while running: CdrpmError: tensions: ")
     assert f"fail     cable_effects: {failed['reason']}" in proc.stdout.splitlines()
@@ -66,6 +73,39 @@ def test_a_library_robot_failing_one_check_exits_1(tmp_path: Path) -> None:
     assert "<h1>cdrpm-bench: kntu_cdrpm_crossed</h1>" in html  # the robot file's name
     assert "Quick: shorter runs" in html
     assert (out / "report.pdf").read_bytes().startswith(b"%PDF")
+
+
+@pytest.mark.slow
+def test_a_robot_file_with_elastic_cables_gets_the_elastic_check(tmp_path: Path) -> None:
+    """A robot.toml (the acrobot's, with a [cables] table giving an EA of 2e4 N), two checks
+    selected (``--check``, given through the console script below): the elastic free
+    vibration is generated, every engine agrees on it and its measured frequencies are the
+    modal ones; the static balance runs as before; the checks not selected read not run and
+    run nothing."""
+    folder = tmp_path / "elastic"
+    folder.mkdir()
+    text = (ACROBOT / "robot.toml").read_text() + "\n[cables]\nstiffness = 2e4   # N, EA\n"
+    (folder / "robot.toml").write_text(text)
+    out = tmp_path / "v"
+    status, record = validate(str(folder / "robot.toml"), out, quick=True,
+                              checks=["static_balance", "elastic_free_vibration"])  # fmt: skip
+    assert status == 0
+    assert record["robot"]["as"] == "robot.toml"
+    verdicts = {v["check"]: v for v in record["verdicts"]}
+    elastic = verdicts["elastic_free_vibration"]
+    assert elastic["status"] == "pass", elastic
+    assert elastic["figure"] <= elastic["bound"]
+    summary = json.loads(
+        (out / "results" / "acrobot.elastic_free_vibration" / "summary.json").read_text()
+    )
+    assert set(summary["comparisons"]) == {"mujoco_vs_reference", "pinocchio_vs_reference"}
+    assert summary["modal"]["measured"], "the frequencies were measured"
+    assert verdicts["static_balance"]["status"] == "pass"
+    assert verdicts["pulleys"]["status"] == "not run"
+    for check in set(CHECKS) - {"static_balance", "elastic_free_vibration"}:  # --check
+        assert verdicts[check]["status"] == "not run", check
+        assert not (out / "results" / f"acrobot.{check}").exists(), check
+    assert verdicts["pd_circle"]["reason"] == "not selected (--check)"
 
 
 def test_the_robot_is_a_file_a_folder_a_caspr_folder_or_a_library_name(tmp_path: Path) -> None:
@@ -87,12 +127,15 @@ def test_the_robot_is_a_file_a_folder_a_caspr_folder_or_a_library_name(tmp_path:
 def test_a_bad_robot_exits_2_with_one_line_and_writes_nothing(tmp_path: Path) -> None:
     """Through the console script once, the other refusals in this process (the same main)."""
     out = tmp_path / "v"
-    proc = script("validate", "no_such_robot", "--out", str(out))
+    proc = script("validate", "no_such_robot", "--check", "pd_circle", "--out", str(out))
     for refused in (proc, in_process("validate", str(ACROBOT / "README.md"), "--out", str(out)),
                     in_process("validate", "../acrobot", "--out", str(out))):  # fmt: skip
         assert refused.returncode == 2, refused.stderr
         assert len(refused.stderr.splitlines()) == 1, refused.stderr
         assert refused.stderr.startswith("cdrpm-bench: ROBOT: ")
+    check = in_process("validate", "acrobot", "--check", "nothing", "--out", str(out))
+    assert check.returncode == 2
+    assert "--check: invalid choice: 'nothing'" in check.stderr
     jobs = in_process("validate", "acrobot", "--jobs", "0", "--out", str(out))
     assert (jobs.returncode, jobs.stderr) == (2, "cdrpm-bench: --jobs: 0, expected at least 1\n")
     assert not out.exists()
@@ -105,7 +148,7 @@ def test_no_home_balance_leaves_the_checks_that_need_it_not_run(tmp_path: Path) 
     assert status == 0
     verdicts = {v["check"]: v for v in record["verdicts"]}
     assert set(verdicts) == set(CHECKS)
-    for check in ("static_balance", "free_vibration", "pd_circle", "cable_effects"):
+    for check in NEEDS_BALANCE:
         assert verdicts[check]["status"] == "not run"
         assert (
             "no tensions within the limits hold the platform at home" in verdicts[check]["reason"]

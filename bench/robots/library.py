@@ -1,8 +1,10 @@
-"""Scenarios for every robot of the library, generated from templates.
+"""The generated suite of a robot (:func:`suite`, what ``cdrpm-bench validate`` runs), and the
+library's scenarios: part of that suite for every robot of the library.
 
-For each model folder ``bench/models/<robot>/`` imported from CASPR (its ``robot.toml`` beside a
-``caspr/`` folder), five scenarios under
-``bench/scenarios/library/<robot>/``:
+The suite holds the checks of :data:`bench.robots.checks.CHECKS`. For each model folder
+``bench/models/<robot>/`` imported from CASPR (its ``robot.toml`` beside a ``caspr/`` folder),
+the library ships five of them (:data:`bench.robots.checks.LIBRARY_CHECKS`), written by the
+same code, under ``bench/scenarios/library/<robot>/``:
 
 * ``static_balance`` (open loop): the platform at rest at the home pose under gravity, held by
   the tensions the QP force distribution finds within that robot's limits (nearest to a
@@ -20,6 +22,14 @@ For each model folder ``bench/models/<robot>/`` imported from CASPR (its ``robot
   in force and +-10 % of its weight times the largest anchor distance from G in moment (the
   KNTU's +-10 N / +-1 N m, relative to the robot), on a grid of
   :data:`WORKSPACE_POINTS` cubed positions.
+
+The suite adds: ``pd_six_dof`` (pd), every pose component on its own sinusoid about home, the
+KNTU's ``pd.six_dof`` relative to the robot (:func:`six_dof_motion`); ``cable_effects``, the
+cable effects on the PD circle with cable data by a steel-rope rule
+(:func:`cable_effects_text`); ``tolerance``, a short assembly-tolerance study on the six-DOF
+loop; ``elastic_free_vibration`` when the robot file gives its cables' EA (a ``[cables]``
+table with ``stiffness`` [N], one or one per cable: :func:`elastic_text`); and it names why
+a check is not built (no home balance, rigid cables, no pulleys).
 
 Every setting that would depend on the KNTU CDRPM's size is relative to the robot: the PD
 gains are the schema's own defaults (:func:`bench.scenario.defaults.pd_gains`, from the
@@ -43,8 +53,9 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.robots.checks import LIBRARY_CHECKS, NEEDS_BALANCE
 from bench.robots.folders import MODELS_ROOT
-from bench.scenario.defaults import pd_gains
+from bench.scenario.defaults import pd_gains, radii
 from bench.scenario.schema import SCENARIO_ROOT
 from bench.scenario.sections import read_robot
 from bench.scenario.table import Table
@@ -53,7 +64,7 @@ from cdrpm_ref.rigid.dynamics import Model
 from cdrpm_ref.rigid.force_distribution import distribute
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rigid.stiffness import modes
-from cdrpm_ref.rotation import matrix_to_quat
+from cdrpm_ref.rotation import Array, matrix_to_quat
 
 #: Where the generated scenarios go.
 LIBRARY_ROOT: Path = SCENARIO_ROOT / "library"
@@ -75,6 +86,11 @@ PD_RAMP = 0.5  # [s] of the septic ramp
 #: [s] the ramp to the full circle: kept short, a closed loop on three engines costs about
 #: 7 s of CPU per simulated second.
 PD_DURATION = 0.5
+#: The six-DOF sinusoid: the KNTU's ratios of frequency (x, y, z, then rx, ry, rz), its phases
+#: [rad] and its largest rotation [rad] (3 degrees).
+SIX_DOF_RATIOS = (0.5, 0.4, 0.6, 0.3, 0.35, 0.25)
+SIX_DOF_PHASES = [math.pi / 2, 0.0, math.pi / 4, 0.0, math.pi / 2, math.pi / 4]
+SIX_DOF_ANGLE = math.radians(3.0)
 #: PD comparison tolerance per metre of frame [m/m]: the KNTU's 1e-8 m for its ~4.9 m diagonal.
 PD_TOLERANCE_PER_METRE = 2e-9
 #: Positions per axis of the library's workspace grids (9^3 = 729 poses: about 2 s of LP each).
@@ -107,10 +123,7 @@ def home_tensions(robot: Robot) -> np.ndarray:
         CdrpmError: no tensions within the robot's limits hold it there.
     """
     lo, hi = robot.tension_min, robot.tension_max
-    span = float(np.min(hi - lo))
-    pretension = float(
-        np.clip(robot.mass * GRAVITY, lo.max() + 0.01 * span, hi.min() - 0.01 * span)
-    )
+    pretension = pd_pretension(robot)
     W = robot.structure_matrix(robot.home_position, robot.home_rotation)
     wrench = np.array([0.0, 0.0, robot.mass * GRAVITY, 0.0, 0.0, 0.0])
     found = distribute(W, wrench, lo, hi, method="qp", pretension=pretension)
@@ -128,33 +141,186 @@ def _sig(x: float, digits: int = 3) -> float:
 
 @dataclass(frozen=True)
 class Sizes:
-    """Durations [s] and grid of the generated scenarios (:data:`FULL`, or :data:`QUICK` for a
-    first look: shorter runs, a coarser grid)."""
+    """Durations [s], workspace grid (points per axis) and tolerance draws per radius of the
+    generated scenarios (:data:`FULL`, or :data:`QUICK` for a first look: shorter runs, a
+    coarser grid, fewer draws)."""
 
     duration: float
     pd_duration: float
     workspace_points: int
+    tolerance_samples: int
 
 
-FULL = Sizes(DURATION, PD_DURATION, WORKSPACE_POINTS)
-QUICK = Sizes(0.2, 0.2, 5)
+FULL = Sizes(DURATION, PD_DURATION, WORKSPACE_POINTS, 16)
+QUICK = Sizes(0.2, 0.2, 5, 6)
 
 
-def scenarios(folder: Path, robot_file: str | None = None, sizes: Sizes = FULL) -> dict[str, str]:
-    """File name -> text of the generated scenarios of one model folder.
+def _robot_path(folder: Path, robot_file: str | None) -> str:
+    """The ``robot.file`` of the generated scenarios: ``robot_file``, or the library's path
+    from :data:`LIBRARY_ROOT` to ``folder``'s robot file."""
+    return f"../../../models/{folder.name}/robot.toml" if robot_file is None else robot_file
+
+
+def pd_pretension(robot: Robot) -> float:
+    """The pretension [N] of the home balance and the closed loops: about the platform's
+    weight, kept 1 % of the narrowest tension range inside every cable's limits."""
+    lo, hi = robot.tension_min, robot.tension_max
+    span = float(np.min(hi - lo))
+    return float(np.clip(robot.mass * GRAVITY, lo.max() + 0.01 * span, hi.min() - 0.01 * span))
+
+
+def six_dof_motion(robot: Robot, size: float) -> tuple[list[float], list[float]]:
+    """The six-DOF sinusoid's amplitudes (x, y, z [m], then rx, ry, rz [rad]) and frequencies
+    [Hz] about home, the KNTU's ``pd.six_dof`` made relative to the robot: each translation
+    :data:`CIRCLE_RADIUS` of the frame's size ``size`` [m], the fastest at
+    :data:`CIRCLE_ACCELERATION` peak and the others at the KNTU's ratios of frequency; each
+    rotation the angle that moves the farthest platform anchor by that amplitude, at most
+    :data:`SIX_DOF_ANGLE`, at the KNTU's ratios of the rotations' frequencies."""
+    a = CIRCLE_RADIUS * size
+    fastest = math.sqrt(CIRCLE_ACCELERATION / a) / (2.0 * math.pi)
+    reach = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1)))
+    angle = min(SIX_DOF_ANGLE, a / reach)
+    frequency = [fastest * r / max(SIX_DOF_RATIOS) for r in SIX_DOF_RATIOS]
+    return [a, a, a, angle, angle, angle], [_sig(f, 4) for f in frequency]
+
+
+@dataclass(frozen=True)
+class _ClosedLoop:
+    """What the generated PD scenarios of one robot share: its name, robot file, MuJoCo step
+    [s], gains kp [N/m] and kd [N s/m], pretension [N], duration [s] and frame size [m]."""
+
+    name: str
+    rel: str
+    step: float
+    kp: float
+    kd: float
+    pretension: float
+    duration: float
+    size: float
+
+    def sections(
+        self,
+        centre: np.ndarray,
+        amplitude: list[float],
+        frequency: list[float],
+        phase: list[float],
+        amplitude_unit: str = "m",
+    ) -> list[str]:
+        """The ``[robot]``, ``[trajectory]``, ``[pd]`` and ``[time]`` lines of a closed loop on
+        the sinusoid ``centre + r(t) amplitude sin(2 pi frequency t + phase)`` per pose
+        component (m, rad; Hz; rad) after the septic ramp; the amplitude's comment names
+        ``amplitude_unit``."""
+        return [
+            "[robot]",
+            f'file = "{self.rel}"',
+            "",
+            "[trajectory]",
+            'type = "sinusoid"',
+            'ramp = "septic"',
+            f"ramp_time = {_num(PD_RAMP)}                            # s",
+            f"centre = {_list(centre)}   # m, rad: home",
+            f"amplitude = {_list(amplitude)}   # {amplitude_unit}",
+            f"frequency = {_list(frequency)}   # Hz",
+            f"phase = {_list(phase)}   # rad",
+            "",
+            "[pd]",
+            "# kp, kd: the schema's defaults for this robot (docs/scenarios.md, defaults",
+            f"# relative to the robot): kp = {self.kp:.6g} N/m, kd = {self.kd:.6g} N s/m",
+            f"control_rate = {_num(CONTROL_RATE)}                   # Hz",
+            'feedforward = "inverse_dynamics"',
+            'force_distribution = "closed_form"',
+            f"pretension = {_num(self.pretension)}   # N",
+            "",
+            "[time]",
+            f"duration = {_num(self.duration)}                           # s",
+            "sample_dt = 0.001                          # s",
+            "",
+        ]
+
+    def text(self, description: list[str], motion: list[str]) -> str:
+        """A ``pd`` scenario on every engine: its description lines and the :meth:`sections`
+        of its motion, compared to :data:`PD_TOLERANCE_PER_METRE` of the frame's size."""
+        return "\n".join(
+            [
+                f"# {self.name}: generated by bench.robots.library; do not edit (python -m "
+                f"bench.robots.library).",
+                'kind = "pd"',
+                'description = """',
+                *description[:-1],
+                description[-1] + '"""',
+                "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+                "",
+                "[engines.reference]                        # the defaults but MuJoCo's step",
+                "[engines.mujoco]",
+                f"timestep = {_num(self.step)}                     # s",
+                "[engines.pinocchio]",
+                "",
+                *motion,
+                "[comparison]",
+                f"# {PD_TOLERANCE_PER_METRE:g} m per metre of frame ({self.size:.3g} m)",
+                f"position_tolerance = {PD_TOLERANCE_PER_METRE * self.size:.3g}            # m",
+                f"orientation_tolerance = {PD_TOLERANCE_PER_METRE * 2:.3g}        # rad",
+                "",
+            ]
+        )
+
+    def tolerance(self, motion: list[str], samples: int, fixed: Array, moving: Array) -> str:
+        """A short assembly-tolerance study on the closed loop of ``motion`` (its
+        :meth:`sections`): ``samples`` draws per radius, the radii ``fixed`` and ``moving``
+        [m], the paper's targets (0.015 mm, 0.005 degree, the schema's defaults); the compiled
+        sweep and MuJoCo's subset of draws by RK4 at this loop's MuJoCo step."""
+        return "\n".join(
+            [
+                f"# {self.name}: generated by bench.robots.library; do not edit (python -m "
+                f"bench.robots.library).",
+                'kind = "tolerance"',
+                'description = """',
+                f"A short assembly-tolerance study of {self.name}: the robot built with every",
+                "frame anchor (then every platform anchor) displaced uniformly in a ball, the",
+                f"controller nominal, on the six-DOF closed loop; {samples} draws per radius,",
+                'the paper\'s targets (0.015 mm, 0.005 degree)."""',
+                "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+                "",
+                "[engines.reference]",
+                'method = "RK4"',
+                f"timestep = {_num(self.step)}                     # s",
+                "[engines.mujoco]",
+                'integrator = "RK4"',
+                f"timestep = {_num(self.step)}                     # s",
+                "",
+                *motion,
+                "[tolerance]",
+                'mode = "assembly"',
+                f"samples = {samples}",
+                "seed = 1",
+                f"radii_fixed = {_list(fixed)}   # m",
+                f"radii_moving = {_list(moving)}   # m",
+                'which = ["fixed", "moving"]',
+                "",
+            ]
+        )
+
+
+def scenarios(
+    folder: Path, robot_file: str | None = None, sizes: Sizes = FULL, name: str | None = None
+) -> dict[str, str]:
+    """File name -> text of the generated scenarios of one model folder that start from the
+    home balance (:data:`bench.robots.checks.NEEDS_BALANCE` but the elastic one) and of its
+    workspaces.
 
     Args:
         folder: the model folder (its ``robot.toml``).
         robot_file: the ``robot.file`` the scenarios name, relative to where they are
             written; the library's own path under :data:`LIBRARY_ROOT` when None.
-        sizes: the runs' durations and the workspace grid.
+        sizes: the runs' durations, the workspace grid and the tolerance draws.
+        name: the robot's name in the descriptions (the folder's name when None).
 
     Raises:
         CdrpmError: the robot file is bad, or no tensions within the limits hold the platform
             at home (the force distribution's message).
     """
     robot = load_robot(folder)
-    name = folder.name
+    name = folder.name if name is None else name
     tau = home_tensions(robot)
     model = Model(robot.replace(cable_density=0.0), np.array([0.0, 0.0, -GRAVITY]))
     m = modes(model, robot.home_position, matrix_to_quat(robot.home_rotation), tau)
@@ -168,7 +334,7 @@ def scenarios(folder: Path, robot_file: str | None = None, sizes: Sizes = FULL) 
     step = next((s for s in _STEPS if fastest * s <= 1.0 / STEPS_PER_RADIAN), _STEPS[-1])
     verdict = "stable" if m.stable else "unstable"
     eig = ", ".join(f"{v.real:.4g}" for v in vals)
-    rel = f"../../../models/{name}/robot.toml" if robot_file is None else robot_file
+    rel = _robot_path(folder, robot_file)
     duration = sizes.duration
     common = [
         "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
@@ -233,61 +399,47 @@ def scenarios(folder: Path, robot_file: str | None = None, sizes: Sizes = FULL) 
     assert kp is not None  # the robot's Jacobian has rank 6 at home (Robot and the importer)
     radius = CIRCLE_RADIUS * size
     freq = math.sqrt(CIRCLE_ACCELERATION / radius) / (2.0 * math.pi)
-    lo, hi = robot.tension_min, robot.tension_max
-    span = float(np.min(hi - lo))
-    pretension = float(
-        np.clip(robot.mass * GRAVITY, lo.max() + 0.01 * span, hi.min() - 0.01 * span)
-    )
+    pretension = pd_pretension(robot)
     centre = np.concatenate([robot.home_position, robot.home_rotation_vector])
-    pd_tol = PD_TOLERANCE_PER_METRE * size
-    texts["pd_circle.toml"] = "\n".join(
+    loop = _ClosedLoop(name, rel, step, kp, kd, pretension, sizes.pd_duration, size)
+    circle = loop.sections(
+        centre,
+        [radius, radius, 0, 0, 0, 0],
+        [freq, freq, 0, 0, 0, 0],
+        [math.pi / 2, 0, 0, 0, 0, 0],
+    )
+    texts["pd_circle.toml"] = loop.text(
         [
-            f"# {name}: generated by bench.robots.library; do not edit (python -m "
-            f"bench.robots.library).",
-            'kind = "pd"',
-            'description = """',
             f"Closed loop on {name}: G tracks a horizontal circle of radius {radius:.3g} m about",
             f"home at {freq:.3g} Hz (peak acceleration {CIRCLE_ACCELERATION:g} m/s^2), PD at",
             f"{CONTROL_RATE:g} Hz with inverse-dynamics feedforward; gains kp = {kp:.3g} N/m,",
             f"kd = {kd:.3g} N s/m, the schema's defaults for this robot (from its M^-1 J^T J",
-            'at home)."""',
-            "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
-            "",
-            "[engines.reference]                        # the defaults but MuJoCo's step",
-            "[engines.mujoco]",
-            f"timestep = {_num(step)}                     # s",
-            "[engines.pinocchio]",
-            "",
-            "[robot]",
-            f'file = "{rel}"',
-            "",
-            "[trajectory]",
-            'type = "sinusoid"',
-            'ramp = "septic"',
-            f"ramp_time = {_num(PD_RAMP)}                            # s",
-            f"centre = {_list(centre)}   # m, rad: home",
-            f"amplitude = {_list([radius, radius, 0, 0, 0, 0])}   # m",
-            f"frequency = {_list([freq, freq, 0, 0, 0, 0])}   # Hz",
-            f"phase = {_list([math.pi / 2, 0, 0, 0, 0, 0])}   # rad",
-            "",
-            "[pd]",
-            "# kp, kd: the schema's defaults for this robot (docs/scenarios.md, defaults",
-            f"# relative to the robot): kp = {kp:.6g} N/m, kd = {kd:.6g} N s/m",
-            f"control_rate = {_num(CONTROL_RATE)}                   # Hz",
-            'feedforward = "inverse_dynamics"',
-            'force_distribution = "closed_form"',
-            f"pretension = {_num(pretension)}   # N",
-            "",
-            "[time]",
-            f"duration = {_num(sizes.pd_duration)}                           # s",
-            "sample_dt = 0.001                          # s",
-            "",
-            "[comparison]",
-            f"# {PD_TOLERANCE_PER_METRE:g} m per metre of frame ({size:.3g} m)",
-            f"position_tolerance = {pd_tol:.3g}            # m",
-            f"orientation_tolerance = {PD_TOLERANCE_PER_METRE * 2:.3g}        # rad",
-            "",
-        ]
+            "at home).",
+        ],
+        circle,
+    )
+    amplitude, frequency = six_dof_motion(robot, size)
+    six_dof = loop.sections(centre, amplitude, frequency, SIX_DOF_PHASES, "m, rad")
+    texts["pd_six_dof.toml"] = loop.text(
+        [
+            f"Closed loop on {name}, six DOF: every component of the pose follows its own",
+            f"sinusoid about home ({amplitude[0]:.3g} m at {frequency[0]:.3g} to "
+            f"{frequency[2]:.3g} Hz, at most {CIRCLE_ACCELERATION:g} m/s^2",
+            f"peak acceleration per axis; {amplitude[3]:.3g} rad about each axis at "
+            f"{frequency[5]:.3g} to {frequency[4]:.3g} Hz),",
+            f"as the KNTU's pd.six_dof relative to this robot's size; PD at {CONTROL_RATE:g} Hz",
+            "with inverse-dynamics feedforward and the schema's default gains.",
+        ],
+        six_dof,
+    )
+    texts["tolerance.toml"] = loop.tolerance(
+        six_dof,
+        sizes.tolerance_samples,
+        radii(robot, "fixed")[TOLERANCE_RADII],
+        radii(robot, "moving")[TOLERANCE_RADII],
+    )
+    texts["cable_effects.toml"] = cable_effects_text(
+        name, float(robot.tension_max.max()), "pd_circle.toml", sizes.pd_duration
     )
     texts.update(workspace_scenarios(folder, robot, rel, sizes.workspace_points))
     return texts
@@ -349,11 +501,172 @@ def workspace_scenarios(
     return texts
 
 
+#: The radii of the suite's tolerance study: every third of the schema's defaults relative to
+#: the robot (:func:`bench.scenario.defaults.radii`).
+TOLERANCE_RADII = slice(0, None, 3)
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A robot's generated suite: file name -> scenario text, and for each check (a key of
+    :data:`CHECKS`) that could not be built, why."""
+
+    texts: dict[str, str]
+    reasons: dict[str, str]
+
+
+def suite(
+    folder: Path, robot_file: str | None = None, sizes: Sizes = FULL, name: str | None = None
+) -> Suite:
+    """The suite of :data:`bench.robots.checks.CHECKS` for the robot of ``folder/robot.toml``.
+
+    Args:
+        folder: the model folder.
+        robot_file: the ``robot.file`` the scenarios name, relative to where they are written
+            (the library's own path under :data:`LIBRARY_ROOT` when None).
+        sizes: the runs' durations and the workspace grid.
+        name: the robot's name in the descriptions (the folder's name when None).
+
+    Raises:
+        CdrpmError: the robot file is bad.
+    """
+    robot = load_robot(folder)
+    name = folder.name if name is None else name
+    rel = _robot_path(folder, robot_file)
+    cables = tomllib.loads((folder / "robot.toml").read_text()).get("cables", {})
+    reasons: dict[str, str] = {}
+    try:
+        texts = scenarios(folder, robot_file, sizes, name)
+    except CdrpmError as exc:  # no home balance: the checks that need it are not built
+        reasons = dict.fromkeys(NEEDS_BALANCE, str(exc))
+        texts = workspace_scenarios(folder, robot, rel, sizes.workspace_points)
+    if "pd_circle.toml" in texts:
+        if "stiffness" in cables:
+            ea = _stiffness(folder / "robot.toml", cables["stiffness"], robot.n_cables)
+            texts["elastic_free_vibration.toml"] = elastic_text(robot, ea, rel, sizes)
+        else:
+            reasons["elastic_free_vibration"] = (
+                "the robot's cables are rigid: its robot.toml gives no [cables] stiffness (EA)"
+            )
+    reasons.setdefault("pulleys", "the robot has no pulleys: its cables leave fixed anchors")
+    return Suite(texts, reasons)
+
+
+def cable_effects_text(name: str, tension_max: float, pd_file: str, window: float) -> str:
+    """The cable-effects study of a robot on its generated PD circle ``pd_file``, compared
+    over ``window`` [s] after as much of the PD's ramp (at most its 0.5 s), with the library's
+    cable rule: 6x19 steel wire rope breaking at five times ``tension_max`` [N], diameter
+    d = sqrt(tension_max / 100 N) mm, 0.004 d^2 kg/m, EA = 4.7e4 d^2 N."""
+    d2 = tension_max / 100.0  # d^2 [mm^2]
+    return "\n".join(
+        [
+            f"# Which cable model {name} needs: each cable effect against rigid massless cables.",
+            'kind = "cable_effects"',
+            'description = """',
+            f"Cable inertia, weight, elasticity and sag on {name}, each against rigid massless",
+            "cables: the static offset of the PD loop holding home and the largest pose",
+            "difference over its generated PD circle; the cables' string modes beside the",
+            "platform's modes.",
+            '"""',
+            f'pd_scenario = "{pd_file}"   # robot, gains, trajectory, pretension',
+            "",
+            "[cables]",
+            f"# 6x19 steel wire rope breaking at 5 x tension_max = {5 * tension_max:g} N: "
+            f"d = {math.sqrt(d2):.3g} mm",
+            f"density = {0.004 * d2:.3g}                        # kg/m, 0.004 d^2",
+            f"stiffness = {4.7e4 * d2:.3g}                       # N, EA = 4.7e4 d^2",
+            "",
+            "[window]",
+            f"start = {min(PD_RAMP, window)!r}                            # s, into the ramp",
+            f"duration = {window!r}                         # s",
+            "",
+        ]
+    )
+
+
+def _stiffness(path: Path, value: object, n: int) -> Array:
+    """(n,) EA [N] of ``[cables] stiffness`` in the robot file ``path``: one number for every
+    cable or one per cable, each finite and > 0.
+
+    Raises:
+        CdrpmError: naming the file and the field.
+    """
+    try:
+        ea = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise CdrpmError(
+            f"{path}: cables.stiffness: expected a number or {n} numbers [N], got {value!r}"
+        ) from None
+    if not np.all(np.isfinite(ea) & (ea > 0)):
+        raise CdrpmError(f"{path}: cables.stiffness: {value!r}, each EA must be finite and > 0 N")
+    return ea
+
+
+def elastic_text(robot: Robot, ea: Array, rel: str, sizes: Sizes) -> str:
+    """The free vibration on the robot's elastic cables of EA ``ea`` (n,) [N] (its robot
+    file's ``[cables] stiffness``): the winches held at the lengths that carry
+    the home balance's tensions at home, ``l0 = L / (1 + tau / EA)`` [m], released at rest
+    below home by a tenth of the smallest stretch (every cable stays taut); the reference by
+    DOP853, MuJoCo and Pinocchio by RK4 at the default step; compared to
+    :data:`PD_TOLERANCE_PER_METRE` of the frame's size, the measured frequencies to the modal
+    ones."""
+    tau = home_tensions(robot)
+    lengths = robot.cable_lengths(robot.home_position, robot.home_rotation)
+    l0 = lengths / (1.0 + tau / ea)
+    drop = 0.1 * float(np.min(lengths - l0))
+    size = float(np.linalg.norm(np.ptp(robot.frame_anchors, axis=0)))
+    start = robot.home_position - np.array([0.0, 0.0, drop])
+    return "\n".join(
+        [
+            "# Elastic cables, generated by bench.robots.library.",
+            'kind = "open_loop"',
+            'description = """',
+            "Free vibration on the robot's elastic cables: the winches held at the lengths that",
+            "carry the home balance's tensions at home, released at rest "
+            f"{drop:.3g} m below home (a",
+            "tenth of the smallest stretch: every cable stays taut); the frequencies measured",
+            "from each trajectory against the modal analysis.",
+            '"""',
+            'engines = { reference = { method = "DOP853", rtol = 1e-12, atol = 1e-14 }, '
+            'mujoco = {}, pinocchio = { method = "RK4" } }',
+            "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
+            "",
+            "[robot]",
+            f'file = "{rel}"',
+            f"cable_stiffness = {_list(ea)}   # N, EA: the robot file's [cables] stiffness",
+            "",
+            "[initial]",
+            f"position = {_list(start)}   # m",
+            f"rotation_vector = {_list(robot.home_rotation_vector)}   # rad",
+            "",
+            "[open_loop]",
+            f"unstretched_lengths = {_list(l0)}   # m: L / (1 + tau / EA) at home",
+            "",
+            "[time]",
+            f"duration = {_num(sizes.duration)}                           # s",
+            "sample_dt = 0.001                          # s",
+            "",
+            "[comparison]",
+            f"# {PD_TOLERANCE_PER_METRE:g} m per metre of frame ({size:.3g} m), every cable taut",
+            f"position_tolerance = {PD_TOLERANCE_PER_METRE * size:.3g}            # m",
+            f"orientation_tolerance = {PD_TOLERANCE_PER_METRE * 2:.3g}        # rad",
+            "",
+        ]
+    )
+
+
 def library_folders(root: Path = MODELS_ROOT) -> list[Path]:
     """Model folders imported from CASPR (a ``robot.toml`` beside a ``caspr/`` folder of
     sources), sorted. The preset's folder (``kntu_cdrpm``) has a ``robot.toml`` too, but its
     scenarios are the paper's (``open_loop``, ``pd``, ``workspace``, ``tolerance``)."""
     return sorted(p.parent for p in root.glob("*/robot.toml") if (p.parent / "caspr").is_dir())
+
+
+def library_scenarios(folder: Path) -> dict[str, str]:
+    """File name -> text of the library's own scenarios of one model folder: its suite's
+    checks of :data:`bench.robots.checks.LIBRARY_CHECKS`, with the library's robot path."""
+    texts = suite(folder).texts
+    return {f: t for f, t in texts.items() if f.removesuffix(".toml") in LIBRARY_CHECKS}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -363,7 +676,7 @@ def main(argv: list[str] | None = None) -> int:
     for folder in library_folders():
         out = LIBRARY_ROOT / folder.name
         out.mkdir(parents=True, exist_ok=True)
-        for fname, text in scenarios(folder).items():
+        for fname, text in library_scenarios(folder).items():
             (out / fname).write_text(text)
             print(out / fname)
     return 0

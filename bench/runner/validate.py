@@ -6,64 +6,49 @@
 
 The suite, written to ``DIR/scenarios/<robot>/`` (``<robot>``: the robot file's name, made
 file-safe) by the generator of the robot library
-(:mod:`bench.robots.library`, relative to the robot's size, weight and limits):
+(:func:`bench.robots.library.suite`, relative to the robot's size, weight and limits), holds
+the checks of :data:`bench.robots.library.CHECKS`:
 
 * ``static_balance``, ``free_vibration`` (open loop, every engine against the reference);
-* ``pd_circle`` (the joint-space PD on every engine);
+* ``pd_circle``, ``pd_six_dof`` (the joint-space PD on every engine);
 * ``workspace_gravity``, ``workspace_box`` (the capacity margin against the LP);
 * ``cable_effects`` (inertia, weight, elasticity and sag of the cables, each against rigid
-  massless cables, on the PD circle; cable data by the library's steel-rope rule).
+  massless cables, on the PD circle; cable data by the library's steel-rope rule);
+* ``elastic_free_vibration`` (the robot's own elastic cables, when its robot file gives an
+  EA: every engine, and the measured frequencies against the modal analysis);
+* ``pulleys`` (when the robot has pulleys);
+* ``tolerance`` (a short assembly-tolerance study on the six-DOF loop, the compiled sweep
+  against MuJoCo on a subset of draws).
 
 It runs like ``cdrpm-bench run`` into ``DIR/results/`` and judges each check in
 ``DIR/validation.json``: ``{"robot", "quick", "verdicts"}``, each verdict ``{check, status,
 figure, bound, unit, reason}`` with ``status`` one of ``pass``, ``fail``, ``not run`` (a check
 whose run fails with an error is a ``fail``, its reason the error's line). A check
-the suite cannot build for the robot (no tensions within its limits hold the platform at home:
-the checks of :data:`NEEDS_BALANCE`) is ``not run``, with the reason.
+the suite cannot build for the robot is ``not run``, with the reason: no tensions within its
+limits hold the platform at home (the checks of :data:`bench.robots.library.NEEDS_BALANCE`),
+rigid cables (the elastic check), no pulleys.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from bench.robots.caspr import import_caspr
+from bench.robots.checks import CHECKS, ENGINE_FREE
 from bench.robots.folders import MODELS_ROOT
-from bench.robots.library import (
-    FULL,
-    PD_RAMP,
-    QUICK,
-    load_robot,
-    scenarios,
-    workspace_scenarios,
-)
+from bench.robots.library import FULL, QUICK, load_robot, suite
 from bench.robots.mjcf import model_name
 from bench.runner.exits import RuntimeFailure
 from bench.runner.jobs import run_scenarios
 from bench.runner.plan import check_jobs
+from bench.scenario import load_scenario
 from bench.store.results import write_atomic
-from cdrpm_ref import CdrpmError, Robot
+from cdrpm_ref import CdrpmError
 
-#: The checks of the suite, in order: file stem -> what it checks.
-CHECKS = {
-    "static_balance": "the platform held at home by the QP tensions stays put, every engine",
-    "free_vibration": "released below home under those tensions, every engine agrees",
-    "pd_circle": "the joint-space PD tracks a circle about home, every engine agrees",
-    "workspace_gravity": "capacity margin and LP agree pose by pose, under gravity",
-    "workspace_box": "capacity margin and LP agree pose by pose, under a wrench box",
-    "cable_effects": "each cable effect against rigid massless cables, within its bounds",
-}
-#: Checks that run no engine of the registry (the workspaces' two methods; the cable-effects
-#: study's own reference runs): ``--engine`` does not select them.
-ENGINE_FREE = ("workspace_gravity", "workspace_box", "cable_effects")
-#: Checks that need the home balance: the generator computes the QP tensions at home before
-#: it writes any of them (the open loops run on them, the PD circle and the cable-effects
-#: study on it start from home).
-NEEDS_BALANCE = ("static_balance", "free_vibration", "pd_circle", "cable_effects")
 #: The record of the verdicts in the output folder.
 VALIDATION_FILE = "validation.json"
 
@@ -112,47 +97,15 @@ def resolve(robot: str, out: Path) -> Target:
     raise CdrpmError(f"ROBOT: {robot}: no such file or folder, and no library robot ({known})")
 
 
-def cable_effects_text(name: str, tension_max: float, pd_file: str, window: float) -> str:
-    """The cable-effects study of a robot on its generated PD circle ``pd_file``, compared
-    over ``window`` [s] after as much of the PD's ramp (at most its 0.5 s), with the library's
-    cable rule: 6x19 steel wire rope breaking at five times ``tension_max`` [N], diameter
-    d = sqrt(tension_max / 100 N) mm, 0.004 d^2 kg/m, EA = 4.7e4 d^2 N."""
-    d2 = tension_max / 100.0  # d^2 [mm^2]
-    return "\n".join(
-        [
-            f"# Which cable model {name} needs: each cable effect against rigid massless cables.",
-            'kind = "cable_effects"',
-            'description = """',
-            f"Cable inertia, weight, elasticity and sag on {name}, each against rigid massless",
-            "cables: the static offset of the PD loop holding home and the largest pose",
-            "difference over its generated PD circle; the cables' string modes beside the",
-            "platform's modes.",
-            '"""',
-            f'pd_scenario = "{pd_file}"   # robot, gains, trajectory, pretension',
-            "",
-            "[cables]",
-            f"# 6x19 steel wire rope breaking at 5 x tension_max = {5 * tension_max:g} N: "
-            f"d = {math.sqrt(d2):.3g} mm",
-            f"density = {0.004 * d2:.3g}                        # kg/m, 0.004 d^2",
-            f"stiffness = {4.7e4 * d2:.3g}                       # N, EA = 4.7e4 d^2",
-            "",
-            "[window]",
-            f"start = {min(PD_RAMP, window)!r}                            # s, into the ramp",
-            f"duration = {window!r}                         # s",
-            "",
-        ]
-    )
-
-
 def write_suite(
-    target: Target, robot: Robot, name: str, out: Path, quick: bool
+    target: Target, name: str, out: Path, quick: bool
 ) -> tuple[list[Path], dict[str, str]]:
-    """Write the suite's scenario files into ``out/scenarios/<name>/``.
+    """Write the suite's scenario files (:func:`bench.robots.library.suite`) into
+    ``out/scenarios/<name>/``.
 
     Args:
         target: the robot's model folder.
-        robot: the robot of its ``robot.toml``.
-        name: the suite's folder and id prefix.
+        name: the suite's folder, id prefix and the robot's name in the descriptions.
         out: the output folder.
         quick: the library's quick sizes instead of its full ones.
 
@@ -162,22 +115,12 @@ def write_suite(
     folder = out / "scenarios" / name
     folder.mkdir(parents=True, exist_ok=True)
     robot_file = os.path.relpath(target.folder / "robot.toml", folder)
-    sizes = QUICK if quick else FULL
-    reasons: dict[str, str] = {}
-    try:
-        texts = scenarios(target.folder, robot_file, sizes)
-    except CdrpmError as exc:  # no home balance: the checks that need it are not run
-        reasons = dict.fromkeys(NEEDS_BALANCE, str(exc))
-        texts = workspace_scenarios(target.folder, robot, robot_file, sizes.workspace_points)
-    if "pd_circle.toml" in texts:
-        texts["cable_effects.toml"] = cable_effects_text(
-            name, float(robot.tension_max.max()), "pd_circle.toml", sizes.pd_duration
-        )
+    built = suite(target.folder, robot_file, QUICK if quick else FULL, name)
     written = []
-    for file, text in texts.items():
+    for file, text in built.texts.items():
         write_atomic(folder / file, text)
         written.append(folder / file)
-    return written, reasons
+    return written, built.reasons
 
 
 def verdict(check: str, summary: dict[str, Any] | None, reason: str | None) -> dict[str, Any]:
@@ -212,6 +155,7 @@ def validate(
     quick: bool = False,
     fresh: bool = False,
     jobs: int = 1,
+    checks: list[str] | None = None,
 ) -> tuple[int, dict[str, Any]]:
     """Build, run and judge the suite of ``robot`` into ``out`` (module docstring).
 
@@ -222,6 +166,8 @@ def validate(
         quick: shorter runs and a coarser workspace grid (``--quick``).
         fresh: ignore stored runs.
         jobs: worker processes.
+        checks: run only these checks (``--check``, keys of
+            :data:`bench.robots.library.CHECKS`), or None for all; the others read not run.
 
     Returns:
         The exit status (that of ``run``: 0 every check that ran passed, 1 one failed) and the
@@ -234,7 +180,19 @@ def validate(
     target = resolve(robot, out)
     model = load_robot(target.folder)
     name = model_name(model.name)  # the suite's folder and id prefix, file-safe
-    files, reasons = write_suite(target, model, name, out, quick)
+    files, reasons = write_suite(target, name, out, quick)
+    if checks is not None:
+        unknown = sorted(set(checks) - set(CHECKS))
+        if unknown:
+            raise CdrpmError(f"--check: {', '.join(unknown)}: expected one of {', '.join(CHECKS)}")
+        reasons.update({c: "not selected (--check)" for c in CHECKS if c not in checks})
+    files = [f for f in files if f.stem not in reasons]
+    for file in list(files):  # a check the bench refuses for this robot is not run, with why
+        try:
+            load_scenario(file)
+        except CdrpmError as exc:
+            reasons[file.stem] = f"the bench cannot run it on this robot: {exc}"
+            files.remove(file)
     # --engine selects the engines of the checks that compare engines; the others run as they are
     status, errors = 0, {}
     free = [f for f in files if f.stem in ENGINE_FREE]
