@@ -34,7 +34,13 @@ from numba import prange
 
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.kernels.control import _control_block, _tables
-from cdrpm_ref.kernels.data import BatchClosedLoop, BatchGeometry, BatchResult, kernel_array
+from cdrpm_ref.kernels.data import (
+    BatchClosedLoop,
+    BatchGeometry,
+    BatchResult,
+    kernel_array,
+    straight_cables,
+)
 from cdrpm_ref.kernels.lanes import (
     _ROWS,
     LANES,
@@ -376,6 +382,7 @@ def law_table(
         CdrpmError: per-cable tension limits, or cable weight (which the kernel has not).
     """
     robot = model.robot
+    straight_cables(robot, "the compiled law table")
     if robot.cable_weight:
         raise CdrpmError("robot.cable_weight: true, but the compiled law table has no cable weight")
     tmin, tmax = robot.scalar_limits("robot.tension_min")

@@ -16,7 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
-from cdrpm_ref.kernels.data import kernel_array
+from cdrpm_ref.kernels.data import kernel_array, straight_cables
 from cdrpm_ref.kernels.sample import derivative as _derivative
 from cdrpm_ref.rigid.dynamics import STATE_SIZE, Model
 from cdrpm_ref.rotation import Array
@@ -28,8 +28,13 @@ KernelInputs = tuple[Array, Array, float, Array, float, float, Array]
 
 
 def kernel_inputs(model: Model) -> KernelInputs:
-    """A model's robot and cable model as the compiled kernels take them."""
+    """A model's robot and cable model as the compiled kernels take them.
+
+    Raises:
+        CdrpmError: the robot's cables run over pulleys (the kernels take straight cables).
+    """
     robot = model.robot
+    straight_cables(robot, "the compiled model")
     return (
         np.array(robot.frame_anchors, dtype=float, order="C"),
         np.array(robot.platform_anchors, dtype=float, order="C"),

@@ -130,6 +130,12 @@ class Model:
         object.__setattr__(self, "gravity", g)
         if self.cable_model not in KAPPA:
             raise CdrpmError(f"cable_model: {self.cable_model!r}, expected one of {list(KAPPA)}")
+        if self.robot.pulleys is not None and self.robot.cable_density > 0.0:
+            raise CdrpmError(
+                f"cable_density: {self.robot.cable_density:g} kg/m on cables over pulleys, whose "
+                "mass this model does not take (the bar pivots at a fixed frame anchor); "
+                "cables over pulleys are massless here (cable_density = 0)"
+            )
 
     @property
     def kappa(self) -> float:

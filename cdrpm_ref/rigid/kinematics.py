@@ -13,6 +13,7 @@ The wrench [N; N m] the tensions apply at G, in A, is ``-J^T @ tau``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,9 +30,10 @@ class CableGeometry:
 
     Attributes:
         E: (n, 3) platform anchors relative to G [m].
-        s: (n, 3) cable vectors A_i -> B_i [m].
-        length: (n,) cable lengths [m].
-        u: (n, 3) unit vectors A_i -> B_i.
+        s: (n, 3) cable vectors A_i -> B_i [m]; over a pulley, the free segment P_i -> B_i
+            from the exit point (:func:`cdrpm_ref.rigid.pulley.pulley_geometry`).
+        length: (n,) cable lengths [m]; over a pulley, counted from F_i, wrap included.
+        u: (n, 3) unit vectors along s (A_i -> B_i, or P_i -> B_i).
     """
 
     E: Array
@@ -85,6 +87,35 @@ def forward_kinematics(
     Returns:
         ``(position [m], rotation B->A)`` minimising the squared length residuals.
     """
+    return forward_kinematics_of(
+        lambda p, rot: cable_geometry(frame_anchors, platform_anchors, p, rot),
+        lengths,
+        guess_position,
+        guess_rotation,
+        tol,
+    )
+
+
+def forward_kinematics_of(
+    geometry: Callable[[Array, Array], CableGeometry],
+    lengths: Array,
+    guess_position: Array,
+    guess_rotation: Array,
+    tol: float = 1e-13,
+) -> tuple[Array, Array]:
+    """Pose from cable lengths by Levenberg-Marquardt, for any cable geometry.
+
+    Args:
+        geometry: the cables at a pose, ``geometry(position [m], rotation B -> A)``; its
+            lengths [m] are matched and :func:`jacobian_from_geometry` of it is their Jacobian.
+        lengths: (n,) measured cable lengths [m].
+        guess_position: (3,) initial position of G in A [m].
+        guess_rotation: (3, 3) initial rotation B -> A.
+        tol: tolerance on the residual and step [m].
+
+    Returns:
+        ``(position [m], rotation B->A)`` minimising the squared length residuals.
+    """
     from scipy.optimize import least_squares
 
     r0 = np.asarray(guess_rotation, dtype=float)
@@ -96,13 +127,13 @@ def forward_kinematics(
 
     def residual(x: Array) -> Array:
         p, rot = pose(x)
-        return cable_geometry(frame_anchors, platform_anchors, p, rot).length - lengths
+        return geometry(p, rot).length - lengths
 
     def jac(x: Array) -> Array:
         # dL = J [dp; dtheta] for a small world-frame rotation; exact at x[3:] = 0 and a
         # good approximation nearby, which is all Levenberg-Marquardt needs.
         p, rot = pose(x)
-        return jacobian_from_geometry(cable_geometry(frame_anchors, platform_anchors, p, rot))
+        return jacobian_from_geometry(geometry(p, rot))
 
     x0 = np.concatenate([np.asarray(guess_position, dtype=float), np.zeros(3)])
     sol = least_squares(residual, x0, jac=jac, method="lm", xtol=tol, ftol=tol, gtol=tol)

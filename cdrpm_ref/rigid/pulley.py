@@ -330,6 +330,49 @@ def pulley_cables(
     return PulleyCables(wrap=wrap(pulleys, pos[..., None, :] + big_e), E=big_e)
 
 
+def pulley_geometry(cables: PulleyCables) -> CableGeometry:
+    """The cables over their pulleys as the robot's :class:`CableGeometry`, in frame A.
+
+    ``E`` the anchors relative to G [m], ``s = B - P`` the free segments from the exit points
+    [m], ``length`` the lengths counted from F, ``R theta + |B - P|`` [m], and ``u`` the unit
+    vectors P -> B; shapes (..., n, 3) and (..., n). The point model's Jacobian of this
+    geometry (:func:`cdrpm_ref.rigid.kinematics.jacobian_from_geometry`) is the pulley
+    Jacobian, and the tension pulls the platform along ``-u``.
+    """
+    w = cables.wrap
+    return CableGeometry(E=cables.E, s=w.anchor - w.exit, length=w.length, u=w.u)
+
+
+def direction_gradient(pulleys: Pulleys, got: Wrap) -> Array:
+    """(..., n, 3, 3) derivative of each free segment's direction u with respect to its
+    anchor B [1/m], the exit point and the swivel following B.
+
+    In the pulley plane the tangent turns as a free segment about P would: ``n n^T / d``,
+    with ``n = -sin(theta) v + cos(theta) w`` the in-plane normal to u and ``d = |B - P|``.
+    Across the plane, moving B by ``delta`` along ``b = v x w`` swivels the plane by
+    ``delta / p`` (p the distance of B from the swivel axis), which turns ``u = cos(theta) v
+    + sin(theta) w`` by ``sin(theta) delta / p`` along b: ``(sin(theta) / p) b b^T``. At
+    R = 0 both terms make the point model's ``(I - u u^T) / d``. Frames: A.
+
+    Args:
+        pulleys: the n pulleys.
+        got: their wraps (:func:`wrap`) at one or many poses.
+
+    Returns:
+        The symmetric gradients, one per cable and pose.
+    """
+    v = np.broadcast_to(pulleys.cable_entry_vector, got.u.shape)
+    w = got.swivel
+    sine = np.einsum("...i,...i->...", got.u, w)
+    cosine = np.einsum("...i,...i->...", got.u, v)
+    normal = cosine[..., None] * w - sine[..., None] * v
+    binormal = cross(v, w)
+    perp = np.einsum("...i,...i->...", got.anchor - pulleys.fixed_location, w)
+    in_plane = np.einsum("...i,...j->...ij", normal, normal) / got.free_length[..., None, None]
+    across = np.einsum("...i,...j->...ij", binormal, binormal) * (sine / perp)[..., None, None]
+    return np.asarray(in_plane + across)
+
+
 def pulley_jacobian(cables: PulleyCables) -> Array:
     """(..., n, 6) Jacobian of the lengths counted from F, ``dl/dt = J [v_G; omega]``.
 

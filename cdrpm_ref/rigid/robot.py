@@ -15,8 +15,14 @@ from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.kinematics import (
     CableGeometry,
     cable_geometry,
-    forward_kinematics,
+    forward_kinematics_of,
     jacobian_from_geometry,
+)
+from cdrpm_ref.rigid.pulley import (
+    Pulleys,
+    direction_gradient,
+    pulley_cables,
+    pulley_geometry,
 )
 from cdrpm_ref.rotation import Array, quat_to_matrix, rotvec_to_quat
 
@@ -100,6 +106,7 @@ class Robot:
     home_rotation_vector: Array = field(default_factory=lambda: np.zeros(3))
     name: str = field(default="custom", compare=False)
     cable_weight: bool = False
+    pulleys: Pulleys | None = None
 
     def __post_init__(self) -> None:
         fa = _array("frame_anchors", self.frame_anchors)
@@ -154,7 +161,17 @@ class Robot:
         for i, j in itertools.combinations(range(n), 2):
             if np.allclose(pairs[i], pairs[j], atol=1e-9, rtol=0):
                 raise CdrpmError(f"frame_anchors/platform_anchors: cables {i} and {j} coincide")
-        geo = cable_geometry(fa, pa, home_p, home_rot)
+        if self.pulleys is not None:
+            if not isinstance(self.pulleys, Pulleys):
+                raise CdrpmError(f"pulleys: {type(self.pulleys).__name__}, expected Pulleys")
+            if self.pulleys.count != n:
+                raise CdrpmError(f"pulleys: {self.pulleys.count} pulleys for {n} cables")
+            try:
+                geo = pulley_geometry(pulley_cables(self.pulleys, pa, home_p, home_rot))
+            except CdrpmError as exc:
+                raise CdrpmError(f"pulleys: at the home pose, {exc}") from None
+        else:
+            geo = cable_geometry(fa, pa, home_p, home_rot)
         zero = geo.length < 1e-9
         if np.any(zero):
             raise CdrpmError(
@@ -231,8 +248,32 @@ class Robot:
         return int(self.frame_anchors.shape[0])
 
     def geometry(self, position: Array, rotation: Array) -> CableGeometry:
-        """Cable vectors at a pose (position of G in A [m], rotation B -> A)."""
-        return cable_geometry(self.frame_anchors, self.platform_anchors, position, rotation)
+        """Cable vectors at a pose (position of G in A [m], rotation B -> A), or at a stack of
+        poses ((N, 3), (N, 3, 3)).
+
+        The one place the cables' geometry is computed: straight from ``frame_anchors``
+        (eq. 2), or over the pulleys (:func:`cdrpm_ref.rigid.pulley.pulley_geometry`: lengths
+        counted from F, free segments from the exit points).
+
+        Raises:
+            CdrpmError: with pulleys, an anchor on a swivel axis or inside a pulley.
+        """
+        if self.pulleys is None:
+            return cable_geometry(self.frame_anchors, self.platform_anchors, position, rotation)
+        cables = pulley_cables(self.pulleys, self.platform_anchors, position, rotation)
+        return pulley_geometry(cables)
+
+    def direction_gradients(self, position: Array, rotation: Array) -> Array:
+        """(n, 3, 3) derivatives du_i/dB_i [1/m] of the cables' unit vectors with respect to
+        their platform anchors, in A, at a pose (position of G in A [m], rotation B -> A):
+        ``(I - u u^T) / L`` for straight cables, and over a pulley the exit point and swivel
+        following the anchor (:func:`cdrpm_ref.rigid.pulley.direction_gradient`)."""
+        if self.pulleys is None:
+            geo = self.geometry(position, rotation)
+            uu = np.einsum("...i,...j->...ij", geo.u, geo.u)
+            return np.asarray((np.eye(3) - uu) / geo.length[..., None, None])
+        cables = pulley_cables(self.pulleys, self.platform_anchors, position, rotation)
+        return direction_gradient(self.pulleys, cables.wrap)
 
     def cable_lengths(self, position: Array, rotation: Array) -> Array:
         """(n,) cable lengths [m] at a pose, eq. (2)."""
@@ -287,8 +328,8 @@ class Robot:
         guess_position: Array | None = None,
         guess_rotation: Array | None = None,
     ) -> tuple[Array, Array]:
-        """Pose (position [m], rotation B -> A) from cable lengths [m], from a guess
-        (the home pose by default)."""
+        """Pose (position [m], rotation B -> A) from cable lengths [m] (counted from the
+        pulleys' F when the robot has pulleys), from a guess (the home pose by default)."""
         gp = self.home_position if guess_position is None else guess_position
         gr = self.home_rotation if guess_rotation is None else guess_rotation
-        return forward_kinematics(self.frame_anchors, self.platform_anchors, lengths, gp, gr)
+        return forward_kinematics_of(self.geometry, lengths, gp, gr)

@@ -19,14 +19,16 @@ from cdrpm_ref.rotation import Array, skew
 
 
 def geometric_stiffness(robot: Robot, position: Array, rotation: Array, tensions: Array) -> Array:
-    """(6, 6) stiffness ``K = -d(-J^T tau)/d[g; theta]`` at a pose, tensions [N] constant."""
+    """(6, 6) stiffness ``K = -d(-J^T tau)/d[g; theta]`` at a pose, tensions [N] constant;
+    over pulleys the exit points and swivels follow the anchors
+    (:meth:`cdrpm_ref.rigid.robot.Robot.direction_gradients`)."""
     geo = robot.geometry(position, rotation)
+    gradients = robot.direction_gradients(position, rotation)
     tau = np.asarray(tensions, dtype=float)
-    eye = np.eye(3)
     k = np.zeros((6, 6))
     for i in range(robot.n_cables):
-        u, e, length = geo.u[i], geo.E[i], geo.length[i]
-        p_perp = (eye - np.outer(u, u)) / length
+        u, e = geo.u[i], geo.E[i]
+        p_perp = gradients[i]  # du/dB_i: (I - u u^T) / L for a straight cable
         se, su = skew(e), skew(u)
         k[:3, :3] += tau[i] * p_perp
         k[:3, 3:] -= tau[i] * p_perp @ se
