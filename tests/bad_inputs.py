@@ -454,6 +454,76 @@ CASES += [
     ("cable of zero length", "open_loop", {"initial.position": [0.9, 1.9, 0.9]}, [], "cable 1"),
     ("grid of 1e8 + 1 poses", "grid just over 1e8", {}, [], "even with allow_large"),
 ]
+
+# a pulley at each of the preset's frame anchors, the cable arriving vertically from outside the
+# frame; massless cables (cables over pulleys carry no mass)
+_CORNERS = [[x, y, z] for x in (1.0, -1.0) for y in (2.0, -2.0) for z in (1.0, -1.0)]
+_PULLEYS: dict[str, Any] = {
+    "robot.cable_density": 0.0,
+    "robot.pulley_fixed_locations": _CORNERS,
+    "robot.pulley_entry_vectors": [[0.0, 0.0, -c[2]] for c in _CORNERS],
+    "robot.pulley_radii": 0.02,
+}
+
+
+def _pulleys(**change: Any) -> dict[str, Any]:
+    return {**_PULLEYS, **{k.replace("__", "."): v for k, v in change.items()}}
+
+
+CASES += [
+    ("pulley radius zero", "open_loop", _pulleys(robot__pulley_radii=0.0), [],
+     "robot.pulley_radii: cable 0"),
+    (
+        "pulley radius negative",
+        "open_loop",
+        _pulleys(robot__pulley_radii=[0.02, 0.02, -0.01, 0.02, 0.02, 0.02, 0.02, 0.02]),
+        [],
+        "robot.pulley_radii: cable 2: must be a finite length > 0 m",
+    ),
+    (
+        "pulley entry vector zero",
+        "open_loop",
+        _pulleys(robot__pulley_entry_vectors=[[0.0, 0.0, 0.0]] + [[0.0, 0.0, 1.0]] * 7),
+        [],
+        "robot.pulley_entry_vectors: cable 0: zero length",
+    ),
+    (
+        "pulley radii missing",
+        "open_loop",
+        _pulleys(robot__pulley_radii=DELETE),
+        [],
+        "robot.pulley_radii: missing",
+    ),
+    (
+        "anchor on a swivel axis at home",
+        "open_loop",
+        _pulleys(robot__pulley_entry_vectors=[[-0.9, -1.9, -0.9]] + [[0.0, 0.0, 1.0]] * 7),
+        [],
+        "robot.pulley_fixed_locations: at the home pose, cable 0",
+    ),
+    (
+        "anchor on a swivel axis at the initial pose",
+        "open_loop",
+        _pulleys(initial__position=[0.9, 1.9, 0.0]),
+        [],
+        "initial.position: at the initial pose, cable 0 (anchor B = (1, 2, 0.1) m): on the "
+        "swivel axis",
+    ),
+    (
+        "anchor inside a pulley at the initial pose",
+        "open_loop",
+        _pulleys(robot__pulley_radii=0.5, initial__position=[1.2, 1.9, 0.9]),
+        [],
+        "initial.position: at the initial pose, cable 0 (anchor B = (1.3, 2, 1) m): on or "
+        "inside its pulley's circle",
+    ),
+    ("pulleys with cable mass", "open_loop", _pulleys(robot__cable_density=0.007), [],
+     "robot.cable_density: 0.007 kg/m over pulleys"),
+    ("pulleys on reference RK4", "open_loop", _pulleys(engines=DELETE, **{
+        "engines.reference.method": "RK4"}), [], "engines.reference.method"),
+    ("pulleys in a tolerance study", "tolerance", _pulleys(), [],
+     'robot.pulley_fixed_locations: pulleys with kind = "tolerance"'),
+]  # fmt: skip
 # ======================================================================================
 
 

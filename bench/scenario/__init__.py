@@ -38,7 +38,7 @@ from cdrpm_ref.rotation import Array, rotvec_to_quat
 from .cable_effects import load_cable_effects
 from .defaults import ORIENTATION_TOLERANCE, position_tolerance
 from .elastic import check_elastic, check_step_study, read_cables
-from .geometry import geometry_warnings, refuse_zero_cables
+from .geometry import geometry_warnings, refuse_pulleys, refuse_zero_cables
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -210,6 +210,7 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
     tensions: Array | None = None
     unstretched: Array | None = None
     cables = read_cables(top, robot)
+    refuse_pulleys(top, robot, kind, cables is not None, engine_settings)
     catenary = "reference" in engines and engine_settings["reference"]["cable_model"] == "catenary"
     if catenary and cables is None:  # the catenary needs the cables' EA
         raise top.error(

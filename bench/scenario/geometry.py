@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array, quat_to_matrix, rotvec_to_quat
 
@@ -122,14 +123,18 @@ def geometry_warnings(
 def refuse_zero_cables(
     top: Table, robot: Robot, position: Array, rotation_vector: Array, key: str
 ) -> None:
-    """Refuse an initial pose at which a cable has zero length (no direction).
+    """Refuse an initial pose at which a cable has zero length (no direction), or, over
+    pulleys, a platform anchor on its pulley's swivel axis or on or inside its pulley.
 
     Raises:
         ScenarioError: naming ``key`` and the first such cable.
     """
     rotation = quat_to_matrix(rotvec_to_quat(rotation_vector))
     with np.errstate(invalid="ignore", divide="ignore"):  # the directions of such cables
-        lengths = robot.cable_lengths(np.asarray(position), rotation)
+        try:
+            lengths = robot.cable_lengths(np.asarray(position), rotation)
+        except CdrpmError as exc:  # over pulleys: an anchor on a swivel axis or in a pulley
+            raise top.error(key, f"at the initial pose, {exc}") from None
     short = np.flatnonzero(lengths <= COINCIDENT * _size(robot))
     if short.size:
         k = int(short[0])
@@ -138,3 +143,43 @@ def refuse_zero_cables(
             f"cable {k + 1} has length {lengths[k]:.3g} m at the initial pose (its platform "
             "anchor on its frame anchor): it has no direction to pull along",
         )
+
+
+#: The scenario kinds that run a robot with pulleys (the others run compiled kernels).
+PULLEY_KINDS = ("open_loop",)
+
+
+def refuse_pulleys(
+    top: Table, robot: Robot, kind: str, elastic: bool, settings: dict[str, dict[str, object]]
+) -> None:
+    """Refuse what a robot with pulleys cannot run: another kind than the open loop (the
+    closed loops and studies run compiled kernels of straight cables), elastic cables, cable
+    mass (the cable is massless over its pulley), the reference and Pinocchio engines' compiled
+    RK4.
+
+    Raises:
+        ScenarioError: naming the key, when the robot has pulleys.
+    """
+    if robot.pulleys is None:
+        return
+    key = "robot.pulley_fixed_locations"
+    if kind not in PULLEY_KINDS:
+        raise top.error(
+            key,
+            f'pulleys with kind = "{kind}": its compiled kernels take straight cables from '
+            f"fixed frame anchors (pulleys run in kind = {' or '.join(PULLEY_KINDS)})",
+        )
+    if elastic:
+        raise top.error("robot.cable_stiffness", "elastic cables over pulleys are not modelled")
+    if robot.cable_density > 0.0:
+        raise top.error(
+            "robot.cable_density",
+            f"{robot.cable_density:g} kg/m over pulleys: the cable's mass on its free segment "
+            "is not modelled, cables over pulleys are massless (cable_density = 0)",
+        )
+    for engine, kernel in (("reference", "the compiled model"), ("pinocchio", "compiled stages")):
+        if settings[engine]["method"] == "RK4":
+            raise top.error(
+                f"engines.{engine}.method",
+                f'"RK4" runs {kernel} of straight cables, not over pulleys (use DOP853)',
+            )

@@ -55,6 +55,10 @@ DEFAULT_RADII: tuple[float, ...] = RADII_PRESET
 #: 0.005 degree [rad], the paper's orientation precision target.
 PAPER_ORIENTATION_TARGET = math.radians(0.005)
 
+#: The ``[robot]`` keys of swivelling pulleys (CASPR's ``base_rotating_pulley``), all three
+#: or none: F (n, 3) in A [m], the cable's direction of travel into F (n, 3), R [m] (one or n).
+PULLEY_KEYS: tuple[str, ...] = ("pulley_fixed_locations", "pulley_entry_vectors", "pulley_radii")
+
 #: Bisection steps of the ATS search between the last passing and first failing radius: the
 #: radius is then known within (r_hi / r_lo)^(1 / 2^6), 1.5 % for a 1-2-5 grid.
 BISECTIONS = 6

@@ -24,6 +24,7 @@ from bench.scenario.desired import RAMPS, TRAJECTORY_TYPES, SinusoidTrajectory
 from bench.scenario.inputs import read_toml
 from bench.scenario.limits import check_grid_points
 from cdrpm_ref.errors import CdrpmError
+from cdrpm_ref.rigid.pulley import Pulleys
 from cdrpm_ref.rigid.robot import PAIRINGS, Robot
 from cdrpm_ref.rotation import Array
 from cdrpm_ref.workspaces.geometric import CRITERIA
@@ -31,6 +32,7 @@ from cdrpm_ref.workspaces.geometric import CRITERIA
 from .schema import (
     ENGINES,
     PAPER_ORIENTATION_TARGET,
+    PULLEY_KEYS,
     Comparison,
     PdController,
     TimeGrid,
@@ -55,6 +57,7 @@ _ROBOT_KEYS = (
     "name",
     "cable_stiffness",
     "cable_damping",
+    *PULLEY_KEYS,
 )
 
 
@@ -171,6 +174,49 @@ def _robot_file(table: Table, folder: Path | None) -> tuple[str, dict[str, Any]]
     return str(path), base
 
 
+#: The pulley model's field names (:class:`cdrpm_ref.rigid.pulley.Pulleys`) -> the ``[robot]``
+#: keys that give them; the robot's own ``pulleys`` field is their placement.
+_PULLEY_FIELDS = {
+    "fixed_location": "pulley_fixed_locations",
+    "cable_entry_vector": "pulley_entry_vectors",
+    "pulley_radius": "pulley_radii",
+    "pulleys": "pulley_fixed_locations",
+}
+
+
+def _pulley_key(message: str) -> tuple[str, str]:
+    """The ``[robot]`` key a pulley model's message is about, and the message."""
+    for name, key in _PULLEY_FIELDS.items():
+        for head in (name + ": ", name + " of "):
+            if message.startswith(head):
+                return key, message.removeprefix(head)
+    return "", message
+
+
+def _read_pulleys(table: Table) -> Pulleys | None:
+    """The pulleys of a ``[robot]`` table (all three keys, or none), or None."""
+    given = [k for k in PULLEY_KEYS if table.has(k)]
+    if not given:
+        return None
+    for k in PULLEY_KEYS:
+        if not table.has(k):
+            raise table.error(k, f"missing: {given[0]} is given, and a pulley needs all of "
+                              f"{', '.join(PULLEY_KEYS)}")  # fmt: skip
+    locations = table.rows("pulley_fixed_locations", 3)
+    vectors = table.rows("pulley_entry_vectors", 3)
+    raw = table.data["pulley_radii"]
+    radii = (
+        table.vector("pulley_radii")
+        if isinstance(raw, list)
+        else table.number("pulley_radii", unit="m")
+    )
+    try:
+        return Pulleys(locations, vectors, radii)
+    except CdrpmError as exc:
+        key, problem = _pulley_key(str(exc))
+        raise table.error(key or "pulley_fixed_locations", problem) from None
+
+
 def _build_robot(table: Table) -> Robot:
     """The robot of a ``[robot]`` table (no ``file`` key), built and validated."""
     table.expect(*_ROBOT_KEYS)
@@ -217,6 +263,9 @@ def _build_robot(table: Table) -> Robot:
         if problem is not None:
             raise table.error("name", problem)
     table.used.update({"name", "cable_stiffness", "cable_damping"})  # read by read_cables
+    pulleys = _read_pulleys(table)
+    if pulleys is not None:
+        args["pulleys"] = pulleys
     table.finish()
     try:
         if preset == "kntu_cdrpm":
@@ -224,6 +273,8 @@ def _build_robot(table: Table) -> Robot:
         return Robot(**args)
     except CdrpmError as exc:
         field, _, problem = str(exc).partition(": ")
+        if field == "pulleys":
+            field = _PULLEY_FIELDS[field]
         raise ScenarioError(table.file, f"robot.{field}", problem or str(exc)) from None
 
 
