@@ -13,7 +13,7 @@ import bench.robots.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
 from cdrpm_ref.elasticity.law import ElasticCables, LawResult
 from cdrpm_ref.kernels.data import kernel_array
-from cdrpm_ref.rotation import Array
+from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .base import Choice, Engine, Positive, Setting
 
@@ -52,6 +52,12 @@ class MujocoEngine(Engine):
     Cable lengths and the Jacobian come from MuJoCo (``ten_length``, ``ten_J``); the tensions
     go in as ``ctrl`` (gain -1 actuators on the tendons), the disturbance wrench as the
     platform's ``xfrc_applied``. The tendons carry no mass.
+
+    Over pulleys (``robot.pulleys``) MuJoCo wraps each tendon around its pulley's cylinder
+    (:func:`bench.robots.mjcf.robot_mjcf`); before every step the engine sets each swivel hinge
+    to the model's swivel angle and rate and each side site at the arc's midpoint
+    (:func:`bench.robots.mjcf.swivel_state`), and the lengths it reports are ``ten_length``
+    minus the entry segments, counted from F.
 
     Settings:
         integrator: ``"RK4"`` (default), ``"Euler"``, ``"implicit"`` or ``"implicitfast"``.
@@ -116,6 +122,15 @@ class MujocoEngine(Engine):
         self._actuators = np.array([mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, c) for c in names])
         if np.any(self._tendons < 0) or np.any(self._actuators < 0) or self._body < 0:
             raise CdrpmError("mujoco: the generated model lacks a named body, tendon or actuator")
+        self._entry = mjcf.entry_lengths(robot)
+        if robot.pulleys is not None:
+            pulleys = mjcf.pulley_names(robot)
+            hinges = [mujoco.mj_name2id(m, obj.mjOBJ_JOINT, p) for p in pulleys]
+            self._swivel_q = np.array([m.jnt_qposadr[j] for j in hinges])
+            self._swivel_v = np.array([m.jnt_dofadr[j] for j in hinges])
+            self._sides = np.array(
+                [mujoco.mj_name2id(m, obj.mjOBJ_SITE, f"{p}_side") for p in pulleys]
+            )
         if cables is not None and not cables.undamped:
             self._elastic_actuators = np.array(
                 [mujoco.mj_name2id(m, obj.mjOBJ_ACTUATOR, f"{c}_elastic") for c in names]
@@ -128,6 +143,15 @@ class MujocoEngine(Engine):
 
     def _qvel(self) -> Array:
         return np.array(self.data.qvel[self._vadr : self._vadr + 6])
+
+    def _set_swivels(self) -> None:
+        """The pulleys' hinges, their rates and the side sites from the platform's state
+        (a robot with pulleys only)."""
+        y = self.state()
+        angle, rate, sides = mjcf.swivel_state(self.robot, y[0:3], quat_to_matrix(y[3:7]), y[7:13])
+        self.data.qpos[self._swivel_q] = angle
+        self.data.qvel[self._swivel_v] = rate
+        self.model.site_pos[self._sides] = sides
 
     def _set_inputs(self, tensions: Array, wrench: Array) -> None:
         self.data.ctrl[self._actuators] = tensions
@@ -146,6 +170,8 @@ class MujocoEngine(Engine):
         self.data.qpos[self._qadr : self._qadr + 7] = qpos
         self.data.qvel[self._vadr : self._vadr + 6] = qvel
         self.data.time = self._t
+        if self.robot.pulleys is not None:
+            self._set_swivels()
         mujoco.mj_forward(self.model, self.data)
 
     def _step_counts(self, t_out: Array) -> list[int]:
@@ -168,11 +194,19 @@ class MujocoEngine(Engine):
         self._set_inputs(tensions, wrench)
         out = np.empty((t_out.size, 13))
         model, data = self.model, self.data
+        swivels = self.robot.pulleys is not None
         for k, (count, t_k) in enumerate(zip(counts, t_out.tolist(), strict=True)):
-            mujoco.mj_step(model, data, count)
+            if swivels:  # the swivels set from the platform before every step
+                for _ in range(count):
+                    self._set_swivels()
+                    mujoco.mj_step(model, data)
+            else:
+                mujoco.mj_step(model, data, count)
             data.time = t_k  # no drift from summing dt
             out[k] = self.state()
         self._check_warnings("advance")
+        if swivels:
+            self._set_swivels()
         # leave position-dependent quantities (ten_length, ten_J, ...) at the final state
         mujoco.mj_forward(model, data)
         return out
@@ -255,15 +289,16 @@ class MujocoEngine(Engine):
         return cv.mujoco_to_reference_state(self._qpos(), self._qvel())
 
     def cable_lengths(self) -> Array:
-        """(n,) ``ten_length`` [m] at the current state."""
+        """(n,) ``ten_length`` [m] at the current state (minus the entry segments over
+        pulleys: counted from F)."""
         mujoco.mj_fwdPosition(self.model, self.data)
-        return np.array(self.data.ten_length[self._tendons])
+        return np.array(self.data.ten_length[self._tendons]) - self._entry
 
     def measure(self) -> tuple[Array, Array]:
         """``ten_length`` [m] and ``ten_velocity`` [m/s] at the current state, MuJoCo's own
         (``mj_forward`` has run at every reset and at the end of every advance)."""
         return (
-            np.array(self.data.ten_length[self._tendons]),
+            np.array(self.data.ten_length[self._tendons]) - self._entry,
             np.array(self.data.ten_velocity[self._tendons]),
         )
 
@@ -290,6 +325,8 @@ class MujocoEngine(Engine):
         ``xfrc_applied`` are left set to these inputs."""
         wd = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
         self._set_inputs(np.asarray(tensions, dtype=float), wd)
+        if self.robot.pulleys is not None:
+            self._set_swivels()
         mujoco.mj_forward(self.model, self.data)
         qacc = np.array(self.data.qacc[self._vadr : self._vadr + 6])
         return cv.mujoco_to_reference_acceleration(self._qpos(), qacc)

@@ -19,6 +19,7 @@ import bench.robots.mjcf as mjcf
 from cdrpm_ref import CdrpmError, IntegrationError, Robot
 from cdrpm_ref.elasticity.law import ElasticCables, LawResult
 from cdrpm_ref.kernels.data import kernel_array
+from cdrpm_ref.rigid.pulley import Wrap, wrap
 from cdrpm_ref.rotation import Array, quat_to_matrix
 
 from .base import Choice, Engine, Positive, Setting, dop853_counted
@@ -65,6 +66,11 @@ class PinocchioEngine(Engine):
     around ``pin.aba`` (cable wrench, quaternion rate, RK4 stages) is compiled
     (:mod:`bench.engines.pinocchio_stages`); the dynamics are Pinocchio's.
 
+    Over pulleys (``robot.pulleys``) the model is the platform alone (no swivel bodies), and
+    each cable's exit point, length and direction come from the reference's wrap
+    (:func:`cdrpm_ref.rigid.pulley.wrap`) at the platform anchors of Pinocchio's frames: the
+    tension pulls along P - B. DOP853 only (the compiled RK4 stages take straight cables).
+
     Settings:
         method: ``"DOP853"`` (scipy, adaptive; default) or ``"RK4"`` (fixed step).
         rtol: relative tolerance of DOP853 (1e-10).
@@ -100,7 +106,13 @@ class PinocchioEngine(Engine):
         cables: ElasticCables | None = None,
     ) -> None:
         super().__init__(robot, gravity, settings, cables)
-        self.xml = mjcf.robot_mjcf(robot, "cdrpm", gravity=self.gravity)
+        self.pulleys = robot.pulleys
+        if self.pulleys is not None and self.settings["method"] == "RK4":
+            raise CdrpmError(
+                'pinocchio.method: "RK4" runs compiled stages of straight cables, not over '
+                "pulleys (use DOP853)"
+            )
+        self.xml = mjcf.robot_mjcf(robot, "cdrpm", gravity=self.gravity, pulleys=False)
         model = build_model(self.xml)
         model.gravity = pin.Motion(self.gravity, np.zeros(3))
         if model.njoints != 2 or model.nq != 7 or model.nv != 6:
@@ -130,8 +142,12 @@ class PinocchioEngine(Engine):
     def _local_wrench(self, q: Array, tensions: Array, wrench: Array) -> Array:
         """Cable + disturbance wrench ``[f; n]`` on the platform in B about G [N; N m]."""
         rot = quat_to_matrix(cv.xyzw_to_wxyz(q[3:7]))
-        s = self._e - (self._a - q[0:3]) @ rot  # cable vectors A_i -> B_i, in B
-        u = s / np.sqrt(np.einsum("ij,ij->i", s, s))[:, None]
+        if self.pulleys is not None:
+            # P_i -> B_i in B, the exit points from the wrap at the anchors in A
+            u = wrap(self.pulleys, q[0:3] + self._e @ rot.T).u @ rot
+        else:
+            s = self._e - (self._a - q[0:3]) @ rot  # cable vectors A_i -> B_i, in B
+            u = s / np.sqrt(np.einsum("ij,ij->i", s, s))[:, None]
         pull = -tensions[:, None] * u
         out = cv.reference_to_pinocchio_wrench(q, wrench)
         out[0:3] += pull.sum(axis=0)
@@ -170,6 +186,10 @@ class PinocchioEngine(Engine):
         w = self._work
         w[st.X] = x
         st.prepare(w, self._anchors, self._inputs)
+        if self.pulleys is not None:  # the wrench over the pulleys in place of the straight one
+            n = self.robot.n_cables
+            inputs = self._inputs
+            self._stage_force[:] = self._local_wrench(w[st.STAGE, 0:7], inputs[:n], inputs[n:])
         dx = np.empty(13)
         st.derivative(w, self._stage_aba(), dx)
         return dx
@@ -339,15 +359,26 @@ class PinocchioEngine(Engine):
         a = np.array([self.data.oMf[f].translation for f in self._frame_ids])
         return b - a
 
+    def _pulley_wrap(self, velocity: bool = False) -> Wrap:
+        """The wrap over the pulleys at the platform anchors of Pinocchio's frames (``oMf``)."""
+        assert self.pulleys is not None
+        self._kinematics(velocity)
+        b = np.array([self.data.oMf[f].translation for f in self._platform_ids])
+        return wrap(self.pulleys, b)
+
     def cable_lengths(self) -> Array:
-        """(n,) cable lengths [m] from Pinocchio's frame placements (``oMf``)."""
+        """(n,) cable lengths [m] from Pinocchio's frame placements (``oMf``); over pulleys,
+        counted from F at those anchors."""
+        if self.pulleys is not None:
+            return np.array(self._pulley_wrap().length)
         return np.linalg.norm(self._cable_vectors(), axis=1)
 
     def measure(self) -> tuple[Array, Array]:
         """Lengths [m] from Pinocchio's frame placements and rates [m/s] from its frame
         velocities: ``u_i . v_Bi``, the LOCAL_WORLD_ALIGNED linear velocity of each platform
         anchor (one forward pass, no Jacobian)."""
-        s = self._cable_vectors(velocity=True)
+        got = self._pulley_wrap(velocity=True) if self.pulleys is not None else None
+        s = self._cable_vectors(velocity=True) if got is None else got.u
         world = pin.LOCAL_WORLD_ALIGNED
         vb = np.array(
             [
@@ -355,6 +386,8 @@ class PinocchioEngine(Engine):
                 for f in self._platform_ids
             ]
         )
+        if got is not None:  # over pulleys, u_i . v_Bi (docs/pulleys.md)
+            return np.array(got.length), np.einsum("ij,ij->i", got.u, vb)
         lengths = np.linalg.norm(s, axis=1)
         return lengths, np.einsum("ij,ij->i", s, vb) / lengths
 
@@ -362,8 +395,11 @@ class PinocchioEngine(Engine):
         """(n, 6) Jacobian on ``[v; omega]`` in A, from Pinocchio's frame Jacobians:
         row i is ``u_i^T J_Bi S`` with ``J_Bi`` the LOCAL_WORLD_ALIGNED linear Jacobian of
         platform anchor i and ``v_pin = S [v; omega]``."""
-        s = self._cable_vectors()
-        u = s / np.linalg.norm(s, axis=1, keepdims=True)
+        if self.pulleys is not None:
+            u = self._pulley_wrap().u  # P_i -> B_i
+        else:
+            s = self._cable_vectors()
+            u = s / np.linalg.norm(s, axis=1, keepdims=True)
         q = self._x[0:7]
         pin.computeJointJacobians(self.model, self.data, q)
         rows = []

@@ -33,7 +33,8 @@ class ReferenceEngine(Engine):
         method: ``"DOP853"`` (default), ``"RK4"`` (fixed step) or ``"IDA"`` (implicit form).
             DOP853 evaluates the explicit form in the compiled kernel
             (:class:`cdrpm_ref.kernels.compiled_model.CompiledModel`: ``Model``'s equations, equal
-            to round-off); IDA integrates ``Model``'s own implicit residual.
+            to round-off), or ``Model``'s own for a robot with pulleys (the kernel takes
+            straight cables); IDA integrates ``Model``'s own implicit residual.
         rtol: relative tolerance of DOP853 and IDA (1e-10).
         atol: absolute tolerance of DOP853 and IDA, in state units (1e-12).
         timestep: RK4 step [s] (1e-4); every output interval must be a whole number of steps.
@@ -95,10 +96,11 @@ class ReferenceEngine(Engine):
             self.model: Model = QuasiStaticCatenary(robot, self.gravity, stiffness=float(ea[0]))
         else:
             self.model = Model(robot, self.gravity, str(self.settings["cable_model"]))  # type: ignore[arg-type]
-        # DOP853 evaluates the explicit form compiled; IDA integrates Model's implicit residual
+        # DOP853 evaluates the explicit form compiled (Model's own over pulleys, which the
+        # compiled kernel does not take); IDA integrates Model's implicit residual
         self.explicit: Model = (
             self.model
-            if self.catenary
+            if self.catenary or robot.pulleys is not None
             else CompiledModel(robot, self.gravity, self.model.cable_model)
         )
         self._y = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)])

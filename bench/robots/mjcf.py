@@ -35,6 +35,24 @@ The force actuators ``cable_<i>`` stay (their ctrl adds a drive tension; zero fo
 held). Winches that move change ``tendon_lengthspring``, ``tendon_stiffness`` or
 ``actuator_biasprm`` of the compiled model: :func:`set_unstretched_lengths`.
 
+Swivelling pulleys (``Robot.pulleys``, :mod:`cdrpm_ref.rigid.pulley`) are optional; without
+them the output is the model above, byte for byte. With them, each cable i has
+
+* its site ``frame_anchor_<i>`` at ``F_i - a_i v_i``, a short entry segment
+  ``a_i = PULLEY_ENTRY R_i`` behind the pulley's fixed location F_i along the entry vector v_i
+  (MuJoCo holds every wrap in [0, 2 pi) from so short an entry: ``docs/pulleys.md``);
+* a body ``pulley_<i>`` at F_i with a hinge ``pulley_<i>`` about v_i (the swivel), a massless
+  cylinder geom ``pulley_<i>`` of radius R_i centred at ``F_i + R_i w0_i`` with its axis along
+  ``v_i x w0_i``, and a side site ``pulley_<i>_side`` (:func:`add_pulley`); the swivel's
+  hinge has :data:`SWIVEL_ARMATURE` and the body a tiny mass on the axis, so that the swivel
+  is a separate degree of freedom that never couples into the platform's;
+* the tendon ``cable_<i>``: ``frame_anchor_<i>``, the cylinder with its side site,
+  ``platform_anchor_<i>``. Its ``ten_length`` is ``a_i`` plus the length counted from F_i.
+
+MuJoCo wraps but does not swivel: the MuJoCo engine sets each hinge from the model's swivel
+angle (and its rate) and each side site at the arc's midpoint before every step
+(:func:`swivel_state`).
+
 Cables are numbered from 0 in the robot's order. Contacts are disabled; MuJoCo's own joint
 damping, armature and friction loss are left at zero. Cable mass (``Robot.cable_density``)
 cannot be expressed in MJCF: the tendons are massless.
@@ -62,6 +80,7 @@ from bench.store.outputs import check_out_folder, one_line
 from bench.store.storage import write_text_atomic
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.elasticity.law import ElasticCables
+from cdrpm_ref.rigid.pulley import Pulleys, Wrap, pulley_cables
 from cdrpm_ref.rotation import Array, matrix_to_quat
 
 if TYPE_CHECKING:
@@ -74,6 +93,13 @@ INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 HOME_TENSION = 100.0
 
 _SMALLEST_BOX = 0.01  # [m] half size of the display box along an axis with no anchor offset
+
+#: The entry segment into a pulley, in pulley radii (a <= 0.1 R holds every wrap).
+PULLEY_ENTRY = 0.01
+#: Rotor inertia of each swivel's hinge [kg m^2]: the tendon's torque about the swivel axis
+#: vanishes when the pulley's plane holds the anchor, and this keeps the hinge's own motion
+#: within a step at the rate it was set to.
+SWIVEL_ARMATURE = 1.0
 
 
 def _num(x: float) -> str:
@@ -98,6 +124,110 @@ def site_names(robot: Robot) -> tuple[list[str], list[str]]:
 def cable_names(robot: Robot) -> list[str]:
     """Names of the tendons and of their actuators (the same), in cable order."""
     return [f"cable_{i}" for i in range(robot.n_cables)]
+
+
+def pulley_names(robot: Robot) -> list[str]:
+    """Names of the pulleys' bodies, hinges and cylinder geoms (the same), in cable order;
+    the side sites are ``<name>_side``."""
+    return [f"pulley_{i}" for i in range(robot.n_cables)]
+
+
+def add_pulley(
+    world: ET.Element, name: str, fixed: Array, entry_vector: Array, reference: Array,
+    radius: float,
+) -> ET.Element:  # fmt: skip
+    """One swivelling pulley as MuJoCo holds it, in ``world``: a body ``name`` at F, hinged
+    about v (joint ``name``), carrying the cylinder geom ``name`` of radius R centred at
+    ``F + R w0`` with its axis along ``v x w0`` (the pulley's plane at swivel angle 0) and the
+    side site ``<name>_side``, at ``2 R`` from the centre ahead of F; all in A [m].
+
+    The body's inertial is a tiny mass on the swivel axis and the hinge has
+    :data:`SWIVEL_ARMATURE`. The side site starts off its body's frame and inertial frame: a
+    site compiled at one of those is read from the frame itself, and a later ``site_pos``
+    would be ignored.
+
+    Args:
+        world: the parent element (``worldbody``).
+        name: the body's, hinge's and geom's name.
+        fixed: F [m].
+        entry_vector: v, unit.
+        reference: w0, the unit vector perpendicular to v the swivel angle counts from.
+        radius: R [m].
+
+    Returns:
+        The body element.
+    """
+    v, w0, r = np.asarray(entry_vector), np.asarray(reference), float(radius)
+    swivel = _sub(world, "body", {"name": name, "pos": _vec(fixed)})
+    _sub(swivel, "inertial", {"pos": "0 0 0", "mass": "1e-06", "diaginertia": "1e-09 1e-09 1e-09"})
+    _sub(
+        swivel,
+        "joint",
+        {"name": name, "type": "hinge", "axis": _vec(v), "armature": _num(SWIVEL_ARMATURE)},
+    )
+    _sub(
+        swivel,
+        "geom",
+        {
+            "name": name,
+            "type": "cylinder",
+            "size": f"{_num(r)} {_num(r / 4)}",
+            "pos": _vec(r * w0),
+            "zaxis": _vec(np.cross(v, w0)),
+            "mass": "0",
+            "contype": "0",
+            "conaffinity": "0",
+            "rgba": "0.55 0.55 0.6 1",
+        },
+    )
+    _sub(swivel, "site", {"name": f"{name}_side", "pos": _vec(r * w0 + 2.0 * r * v)})
+    return swivel
+
+
+def side_site_position(pulleys: Pulleys, got: Wrap) -> Array:
+    """(..., n, 3) each side site in its swivel body's frame [m]: ``2 R`` from the centre at
+    the arc's midpoint (angle theta / 2 from F), where MuJoCo wraps the cylinder the way the
+    cable runs over the whole range [0, 2 pi) (``docs/pulleys.md``)."""
+    v, w0 = pulleys.cable_entry_vector, pulleys.reference
+    r = pulleys.pulley_radius[..., None]
+    half = 0.5 * got.wrap_angle[..., None]
+    return np.asarray(r * w0 + 2.0 * r * (np.sin(half) * v - np.cos(half) * w0))
+
+
+def swivel_state(
+    robot: Robot, position: Array, rotation: Array, twist: Array
+) -> tuple[Array, Array, Array]:
+    """What MuJoCo's pulleys are set to at a platform state: the hinge angles [rad] (the
+    model's swivel angles), their rates [rad/s] and the side sites (n, 3) in the swivel
+    bodies' frames [m].
+
+    The rate is ``(v_B . (v x w)) / p``: the anchor's velocity across the pulley's plane over
+    its distance p from the swivel axis.
+
+    Args:
+        robot: a robot with pulleys.
+        position: (3,) G in A [m].
+        rotation: (3, 3) B -> A.
+        twist: (6,) ``[v_G [m/s]; omega [rad/s]]`` in A.
+    """
+    pulleys = robot.pulleys
+    if pulleys is None:
+        raise CdrpmError("pulleys: the robot has none")
+    cables = pulley_cables(pulleys, robot.platform_anchors, position, rotation)
+    got = cables.wrap
+    velocity = twist[:3] + np.cross(twist[3:], cables.E)
+    across = np.cross(pulleys.cable_entry_vector, got.swivel)
+    perp = np.einsum("ij,ij->i", got.anchor - pulleys.fixed_location, got.swivel)
+    rate = np.einsum("ij,ij->i", velocity, across) / perp
+    return got.swivel_angle, rate, side_site_position(pulleys, got)
+
+
+def entry_lengths(robot: Robot) -> Array:
+    """(n,) the entry segments a_i [m] before each pulley (zeros without pulleys): MuJoCo's
+    ``ten_length`` minus these is the length counted from F."""
+    if robot.pulleys is None:
+        return np.zeros(robot.n_cables)
+    return np.asarray(PULLEY_ENTRY * robot.pulleys.pulley_radius)
 
 
 def model_name(label: str) -> str:
@@ -286,6 +416,7 @@ def robot_mjcf(
     integrator: str = "RK4",
     elastic: ElasticCables | None = None,
     unstretched_lengths: Array | None = None,
+    pulleys: bool = True,
 ) -> str:
     """MJCF text of the robot alone (no world, light or keyframe).
 
@@ -297,6 +428,9 @@ def robot_mjcf(
         integrator: one of :data:`INTEGRATORS`.
         elastic: EA [N] and c [N s/m] of the cables; None for rigid cables (ctrl = tension).
         unstretched_lengths: (n,) winch lengths l_i [m], required with ``elastic``.
+        pulleys: the robot's pulleys as swivel bodies (module docstring); False gives the
+            platform and the straight anchors alone (Pinocchio's model, which takes the exit
+            points from the reference's wrap).
 
     Returns:
         The XML text, deterministic for a given robot (so a test can detect drift).
@@ -358,8 +492,27 @@ def robot_mjcf(
         general |= {"ctrllimited": "true", "ctrlrange": f"{_num(tmin)} {_num(tmax)}"}
     _sub(default, "general", general)
     world = _sub(root, "worldbody", {})
-    for site, a in zip(frame_sites, robot.frame_anchors, strict=True):
+    over = robot.pulleys if pulleys else None
+    entry = (
+        robot.frame_anchors
+        if over is None
+        else over.fixed_location - entry_lengths(robot)[:, None] * over.cable_entry_vector
+    )
+    for site, a in zip(frame_sites, entry, strict=True):
         _sub(world, "site", {"name": site, "pos": _vec(a)})
+    if over is not None:
+        header.append(
+            f"Swivelling pulleys: bodies and hinges pulley_<i>, entry segments {PULLEY_ENTRY:g} R."
+        )
+        for i, name in enumerate(pulley_names(robot)):
+            add_pulley(
+                world,
+                name,
+                over.fixed_location[i],
+                over.cable_entry_vector[i],
+                over.reference[i],
+                float(over.pulley_radius[i]),
+            )
     body = _sub(world, "body", {"name": "platform", "pos": "0 0 0"})
     _sub(body, "freejoint", {"name": "platform"})
     _sub(body, "inertial", {"pos": "0 0 0", "mass": _num(robot.mass), "fullinertia": _vec(full)})
@@ -391,6 +544,9 @@ def robot_mjcf(
             },
         )
         _sub(spatial, "site", {"site": fs})
+        if over is not None:
+            pulley = f"pulley_{cable.removeprefix('cable_')}"
+            _sub(spatial, "geom", {"geom": pulley, "sidesite": f"{pulley}_side"})
         _sub(spatial, "site", {"site": ps})
     actuator = _sub(root, "actuator", {})
     for i, cable in enumerate(cables):
@@ -465,6 +621,11 @@ def scene_mjcf(
     if elastic is not None:
         home_ctrl = np.zeros(robot.n_cables * (1 if elastic.undamped else 2))
     home_qpos = np.concatenate([robot.home_position, matrix_to_quat(robot.home_rotation)])
+    home_qvel = np.zeros(6)
+    if robot.pulleys is not None:  # the swivels at their angles of the home pose
+        angles, _, _ = swivel_state(robot, robot.home_position, robot.home_rotation, np.zeros(6))
+        home_qpos = np.concatenate([home_qpos, angles])
+        home_qvel = np.zeros(6 + robot.n_cables)
     header = [
         f"{name} scene: generated by bench.robots.mjcf; do not edit. Open it in MuJoCo's viewer",
         "(python -m mujoco.viewer; README.md gives the command).",
@@ -502,7 +663,7 @@ def scene_mjcf(
     _sub(
         keyframe,
         "key",
-        {"name": "home", "qpos": _vec(home_qpos), "qvel": "0 0 0 0 0 0", "ctrl": _vec(home_ctrl)},
+        {"name": "home", "qpos": _vec(home_qpos), "qvel": _vec(home_qvel), "ctrl": _vec(home_ctrl)},
     )
     return _document([header], root)
 

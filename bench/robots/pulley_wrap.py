@@ -3,7 +3,8 @@
 One cable over one pulley (``cdrpm_ref.rigid.pulley``) as MuJoCo sees it: a site at ``F - a v`` so
 that the tendon arrives at F along v, a swivel body at F hinged about v carrying a cylinder of
 radius R centred at ``F + R w0`` with its axis along ``v x w0`` (the pulley plane's normal at
-swivel angle 0), a side site on the swivel body, a free platform body carrying the anchor site,
+swivel angle 0) and a side site (:func:`bench.robots.mjcf.add_pulley`, the pulleys of a robot's
+MJCF), a free platform body carrying the anchor site,
 and the spatial tendon entry site -> cylinder -> anchor site. MuJoCo finds the tangent points,
 the arc and the length itself; its ``ten_length`` minus a is the length counted from F.
 
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from bench.robots.mjcf import add_pulley
 from cdrpm_ref.rigid.pulley import Pulleys, Wrap, singularity_distances, wrap
 from cdrpm_ref.rotation import Array, matrix_to_quat
 
@@ -63,22 +65,7 @@ def pulley_xml(pulley: Pulleys, entry: float, anchor: Array) -> str:
     ET.SubElement(root, "option", {"gravity": "0 0 0"})
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "site", {"name": "entry", "pos": _vec(f - entry * v)})
-    swivel = ET.SubElement(world, "body", {"name": "swivel", "pos": _vec(f)})
-    ET.SubElement(swivel, "joint", {"name": "swivel", "type": "hinge", "axis": _vec(v)})
-    ET.SubElement(
-        swivel,
-        "geom",
-        {
-            "name": "pulley",
-            "type": "cylinder",
-            "size": f"{r!r} {r / 4!r}",
-            "pos": _vec(r * w0),
-            "zaxis": _vec(np.cross(v, w0)),
-            "contype": "0",
-            "conaffinity": "0",
-        },
-    )
-    ET.SubElement(swivel, "site", {"name": "side", "pos": _vec(r * w0 + 2.0 * r * v)})
+    add_pulley(world, "pulley", f, v, w0, r)
     platform = ET.SubElement(world, "body", {"name": "platform"})
     ET.SubElement(platform, "freejoint")
     ET.SubElement(
@@ -87,7 +74,7 @@ def pulley_xml(pulley: Pulleys, entry: float, anchor: Array) -> str:
     ET.SubElement(platform, "site", {"name": "anchor", "pos": _vec(anchor)})
     spatial = ET.SubElement(ET.SubElement(root, "tendon"), "spatial", {"name": "cable"})
     ET.SubElement(spatial, "site", {"site": "entry"})
-    ET.SubElement(spatial, "geom", {"geom": "pulley", "sidesite": "side"})
+    ET.SubElement(spatial, "geom", {"geom": "pulley", "sidesite": "pulley_side"})
     ET.SubElement(spatial, "site", {"site": "anchor"})
     return ET.tostring(root, encoding="unicode")
 
@@ -112,7 +99,7 @@ class PulleyTendon:
             pulley_xml(self.pulley, self.entry, self.anchor)
         )
         self.data = mujoco.MjData(self.model)
-        self._side = self.model.site("side").id
+        self._side = self.model.site("pulley_side").id
 
     def length(self, got: Wrap, rotation: Array, side: float) -> tuple[float, int]:
         """MuJoCo's tendon at the model's swivel angle, the platform turned by ``rotation``
