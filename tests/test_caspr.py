@@ -280,7 +280,13 @@ def test_six_cables_accepted_at_rank_six_refused_below() -> None:
         ),
         (bodies_xml(joint_attrs=""), cables_xml({"original": plain_set()}), "bodies", None),
     ],
-    ids=["pulley", "cable type", "joint type", "two links", "no bounds (accepted)"],
+    ids=[
+        "pulley without its fields",
+        "cable type",
+        "joint type",
+        "two links",
+        "no bounds (accepted)",
+    ],
 )
 def test_unsupported_elements_are_refused_by_name(
     tmp_path: Path, bodies: str, cables: str, file: str, element: str | None

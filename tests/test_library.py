@@ -18,6 +18,7 @@ import pytest
 from engine_helpers import assert_same_text_to_roundoff
 from scipy.spatial.transform import Rotation
 
+import bench.robots.mjcf as mjcf
 from bench.engines import MujocoEngine, PinocchioEngine
 from bench.engines.mujoco import warning_counts
 from bench.engines.pinocchio import build_model
@@ -153,14 +154,44 @@ def test_library_scenarios_pass_on_three_engines(folder: Path, tmp_path: Path) -
         assert summary["passed"], (scenario.id, summary.get("comparisons"))
 
 
-def test_carocas_pulley_set_is_refused_and_its_other_sets_import() -> None:
-    """CAROCA ships three cable sets: the pulleys of ``with_rotating_pulleys`` are refused by
-    name; ``gazebo_sim`` (two cables per frame anchor) imports."""
-    from bench.robots.caspr import CasprError, read_model
+def test_carocas_pulley_set_imports_with_its_pulleys_and_its_other_sets_too() -> None:
+    """CAROCA ships three cable sets: ``with_rotating_pulleys`` (a swivelling pulley per cable,
+    R = 45 mm) imports into ``bench/models/caroca/with_rotating_pulleys/`` with the robot's
+    pulleys CASPR's own, and MuJoCo's tendons wrap them to the model's lengths at home;
+    ``gazebo_sim`` (two cables per frame anchor) imports."""
+    from bench.robots.caspr import read_model
 
     source = MODELS / "caroca" / "caspr"
-    with pytest.raises(CasprError, match=r"CAROCA_cables.xml: .*<base_rotating_pulley>"):
-        read_model(source, "with_rotating_pulleys")
+    folder = MODELS / "caroca" / "with_rotating_pulleys"
+    model = read_model(source, "with_rotating_pulleys")
+    imported = build(source, "with_rotating_pulleys")
+    for name, text in imported.files.items():
+        assert_same_text_to_roundoff(
+            (folder / name).read_text(),
+            text,
+            f"{folder.relative_to(ROOT)}/{name} drifted from the importer; regenerate with "
+            "`cdrpm-bench import-caspr bench/models/caroca/caspr --out "
+            "bench/models/caroca/with_rotating_pulleys --cable-set with_rotating_pulleys --force`",
+        )
+    robot, _ = _robot(folder)
+    assert robot.pulleys is not None
+    for i, cable in enumerate(model.cables):
+        assert cable.pulley is not None
+        assert np.array_equal(robot.pulleys.fixed_location[i], cable.pulley.fixed_location)
+        assert np.array_equal(robot.pulleys.cable_entry_vector[i], [0.0, 0.0, 1.0])
+        assert robot.pulleys.pulley_radius[i] == cable.pulley.radius == 0.045
+    mj = mujoco.MjModel.from_xml_path(str(folder / "scene.xml"))
+    data = mujoco.MjData(mj)
+    mujoco.mj_resetDataKeyframe(mj, data, 0)
+    mujoco.mj_forward(mj, data)
+    lengths = robot.cable_lengths(robot.home_position, robot.home_rotation)
+    got = data.ten_length - mjcf.entry_lengths(robot)
+    assert np.max(np.abs(got - lengths)) < 1e-9
+    # over the pulleys the cables are longer than from the fixed points: wraps of ~0.7 pi
+    straight = np.linalg.norm(
+        robot.home_position + robot.platform_anchors - robot.frame_anchors, axis=1
+    )
+    assert np.all(lengths - straight > 0.01)
     gazebo = build(source, "gazebo_sim")
     assert gazebo.warnings == ()
     assert mujoco.MjModel.from_xml_string(gazebo.files["caroca.xml"]).ntendon == 8

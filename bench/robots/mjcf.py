@@ -500,19 +500,6 @@ def robot_mjcf(
     )
     for site, a in zip(frame_sites, entry, strict=True):
         _sub(world, "site", {"name": site, "pos": _vec(a)})
-    if over is not None:
-        header.append(
-            f"Swivelling pulleys: bodies and hinges pulley_<i>, entry segments {PULLEY_ENTRY:g} R."
-        )
-        for i, name in enumerate(pulley_names(robot)):
-            add_pulley(
-                world,
-                name,
-                over.fixed_location[i],
-                over.cable_entry_vector[i],
-                over.reference[i],
-                float(over.pulley_radius[i]),
-            )
     body = _sub(world, "body", {"name": "platform", "pos": "0 0 0"})
     _sub(body, "freejoint", {"name": "platform"})
     _sub(body, "inertial", {"pos": "0 0 0", "mass": _num(robot.mass), "fullinertia": _vec(full)})
@@ -530,6 +517,20 @@ def robot_mjcf(
     )
     for site, e in zip(platform_sites, robot.platform_anchors, strict=True):
         _sub(body, "site", {"name": site, "pos": _vec(e)})
+    # after the platform: its free joint stays first in qpos and qvel
+    if over is not None:
+        header.append(
+            f"Swivelling pulleys: bodies and hinges pulley_<i>, entry segments {PULLEY_ENTRY:g} R."
+        )
+        for i, name in enumerate(pulley_names(robot)):
+            add_pulley(
+                world,
+                name,
+                over.fixed_location[i],
+                over.cable_entry_vector[i],
+                over.reference[i],
+                float(over.pulley_radius[i]),
+            )
     tendons = _sub(root, "tendon", {})
     for cable, fs, ps in zip(cables, frame_sites, platform_sites, strict=True):
         spatial = _sub(

@@ -15,7 +15,10 @@ along CASPR's link frame. Conversions:
 * inertia: the tensor about G in the link frame, kept as CASPR writes it (its ``Ixy`` is the
   tensor entry, so no sign change);
 * tension limits: per-cable ``force_min`` and ``force_max`` [N];
-* cables are ideal in CASPR: massless, so ``cable_density = 0``.
+* cables are ideal in CASPR: massless, so ``cable_density = 0``;
+* ``base_rotating_pulley``: the robot's pulleys (:class:`cdrpm_ref.rigid.pulley.Pulleys`, the
+  same parameters: F = ``fixed_location``, v = ``cable_entry_vector``, R = ``pulley_radius``),
+  and F as the frame anchor.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from bench.robots.caspr.parse import CasprError, CasprModel
 from bench.robots.names import name_problem
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.force_distribution import distribute, feasibility_margin
+from cdrpm_ref.rigid.pulley import Pulleys
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 
@@ -128,8 +132,20 @@ def convert(model: CasprModel) -> Converted:
     platform = np.array(
         [c.platform - link.com if c.reference == "joint" else c.platform for c in model.cables]
     )
+    pulleys = None
+    if model.cables[0].pulley is not None:
+        over = [c.pulley for c in model.cables if c.pulley is not None]
+        try:
+            pulleys = Pulleys(
+                np.array([p.fixed_location for p in over]),
+                np.array([p.entry_vector for p in over]),
+                np.array([p.radius for p in over]),
+            )
+        except CdrpmError as exc:
+            raise CasprError(model.cables_file, "<base_rotating_pulley>", str(exc)) from None
     try:
         robot = Robot(
+            pulleys=pulleys,
             frame_anchors=frame,
             platform_anchors=platform,
             mass=link.mass,
@@ -148,6 +164,7 @@ def convert(model: CasprModel) -> Converted:
             "inertia": "<inertia>",
             "tension_min": "<force_min>",
             "tension_max": "<force_max>",
+            "pulleys": "<base_rotating_pulley>",
         }.get(field)
         file = model.bodies_file if field in ("mass", "inertia") else model.cables_file
         raise CasprError(file, where or field, problem or str(exc)) from None

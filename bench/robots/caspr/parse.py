@@ -4,8 +4,11 @@ CASPR (the MATLAB platform for cable-driven parallel robots) describes a robot i
 in one folder, whatever their common prefix. This module reads them into plain dataclasses, in
 CASPR's own frames and conventions, and checks them strictly: the bench supports one moving
 rigid link (``link_rigid num="1"``, parent link 0) on a ``SPATIAL_EULER_XYZ`` joint, and ideal
-cables (``cable_ideal``) with one point attachment on the base (link 0) and one on the
-platform (link 1). Anything else (more links, another joint type, pulleys, another cable type,
+cables (``cable_ideal``) with one point attachment on the platform (link 1) and, on the base,
+either a point attachment (link 0) or a swivelling pulley (``base_rotating_pulley``: its
+``fixed_location``, ``pulley_radius`` and ``cable_entry_vector``, the direction the cable
+travels as it arrives at the fixed location), every cable of a set alike. Anything else (more
+links, another joint type, another pulley kind, another cable type,
 a missing or non-numeric value) is a :class:`CasprError` naming the file and the element or
 attribute: never a silent approximation. The conversion to the bench's robot is
 :mod:`bench.robots.caspr.convert`.
@@ -92,8 +95,10 @@ class CasprCable:
             frame, relative to the joint origin) or ``"com"`` (relative to the COM).
         force_min: lowest tension [N].
         force_max: highest tension [N].
-        base: (3,) attachment on link 0, in the base frame [m].
+        base: (3,) attachment on link 0, in the base frame [m]; over a pulley its
+            ``fixed_location`` F.
         platform: (3,) attachment on link 1, in the link frame relative to ``reference`` [m].
+        pulley: the ``base_rotating_pulley`` the cable runs over, or None.
     """
 
     name: str
@@ -102,6 +107,23 @@ class CasprCable:
     force_max: float
     base: Array
     platform: Array
+    pulley: CasprPulley | None = None
+
+
+@dataclass(frozen=True)
+class CasprPulley:
+    """A ``base_rotating_pulley``, in the base frame.
+
+    Attributes:
+        fixed_location: (3,) F, where the cable arrives on the pulley [m].
+        radius: ``pulley_radius`` [m].
+        entry_vector: (3,) ``cable_entry_vector``, the direction the cable travels as it
+            arrives at F (as written, not normalised).
+    """
+
+    fixed_location: Array
+    radius: float
+    entry_vector: Array
 
 
 @dataclass(frozen=True)
@@ -364,8 +386,21 @@ def read_cables(
         fmax = r.number(props, "force_max", f"{cw}/<properties>")
         atts = r.child(cable, "attachments", cw)
         aw = f"{cw}/<attachments>"
-        r.children(atts, aw, ("attachment",))
+        r.children(atts, aw, ("attachment", "base_rotating_pulley"))
         points: dict[int, Array] = {}
+        pulleys = atts.findall("base_rotating_pulley")
+        pulley: CasprPulley | None = None
+        if len(pulleys) > 1:
+            raise r.error(f"{aw}/<base_rotating_pulley>", "more than one on a cable")
+        if pulleys:
+            pw = f"{aw}/<base_rotating_pulley>"
+            r.children(pulleys[0], pw, ("fixed_location", "pulley_radius", "cable_entry_vector"))
+            pulley = CasprPulley(
+                r.vector(pulleys[0], "fixed_location", pw),
+                r.number(pulleys[0], "pulley_radius", pw),
+                r.vector(pulleys[0], "cable_entry_vector", pw),
+            )
+            points[0] = pulley.fixed_location
         for att in atts.findall("attachment"):
             link_el = r.child(att, "link", f"{aw}/<attachment>")
             text = (link_el.text or "").strip()
@@ -376,14 +411,23 @@ def read_cables(
                 )
             r.children(att, f"{aw}/<attachment>", ("link", "location"))
             if int(text) in points:
-                raise r.error(f"{aw}/<attachment>/<link>", f"link {text} attached twice")
+                twice = "attached twice" if pulley is None or text == "1" else "with a pulley"
+                raise r.error(f"{aw}/<attachment>/<link>", f"link {text} {twice}")
             points[int(text)] = r.vector(att, "location", f"{aw}/<attachment>")
         for link_num in (0, 1):
             if link_num not in points:
                 raise r.error(f"{aw}/<attachment>", f"no attachment on link {link_num}")
-        cables.append(CasprCable(name, ref, fmin, fmax, points[0], points[1]))
+        cables.append(CasprCable(name, ref, fmin, fmax, points[0], points[1], pulley))
     if not cables:
         raise r.error(sw, "no cables")
+    over = [c.pulley is not None for c in cables]
+    if any(over) and not all(over):
+        k = over.index(not over[0])
+        raise r.error(
+            f'{sw}/<cable_ideal name="{cables[k].name}">',
+            "pulleys on some cables only: every cable of a set runs over a "
+            "base_rotating_pulley, or none",
+        )
     return wanted, default, ids, tuple(cables)
 
 

@@ -92,8 +92,8 @@ def robot_file(robot: Robot, workspace: Workspace, header: list[str]) -> str:
 
     Args:
         robot: the robot; its anchors [m], mass [kg], inertia about G in B [kg m^2], cable
-            density [kg/m], limits [N] and home pose (position of G in A [m], rotation
-            vector B -> A [rad]) are written.
+            density [kg/m], limits [N], home pose (position of G in A [m], rotation
+            vector B -> A [rad]) and pulleys, if any, are written.
         workspace: the box of G's positions in A [m] and of XYZ Euler angles [rad].
         header: comment lines (each starting with ``#``) put first: what made the file, its
             units and frames.
@@ -112,6 +112,16 @@ def robot_file(robot: Robot, workspace: Workspace, header: list[str]) -> str:
         f"tension_max = {_list(r.tension_max)}",
         f"home_position = {_list(r.home_position)}",
         f"home_rotation_vector = {_list(r.home_rotation_vector)}",
+        *(
+            []
+            if r.pulleys is None
+            else [
+                "# swivelling pulleys: F [m], the cable's direction of travel into F, R [m]",
+                f"pulley_fixed_locations = {_rows(r.pulleys.fixed_location)}",
+                f"pulley_entry_vectors = {_rows(r.pulleys.cable_entry_vector)}",
+                f"pulley_radii = {_list(r.pulleys.pulley_radius)}",
+            ]
+        ),
         "",
         "# The box the robot works in (scenarios do not read it): G's positions in A [m] and",
         "# CASPR's XYZ Euler angles [rad] (R = Rx(alpha) Ry(beta) Rz(gamma), B -> A).",
@@ -264,6 +274,17 @@ def readme(conv: Converted, model: CasprModel, has_license: bool) -> str:
         + f" Mass {r.mass:g} kg.",
         f"- Tension limits: each cable's `force_min` and `force_max`: {limits}.",
         "- Cables: CASPR's `cable_ideal` is massless and inextensible; cable density 0.",
+        *(
+            []
+            if r.pulleys is None
+            else [
+                "- Pulleys: each cable's `base_rotating_pulley` is a swivelling pulley "
+                "(`pulley_fixed_locations` F = `fixed_location`, `pulley_entry_vectors` = "
+                "`cable_entry_vector`, `pulley_radii` = `pulley_radius`; F is also the frame "
+                "anchor). In the MJCF each is a body `pulley_<i>` hinged about the entry vector "
+                "at F, carrying a cylinder the tendon wraps (docs/pulleys.md of the bench)."
+            ]
+        ),
         "- Workspace box: CASPR's joint bounds `q_min`, `q_max` (translation moved to G at the "
         "home orientation; Euler angles as given)."
         if link.q_min is not None
