@@ -4,12 +4,18 @@ reference's wrap, and an open loop agrees."""
 
 from __future__ import annotations
 
+import json
+import re
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
+from console import script
 
 import bench.robots.mjcf as mjcf
 from bench.engines import ENGINES
+from bench.scenario import SCENARIO_ROOT, load_scenario
 from cdrpm_ref import Robot
 from cdrpm_ref.rigid.pulley import Pulleys
 from cdrpm_ref.rotation import quat_to_matrix
@@ -20,6 +26,7 @@ TENSIONS = np.full(8, 100.0)
 WRENCH = np.array([3.0, -4.0, 2.0, 0.4, -0.3, 0.5])
 START = np.concatenate([np.zeros(3), [1.0, 0.0, 0.0, 0.0], np.zeros(6)])
 TIMES = np.arange(1, 201) * 1e-3  # s
+SCENARIO = SCENARIO_ROOT / "open_loop" / "pulleys.toml"
 
 
 def plain_with_pulleys(radius: float = 0.02) -> Robot:
@@ -64,27 +71,54 @@ def test_mujoco_wraps_the_models_length_at_every_sample() -> None:
     assert np.min(np.abs(lengths - straight.cable_lengths(y[:3], rot))) > 1e-4
 
 
-@pytest.fixture(scope="module")
-def runs() -> dict[str, np.ndarray]:
-    robot = plain_with_pulleys()
-    out = {}
-    for name in ("reference", "mujoco", "pinocchio"):
-        engine = ENGINES[name](robot, GRAVITY)
-        engine.reset(0.0, START)
-        out[name] = engine.advance(TIMES, TENSIONS, WRENCH)
-        out[f"{name}_lengths"] = engine.cable_lengths()
-    straight = ENGINES["reference"](Robot.kntu_cdrpm("plain", cable_density=0.0), GRAVITY)
-    straight.reset(0.0, START)
-    out["straight"] = straight.advance(TIMES, TENSIONS, WRENCH)
-    return out
+def _shortened(tmp_path: Path, duration: float) -> Path:
+    """The shipped pulley scenario cut to ``duration`` [s]."""
+    text = re.sub(r"(?m)^duration = .*$", f"duration = {duration}", SCENARIO.read_text())
+    path = tmp_path / "scenarios" / "open_loop" / "pulleys.toml"
+    path.parent.mkdir(parents=True)
+    path.write_text(text)
+    return path
 
 
 @pytest.mark.slow
-def test_three_engines_agree_over_pulleys(runs: dict[str, np.ndarray]) -> None:
-    # the rigid open loop's bounds (bench/scenarios/open_loop/six_dof.toml: 1e-8 m)
-    ref = runs["reference"]
-    for name in ("mujoco", "pinocchio"):
-        assert np.max(np.abs(runs[name][:, :3] - ref[:, :3])) < 1e-8, name
-        assert np.max(np.abs(runs[f"{name}_lengths"] - runs["reference_lengths"])) < 1e-9
-    # and the pulleys change the motion far beyond that bound
-    assert np.max(np.abs(runs["straight"][:, :3] - ref[:, :3])) > 1e-5
+def test_the_shipped_pulley_scenario_passes_on_the_three_engines(tmp_path: Path) -> None:
+    # the shipped open loop over pulleys, cut to 0.2 s, through the console script: the three
+    # engines agree to the rigid open loop's bounds (1e-8 m, 1e-8 rad) and the stored L columns
+    # are the robot's lengths counted from F at each engine's states
+    path = _shortened(tmp_path, 0.2)
+    proc = script("run", str(path), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("PASS open_loop.pulleys"), proc.stdout
+    folder = tmp_path / "out" / "results" / "open_loop.pulleys"
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["passed"]
+    assert set(summary["engines"]) == {"reference", "mujoco", "pinocchio"}
+    assert summary["robot"]["pulleys"]["radii_m"] == [0.02] * 8
+    robot = load_scenario(path).robot
+    straight = Robot.kntu_cdrpm("plain", cable_density=0.0)
+    runs = {}
+    for name in ("reference", "mujoco", "pinocchio"):
+        table = np.loadtxt(folder / f"{name}.csv", delimiter=",", skiprows=1)
+        runs[name] = table
+        for row in table[::50]:
+            rot = quat_to_matrix(row[4:8])
+            assert np.array_equal(row[14:22], robot.cable_lengths(row[1:4], rot))
+            assert np.min(row[14:22] - straight.cable_lengths(row[1:4], rot)) > 1e-3
+    # the pulleys change the motion far beyond the engines' differences
+    plain = ENGINES["reference"](straight, GRAVITY)
+    plain.reset(0.0, START)
+    moved = plain.advance(runs["reference"][1:, 0], TENSIONS, WRENCH)
+    assert np.max(np.abs(moved[:, :3] - runs["reference"][1:, 1:4])) > 1e-5
+
+
+def test_mjcf_command_writes_the_pulley_model(tmp_path: Path) -> None:
+    proc = script("mjcf", str(SCENARIO), "--out", str(tmp_path / "model"))
+    assert proc.returncode == 0, proc.stderr
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "model" / "scene.xml"))
+    assert (model.nq, model.ntendon) == (7 + 8, 8)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    robot = load_scenario(SCENARIO).robot
+    want = robot.cable_lengths(robot.home_position, robot.home_rotation)
+    assert np.max(np.abs(data.ten_length - mjcf.entry_lengths(robot) - want)) < 1e-9

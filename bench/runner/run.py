@@ -33,7 +33,26 @@ def _header(scenario: Scenario, digest: str, key: str) -> dict[str, Any]:
         "path": str(scenario.path),
         "scenario_sha256": digest,
         "inputs_sha256": key,
-        "robot": {"name": scenario.robot.name, "cable_density_kg_m": scenario.robot.cable_density},
+        "robot": {
+            "name": scenario.robot.name,
+            "cable_density_kg_m": scenario.robot.cable_density,
+            **_pulleys(scenario),
+        },
+    }
+
+
+def _pulleys(scenario: Scenario) -> dict[str, Any]:
+    """The robot's pulleys for the summary (none: an empty record): F in A [m], the unit
+    entry vectors and the radii [m]."""
+    pulleys = scenario.robot.pulleys
+    if pulleys is None:
+        return {}
+    return {
+        "pulleys": {
+            "fixed_locations_m": pulleys.fixed_location.tolist(),
+            "entry_vectors": pulleys.cable_entry_vector.tolist(),
+            "radii_m": pulleys.pulley_radius.tolist(),
+        }
     }
 
 

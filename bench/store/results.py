@@ -71,9 +71,9 @@ def columns(n: int) -> list[str]:
 
 def cable_table(robot: Robot, states: Array) -> tuple[Array, Array]:
     """Cable lengths [m] and rates [m/s], (N, n) each, along (N, 13) states in frame A: the
-    model's eq. (2) (:func:`cdrpm_ref.rigid.kinematics.cable_geometry`) and ``dL/dt = J [v_G;
-    omega]`` (eq. 6, :func:`cdrpm_ref.rigid.kinematics.jacobian_from_geometry`) at every sample at
-    once."""
+    robot's geometry (:meth:`cdrpm_ref.rigid.robot.Robot.geometry`: eq. (2), or over pulleys the
+    length counted from F, wrap included) and ``dL/dt = J [v_G; omega]`` (eq. 6,
+    :func:`cdrpm_ref.rigid.kinematics.jacobian_from_geometry`) at every sample at once."""
     geo = robot.geometry(states[:, :3], quat_to_matrix_many(states[:, 3:7]))
     rates = np.einsum("nij,nj->ni", jacobian_from_geometry(geo), states[:, 7:13])
     return geo.length, rates
