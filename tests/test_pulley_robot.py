@@ -10,9 +10,11 @@ import pytest
 from cdrpm_ref import CdrpmError, Model, Robot
 from cdrpm_ref.kernels.compiled_model import kernel_inputs
 from cdrpm_ref.rigid.force_distribution import feasibility_margin
+from cdrpm_ref.rigid.pairings import screen
 from cdrpm_ref.rigid.pulley import Pulleys, pulley_cables, pulley_jacobian
 from cdrpm_ref.rigid.stiffness import geometric_stiffness
 from cdrpm_ref.rotation import matrix_to_quat, quat_to_matrix, rotvec_to_quat
+from cdrpm_ref.sag.quasi_static import QuasiStaticCatenary
 from cdrpm_ref.workspaces.geometric import WorkspaceProblem, compute_margins
 from cdrpm_ref.workspaces.lp import lp_workspace
 from cdrpm_ref.workspaces.poses import PoseArrays
@@ -131,10 +133,14 @@ def test_model_pulls_along_the_free_segments() -> None:
     assert np.allclose(mm @ model.accelerations(y, tau), wrench, rtol=1e-12, atol=1e-9)
 
 
-def test_compiled_kernels_refuse_pulleys() -> None:
-    model = Model(kntu_with_pulleys())
+def test_compiled_kernels_and_catenaries_refuse_pulleys() -> None:
+    robot = kntu_with_pulleys()
     with pytest.raises(CdrpmError, match=r"^robot\.pulleys: the compiled model takes straight"):
-        kernel_inputs(model)
+        kernel_inputs(Model(robot))
+    with pytest.raises(CdrpmError, match=r"^robot\.pulleys: the quasi-static catenary takes"):
+        QuasiStaticCatenary(robot, stiffness=1e5)
+    with pytest.raises(CdrpmError, match=r"^robot\.pulleys: the pairing screen takes"):
+        screen(robot, np.array([0.0, 0.0, -9.81]), 1e-3, 1e-3)
 
 
 def test_robot_refuses_pulleys_that_do_not_fit() -> None:

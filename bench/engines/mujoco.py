@@ -94,6 +94,8 @@ class MujocoEngine(Engine):
         cables: ElasticCables | None = None,
     ) -> None:
         super().__init__(robot, gravity, settings, cables)
+        if cables is not None:
+            robot.refuse_pulleys("mujoco's elastic tendons")
         # elastic cables: written with the winch lengths of the centre pose, moved by
         # advance_winches before every step
         centre = robot.cable_lengths(np.zeros(3), np.eye(3)) if cables is not None else None

@@ -177,9 +177,9 @@ def refuse_pulleys(
             f"{robot.cable_density:g} kg/m over pulleys: the cable's mass on its free segment "
             "is not modelled, cables over pulleys are massless (cable_density = 0)",
         )
-    for engine, kernel in (("reference", "the compiled model"), ("pinocchio", "compiled stages")):
-        if settings[engine]["method"] == "RK4":
+    for engine, resolved in settings.items():  # the engines whose RK4 runs compiled
+        if resolved.get("method") == "RK4":
             raise top.error(
                 f"engines.{engine}.method",
-                f'"RK4" runs {kernel} of straight cables, not over pulleys (use DOP853)',
+                '"RK4" runs a compiled kernel of straight cables, not over pulleys (use DOP853)',
             )

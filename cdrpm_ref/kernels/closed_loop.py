@@ -39,7 +39,6 @@ from cdrpm_ref.kernels.data import (
     BatchGeometry,
     BatchResult,
     kernel_array,
-    straight_cables,
 )
 from cdrpm_ref.kernels.lanes import (
     _ROWS,
@@ -382,7 +381,7 @@ def law_table(
         CdrpmError: per-cable tension limits, or cable weight (which the kernel has not).
     """
     robot = model.robot
-    straight_cables(robot, "the compiled law table")
+    robot.refuse_pulleys("the compiled law table")
     if robot.cable_weight:
         raise CdrpmError("robot.cable_weight: true, but the compiled law table has no cable weight")
     tmin, tmax = robot.scalar_limits("robot.tension_min")

@@ -16,7 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
-from cdrpm_ref.kernels.data import kernel_array, straight_cables
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.kernels.sample import derivative as _derivative
 from cdrpm_ref.rigid.dynamics import STATE_SIZE, Model
 from cdrpm_ref.rotation import Array
@@ -34,7 +34,7 @@ def kernel_inputs(model: Model) -> KernelInputs:
         CdrpmError: the robot's cables run over pulleys (the kernels take straight cables).
     """
     robot = model.robot
-    straight_cables(robot, "the compiled model")
+    robot.refuse_pulleys("the compiled model")
     return (
         np.array(robot.frame_anchors, dtype=float, order="C"),
         np.array(robot.platform_anchors, dtype=float, order="C"),

@@ -60,24 +60,6 @@ FEEDFORWARDS = ("inverse_dynamics", "none")
 # through :func:`kernel_array`.
 
 
-def straight_cables(robot: Robot, what: str) -> None:
-    """Refuse a robot with pulleys for a compiled kernel, which takes straight cables from
-    fixed frame anchors only (its anchors and its formulas).
-
-    Args:
-        robot: the robot.
-        what: the kernel, for the message.
-
-    Raises:
-        CdrpmError: the robot's cables run over pulleys.
-    """
-    if robot.pulleys is not None:
-        raise CdrpmError(
-            f"robot.pulleys: {what} takes straight cables from fixed frame anchors, and this "
-            "robot's cables run over pulleys"
-        )
-
-
 def kernel_array(a: object) -> Array:
     """``a`` as a kernel's per-call input: a C-contiguous, writable float64 array (``a``
     itself when it already is one, else a copy); values and units unchanged."""
@@ -250,7 +232,7 @@ class BatchClosedLoop:
             CdrpmError: the robot's ``cable_weight`` is set (the batched loops carry the
                 cables' inertia but not their weight), or its cables run over pulleys.
         """
-        straight_cables(robot, "the batched closed loop")
+        robot.refuse_pulleys("the batched closed loop")
         if robot.cable_weight:
             raise CdrpmError(
                 "robot.cable_weight: true, but the batched closed loops model no cable weight"

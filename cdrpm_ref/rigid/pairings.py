@@ -103,6 +103,7 @@ def screen(
         no tensions within the limits hold the platform), ``estimate`` [m] (P,; 0 where rank
         < 6), ``condition`` (P,) the Jacobian's condition number (mixed units m and m/rad).
     """
+    robot.refuse_pulleys("the pairing screen")
     perms = all_permutations() if permutations is None else np.asarray(permutations)
     half = np.abs(robot.platform_anchors).max(axis=0)
     E = VERTEX_SIGNS[perms] * half @ robot.home_rotation.T  # (P, 8, 3) in A

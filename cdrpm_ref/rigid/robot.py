@@ -263,6 +263,22 @@ class Robot:
         cables = pulley_cables(self.pulleys, self.platform_anchors, position, rotation)
         return pulley_geometry(cables)
 
+    def refuse_pulleys(self, what: str) -> None:
+        """Refuse this robot, when its cables run over pulleys, for a computation that takes
+        straight cables from fixed frame anchors only (the compiled kernels, catenaries).
+
+        Args:
+            what: the computation, for the message.
+
+        Raises:
+            CdrpmError: the robot has pulleys.
+        """
+        if self.pulleys is not None:
+            raise CdrpmError(
+                f"robot.pulleys: {what} takes straight cables from fixed frame anchors, and "
+                "this robot's cables run over pulleys"
+            )
+
     def direction_gradients(self, position: Array, rotation: Array) -> Array:
         """(n, 3, 3) derivatives du_i/dB_i [1/m] of the cables' unit vectors with respect to
         their platform anchors, in A, at a pose (position of G in A [m], rotation B -> A):

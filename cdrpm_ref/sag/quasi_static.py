@@ -45,6 +45,7 @@ class QuasiStaticCatenary(Model):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        self.robot.refuse_pulleys("the quasi-static catenary")
         if not (np.isfinite(self.stiffness) and self.stiffness > 0):
             raise CdrpmError(f"stiffness: {self.stiffness!r} N, EA must be > 0")
         g = self.gravity

@@ -89,6 +89,7 @@ def _gravity(gravity: float | Array) -> float:
 def _cables(
     robot: Robot, position: Array, rotation: Array, lengths: Array, ea: Array, w: float
 ) -> tuple[Array, list[catenary.CableEnds]]:
+    robot.refuse_pulleys("the elastic catenary")
     arms = robot.platform_anchors @ rotation.T
     points = position + arms
     sols = [
@@ -354,6 +355,7 @@ def _at_tensions(
     """Each cable's taut-side length for its tension at A and its solution there; ``near``
     (the statics of a nearby pose or tensions) starts every solve (the same answer to
     round-off, in fewer iterations)."""
+    robot.refuse_pulleys("the elastic catenary")
     lengths = np.empty(robot.n_cables)
     sols = []
     for i in range(robot.n_cables):
@@ -426,6 +428,7 @@ def string_mode_frequencies(robot: Robot, statics: SagStatics) -> Array:
     the robot's cable density [kg/m] and L the chord from A_i to B_i [m] (infinite for
     massless cables); see :func:`cdrpm_ref.sag.catenary.string_mode_frequency` for its validity.
     """
+    robot.refuse_pulleys("the string modes of straight chords")
     points = statics.position + robot.platform_anchors @ statics.rotation.T
     chords = np.linalg.norm(points - robot.frame_anchors, axis=1)
     tension = 0.5 * (statics.tensions_a + statics.tensions_b)

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from cdrpm_ref.errors import CdrpmError
-from cdrpm_ref.kernels.data import kernel_array, straight_cables
+from cdrpm_ref.kernels.data import kernel_array
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 from cdrpm_ref.workspaces.poses import MAX_POSES, PoseArrays, PoseGrid, Poses
@@ -346,7 +346,7 @@ class MarginTable:
 
 def _kernel_inputs(problem: WorkspaceProblem) -> dict[str, Any]:
     robot = problem.robot
-    straight_cables(robot, "the compiled capacity-margin kernel")
+    robot.refuse_pulleys("the compiled capacity-margin kernel")
     n = robot.n_cables
     boxes = [c for c in problem.criteria if c in BOX_CRITERIA]
     scale = problem.scale
