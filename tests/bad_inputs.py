@@ -470,7 +470,20 @@ def _pulleys(**change: Any) -> dict[str, Any]:
     return {**_PULLEYS, **{k.replace("__", "."): v for k, v in change.items()}}
 
 
+MAKERS["grid with pulleys"] = lambda t: _workspace(
+    t,
+    3,
+    robot='[robot]\npreset = "kntu_cdrpm"\ncable_density = 0.0\n'
+    + "\n".join(
+        f"{k.removeprefix('robot.')} = {v}"
+        for k, v in _PULLEYS.items()
+        if k != "robot.cable_density"
+    ),
+)
+
 CASES += [
+    ("pulleys in a workspace", "grid with pulleys", {}, [],
+     'robot.pulley_fixed_locations: pulleys with kind = "workspace"'),
     ("pulley radius zero", "open_loop", _pulleys(robot__pulley_radii=0.0), [],
      "robot.pulley_radii: cable 0"),
     (

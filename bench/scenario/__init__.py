@@ -334,6 +334,7 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
             )
     gravity = top.vector("gravity", 3, np.array([0.0, 0.0, -9.81]))
     robot = read_robot(top, path.parent)
+    refuse_pulleys(top, robot, "workspace", False, {})
     for k in ("cable_stiffness", "cable_damping"):
         if k in top.data.get("robot", {}):
             raise top.error(
