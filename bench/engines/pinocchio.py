@@ -107,6 +107,8 @@ class PinocchioEngine(Engine):
     ) -> None:
         super().__init__(robot, gravity, settings, cables)
         self.pulleys = robot.pulleys
+        if cables is not None:
+            robot.refuse_pulleys("pinocchio's elastic cables")
         if self.pulleys is not None and self.settings["method"] == "RK4":
             raise CdrpmError(
                 'pinocchio.method: "RK4" runs compiled stages of straight cables, not over '
