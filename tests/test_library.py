@@ -31,6 +31,8 @@ from cdrpm_ref.rotation import matrix_to_quat
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "bench" / "models"
 IMPORTED = sorted(p.parent for p in MODELS.glob("*/caspr"))
+#: CAROCA's cable set over swivelling pulleys, beside its original set (docs/pulleys.md).
+PULLEY_SET = MODELS / "caroca" / "with_rotating_pulleys"
 GRAVITY = np.array([0.0, 0.0, -9.81])
 ROUNDOFF = 1e-12  # [m] see the module docstring
 POSES = 10
@@ -101,7 +103,9 @@ def _poses(robot: Robot, workspace: dict[str, list[float]], seed: int) -> list[n
     return states
 
 
-@pytest.mark.parametrize("folder", IMPORTED, ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "folder", [*IMPORTED, PULLEY_SET], ids=lambda p: p.relative_to(MODELS).as_posix()
+)
 def test_three_engines_agree_on_lengths_and_jacobian(folder: Path) -> None:
     robot, workspace = _robot(folder)
     mj, pn = MujocoEngine(robot, GRAVITY), PinocchioEngine(robot, GRAVITY)
@@ -162,7 +166,7 @@ def test_carocas_pulley_set_imports_with_its_pulleys_and_its_other_sets_too() ->
     from bench.robots.caspr import read_model
 
     source = MODELS / "caroca" / "caspr"
-    folder = MODELS / "caroca" / "with_rotating_pulleys"
+    folder = PULLEY_SET
     model = read_model(source, "with_rotating_pulleys")
     imported = build(source, "with_rotating_pulleys")
     for name, text in imported.files.items():
