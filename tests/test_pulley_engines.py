@@ -122,3 +122,22 @@ def test_mjcf_command_writes_the_pulley_model(tmp_path: Path) -> None:
     robot = load_scenario(SCENARIO).robot
     want = robot.cable_lengths(robot.home_position, robot.home_rotation)
     assert np.max(np.abs(data.ten_length - mjcf.entry_lengths(robot) - want)) < 1e-9
+
+
+def test_pinocchio_measures_over_the_reference_wrap() -> None:
+    # Pinocchio's lengths, rates and Jacobian from its own frames and the reference's wrap,
+    # against the robot's, at random moving states (G within 0.2 m of the centre, any orientation)
+    robot = plain_with_pulleys()
+    engine = ENGINES["pinocchio"](robot, GRAVITY)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q = rng.normal(size=4)
+        y = np.concatenate([rng.uniform(-0.2, 0.2, 3), q / np.linalg.norm(q), rng.normal(size=6)])
+        engine.reset(0.0, y)
+        rot = quat_to_matrix(y[3:7])
+        lengths, rates = engine.measure()
+        jac = robot.jacobian(y[:3], rot)
+        np.testing.assert_allclose(lengths, robot.cable_lengths(y[:3], rot), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(rates, jac @ y[7:13], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(engine.jacobian(), jac, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(engine.cable_lengths(), lengths, rtol=0, atol=0)

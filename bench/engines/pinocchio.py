@@ -379,19 +379,24 @@ class PinocchioEngine(Engine):
         """Lengths [m] from Pinocchio's frame placements and rates [m/s] from its frame
         velocities: ``u_i . v_Bi``, the LOCAL_WORLD_ALIGNED linear velocity of each platform
         anchor (one forward pass, no Jacobian)."""
-        got = self._pulley_wrap(velocity=True) if self.pulleys is not None else None
-        s = self._cable_vectors(velocity=True) if got is None else got.u
+        if self.pulleys is not None:  # over pulleys, u_i . v_Bi (docs/pulleys.md)
+            got = self._pulley_wrap(velocity=True)
+            return np.array(got.length), np.einsum("ij,ij->i", got.u, self._anchor_velocities())
+        s = self._cable_vectors(velocity=True)
+        vb = self._anchor_velocities()
+        lengths = np.linalg.norm(s, axis=1)
+        return lengths, np.einsum("ij,ij->i", s, vb) / lengths
+
+    def _anchor_velocities(self) -> Array:
+        """(n, 3) the platform anchors' linear velocities [m/s] in A (LOCAL_WORLD_ALIGNED),
+        after a forward pass with velocities."""
         world = pin.LOCAL_WORLD_ALIGNED
-        vb = np.array(
+        return np.array(
             [
                 pin.getFrameVelocity(self.model, self.data, f, world).linear
                 for f in self._platform_ids
             ]
         )
-        if got is not None:  # over pulleys, u_i . v_Bi (docs/pulleys.md)
-            return np.array(got.length), np.einsum("ij,ij->i", got.u, vb)
-        lengths = np.linalg.norm(s, axis=1)
-        return lengths, np.einsum("ij,ij->i", s, vb) / lengths
 
     def jacobian(self) -> Array:
         """(n, 6) Jacobian on ``[v; omega]`` in A, from Pinocchio's frame Jacobians:
