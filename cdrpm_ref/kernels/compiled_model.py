@@ -28,8 +28,13 @@ KernelInputs = tuple[Array, Array, float, Array, float, float, Array]
 
 
 def kernel_inputs(model: Model) -> KernelInputs:
-    """A model's robot and cable model as the compiled kernels take them."""
+    """A model's robot and cable model as the compiled kernels take them.
+
+    Raises:
+        CdrpmError: the robot's cables run over pulleys (the kernels take straight cables).
+    """
     robot = model.robot
+    robot.refuse_pulleys("the compiled model")
     return (
         np.array(robot.frame_anchors, dtype=float, order="C"),
         np.array(robot.platform_anchors, dtype=float, order="C"),

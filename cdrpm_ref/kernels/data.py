@@ -230,8 +230,9 @@ class BatchClosedLoop:
 
         Raises:
             CdrpmError: the robot's ``cable_weight`` is set (the batched loops carry the
-                cables' inertia but not their weight).
+                cables' inertia but not their weight), or its cables run over pulleys.
         """
+        robot.refuse_pulleys("the batched closed loop")
         if robot.cable_weight:
             raise CdrpmError(
                 "robot.cable_weight: true, but the batched closed loops model no cable weight"
