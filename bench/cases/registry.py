@@ -7,6 +7,7 @@ kernels; :mod:`bench.runner.run` imports it when a run starts.
 from __future__ import annotations
 
 import bench.cases.cable_effects as cable_effects
+import bench.cases.calibration as calibration
 import bench.cases.open_loop as open_loop
 import bench.cases.pd as pd
 import bench.cases.readings as readings
@@ -22,4 +23,5 @@ CASES: dict[str, CaseEntry] = {
     "workspace": workspace.run,
     "tolerance_readings": readings.run,
     "cable_effects": cable_effects.run,
+    "calibration": calibration.run,
 }

@@ -34,6 +34,7 @@ KIND_COST_S = {
     "tolerance_readings": 120.0,
     "pd": 10.0,
     "cable_effects": 8.0,
+    "calibration": 6.0,
     "open_loop": 5.0,
     "workspace": 2.0,
 }
@@ -103,6 +104,20 @@ def run_one(
                     time.perf_counter() - start)  # fmt: skip
 
 
+def _calibration_line(summary: dict[str, Any]) -> str:
+    """A calibration's figures: residual, rank, and the validation's induced errors."""
+    cal = summary["calibration"]
+    text = f"residual {cal['residual_rms_m']:.1e} m, rank {cal['rank']} of {cal['parameters']}"
+    if "truth" in cal:
+        text += f", largest error {cal['truth']['max_error_in_std']:.1f} std"
+    for name, runs in summary.get("validation", {}).get("engines", {}).items():
+        text += (
+            f"; {name} induced {runs['nominal']['induced_position_m']:.1e} -> "
+            f"{runs['identified']['induced_position_m']:.1e} m"
+        )
+    return text
+
+
 def verdict_line(scenario: Scenario, summary: dict[str, Any]) -> str:
     """The line printed when a scenario has run: verdict, id and its main figures."""
     verdict = "PASS" if summary["passed"] else "FAIL"
@@ -113,6 +128,8 @@ def verdict_line(scenario: Scenario, summary: dict[str, Any]) -> str:
             f"{e} {v['static_position_m']:.1e} / {v['dynamic_position_m']:.1e} m"
             for e, v in summary["effects"].items()
         )
+    if scenario.kind == "calibration":
+        return f"{verdict} {scenario.id}  " + _calibration_line(summary)
     parts = [
         f"{name}: {c.get('max_position_error_m', float('nan')):.1e} m "
         f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"

@@ -36,6 +36,7 @@ from cdrpm_ref.rigid.dynamics import make_state
 from cdrpm_ref.rotation import Array, rotvec_to_quat
 
 from .cable_effects import load_cable_effects
+from .calibration import load_calibration
 from .defaults import ORIENTATION_TOLERANCE, position_tolerance
 from .elastic import check_elastic, check_step_study, read_cables
 from .geometry import geometry_warnings, refuse_zero_cables
@@ -188,6 +189,8 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
     top = Table(file, "", data)
     if data.get("kind") == "cable_effects":
         return load_cable_effects(p, top, scenario_id(p), load_scenario, within)
+    if data.get("kind") == "calibration":
+        return load_calibration(p, top, scenario_id(p), load_scenario)
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)

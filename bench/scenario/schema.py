@@ -43,6 +43,7 @@ KINDS: tuple[str, ...] = (
     "tolerance_readings",
     "workspace",
     "cable_effects",
+    "calibration",
 )
 
 #: Engines a scenario may name, in the default order (the engine registry's).
@@ -238,6 +239,107 @@ class CableEffectsStudy:
 
 
 @dataclass(frozen=True)
+class CalibrationData:
+    """The measurements a calibration reads (``docs/scenarios.md``, "Calibration").
+
+    Attributes:
+        file: the CSV file they were read from.
+        readings: (N, n) encoder readings [m], geometric length plus offset.
+        positions: (N, 3) measured positions of G in A [m] (the starting guesses for
+            self-calibration), or None when the file has no pose columns.
+        quaternions: (N, 4) unit quaternions ``[w, x, y, z]`` of B in A, or None.
+    """
+
+    file: Path
+    readings: Array
+    positions: Array | None
+    quaternions: Array | None
+
+
+@dataclass(frozen=True)
+class CalibrationSimulation:
+    """A simulated calibration study: a built robot drawn from the drawing and measured.
+
+    Attributes:
+        seed: seed of every draw (the built robot, the poses, the noise).
+        engine: the engine whose cable lengths give the readings.
+        frame_radius: radius of each frame anchor's ball, in A [m].
+        platform_radius: radius of each platform anchor's ball, in B [m].
+        offset_range: (low, high) of the built robot's offsets [m].
+        poses: how many poses are measured.
+        design: ``"box"`` (random in the box) or ``"greedy"`` (chosen from ``candidates``
+            random ones by the observability index).
+        candidates: how many random poses the greedy design chooses from.
+        low: (3,) lower corner of the box of positions of G in A [m].
+        high: (3,) upper corner [m].
+        max_angle: largest rotation angle of an orientation [rad].
+    """
+
+    seed: int
+    engine: str
+    frame_radius: float
+    platform_radius: float
+    offset_range: tuple[float, float]
+    poses: int
+    design: str
+    candidates: int
+    low: Array
+    high: Array
+    max_angle: float
+
+
+@dataclass(frozen=True)
+class CalibrationValidation:
+    """The closed loop a simulated calibration is judged by.
+
+    Attributes:
+        pd_scenario: the ``kind = "pd"`` file (gains, trajectory, engine settings).
+        scenario: that scenario, its robot replaced by the drawing and its time grid cut
+            to ``duration``.
+        engines: the engines the closed loop runs on.
+        reading_noise: (k,) the reading noises [m] of the predicted-error sweep.
+        draws: parameter errors drawn per sweep level.
+    """
+
+    pd_scenario: Path
+    scenario: Scenario
+    engines: tuple[str, ...]
+    reading_noise: Array
+    draws: int
+
+
+@dataclass(frozen=True)
+class CalibrationStudy:
+    """A kinematic calibration (``docs/calibration.md``): anchors and offsets identified from
+    encoder readings, with the poses measured (external) or not (self).
+
+    Attributes:
+        method: ``"external"`` or ``"self"``.
+        length_offsets: whether the readings carry length offsets (then estimated).
+        groups: the estimated parameter groups, in the order of
+            :data:`cdrpm_ref.calibration.GROUPS`.
+        reading_noise: standard deviation of a reading [m].
+        pose_noise: of a measured position, per axis of A [m] (self: of the guesses).
+        angle_noise: of a measured orientation, per axis of its rotation vector in A [rad]
+            (self: of the guesses).
+        data: the measurements read from ``measurements``, or None for a simulated study
+            (its measurements are written by the run, then read the same way).
+        simulate: the simulated study, or None.
+        validation: the closed-loop validation of a simulated study, or None.
+    """
+
+    method: str
+    length_offsets: bool
+    groups: tuple[str, ...]
+    reading_noise: float
+    pose_noise: float
+    angle_noise: float
+    data: CalibrationData | None
+    simulate: CalibrationSimulation | None
+    validation: CalibrationValidation | None
+
+
+@dataclass(frozen=True)
 class WorkspaceStudy:
     """A workspace computation (``docs/workspace.md``): criteria over a pose grid.
 
@@ -321,6 +423,7 @@ class Scenario:
         readings: the readings of a ``tolerance_readings`` study
             (:class:`bench.scenario.readings.ReadingsTable`), else None.
         cable_effects: the cable-effects study (cable_effects kind), else None.
+        calibration: the calibration study (calibration kind), else None.
         fixed_step: on held winches, the error estimate behind the default fixed step
             through slack events (:func:`cdrpm_ref.elasticity.step.slack_step`), else None.
         inputs: every file read to make the scenario, each with the SHA-256 of its bytes
@@ -370,6 +473,7 @@ class Scenario:
 
     readings: Any = None
     cable_effects: CableEffectsStudy | None = None
+    calibration: CalibrationStudy | None = None
     fixed_step: SlackStep | None = None
     inputs: tuple[tuple[Path, str], ...] = ()
     robot_warnings: tuple[str, ...] = ()

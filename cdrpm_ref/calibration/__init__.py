@@ -20,6 +20,7 @@ from cdrpm_ref.calibration.study import (
     box_poses,
     built_parameters,
     greedy_poses,
+    in_datum,
     measure,
 )
 
@@ -36,6 +37,7 @@ __all__ = [
     "gauge_coordinates",
     "greedy_poses",
     "identifiability",
+    "in_datum",
     "measure",
     "predicted_readings",
 ]

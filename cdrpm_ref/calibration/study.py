@@ -13,7 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdrpm_ref.calibration.identify import _noise, calibrate_external, calibrate_self, whitening
+from cdrpm_ref.calibration.identify import (
+    _noise,
+    calibrate_external,
+    calibrate_self,
+    gauge_coordinates,
+    whitening,
+)
 from cdrpm_ref.calibration.model import (
     GROUPS,
     KinematicParameters,
@@ -26,7 +32,13 @@ from cdrpm_ref.calibration.model import (
 )
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.robot import Robot
-from cdrpm_ref.rotation import Array, quat_multiply_many, quat_to_matrix_many, rotvec_to_quat_many
+from cdrpm_ref.rotation import (
+    Array,
+    quat_multiply_many,
+    quat_to_matrix_many,
+    rotvec_to_quat_many,
+    skew,
+)
 
 
 def in_ball(rng: np.random.Generator, count: int, radius: float) -> Array:
@@ -188,6 +200,52 @@ def measure(
     measured_p = positions + sp * rng.normal(size=positions.shape)
     turn = rotvec_to_quat_many(sa * rng.normal(size=positions.shape))
     return Measurements(readings, measured_p, quat_multiply_many(turn, quaternions))
+
+
+def in_datum(
+    truth: KinematicParameters, drawing: KinematicParameters, groups: tuple[str, ...] | list[str]
+) -> tuple[KinematicParameters, dict[str, tuple[Array, Array]]]:
+    """The truth written in the frames of self-calibration's datum, where its estimate lies.
+
+    For each estimated anchor set, the rigid motion ``x -> R x + t`` (of A for the frame
+    anchors, of B for the platform anchors) that puts the truth's held coordinates
+    (:func:`cdrpm_ref.calibration.identify.gauge_coordinates`) at the drawing's values, by
+    Newton's method on those six equations (``R -> exp(skew(dtheta)) R``). Offsets are
+    unchanged. Poses move with the frames; they are not returned.
+
+    Args:
+        truth: the built robot's parameters [m].
+        drawing: the drawing's parameters, the datum's values [m].
+        groups: the estimated groups.
+
+    Returns:
+        The truth in the datum's frames, and per moved set its ``(R (3, 3), t (3,) [m])``.
+    """
+    held = gauge_coordinates(drawing, groups)
+    out = {"frame_anchors": truth.frame_anchors, "platform_anchors": truth.platform_anchors}
+    motions: dict[str, tuple[Array, Array]] = {}
+    for group in ("frame_anchors", "platform_anchors"):
+        rows = [(i, a) for g, i, a in held if g == group]
+        if not rows:
+            continue
+        pts = truth.group(group)
+        want = np.array([drawing.group(group)[i, a] for i, a in rows])
+        rot, shift = np.eye(3), np.zeros(3)
+        for _ in range(20):
+            turned = pts @ rot.T
+            f = np.array([turned[i, a] + shift[a] for i, a in rows]) - want
+            if np.max(np.abs(f)) < 1e-14:
+                break
+            # d(R x + t) = -skew(R x) dtheta + dt, for R -> exp(skew(dtheta)) R, t -> t + dt
+            jac = np.array([np.concatenate([-skew(turned[i])[a], np.eye(3)[a]]) for i, a in rows])
+            step = np.linalg.solve(jac, -f)
+            rot = quat_to_matrix_many(rotvec_to_quat_many(step[None, :3]))[0] @ rot
+            shift = shift + step[3:]
+        out[group] = pts @ rot.T + shift
+        motions[group] = (rot, shift)
+    return KinematicParameters(
+        out["frame_anchors"], out["platform_anchors"], truth.offsets
+    ), motions
 
 
 def timing(runs: int = 5, n_poses: int = 200) -> dict[str, float]:
