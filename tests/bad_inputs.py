@@ -875,3 +875,146 @@ COMMAND_CASES: list[CommandCase] = [
 
 #: Cases run without root's file-access capabilities (CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH).
 UNPRIVILEGED = frozenset(c[0] for c in COMMAND_CASES if c[0].endswith("read-only"))
+
+
+# ======================================================================================
+# Calibration: a scenario of measured data and its CSV file (docs/scenarios.md, "Calibration")
+# ======================================================================================
+_CALIBRATION = """kind = "calibration"
+description = "external calibration of measured data"
+[robot]
+preset = "kntu_cdrpm"
+pairing = "crossed"
+[calibration]
+method = "external"
+identify = ["frame_anchors", "platform_anchors", "offsets"]
+reading_noise = 1e-5
+pose_noise = 2e-5
+angle_noise = 2e-5
+measurements = "data.csv"
+"""
+
+
+def calibration_rows(count: int = 12) -> list[list[str]]:
+    """A measurements file as rows of cells: the header, then ``count`` poses of the crossed
+    KNTU drawing, its readings the drawing's lengths (offsets 0)."""
+    import numpy as np
+
+    from cdrpm_ref import Robot
+    from cdrpm_ref.calibration import KinematicParameters, box_poses, predicted_readings
+
+    robot = Robot.kntu_cdrpm(pairing="crossed")
+    drawing = KinematicParameters.drawing(robot.frame_anchors, robot.platform_anchors)
+    pos, quat = box_poses(count, np.array([-0.3] * 3), np.array([0.3] * 3), 0.3, seed=5)
+    readings = predicted_readings(drawing, pos, quat)
+    header = ["x", "y", "z", "qw", "qx", "qy", "qz"] + [f"L{i + 1}" for i in range(8)]
+    return [header] + [
+        [repr(float(v)) for v in (*p, *q, *r)] for p, q, r in zip(pos, quat, readings, strict=False)
+    ]
+
+
+def _calibration(
+    edit: Callable[[list[list[str]]], list[list[str]]] | None = None,
+    change: dict[str, str] | None = None,
+    data: bytes | None = None,
+) -> Callable[[Path], list[str]]:
+    """A calibration scenario and its ``data.csv``: the rows edited by ``edit``, whole lines of
+    the scenario replaced by ``change`` (``{line start: new line}``), or the file's bytes."""
+
+    def make(tmp: Path) -> list[str]:
+        rows = calibration_rows()
+        if edit is not None:
+            rows = edit(rows)
+        text = data if data is not None else ("\n".join(",".join(r) for r in rows) + "\n").encode()
+        (tmp / "data.csv").write_bytes(text)
+        lines = _CALIBRATION.splitlines()
+        for start, new in (change or {}).items():
+            hits = [i for i, ln in enumerate(lines) if ln.startswith(start)]
+            if hits:
+                lines[hits[0]] = new
+            else:
+                lines.append(new)
+        return _write(tmp, "cal.toml", ("\n".join(lines) + "\n").encode())
+
+    return make
+
+
+def _drop_column(name: str) -> Callable[[list[list[str]]], list[list[str]]]:
+    def edit(rows: list[list[str]]) -> list[list[str]]:
+        j = rows[0].index(name)
+        return [r[:j] + r[j + 1 :] for r in rows]
+
+    return edit
+
+
+def _add_column(rows: list[list[str]]) -> list[list[str]]:
+    return [rows[0] + ["temperature"]] + [r + ["20.0"] for r in rows[1:]]
+
+
+def _cell(row: int, column: str, value: str) -> Callable[[list[list[str]]], list[list[str]]]:
+    def edit(rows: list[list[str]]) -> list[list[str]]:
+        rows[row][rows[0].index(column)] = value
+        return rows
+
+    return edit
+
+
+MAKERS.update(
+    {
+        "calibration": _calibration(_drop_column("L8")),
+        "calibration extra column": _calibration(_add_column),
+        "calibration no pose columns": _calibration(_drop_column("qz")),
+        "calibration text cell": _calibration(_cell(2, "L2", "abc")),
+        "calibration nan cell": _calibration(_cell(3, "L5", "nan")),
+        "calibration inf cell": _calibration(_cell(4, "y", "inf")),
+        "calibration short row": _calibration(lambda rows: rows[:5] + [rows[5][:-1]] + rows[6:]),
+        "calibration few poses": _calibration(lambda rows: rows[:7]),
+        "calibration quaternion": _calibration(_cell(2, "qw", "1.5")),
+        "calibration latin-1": _calibration(data=b"x,y,z\n# caf\xe9\n"),
+        "calibration missing file": _calibration(
+            change={"measurements": 'measurements = "gone.csv"'}
+        ),
+        "calibration unknown key": _calibration(change={"angle_noise": "colour = 1.0"}),
+        "calibration method": _calibration(change={"method": 'method = "bundle"'}),
+        "calibration noise a string": _calibration(
+            change={"reading_noise": 'reading_noise = "low"'}
+        ),
+        "calibration noise zero": _calibration(change={"reading_noise": "reading_noise = 0.0"}),
+        "calibration group": _calibration(
+            change={"identify": 'identify = ["frame_anchors", "pulleys"]'}
+        ),
+        "calibration offsets left out": _calibration(
+            change={"identify": 'identify = ["frame_anchors"]'}
+        ),
+        "calibration top key": _calibration(
+            change={"kind": 'kind = "calibration"\ngravity = [0.0, 0.0, -9.81]'}
+        ),
+    }
+)
+
+CASES += [
+    ("calibration missing column", "calibration", {}, [], "data.csv: column 'L8': missing"),
+    ("calibration extra column", "calibration extra column", {}, [], "'temperature': unexpected"),
+    ("calibration pose column", "calibration no pose columns", {}, [], "column 'qz': missing"),
+    ("calibration text cell", "calibration text cell", {}, [], "line 3, column L2: 'abc'"),
+    ("calibration NaN cell", "calibration nan cell", {}, [], "line 4, column L5: nan"),
+    ("calibration inf cell", "calibration inf cell", {}, [], "line 5, column y: inf"),
+    ("calibration short row", "calibration short row", {}, [], "line 6: 14 cells, expected 15"),
+    (
+        "calibration fewer readings",
+        "calibration few poses",
+        {},
+        [],
+        "6 poses give 48 readings, fewer than the 56 parameters",
+    ),
+    ("calibration quaternion norm", "calibration quaternion", {}, [], "line 3: quaternion"),
+    ("calibration CSV latin-1", "calibration latin-1", {}, [], "data.csv: not UTF-8"),
+    ("calibration no CSV", "calibration missing file", {}, [], "gone.csv: no such file"),
+    ("calibration unknown key", "calibration unknown key", {}, [], "calibration.colour"),
+    ("calibration method", "calibration method", {}, [], "calibration.method"),
+    ("calibration noise string", "calibration noise a string", {}, [], "calibration.reading_noise"),
+    ("calibration noise zero", "calibration noise zero", {}, [], "reading_noise: 0 m, must be > 0"),
+    ("calibration group", "calibration group", {}, [], "calibration.identify[1]"),
+    ("calibration offsets", "calibration offsets left out", {}, [], "calibration.identify"),
+    ("calibration top key", "calibration top key", {}, [], "gravity: not part of"),
+]

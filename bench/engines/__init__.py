@@ -59,6 +59,15 @@ ENGINES: Mapping[str, type[Engine]] = _Registry(
     }
 )
 
+#: The engine a simulated calibration measures its built robot on unless its file names
+#: another: MuJoCo's tendon lengths come from its own site positions, a computation
+#: independent of the reference model's.
+MEASURING_ENGINE = "mujoco"
+#: The engines a calibration's closed-loop validation may run on: the reference (the batched
+#: closed loop) and MuJoCo (one loop per controller at the same fixed step, so that the two
+#: agree to roundoff).
+VALIDATION_ENGINES = ("reference", "mujoco")
+
 _CLASS_NAMES = {
     "ReferenceEngine": "reference",
     "MujocoEngine": "mujoco",
@@ -99,6 +108,8 @@ def make_engine(
 
 __all__ = [
     "ENGINES",
+    "MEASURING_ENGINE",
+    "VALIDATION_ENGINES",
     "Engine",
     "MujocoEngine",
     "PinocchioEngine",

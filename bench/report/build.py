@@ -30,6 +30,7 @@ from bench.report.page import Report
 from bench.report.sections.ats import ats_radii
 from bench.report.sections.cable_effects import cable_effects
 from bench.report.sections.cable_mass import cable_mass
+from bench.report.sections.calibration import calibration
 from bench.report.sections.claims import claims
 from bench.report.sections.elastic import elastic
 from bench.report.sections.fig4 import fig4
@@ -122,6 +123,7 @@ def _sections(inputs: Inputs) -> dict[str, Any]:
         cable_mass(report),
         elastic(report),
         cable_effects(report),
+        calibration(report),
         *robot_sections(report),
         perf(report),
     ]

@@ -126,6 +126,7 @@ class Inputs:
         tolerance: tolerance-study summaries (kind ``tolerance``), sorted by id.
         workspace: workspace analyses (kind ``workspace``), sorted by id.
         cable_effects: cable-effect studies (kind ``cable_effects``), sorted by id.
+        calibration: calibration studies (kind ``calibration``), sorted by id.
         demo: the reference model's demo figures (``reference_demo.json``), or None.
         perf: the performance results (``perf/perf.json``), or None.
         sources: the paths the report was asked to read.
@@ -140,6 +141,7 @@ class Inputs:
     perf_path: Path | None = None
     workspace: list[ScenarioResults] = field(default_factory=list)
     cable_effects: list[ScenarioResults] = field(default_factory=list)
+    calibration: list[ScenarioResults] = field(default_factory=list)
 
 
 def _read_json(path: Path) -> Any:
@@ -201,6 +203,7 @@ def collect(paths: list[Path]) -> Inputs:
     tolerance: list[ScenarioResults] = []
     workspace: list[ScenarioResults] = []
     effects: list[ScenarioResults] = []
+    calibration: list[ScenarioResults] = []
     for file in summaries:
         summary = read_summary(file)  # verified; a damaged one is reported and skipped
         if summary is None:
@@ -209,11 +212,20 @@ def collect(paths: list[Path]) -> Inputs:
         if item.id in seen:
             continue
         seen.add(item.id)
-        groups = {"tolerance": tolerance, "workspace": workspace, "cable_effects": effects}
+        groups = {
+            "tolerance": tolerance,
+            "workspace": workspace,
+            "cable_effects": effects,
+            "calibration": calibration,
+        }
         groups.get(item.kind, scenarios).append(item)
     demo = _read_json(demo_path) if demo_path else None
     perf = _read_json(perf_path) if perf_path else None
-    if not (scenarios or tolerance or workspace or effects) and demo is None and perf is None:
+    if (
+        not (scenarios or tolerance or workspace or effects or calibration)
+        and demo is None
+        and perf is None
+    ):
         shown = ", ".join(str(p) for p in paths)
         raise ReportError(f"no results under {shown} (no summary.json, {DEMO_FILE} or perf.json)")
     return Inputs(
@@ -226,6 +238,7 @@ def collect(paths: list[Path]) -> Inputs:
         perf_path=perf_path if isinstance(perf, dict | list) else None,
         workspace=sorted(workspace, key=lambda s: s.id),
         cable_effects=sorted(effects, key=lambda s: s.id),
+        calibration=sorted(calibration, key=lambda s: s.id),
     )
 
 

@@ -123,4 +123,10 @@ class Report:
         """Scenario results, then tolerance studies, workspace analyses and cable-effect
         studies: every summary the report read."""
         inputs = self.inputs
-        return inputs.scenarios + inputs.tolerance + inputs.workspace + inputs.cable_effects
+        return (
+            inputs.scenarios
+            + inputs.tolerance
+            + inputs.workspace
+            + inputs.cable_effects
+            + inputs.calibration
+        )

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.engines import ENGINES as ENGINE_CLASSES
+from bench.engines import MEASURING_ENGINE, VALIDATION_ENGINES
 from bench.scenario.inputs import decode_text, file_sha256, read_bytes
 from cdrpm_ref.calibration import GROUPS
 from cdrpm_ref.calibration.identify import gauge_coordinates
@@ -227,7 +228,7 @@ def _simulation(cal: Table, length_offsets: bool) -> CalibrationSimulation:
         "candidates", "low", "high", "max_angle",
     )  # fmt: skip
     seed = sim.integer("seed", minimum=0)
-    engine = sim.string("engine", "mujoco", choices=tuple(ENGINE_CLASSES))
+    engine = sim.string("engine", MEASURING_ENGINE, choices=tuple(ENGINE_CLASSES))
     frame_radius = sim.number("frame_radius", minimum=0.0, unit="m")
     platform_radius = sim.number("platform_radius", minimum=0.0, unit="m")
     if length_offsets:
@@ -280,7 +281,7 @@ def _validation(
             "pd_scenario",
             f"{name!r}: its robot has {base.robot.n_cables} cables, the drawing {robot.n_cables}",
         )
-    engines = val.choices("engines", ("reference", "mujoco"), ("reference", "mujoco"))
+    engines = val.choices("engines", VALIDATION_ENGINES, VALIDATION_ENGINES)
     assert base.pd is not None
     duration = val.number("duration", base.time.duration, positive=True, unit="s")
     if duration > base.time.duration:
