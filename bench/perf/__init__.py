@@ -11,6 +11,8 @@ hold):
   law's share of it (:mod:`bench.perf.closed_loop`);
 * the tolerance sweep against ``mujoco.rollout``, peak memory and numba's compile time
   (:mod:`bench.perf.sweep`);
+* kinematic calibration of 8 cables x 200 poses, external and self
+  (:mod:`bench.perf.calibration`);
 * the floating-point work per step and this CPU's vector peak (:mod:`bench.perf.flops`), the
   limit the kernel is measured against.
 
@@ -55,6 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]:
     """Every measurement of the benchmark; returns the result document."""
+    from bench.perf.calibration import measure_calibration
     from bench.perf.workspace import benchmark_capacity_margin
 
     from .closed_loop import measure_closed_loop
@@ -76,7 +79,19 @@ def run(work: Workload, mode: str, log: Callable[[str], None]) -> dict[str, Any]
     memory = measure_memory(work, problem)
     workspace = benchmark_capacity_margin(work.workspace_poses, work.workspace_lp_poses)
     log(f"workspace: {workspace['poses']} poses in {workspace['margin_seconds']:.2f} s")
-    timings = {"micro": micro, "open_loop": open_loop, "closed_loop": closed_loop, "sweep": sweep}
+    calibration = measure_calibration(work.repeats)
+    log(
+        "calibration, 8 cables x 200 poses, one BLAS thread: external "
+        f"{calibration['external_one_blas_thread']['median_s']:.3f} s, self "
+        f"{calibration['self_one_blas_thread']['median_s']:.3f} s"
+    )
+    timings = {
+        "micro": micro,
+        "open_loop": open_loop,
+        "closed_loop": closed_loop,
+        "sweep": sweep,
+        "calibration": calibration,
+    }
     counts = flop_estimate(problem[0].n_cables)
     mhz, flags = cpu_info()
     rat = ratios(timings, workspace)

@@ -20,6 +20,9 @@ TARGETS: dict[str, tuple[str, float]] = {
     "rk4_engine_pinocchio_vs_mujoco": ("<=", 8.0),
     # not a ratio: the capacity margin's time for 1e6 poses [s] (8 cables, 64-vertex box)
     "workspace_margin_s_per_1e6_poses": ("<=", 60.0),
+    # not ratios: a calibration of 8 cables x 200 poses, 56 parameters, one BLAS thread [s]
+    "calibration_external_s_8x200": ("<=", 2.0),
+    "calibration_self_s_8x200": ("<=", 2.0),
 }
 
 
@@ -53,6 +56,18 @@ def ratio_values(
         / ol["rk4_engine_mujoco"]["median_s"],
         "residual_time_vs_rhs": mi["reference_residual"]["median_s"]
         / mi["reference_rhs"]["median_s"],
+        **(
+            {
+                "calibration_external_s_8x200": timings["calibration"]["external_one_blas_thread"][
+                    "median_s"
+                ],
+                "calibration_self_s_8x200": timings["calibration"]["self_one_blas_thread"][
+                    "median_s"
+                ],
+            }
+            if "calibration" in timings
+            else {}
+        ),
         **(
             {}
             if workspace is None

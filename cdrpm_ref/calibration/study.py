@@ -249,9 +249,15 @@ def in_datum(
 
 
 def timing(runs: int = 5, n_poses: int = 200) -> dict[str, float]:
-    """Median wall times [s] of calibrating the KNTU preset from ``n_poses`` poses, all three
+    """Median wall times [s] of :func:`timed_runs`: calibrating the KNTU preset from
+    ``n_poses`` poses, all three groups, external and self-calibration."""
+    return {name: float(np.median(times)) for name, times in timed_runs(runs, n_poses).items()}
+
+
+def timed_runs(runs: int = 5, n_poses: int = 200) -> dict[str, list[float]]:
+    """Wall times [s] of calibrating the KNTU preset from ``n_poses`` poses, all three
     groups: external (readings 10 um, positions 20 um, orientations 20 urad) and
-    self-calibration (readings 10 um, guesses 2 mm and 2 mrad off), over ``runs`` runs each
+    self-calibration (readings 10 um, guesses 2 mm and 2 mrad off), ``runs`` runs each
     after one warm-up."""
     drawing = KinematicParameters.drawing(
         Robot.kntu_cdrpm().frame_anchors, Robot.kntu_cdrpm().platform_anchors
@@ -282,5 +288,5 @@ def timing(runs: int = 5, n_poses: int = 200) -> dict[str, float]:
             start = time.perf_counter()
             run()
             times.append(time.perf_counter() - start)
-        out[name] = float(np.median(times))
+        out[name] = times
     return out
