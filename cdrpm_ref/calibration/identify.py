@@ -51,8 +51,11 @@ RANK_TOL = 1e-9
 #: How many of the weakest combinations :class:`Identifiability` names.
 N_WEAK = 3
 #: Jacobians of at most this many entries (rows x columns) take dense exact trust-region
-#: steps in self-calibration (an SVD each, milliseconds); larger ones LSMR on the sparse form.
-DENSE_ENTRIES = 2_000_000
+#: steps in self-calibration (an SVD each); larger ones LSMR on the sparse form. The two cost
+#: the same near 2.6e5 entries (8 cables, 44 parameters, 70 poses: 0.33 s against 0.34 s, one
+#: BLAS thread); at 40 poses the SVD is 5 times faster, at 200 poses (2e6 entries) 7 times
+#: slower.
+DENSE_ENTRIES = 250_000
 
 #: How many unobservable combinations a refusal names before "and k more".
 _N_NAMED = 3
