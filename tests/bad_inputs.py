@@ -992,7 +992,9 @@ MAKERS.update(
     }
 )
 
-CASES += [
+# first in the catalogue, so that the labelled way that stands for the others through the
+# console script stays the last one of the limits (test_failures.py: BY_SCRIPT)
+CASES[:0] = [
     ("calibration missing column", "calibration", {}, [], "data.csv: column 'L8': missing"),
     ("calibration extra column", "calibration extra column", {}, [], "'temperature': unexpected"),
     ("calibration pose column", "calibration no pose columns", {}, [], "column 'qz': missing"),
