@@ -4,6 +4,7 @@ user's measured data through the same reader."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,8 @@ import pytest
 from bad_inputs import calibration_rows
 from console import in_process, script
 
-from bench.cases.calibration import drawing_of, engine_readings
+from bench.cases.calibration import drawing_of, engine_readings, simulate
+from bench.cases.options import RunOptions
 from bench.report.load import collect
 from bench.report.page import Report
 from bench.report.sections.calibration import calibration
@@ -195,3 +197,25 @@ def test_self_study_loads_with_its_datum(tmp_path: Path) -> None:
     (tmp_path / "calibration" / "self.toml").write_text(text)
     with pytest.raises(ScenarioError, match="calibration.identify: a simulated self-calibration"):
         load_scenario(tmp_path / "calibration" / "self.toml")
+
+
+def test_greedy_design_is_measured_written_and_read_back(tmp_path: Path) -> None:
+    """A greedy design of 12 of 60 candidates: the poses chosen are candidates, the file in
+    the results folder holds them, and its readings are the built robot's at the true poses
+    within the stated noise (10 um: below 6 sigma over 96 readings)."""
+    sc = load_scenario(EXTERNAL)
+    study = sc.calibration
+    assert study is not None
+    assert study.simulate is not None
+    sim = dataclasses.replace(study.simulate, design="greedy", poses=12, candidates=60)
+    sc = dataclasses.replace(sc, calibration=dataclasses.replace(study, simulate=sim))
+    truth, data = simulate(sc, RunOptions(folder=tmp_path))
+    assert data.file == tmp_path / "measurements.csv"
+    cand, _ = box_poses(60, sim.low, sim.high, sim.max_angle, seed=sim.seed + 1)
+    assert all(np.any(np.all(cand == p, axis=1)) for p in truth.positions)
+    assert len({tuple(p) for p in truth.positions}) == 12
+    noise = data.readings - predicted_readings(truth.built, truth.positions, truth.quaternions)
+    assert 1e-6 < np.std(noise) < 3e-5
+    assert np.max(np.abs(noise)) < 6e-5
+    assert data.positions is not None
+    assert 0.0 < np.max(np.abs(data.positions - truth.positions)) < 1.2e-4  # 20 um per axis

@@ -67,6 +67,11 @@ POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 QUATERNION_TOLERANCE = 1e-6
 #: The default reading noises of the validation's sweep [m].
 SWEEP_NOISE = (1e-7, 3e-7, 1e-6, 3e-6, 1e-5)
+#: The most poses a simulated study measures: its measurements file (about 300 bytes a pose
+#: of 8 cables) is read back under the input limit of 1 MiB.
+MAX_SIMULATED_POSES = 2000
+#: The most random candidates of a greedy design.
+MAX_CANDIDATES = 100_000
 #: How a measurements file is named in messages about its type.
 CSV_FILE = "a regular .csv file"
 
@@ -250,8 +255,14 @@ def _simulation(cal: Table, length_offsets: bool) -> CalibrationSimulation:
     if np.any(high < low):
         raise sim.error("high", f"{high.tolist()} below low {low.tolist()} on some axis")
     max_angle = sim.number("max_angle", minimum=0.0, unit="rad")
-    if poses > 10_000 or candidates > 100_000:
-        raise sim.error("poses", f"{poses} poses of {candidates} candidates, above 10000 / 100000")
+    if poses > MAX_SIMULATED_POSES:
+        raise sim.error(
+            "poses",
+            f"{poses}, above {MAX_SIMULATED_POSES} (the measurements file it writes and reads "
+            "back must stay under the 1 MiB input limit)",
+        )
+    if candidates > MAX_CANDIDATES:
+        raise sim.error("candidates", f"{candidates}, above {MAX_CANDIDATES}")
     sim.finish()
     readonly(low, high)
     return CalibrationSimulation(
