@@ -94,6 +94,14 @@ def test_every_shipped_file_loads(path: Path) -> None:
         assert s.tolerance is None
         assert len(s.workspace.grid()) > 0
         return
+    if s.kind == "calibration":  # no engine, no time: tests/test_calibration_scenario.py
+        assert s.calibration is not None
+        assert s.engines == ()
+        assert s.tolerance is None
+        if s.calibration.simulate is not None:
+            assert s.calibration.validation is not None
+            assert s.calibration.validation.scenario.kind == "pd"
+        return
     assert s.workspace is None
     assert set(s.engines) <= set(ENGINES)
     assert s.initial_state().shape == (13,)

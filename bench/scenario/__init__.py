@@ -30,7 +30,7 @@ import numpy as np
 
 from bench.scenario.degenerate import refuse_degenerate
 from bench.scenario.desired import SinusoidTrajectory
-from bench.scenario.inputs import file_sha256, read_toml
+from bench.scenario.inputs import display_path, file_sha256, read_toml
 from bench.scenario.limits import check_scenario
 from cdrpm_ref.rigid.dynamics import make_state
 from cdrpm_ref.rotation import Array, rotvec_to_quat
@@ -133,16 +133,6 @@ def scenario_id(path: str | Path) -> str:
     return ".".join(rel.with_suffix("").parts)
 
 
-def _display(path: Path) -> str:
-    """The path as shown in messages: relative to the working folder when inside it."""
-    if path.is_absolute():
-        try:
-            return str(path.relative_to(Path.cwd()))
-        except ValueError:
-            return str(path)
-    return str(path)
-
-
 def _inputs(path: Path, top: Table) -> tuple[tuple[Path, str], ...]:
     """The scenario file and the robot file it names, each with its digest (both already
     read and checked)."""
@@ -161,7 +151,7 @@ def describe_scenario(path: str | Path) -> tuple[str, str, str]:
             missing or wrong.
     """
     p = Path(path)
-    file = _display(p)
+    file = display_path(p)
     top = Table(file, "", read_toml(p, file))
     kind = top.string("kind", choices=KINDS)
     return scenario_id(p), kind, read_description(top)
@@ -184,7 +174,7 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
             names the file and the dotted key.
     """
     p = Path(path)
-    file = _display(p)
+    file = display_path(p)
     data = read_toml(p, file)  # UTF-8 TOML from a regular file, refused on one line otherwise
     top = Table(file, "", data)
     if data.get("kind") == "cable_effects":
@@ -412,7 +402,7 @@ def find_scenarios(paths: str | Path | Iterable[str | Path] = (SCENARIO_ROOT,)) 
             files = [p]
         else:
             raise ScenarioError(
-                _display(p), None, "no such file or folder, nor a shipped scenario's id"
+                display_path(p), None, "no such file or folder, nor a shipped scenario's id"
             )
         for f in files:
             key = f.resolve()

@@ -27,10 +27,15 @@ import numpy as np
 
 from bench.engines import ENGINES as ENGINE_CLASSES
 from bench.engines import MEASURING_ENGINE, VALIDATION_ENGINES
-from bench.scenario.inputs import decode_text, file_sha256, read_bytes
+from bench.scenario.inputs import decode_text, display_path, file_sha256, read_bytes
 from cdrpm_ref.calibration import GROUPS
 from cdrpm_ref.calibration.identify import gauge_coordinates
-from cdrpm_ref.calibration.model import KinematicParameters, Layout
+from cdrpm_ref.calibration.model import (
+    QUATERNION_TOLERANCE,
+    KinematicParameters,
+    Layout,
+    non_unit_quaternion,
+)
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 
@@ -63,8 +68,6 @@ CALIBRATION_KEYS = (
 )
 #: The pose columns of a measurements file, in their order.
 POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
-#: A quaternion whose norm is off 1 by more than this is refused.
-QUATERNION_TOLERANCE = 1e-6
 #: The default reading noises of the validation's sweep [m].
 SWEEP_NOISE = (1e-7, 3e-7, 1e-6, 3e-6, 1e-5)
 #: The most poses a simulated study measures: its measurements file (about 300 bytes a pose
@@ -169,17 +172,16 @@ def read_measurements(path: Path, file: str, n: int, need_poses: bool) -> Calibr
     if all(has_pose):
         positions = np.stack([col[c] for c in POSE_COLUMNS[:3]], axis=1)
         quaternions = np.stack([col[c] for c in POSE_COLUMNS[3:]], axis=1)
-        norm = np.linalg.norm(quaternions, axis=1)
-        off = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
-        if np.any(off):
-            k = int(np.argmax(off))
+        off = non_unit_quaternion(quaternions)
+        if off is not None:
+            k, norm = off
             raise ScenarioError(
                 file,
                 None,
-                f"line {lines[k + 1]}: quaternion (qw, qx, qy, qz) has norm {norm[k]:.9g}, "
+                f"line {lines[k + 1]}: quaternion (qw, qx, qy, qz) has norm {norm:.9g}, "
                 f"expected 1 within {QUATERNION_TOLERANCE:g}",
             )
-        quaternions = quaternions / norm[:, None]
+        quaternions = quaternions / np.linalg.norm(quaternions, axis=1)[:, None]
         readonly(positions, quaternions)
     readonly(readings)
     return CalibrationData(path, readings, positions, quaternions)
@@ -320,14 +322,6 @@ def _validation(
     return CalibrationValidation(pd_path, scenario, engines, noise, draws)
 
 
-def _display(path: Path) -> str:
-    """A path as shown in messages: relative to the working folder when inside it."""
-    try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path)
-
-
 def load_calibration(
     path: Path,
     top: Table,
@@ -393,7 +387,7 @@ def load_calibration(
         cal.forbid("validation", "only with [calibration.simulate]")
         name = cal.string("measurements")
         csv_path = Path(os.path.normpath(path.parent / name))
-        shown = _display(csv_path)
+        shown = display_path(csv_path)
         data = read_measurements(csv_path, shown, robot.n_cables, method == "external")
         problem = count_problem(method, groups, params, data.readings.shape[0])
         if problem is not None:

@@ -37,6 +37,16 @@ def _refuse(file: str, problem: str) -> CdrpmError:
     return ScenarioError(file, None, problem)
 
 
+def display_path(path: Path) -> str:
+    """The path as shown in messages: relative to the working folder when inside it."""
+    if path.is_absolute():
+        try:
+            return str(path.relative_to(Path.cwd()))
+        except ValueError:
+            return str(path)
+    return str(path)
+
+
 def file_type_problem(path: Path, kind: str = TOML_FILE) -> str | None:
     """Why ``path`` cannot be read as an input file (it is missing, or not a regular file),
     or None when it is a regular file. Follows symbolic links; never opens the file.

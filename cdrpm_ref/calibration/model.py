@@ -90,20 +90,34 @@ class KinematicParameters:
         return np.asarray(getattr(self, name))
 
 
+#: A pose's quaternion whose norm is off 1 by more than this is refused.
+QUATERNION_TOLERANCE = 1e-6
+
+
+def non_unit_quaternion(quaternions: Array) -> tuple[int, float] | None:
+    """The first row of (N, 4) quaternions whose norm is off 1 by more than
+    :data:`QUATERNION_TOLERANCE`, with that norm; None when every one is a unit quaternion."""
+    norm = np.linalg.norm(quaternions, axis=1)
+    bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+    if not np.any(bad):
+        return None
+    k = int(np.argmax(bad))
+    return k, float(norm[k])
+
+
 def check_poses(positions: Array, quaternions: Array, field: str = "poses") -> tuple[Array, Array]:
     """Poses as (N, 3) positions [m] and (N, 4) unit quaternions ``[w, x, y, z]`` (B in A).
 
-    Quaternions are normalised; one whose norm is off 1 by more than 1e-6 is refused, as is any
-    non-finite entry or a wrong shape, with a CdrpmError naming ``field``.
+    Quaternions are normalised; one whose norm is off 1 by more than
+    :data:`QUATERNION_TOLERANCE` is refused, as is any non-finite entry or a wrong shape, with
+    a CdrpmError naming ``field``.
     """
     p = _finite(f"{field} positions", positions, (None, 3))
     q = _finite(f"{field} quaternions", quaternions, (p.shape[0], 4))
-    norm = np.linalg.norm(q, axis=1)
-    bad = np.abs(norm - 1.0) > 1e-6
-    if np.any(bad):
-        k = int(np.argmax(bad))
-        raise CdrpmError(f"{field} quaternions: row {k} has norm {norm[k]:.9g}, expected 1")
-    return p, q / norm[:, None]
+    off = non_unit_quaternion(q)
+    if off is not None:
+        raise CdrpmError(f"{field} quaternions: row {off[0]} has norm {off[1]:.9g}, expected 1")
+    return p, q / np.linalg.norm(q, axis=1)[:, None]
 
 
 def pose_geometry(
