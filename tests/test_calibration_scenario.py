@@ -19,6 +19,7 @@ from bench.cases.options import RunOptions
 from bench.report.load import collect
 from bench.report.page import Report
 from bench.report.sections.calibration import calibration
+from bench.report.sections.verdicts import verdicts
 from bench.scenario import SCENARIO_ROOT, ScenarioError, load_scenario
 from bench.scenario.calibration import measurements_csv, read_measurements
 from cdrpm_ref import Robot
@@ -130,7 +131,8 @@ def test_shipped_external_study_through_the_console(external_run: tuple[Any, Pat
 
 @pytest.mark.slow
 def test_report_section_from_stored_results(external_run: tuple[Any, Path]) -> None:
-    """The section reads the stored run: a table per study, the sweep and one figure."""
+    """The section reads the stored run: a table per study, the sweep and one figure; the
+    verdicts list the study's checks."""
     _, folder = external_run
     sec = calibration(Report(collect([folder])))
     assert sec is not None
@@ -141,6 +143,14 @@ def test_report_section_from_stored_results(external_run: tuple[Any, Path]) -> N
         row[1]["text"] for b in sec.blocks if b["kind"] == "table" for row in b["table"]["rows"]
     }
     assert {"nominal", "identified", "ideal"} <= controllers
+    _, detail, _ = verdicts(Report(collect([folder])))
+    checks = [r[0]["text"] for r in detail["rows"] if not isinstance(r, dict)]
+    assert checks == [
+        "largest error of an identified coordinate, in reported std",
+        "induced error, identified anchors, reference",
+        "induced error, identified anchors, mujoco",
+        "MuJoCo vs reference, induced errors",
+    ]
 
 
 def test_no_calibration_no_section(tmp_path: Path) -> None:

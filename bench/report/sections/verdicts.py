@@ -11,6 +11,58 @@ from bench.report.paper import ANCHOR_NAMES
 from bench.report.tolerance import ats_entries, outside_bracket, paper_ats
 
 
+def _calibration_rows(summary: dict[str, Any]) -> list[Any]:
+    """A simulated calibration's checks: the errors against the truth in reported standard
+    deviations, the identified controller's induced error against the nominal one's on each
+    engine, and MuJoCo against the reference."""
+    truth = summary.get("calibration", {}).get("truth")
+    validation = summary.get("validation")
+    if not truth or not validation:
+        return []
+    rows: list[Any] = [
+        [
+            cell("largest error of an identified coordinate, in reported std"),
+            num(truth.get("max_error_in_std"), "", 3),
+            cell("—"),
+            cell(f"≤ {fmt(truth.get('z_bound'), '', 2)}", "num"),
+            cell("all", "nowrap"),
+            verdict(truth.get("within_bound")),
+        ]
+    ]
+    for engine, runs in validation.get("engines", {}).items():
+        ident, nominal = runs.get("identified", {}), runs.get("nominal", {})
+        rows.append(
+            [
+                cell(f"induced error, identified anchors, {fg.engine_label(engine)}"),
+                num(ident.get("induced_position_m"), "m"),
+                num(ident.get("induced_orientation_rad"), "rad"),
+                cell(
+                    f"< nominal's {fmt(nominal.get('induced_position_m'), 'm')}, "
+                    f"{fmt(nominal.get('induced_orientation_rad'), 'rad')}",
+                    "num",
+                ),
+                cell("all", "nowrap"),
+                verdict(
+                    ident.get("induced_position_m", 1.0) < nominal.get("induced_position_m", 0.0)
+                    and ident.get("induced_orientation_rad", 1.0)
+                    < nominal.get("induced_orientation_rad", 0.0)
+                ),
+            ]
+        )
+    if len(validation.get("engines", {})) > 1:
+        rows.append(
+            [
+                cell("MuJoCo vs reference, induced errors"),
+                num(validation.get("mujoco_vs_reference"), "m"),
+                cell("—"),
+                cell(fmt(validation.get("agreement_tolerance"), "m", 1), "num"),
+                cell("all", "nowrap"),
+                verdict(validation.get("agree")),
+            ]
+        )
+    return rows
+
+
 def verdicts(report: Report) -> tuple[dict[str, Any], dict[str, Any], str]:
     """Per-scenario verdicts, then every comparison with its tolerance, by scenario."""
     overall: list[Any] = []
@@ -96,6 +148,8 @@ def verdicts(report: Report) -> tuple[dict[str, Any], dict[str, Any], str]:
                         verdict(None),
                     ]
                 )
+        if s.kind == "calibration":
+            rows += _calibration_rows(s.summary)
         for criterion, a in s.summary.get("agreement", {}).items():
             rows.append(
                 [
