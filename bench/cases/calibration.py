@@ -56,6 +56,7 @@ from bench.scenario.calibration import measurements_csv, read_measurements, read
 from bench.scenario.schema import CalibrationData, CalibrationStudy
 from bench.store.results import write_atomic
 from cdrpm_ref.calibration import (
+    GROUPS,
     Calibration,
     KinematicParameters,
     box_poses,
@@ -171,31 +172,36 @@ def calibrate(study: CalibrationStudy, robot: Robot, data: CalibrationData) -> C
     )
 
 
-def _table(cal: Calibration, values: Array, group: str, n: int) -> list[Any]:
-    """A group's (n, 3) or (n,) table of one value per estimated coordinate (None where the
-    coordinate is not estimated)."""
+def layout_of(study: CalibrationStudy, drawing: KinematicParameters) -> Layout:
+    """The estimated coordinates of a study, in the order of its calibration's vector (less
+    the datum's for self-calibration)."""
+    held = gauge_coordinates(drawing, study.groups) if study.method == "self" else ()
+    return Layout.of(study.groups, drawing.n_cables, held)
+
+
+def _table(layout: Layout, values: Array, group: str) -> list[Any]:
+    """A group's (n, 3) or (n,) table of one value per estimated coordinate [m] (None where
+    the coordinate is not estimated)."""
     width = 1 if group == "offsets" else 3
-    out: list[list[float | None]] = [[None] * width for _ in range(n)]
-    names = {"frame_anchors": "frame anchor", "platform_anchors": "platform anchor"}
-    for name, v in zip(cal.names, values, strict=True):
-        parts = name.split()
-        if group == "offsets" and parts[0] == "offset":
-            out[int(parts[1])][0] = float(v)
-        elif group != "offsets" and " ".join(parts[:2]) == names[group]:
-            out[int(parts[2])]["xyz".index(parts[3])] = float(v)
+    out: list[list[float | None]] = [[None] * width for _ in range(layout.n_cables)]
+    for g, i, a, v in zip(layout.group_of, layout.cable_of, layout.axis_of, values, strict=True):
+        if GROUPS[g] == group:
+            out[int(i)][int(a)] = float(v)
     return [row[0] for row in out] if width == 1 else out
 
 
-def calibration_entry(cal: Calibration, n: int, wall_s: float) -> dict[str, Any]:
+def _tables(layout: Layout, values: Array) -> dict[str, list[Any]]:
+    return {g: _table(layout, values, g) for g in GROUPS}
+
+
+def calibration_entry(cal: Calibration, layout: Layout, wall_s: float) -> dict[str, Any]:
     """The summary's ``calibration`` object."""
     ident = cal.identifiability
     return {
         "frame_anchors": cal.parameters.frame_anchors.tolist(),
         "platform_anchors": cal.parameters.platform_anchors.tolist(),
         "length_offsets": cal.parameters.offsets.tolist(),
-        "std": {
-            g: _table(cal, cal.std, g, n) for g in ("frame_anchors", "platform_anchors", "offsets")
-        },
+        "std": _tables(layout, cal.std),
         "names": list(cal.names),
         "estimate": cal.estimate.tolist(),
         "std_m": cal.std.tolist(),
@@ -212,7 +218,7 @@ def calibration_entry(cal: Calibration, n: int, wall_s: float) -> dict[str, Any]
         "gauge": list(cal.gauge),
         "evaluations": cal.evaluations,
         "poses": int(cal.positions.shape[0]),
-        "readings": int(cal.positions.shape[0] * n),
+        "readings": int(cal.positions.shape[0] * layout.n_cables),
         "wall_s": wall_s,
     }
 
@@ -225,19 +231,15 @@ def truth_entry(
 ) -> dict[str, Any]:
     """The truth (in the datum's frame for self-calibration), the errors and their size in
     reported standard deviations."""
-    held = gauge_coordinates(drawing, study.groups) if study.method == "self" else ()
-    layout = Layout.of(study.groups, drawing.n_cables, held)
+    layout = layout_of(study, drawing)
     error = cal.estimate - layout.vector(truth)
     z = np.abs(error) / cal.std
-    n = drawing.n_cables
     return {
         "frame": "datum" if study.method == "self" else "A",
         "frame_anchors": truth.frame_anchors.tolist(),
         "platform_anchors": truth.platform_anchors.tolist(),
         "length_offsets": truth.offsets.tolist(),
-        "errors": {
-            g: _table(cal, error, g, n) for g in ("frame_anchors", "platform_anchors", "offsets")
-        },
+        "errors": _tables(layout, error),
         "error_m": error.tolist(),
         "max_abs_error_m": float(np.max(np.abs(error))),
         "max_error_in_std": float(np.max(z)),
@@ -301,8 +303,7 @@ def validate(
     controllers = {"ideal": plant, "nominal": nominal, "identified": cal.parameters}
 
     # the sweep: parameter errors drawn from the covariance each reading noise predicts
-    held = gauge_coordinates(nominal, study.groups) if study.method == "self" else ()
-    layout = Layout.of(study.groups, nominal.n_cables, held)
+    layout = layout_of(study, nominal)
     rng = np.random.default_rng(study.simulate.seed + 3)
     drawn: list[KinematicParameters] = []
     for noise in val.reading_noise:
@@ -454,7 +455,7 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
             "angle_noise_rad": study.angle_noise,
         },
         "measurements": str(data.file),
-        "calibration": calibration_entry(cal, robot.n_cables, cal_s),
+        "calibration": calibration_entry(cal, layout_of(study, drawing), cal_s),
     }
     passed = True
     if truth is not None:
