@@ -229,3 +229,57 @@ def test_greedy_design_is_measured_written_and_read_back(tmp_path: Path) -> None
     assert np.max(np.abs(noise)) < 6e-5
     assert data.positions is not None
     assert 0.0 < np.max(np.abs(data.positions - truth.positions)) < 1.2e-4  # 20 um per axis
+
+
+def test_self_calibration_of_readings_alone(tmp_path: Path) -> None:
+    """Self-calibration of a file without pose columns starts at the drawing's forward
+    kinematics of the readings; readings that are the drawing's lengths give back the
+    drawing (frame anchors and offsets within 1e-9 m), the residuals at roundoff."""
+    rows = calibration_rows(20)
+    (tmp_path / "data.csv").write_text("\n".join(",".join(r[7:]) for r in rows) + "\n")
+    (tmp_path / "cal.toml").write_text(
+        'kind = "calibration"\ndescription = "readings alone"\n[robot]\npreset = "kntu_cdrpm"\n'
+        'pairing = "crossed"\n[calibration]\nmethod = "self"\nidentify = ["frame_anchors", '
+        '"offsets"]\nreading_noise = 1e-5\nmeasurements = "data.csv"\n'
+    )
+    sc = load_scenario(tmp_path / "cal.toml")
+    assert sc.calibration is not None
+    assert sc.calibration.data is not None
+    assert sc.calibration.data.positions is None
+    proc = in_process("run", str(tmp_path / "cal.toml"), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    cal = json.loads((tmp_path / "out" / "results" / "cal" / "summary.json").read_text())
+    cal = cal["calibration"]
+    assert cal["gauge"][:3] == ["frame anchor 0 x", "frame anchor 0 y", "frame anchor 0 z"]
+    assert np.max(np.abs(np.array(cal["frame_anchors"]) - _robot().frame_anchors)) < 1e-9
+    assert np.max(np.abs(cal["length_offsets"])) < 1e-9
+    residuals = np.loadtxt(
+        tmp_path / "out" / "results" / "cal" / "residuals.csv", delimiter=",", skiprows=1
+    )
+    assert residuals.shape == (20, 9)
+    assert np.max(np.abs(residuals[:, 1:])) < 1e-9
+
+
+def test_length_offsets_false_measures_geometric_lengths(tmp_path: Path) -> None:
+    """With length_offsets = false the offsets are neither drawn nor identified: the built
+    robot's offsets are 0 and the readings its lengths; offset_range is then refused."""
+    text = EXTERNAL.read_text()
+    text = text.replace("length_offsets = true", "length_offsets = false")
+    text = text.replace('identify = ["frame_anchors", "platform_anchors", "offsets"]', "")
+    (tmp_path / "pd").mkdir()
+    (tmp_path / "pd" / "six_dof.toml").write_text(
+        (SCENARIO_ROOT / "pd" / "six_dof.toml").read_text()
+    )
+    (tmp_path / "calibration").mkdir()
+    path = tmp_path / "calibration" / "x.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match="simulate.offset_range: only with length_offsets"):
+        load_scenario(path)
+    path.write_text("\n".join(ln for ln in text.splitlines() if not ln.startswith("offset_range")))
+    sc = load_scenario(path)
+    assert sc.calibration is not None
+    assert sc.calibration.groups == ("frame_anchors", "platform_anchors")
+    truth, data = simulate(sc, RunOptions(folder=tmp_path))
+    assert np.array_equal(truth.built.offsets, np.zeros(8))
+    noise = data.readings - predicted_readings(truth.built, truth.positions, truth.quaternions)
+    assert np.max(np.abs(noise)) < 6e-5  # the 10 um reading noise alone
