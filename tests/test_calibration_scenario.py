@@ -283,3 +283,34 @@ def test_length_offsets_false_measures_geometric_lengths(tmp_path: Path) -> None
     assert np.array_equal(truth.built.offsets, np.zeros(8))
     noise = data.readings - predicted_readings(truth.built, truth.positions, truth.quaternions)
     assert np.max(np.abs(noise)) < 6e-5  # the 10 um reading noise alone
+
+
+def test_a_robot_built_as_drawn_fails_the_criterion(tmp_path: Path) -> None:
+    """Built exactly as drawn, the nominal anchors are the truth: the identified ones cannot
+    beat them, so the study fails (exit status 1) while its errors stay within 5 std."""
+    text = EXTERNAL.read_text()
+    for old, new in (
+        ("frame_radius = 5e-3", "frame_radius = 0.0"),
+        ("platform_radius = 2e-3", "platform_radius = 0.0"),
+        ('engines = ["reference", "mujoco"]', 'engines = ["reference"]'),
+        ("duration = 4.0", "duration = 0.5"),
+        ("sweep_reading_noise = [1e-7, 3e-7, 1e-6, 3e-6, 1e-5]", "sweep_reading_noise = [1e-6]"),
+        ("sweep_draws = 8", "sweep_draws = 1"),
+    ):
+        assert old in text, old
+        text = text.replace(old, new)
+    (tmp_path / "pd").mkdir()
+    (tmp_path / "pd" / "six_dof.toml").write_text(
+        (SCENARIO_ROOT / "pd" / "six_dof.toml").read_text()
+    )
+    (tmp_path / "calibration").mkdir()
+    (tmp_path / "calibration" / "as_drawn.toml").write_text(text)
+    out = tmp_path / "out"
+    proc = in_process("run", str(tmp_path / "calibration" / "as_drawn.toml"), "--out", str(out))
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stdout.startswith("FAIL as_drawn")
+    summary = json.loads((out / "results" / "as_drawn" / "summary.json").read_text())
+    assert summary["calibration"]["truth"]["within_bound"]
+    nominal = summary["validation"]["engines"]["reference"]["nominal"]
+    assert nominal["induced_position_m"] == 0.0
+    assert not summary["validation"]["identified_beats_nominal"]
