@@ -176,3 +176,22 @@ def test_a_verdict_reads_its_summary() -> None:
     assert (v["status"], v["figure"], v["bound"], v["unit"]) == ("pass", 2.0, 0.0, "poses")
     v = verdict("pd_circle", None, "why")
     assert (v["status"], v["reason"]) == ("not run", "why")
+
+
+def test_a_robot_with_pulleys_gets_the_pulley_check_and_the_refused_ones_say_why(
+    tmp_path: Path,
+) -> None:
+    """CAROCA's rotating-pulley cable set: the pulleys' open loop is generated and every engine
+    agrees on it (MuJoCo wrapping its own tendons); a closed loop, which the compiled kernels
+    cannot run over pulleys, reads not run with the refusal's line."""
+    folder = MODELS_ROOT / "caroca" / "with_rotating_pulleys"
+    status, record = validate(str(folder), tmp_path / "v", quick=True,
+                              checks=["pulleys", "pd_circle"])  # fmt: skip
+    assert status == 0
+    verdicts = {v["check"]: v for v in record["verdicts"]}
+    assert verdicts["pulleys"]["status"] == "pass", verdicts["pulleys"]
+    assert verdicts["pulleys"]["figure"] <= verdicts["pulleys"]["bound"]
+    refused = verdicts["pd_circle"]
+    assert refused["status"] == "not run"
+    assert refused["reason"].startswith("the bench cannot run it on this robot: ")
+    assert 'robot.pulley_fixed_locations: pulleys with kind = "pd"' in refused["reason"]
