@@ -271,9 +271,21 @@ def _finish_order(procs: dict[str, subprocess.Popen[str]]) -> list[str]:
     return order
 
 
+def _interruptible() -> None:
+    """In the child before it starts: Ctrl-C's default action, as in a terminal. A shell
+    starts a background job with SIGINT ignored, and an ignored signal stays ignored across
+    exec (Python then installs no KeyboardInterrupt handler), so a suite started in the
+    background would pass its ignoring on to the command under test."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _popen(*args: str) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        [str(CLI), "run", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [str(CLI), "run", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_interruptible,
     )
 
 

@@ -264,3 +264,19 @@ def test_the_python_api_example_runs(tmp_path: Path) -> None:
     assert lines[1].startswith("library.acrobot.static_balance open_loop acrobot ")
     assert re.fullmatch(r"1001 samples; G moved at most \S+ m; passed: True", lines[2]), lines[2]
     assert (work / "out" / "library.acrobot.static_balance" / "reference.csv").is_file()
+
+
+@pytest.mark.slow
+def test_validate_a_library_robot_by_name_from_another_folder(site: Path, tmp_path: Path) -> None:
+    """``validate`` of a library robot by its name from the installed package, in an empty
+    working folder, one quick check on the reference engine: the robot is the installed
+    model, its verdict passes, and nothing is written beside the output folder."""
+    proc = _installed(site, tmp_path, "validate", "acrobot", "--quick", "--check",
+                      "static_balance", "--engine", "reference", "--out", "v")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads((tmp_path / "v" / "validation.json").read_text())
+    assert Path(record["robot"]["folder"]) == site / "bench" / "models" / "acrobot"
+    verdicts = {v["check"]: v["status"] for v in record["verdicts"]}
+    assert verdicts["static_balance"] == "pass"
+    assert {p.name for p in tmp_path.iterdir()} == {"v"}
+    assert (tmp_path / "v" / "report.pdf").read_bytes().startswith(b"%PDF")
