@@ -35,7 +35,7 @@ from PIL import Image  # noqa: E402  (matplotlib's own image library)
 from cdrpm_ref.rotation import Array  # noqa: E402
 
 #: Points per plotted line; longer series are decimated (max envelope for errors).
-MAX_POINTS = 300
+MAX_POINTS = 200
 
 #: A dashed or dotted line that turns up and down more often than every
 #: :data:`MIN_TURN_SPACING_PT` along the page (about one period of the dash patterns below, so
