@@ -30,7 +30,10 @@ from .workload import (
 
 
 def measure_micro(work: Workload) -> dict[str, Any]:
-    """One reference residual and one explicit right-hand side (numpy), per call."""
+    """One reference residual and one explicit right-hand side (numpy), per call; and the
+    right-hand side of the shipped robot with pulleys (``open_loop.pulleys``: the KNTU with
+    2 cm pulleys, its cables massless) against the same robot's point model at the same state,
+    the two taking turns."""
     scenario = load_scenario(SCENARIO_ROOT / "open_loop" / "six_dof.toml")
     model = Model(scenario.robot, scenario.gravity)
     assert scenario.tensions is not None
@@ -50,9 +53,28 @@ def measure_micro(work: Workload) -> dict[str, Any]:
 
     res_med, res_all = median_time(residuals, work.repeats)
     rhs_med, rhs_all = median_time(derivatives, work.repeats)
+    pulleys = load_scenario(SCENARIO_ROOT / "open_loop" / "pulleys.toml")
+    robot = pulleys.robot.replace(cable_density=0.0)
+    over = Model(robot, pulleys.gravity)
+    point = Model(robot.replace(pulleys=None), pulleys.gravity)
+    assert pulleys.tensions is not None
+    yq, tq = pulleys.initial_state(), pulleys.tensions
+
+    def calls_of(m: Model) -> Callable[[], None]:
+        def run() -> None:
+            for _ in range(calls):
+                m.derivative(yq, tq)
+
+        return run
+
+    turns = interleaved({"pulleys": calls_of(over), "point": calls_of(point)}, work.repeats)
+    per_call = {k: entry(med / calls, [t / calls for t in ts], unit="s/call")
+                for k, (med, ts) in turns.items()}  # fmt: skip
     return {
         "reference_residual": entry(res_med / calls, [t / calls for t in res_all], unit="s/call"),
         "reference_rhs": entry(rhs_med / calls, [t / calls for t in rhs_all], unit="s/call"),
+        "reference_rhs_pulleys": per_call["pulleys"],
+        "reference_rhs_point_model": per_call["point"],
     }
 
 

@@ -23,6 +23,9 @@ TARGETS: dict[str, tuple[str, float]] = {
     # not ratios: a calibration of 8 cables x 200 poses, 56 parameters, one BLAS thread [s]
     "calibration_external_s_8x200": ("<=", 2.0),
     "calibration_self_s_8x200": ("<=", 2.0),
+    # the reference's right-hand side over pulleys against the point model, per call (numpy:
+    # the compiled kernels take no pulleys)
+    "pulley_rhs_time_vs_point_model": ("<=", 1.5),
 }
 
 
@@ -56,6 +59,8 @@ def ratio_values(
         / ol["rk4_engine_mujoco"]["median_s"],
         "residual_time_vs_rhs": mi["reference_residual"]["median_s"]
         / mi["reference_rhs"]["median_s"],
+        "pulley_rhs_time_vs_point_model": mi["reference_rhs_pulleys"]["median_s"]
+        / mi["reference_rhs_point_model"]["median_s"],
         **(
             {
                 "calibration_external_s_8x200": timings["calibration"]["external_one_blas_thread"][

@@ -74,12 +74,14 @@ class Pulleys:
         pulley_radius: (n,) R [m], > 0.
         reference: (n, 3) w0, the unit vector perpendicular to v from which the swivel angle
             counts (derived: the axis of A least aligned with v, made perpendicular to it).
+        binormal: (n, 3) v x w0, the swivel angle's quarter turn (derived).
     """
 
     fixed_location: Array
     cable_entry_vector: Array
     pulley_radius: Array
     reference: Array = field(init=False, repr=False)
+    binormal: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         f = _vectors(self.fixed_location, "fixed_location", None)
@@ -113,6 +115,7 @@ class Pulleys:
         object.__setattr__(self, "cable_entry_vector", v)
         object.__setattr__(self, "pulley_radius", radius)
         object.__setattr__(self, "reference", _reference_directions(v))
+        object.__setattr__(self, "binormal", cross(v, self.reference))
 
     @property
     def count(self) -> int:
@@ -220,23 +223,24 @@ def wrap(pulleys: Pulleys, anchors: Array) -> Wrap:
     anchors = np.asarray(anchors, dtype=float)
     if anchors.ndim < 2 or anchors.shape[-2:] != (pulleys.count, 3):
         raise CdrpmError(f"anchors: expected shape (..., {pulleys.count}, 3), got {anchors.shape}")
-    bad = np.argwhere(~np.all(np.isfinite(anchors), axis=-1))
-    if bad.size:
+    finite = np.isfinite(anchors)
+    if not finite.all():  # (the test first: argwhere costs more than the common case)
+        bad = np.argwhere(~np.all(finite, axis=-1))
         raise CdrpmError(f"{_where(tuple(int(k) for k in bad[0]), anchors)}: not finite")
     f, v, radius = pulleys.fixed_location, pulleys.cable_entry_vector, pulleys.pulley_radius
     along, perp, perp_vector = _plane_coordinates(pulleys, anchors)
     d2 = _free_length_squared(along, perp, radius)
     reach = np.linalg.norm(anchors - f, axis=-1)
-    on_axis = np.argwhere(perp <= AXIS_ROUNDOFF * reach)
-    if on_axis.size:
-        k = tuple(int(x) for x in on_axis[0])
+    near_axis = perp <= AXIS_ROUNDOFF * reach
+    if near_axis.any():
+        k = tuple(int(x) for x in np.argwhere(near_axis)[0])
         raise CdrpmError(
             f"{_where(k, anchors)}: on the swivel axis of its pulley (distance "
             f"{perp[k]:.3g} m), the swivel angle is undefined"
         )
-    inside = np.argwhere(~(d2 > 0.0))
-    if inside.size:
-        k = tuple(int(x) for x in inside[0])
+    outside = d2 > 0.0
+    if not outside.all():
+        k = tuple(int(x) for x in np.argwhere(~outside)[0])
         clearance = singularity_distances(pulleys, anchors)[1][k]
         raise CdrpmError(
             f"{_where(k, anchors)}: on or inside its pulley's circle (|B - C| - R = "
@@ -260,9 +264,9 @@ def wrap(pulleys: Pulleys, anchors: Array) -> Wrap:
     # the radius to P is sin(theta) v - cos(theta) w, the tangent cos(theta) v + sin(theta) w
     exit_point = centre + radius[..., None] * (s[..., None] * v - c[..., None] * w)
     u = c[..., None] * v + s[..., None] * w
-    w0 = pulleys.reference
     swivel_angle = np.arctan2(
-        np.einsum("...i,...i->...", w, cross(v, w0)), np.einsum("...i,...i->...", w, w0)
+        np.einsum("...i,...i->...", w, pulleys.binormal),
+        np.einsum("...i,...i->...", w, pulleys.reference),
     )
     return Wrap(
         anchor=anchors,
