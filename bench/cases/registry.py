@@ -10,6 +10,7 @@ import bench.cases.cable_effects as cable_effects
 import bench.cases.calibration as calibration
 import bench.cases.open_loop as open_loop
 import bench.cases.pd as pd
+import bench.cases.pulleys as pulleys
 import bench.cases.readings as readings
 import bench.cases.sweep as sweep
 import bench.cases.workspace as workspace
@@ -24,4 +25,5 @@ CASES: dict[str, CaseEntry] = {
     "tolerance_readings": readings.run,
     "cable_effects": cable_effects.run,
     "calibration": calibration.run,
+    "pulleys": pulleys.run,
 }

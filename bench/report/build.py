@@ -39,6 +39,7 @@ from bench.report.sections.fig9 import fig9
 from bench.report.sections.header import header
 from bench.report.sections.integrators import integrators
 from bench.report.sections.perf import perf
+from bench.report.sections.pulleys import pulleys
 from bench.report.sections.readings import readings_section
 from bench.report.sections.robots import robot_sections
 from bench.report.sections.scenario import scenario_sections
@@ -124,6 +125,7 @@ def _sections(inputs: Inputs) -> dict[str, Any]:
         elastic(report),
         cable_effects(report),
         calibration(report),
+        pulleys(report),
         *robot_sections(report),
         perf(report),
     ]

@@ -127,6 +127,7 @@ class Inputs:
         workspace: workspace analyses (kind ``workspace``), sorted by id.
         cable_effects: cable-effect studies (kind ``cable_effects``), sorted by id.
         calibration: calibration studies (kind ``calibration``), sorted by id.
+        pulleys: pulley studies (kind ``pulleys``), sorted by id.
         demo: the reference model's demo figures (``reference_demo.json``), or None.
         perf: the performance results (``perf/perf.json``), or None.
         sources: the paths the report was asked to read.
@@ -142,6 +143,7 @@ class Inputs:
     workspace: list[ScenarioResults] = field(default_factory=list)
     cable_effects: list[ScenarioResults] = field(default_factory=list)
     calibration: list[ScenarioResults] = field(default_factory=list)
+    pulleys: list[ScenarioResults] = field(default_factory=list)
 
 
 def _read_json(path: Path) -> Any:
@@ -204,6 +206,7 @@ def collect(paths: list[Path]) -> Inputs:
     workspace: list[ScenarioResults] = []
     effects: list[ScenarioResults] = []
     calibration: list[ScenarioResults] = []
+    pulleys: list[ScenarioResults] = []
     for file in summaries:
         summary = read_summary(file)  # verified; a damaged one is reported and skipped
         if summary is None:
@@ -217,12 +220,13 @@ def collect(paths: list[Path]) -> Inputs:
             "workspace": workspace,
             "cable_effects": effects,
             "calibration": calibration,
+            "pulleys": pulleys,
         }
         groups.get(item.kind, scenarios).append(item)
     demo = _read_json(demo_path) if demo_path else None
     perf = _read_json(perf_path) if perf_path else None
     if (
-        not (scenarios or tolerance or workspace or effects or calibration)
+        not (scenarios or tolerance or workspace or effects or calibration or pulleys)
         and demo is None
         and perf is None
     ):
@@ -239,6 +243,7 @@ def collect(paths: list[Path]) -> Inputs:
         workspace=sorted(workspace, key=lambda s: s.id),
         cable_effects=sorted(effects, key=lambda s: s.id),
         calibration=sorted(calibration, key=lambda s: s.id),
+        pulleys=sorted(pulleys, key=lambda s: s.id),
     )
 
 

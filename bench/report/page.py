@@ -129,4 +129,5 @@ class Report:
             + inputs.workspace
             + inputs.cable_effects
             + inputs.calibration
+            + inputs.pulleys
         )

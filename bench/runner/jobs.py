@@ -35,6 +35,7 @@ KIND_COST_S = {
     "pd": 10.0,
     "cable_effects": 8.0,
     "calibration": 6.0,
+    "pulleys": 3.0,
     "open_loop": 5.0,
     "workspace": 2.0,
 }
@@ -118,6 +119,19 @@ def _calibration_line(summary: dict[str, Any]) -> str:
     return text
 
 
+def _pulleys_line(summary: dict[str, Any]) -> str:
+    """A pulley study's figures: the length difference, the pose errors, the workspace."""
+    pose = summary["pose_error"]
+    text = (
+        f"lengths differ up to {max(summary['lengths']['max_m']):.1e} m; ignoring the pulleys "
+        f"{pose['raw']['position_m']:.1e} m {pose['raw']['orientation_rad']:.1e} rad, homed "
+        f"{pose['homed']['position_m']:.1e} m {pose['homed']['orientation_rad']:.1e} rad"
+    )
+    for name, c in summary["workspace"]["criteria"].items():
+        text += f"; {name} {c['pulley_fraction']:.3f} vs {c['point_fraction']:.3f}"
+    return text
+
+
 def verdict_line(scenario: Scenario, summary: dict[str, Any]) -> str:
     """The line printed when a scenario has run: verdict, id and its main figures."""
     verdict = "PASS" if summary["passed"] else "FAIL"
@@ -130,6 +144,8 @@ def verdict_line(scenario: Scenario, summary: dict[str, Any]) -> str:
         )
     if scenario.kind == "calibration":
         return f"{verdict} {scenario.id}  " + _calibration_line(summary)
+    if scenario.kind == "pulleys":
+        return f"{verdict} {scenario.id}  " + _pulleys_line(summary)
     parts = [
         f"{name}: {c.get('max_position_error_m', float('nan')):.1e} m "
         f"{c.get('max_orientation_error_rad', float('nan')):.1e} rad"

@@ -40,6 +40,7 @@ from .calibration import load_calibration
 from .defaults import ORIENTATION_TOLERANCE, position_tolerance
 from .elastic import check_elastic, check_step_study, read_cables
 from .geometry import geometry_warnings, refuse_pulleys, refuse_zero_cables
+from .pulleys import load_pulleys
 from .schema import (
     DEFAULT_RADII,
     ENGINES,
@@ -181,6 +182,8 @@ def load_scenario(path: str | Path, within: tuple[Path, ...] = ()) -> Scenario:
         return load_cable_effects(p, top, scenario_id(p), load_scenario, within)
     if data.get("kind") == "calibration":
         return load_calibration(p, top, scenario_id(p), load_scenario)
+    if data.get("kind") == "pulleys":
+        return load_pulleys(p, top, scenario_id(p))
     top.expect(*_TOP_KEYS)
 
     kind = top.string("kind", choices=KINDS)

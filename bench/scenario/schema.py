@@ -44,6 +44,7 @@ KINDS: tuple[str, ...] = (
     "workspace",
     "cable_effects",
     "calibration",
+    "pulleys",
 )
 
 #: Engines a scenario may name, in the default order (the engine registry's).
@@ -388,6 +389,23 @@ class WorkspaceStudy:
 
 
 @dataclass(frozen=True)
+class PulleyStudy:
+    """What ignoring a robot's pulleys costs (``docs/pulleys.md``, "The pulley study"): the
+    pulley model (lengths counted from F, wrap included) against the point model (straight
+    cables from F), along a trajectory and over a workspace grid.
+
+    Attributes:
+        poses: how many of the trajectory's samples, evenly spaced from t = 0 to the end, the
+            controller that ignores the pulleys is solved at (forward kinematics over the
+            pulleys), >= 1.
+        workspace: the workspace grid and criteria the LP method decides for both models.
+    """
+
+    poses: int
+    workspace: WorkspaceStudy
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One validated scenario file.
 
@@ -428,6 +446,7 @@ class Scenario:
             (:class:`bench.scenario.readings.ReadingsTable`), else None.
         cable_effects: the cable-effects study (cable_effects kind), else None.
         calibration: the calibration study (calibration kind), else None.
+        pulley_study: the pulley study (pulleys kind), else None.
         fixed_step: on held winches, the error estimate behind the default fixed step
             through slack events (:func:`cdrpm_ref.elasticity.step.slack_step`), else None.
         inputs: every file read to make the scenario, each with the SHA-256 of its bytes
@@ -478,6 +497,7 @@ class Scenario:
     readings: Any = None
     cable_effects: CableEffectsStudy | None = None
     calibration: CalibrationStudy | None = None
+    pulley_study: PulleyStudy | None = None
     fixed_step: SlackStep | None = None
     inputs: tuple[tuple[Path, str], ...] = ()
     robot_warnings: tuple[str, ...] = ()
