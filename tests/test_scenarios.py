@@ -102,6 +102,13 @@ def test_every_shipped_file_loads(path: Path) -> None:
             assert s.calibration.validation is not None
             assert s.calibration.validation.scenario.kind == "pd"
         return
+    if s.kind == "pulleys":  # no engine: tests/test_pulley_study.py
+        assert s.pulley_study is not None
+        assert s.robot.pulleys is not None
+        assert s.trajectory is not None
+        assert s.engines == ()
+        assert 1 <= s.pulley_study.poses <= s.time.n_samples
+        return
     assert s.workspace is None
     assert set(s.engines) <= set(ENGINES)
     assert s.initial_state().shape == (13,)

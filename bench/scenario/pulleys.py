@@ -141,7 +141,9 @@ def load_pulleys(path: Path, top: Table, scenario_id: str) -> Scenario:
         tensions=None,
         time=grid,
         engine_settings={},
-        comparison=Comparison(position_tolerance(robot), ORIENTATION_TOLERANCE, 0.0, True),
+        comparison=Comparison(  # no engine runs: the defaults, unused
+            position_tolerance(robot), ORIENTATION_TOLERANCE, grid.duration, True
+        ),
         trajectory=trajectory,
         pulley_study=PulleyStudy(poses, workspace),
         inputs=tuple((f, file_sha256(f)) for f in files),
