@@ -59,6 +59,18 @@ def test_lengths_of_a_quarter_wrap_match_the_closed_form() -> None:
     assert np.array_equal(point.frame_anchors, robot.pulleys.fixed_location)  # type: ignore[union-attr]
 
 
+def test_carocas_point_model_is_its_straight_cable_set() -> None:
+    """The shipped CAROCA study's point model is the library's CAROCA (CASPR's original cable
+    set, straight cables from the same frame anchors): its point-model figures are that
+    robot's."""
+    pulley = load_scenario(SCENARIO_ROOT / "pulleys" / "caroca.toml").robot
+    straight = load_scenario(SCENARIO_ROOT / "library" / "caroca" / "static_balance.toml").robot
+    point = ps.point_model(pulley)
+    for name in ("frame_anchors", "platform_anchors", "inertia", "tension_min", "tension_max"):
+        assert np.array_equal(getattr(point, name), getattr(straight, name)), name
+    assert (point.mass, point.pulleys, straight.pulleys) == (straight.mass, None, None)
+
+
 @pytest.fixture(scope="module")
 def kntu() -> Robot:
     return load_scenario(KNTU).robot
@@ -146,9 +158,19 @@ def test_a_short_study_through_the_command_line(
     assert ws["poses"] == 8
     grid = (folder / "workspace.csv").read_text().splitlines()
     assert len(grid) == 9
-    for c in ws["criteria"].values():
-        assert 0.0 <= c["point_fraction"] <= 1.0
+    flags = np.loadtxt(folder / "workspace.csv", delimiter=",", skiprows=1)
+    header = grid[0].split(",")
+    for name, c in ws["criteria"].items():
+        pulley = flags[:, header.index(f"pulley_{name}")].astype(bool)
+        point = flags[:, header.index(f"point_{name}")].astype(bool)
+        assert c["pulley_fraction"] == np.mean(pulley)
+        assert c["point_fraction"] == np.mean(point)
+        assert (c["only_pulley"], c["only_point"]) == (
+            int(np.sum(pulley & ~point)),
+            int(np.sum(point & ~pulley)),
+        )
         assert len(c["disagreeing"]) == c["only_pulley"] + c["only_point"]
+        assert [o["pulley_fraction"] for o in c["by_orientation"]] == [c["pulley_fraction"]]
 
 
 def test_the_report_section_reads_the_stored_study(
@@ -159,11 +181,12 @@ def test_the_report_section_reads_the_stored_study(
     section = pulley_section(Report(collect([out])))
     assert section is not None
     tables = [b["table"] if "table" in b else b for b in section.blocks if b["kind"] == "table"]
-    assert len(tables) == 2
+    assert len(tables) == 3  # the studies, the solves' checks, the workspace per orientation
     row = tables[0]["rows"][0]
     assert row[0]["text"].endswith("(study)")
     assert row[1]["text"] == "0.02 m"
-    assert row[8]["text"] == ("PASS" if summary["pose_error"]["homed"]["meets_targets"] else "FAIL")
+    assert row[8]["text"] == ("yes" if summary["pose_error"]["homed"]["meets_targets"] else "no")
+    assert [r[0]["text"] for r in tables[2]["rows"]] == ["study"]  # one orientation
     shown = float(row[6]["text"].replace("−", "-").removesuffix(" m"))
     assert shown == pytest.approx(summary["pose_error"]["homed"]["position_m"], rel=0.01)
 

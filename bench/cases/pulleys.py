@@ -22,8 +22,9 @@ model* is the same robot without pulleys, its cables straight from F to B
   of the pulley model's own lengths at the desired pose, started from the pose found,
   returns the desired pose).
 * **Workspace**: the LP method (:func:`cdrpm_ref.workspaces.lp.lp_workspace`) decides each
-  criterion at every pose of the grid for both models; the fractions of the grid inside and
-  the poses where the models disagree.
+  criterion at every pose of the grid for both models; the fractions of the grid inside (in
+  all, and per orientation of the grid), the poses of rank < 6 and the poses where the
+  models disagree.
 
 Files: ``lengths.csv`` (per sample, the pulley model's length minus the point model's per
 cable [m]), ``poses.csv`` (per solved pose, the errors), ``workspace.csv`` (per grid pose,
@@ -215,12 +216,21 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
         ws_rows.append(grid_row)
     write_atomic(options.folder / "workspace.csv", _csv(ws_rows))
     criteria: dict[str, Any] = {}
+    per = len(grid) // len(ws.orientations)  # poses of one orientation, consecutive
     for c in ws.criteria:
         pulley, point = tables["pulley"].flags[c], tables["point"].flags[c]
         differ = np.flatnonzero(pulley != point)
         criteria[c] = {
             "pulley_fraction": float(np.mean(pulley)),
             "point_fraction": float(np.mean(point)),
+            "by_orientation": [
+                {
+                    "rotation_vector_rad": rv.tolist(),
+                    "pulley_fraction": float(np.mean(pulley[k * per : (k + 1) * per])),
+                    "point_fraction": float(np.mean(point[k * per : (k + 1) * per])),
+                }
+                for k, rv in enumerate(ws.orientations)
+            ],
             "only_pulley": int(np.sum(pulley & ~point)),
             "only_point": int(np.sum(point & ~pulley)),
             "disagreeing": [
@@ -243,7 +253,13 @@ def run(scenario: Scenario, options: RunOptions) -> dict[str, Any]:
         "point_model": "straight cables from each pulley's fixed location F",
         "lengths": lengths,
         "pose_error": {"poses": len(picked), **pose_error},
-        "workspace": {"poses": len(grid), "criteria": criteria},
+        "workspace": {
+            "poses": len(grid),
+            "rank_deficient": {
+                name: int(np.sum(table.rank_deficient())) for name, table in tables.items()
+            },
+            "criteria": criteria,
+        },
         "targets": {
             "position_m": TARGET_POSITION_M,
             "orientation_rad": TARGET_ORIENTATION_RAD,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bench.report.cells import cell, fmt, num, table, verdict
+from bench.report.cells import cell, fmt, num, table
 from bench.report.load import ScenarioResults
 from bench.report.page import Report, Section
 
@@ -75,7 +75,7 @@ def pulleys(report: Report) -> Section | None:
                 num(raw.get("orientation_rad"), "rad"),
                 num(homed.get("position_m"), "m"),
                 num(homed.get("orientation_rad"), "rad"),
-                verdict(bool(homed.get("meets_targets"))),
+                cell("yes" if homed.get("meets_targets") else "no"),
                 cell(_workspace(summary)),
             ]
         )
@@ -122,4 +122,38 @@ def pulleys(report: Report) -> Section | None:
             "desired pose).",
         )
     )
+    orientation_rows = []
+    for s in items:
+        ws = s.summary["workspace"]
+        criteria = ws.get("criteria", {})
+        names = list(criteria)
+        first = criteria[names[0]].get("by_orientation", []) if names else []
+        for k, entry in enumerate(first):
+            rv = ", ".join(fmt(x, "", 3) for x in entry.get("rotation_vector_rad", []))
+            cells = [cell(s.id), cell(f"({rv}) rad")]
+            for name in names:
+                o = criteria[name]["by_orientation"][k]
+                cells.append(
+                    cell(
+                        f"{name} {fmt(o.get('pulley_fraction'), '', 3)} vs "
+                        f"{fmt(o.get('point_fraction'), '', 3)}"
+                    )
+                )
+            orientation_rows.append(cells)
+    if orientation_rows:
+        width = max(len(r) for r in orientation_rows)
+        sec.table(
+            table(
+                ["study", "orientation", *["pulleys vs point"] * (width - 2)],
+                [r + [cell("")] * (width - len(r)) for r in orientation_rows],
+                "The workspace fractions per orientation of the grid (rotation vector B → A). "
+                "Poses of rank < 6 (out of every workspace) per study, pulley / point model: "
+                + "; ".join(
+                    f"{s.id} {s.summary['workspace'].get('rank_deficient', {}).get('pulley')}"
+                    f" / {s.summary['workspace'].get('rank_deficient', {}).get('point')}"
+                    for s in items
+                )
+                + ".",
+            )
+        )
     return sec
