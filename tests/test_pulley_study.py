@@ -246,3 +246,9 @@ def test_a_robot_without_pulleys_is_refused(tmp_path: Path) -> None:
     assert "bad.toml" in proc.stderr
     assert "robot.pulley_fixed_locations" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_no_pulley_study_no_section() -> None:
+    report = Report(collect([SCENARIO_ROOT.parents[1] / "reports" / "results" / "pd.six_dof"]))
+    assert pulley_section(report) is None
+    assert any("pulleys" in a for a in report.absent)
