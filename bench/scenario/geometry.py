@@ -145,8 +145,9 @@ def refuse_zero_cables(
         )
 
 
-#: The scenario kinds that run a robot with pulleys (the others run compiled kernels).
-PULLEY_KINDS = ("open_loop",)
+#: The scenario kinds that run a robot with pulleys (the others run compiled kernels); the
+#: ``pulleys`` kind (:mod:`bench.scenario.pulleys`) studies one and needs its pulleys.
+PULLEY_KINDS = ("open_loop", "pulleys")
 
 
 def refuse_pulleys(
