@@ -15,12 +15,12 @@ model* is the same robot without pulleys, its cables straight from F to B
   pose (raw, and homed: plus the home offset) and its pose found by forward kinematics over
   the pulleys (:meth:`cdrpm_ref.Robot.forward_kinematics`, Levenberg-Marquardt on
   ``Robot.geometry``). With more cables than six the commanded lengths are in general not
-  the lengths of any pose: the solve returns the least-squares pose (the rest of rigid
-  cables of equal stiffness, to first order), and the length mismatch the cables then take
-  by stretching is stored beside it. Two checks of each solve: the least-squares optimum's
-  normal equations ``J^T r = 0`` at the pose found, and the round trip (forward kinematics
-  of the pulley model's own lengths at the desired pose, started from the pose found,
-  returns the desired pose).
+  the lengths of any pose: the solve returns the least-squares pose (to first order the rest
+  of elastic cables of equal stiffness, the pretension aside), and the length mismatch the
+  cables then take by stretching is stored beside it. Two checks of each solve: the
+  least-squares optimum's normal equations ``J^T r = 0`` at the pose found, and the round
+  trip (forward kinematics of the pulley model's own lengths at the desired pose, started
+  from the pose found, returns the desired pose).
 * **Workspace**: the LP method (:func:`cdrpm_ref.workspaces.lp.lp_workspace`) decides each
   criterion at every pose of the grid for both models; the fractions of the grid inside (in
   all, and per orientation of the grid), the poses of rank < 6 and the poses where the
