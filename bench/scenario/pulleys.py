@@ -32,6 +32,8 @@ from .table import Table, read_description, readonly
 
 #: The top-level keys of a pulleys scenario.
 KEYS = ("kind", "description", "gravity", "robot", "trajectory", "time", "pulleys", "workspace")
+#: Grid poses checked at once.
+CHUNK = 4096
 #: The most poses the study solves by forward kinematics (each about 0.1 s over pulleys).
 MAX_POSES = 1000
 
@@ -66,12 +68,13 @@ def _check_poses(
         k, why = bad
         raise top.error("trajectory", f"at t = {grid.times()[k]:g} s: {why}")
     poses = ws.grid()
-    positions, rotations, index = poses.chunk(0, len(poses))
-    bad = _first_bad(robot, positions, rotations[index])
-    if bad is not None:
-        k, why = bad
-        g = ", ".join(f"{x:g}" for x in positions[k])
-        raise top.error("workspace", f"at the grid's pose G = ({g}) m: {why}")
+    for start in range(0, len(poses), CHUNK):  # a bounded stack of poses at a time
+        positions, rotations, index = poses.chunk(start, min(len(poses), start + CHUNK))
+        bad = _first_bad(robot, positions, rotations[index])
+        if bad is not None:
+            k, why = bad
+            g = ", ".join(f"{x:g}" for x in positions[k])
+            raise top.error("workspace", f"at the grid's pose G = ({g}) m: {why}")
 
 
 def load_pulleys(path: Path, top: Table, scenario_id: str) -> Scenario:
