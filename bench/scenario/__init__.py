@@ -37,8 +37,8 @@ from cdrpm_ref.rotation import Array, rotvec_to_quat
 
 from .cable_effects import load_cable_effects
 from .calibration import load_calibration
-from .defaults import ORIENTATION_TOLERANCE, position_tolerance
 from .elastic import check_elastic, check_step_study, read_cables
+from .engine_free import engine_free_scenario
 from .geometry import geometry_warnings, refuse_pulleys, refuse_zero_cables
 from .pulleys import load_pulleys
 from .schema import (
@@ -338,27 +338,16 @@ def _load_workspace(path: Path, top: Table, description: str) -> Scenario:
             )
     study = read_workspace(top, robot, gravity)
     top.finish()
-    zero = np.zeros(3)
-    readonly(gravity, zero)
-    return Scenario(
-        id=scenario_id(path),
-        path=path,
-        kind="workspace",
-        description=description,
-        engines=(),
-        gravity=gravity,
-        robot=robot,
-        position=zero,
-        rotation_vector=zero,
-        velocity=zero,
-        angular_velocity=zero,
-        disturbance=np.zeros(6),
-        tensions=None,
-        time=TimeGrid(0.0, 1.0),
-        engine_settings={},
-        comparison=Comparison(position_tolerance(robot), ORIENTATION_TOLERANCE, 0.0, True),
+    return engine_free_scenario(
+        scenario_id(path),
+        path,
+        "workspace",
+        description,
+        gravity,
+        robot,
+        TimeGrid(0.0, 1.0),
+        _inputs(path, top),
         workspace=study,
-        inputs=_inputs(path, top),
         robot_warnings=geometry_warnings(robot, gravity, None, None),
     )
 

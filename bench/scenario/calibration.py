@@ -39,13 +39,12 @@ from cdrpm_ref.calibration.model import (
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array
 
-from .defaults import ORIENTATION_TOLERANCE, position_tolerance
+from .engine_free import engine_free_scenario
 from .schema import (
     CalibrationData,
     CalibrationSimulation,
     CalibrationStudy,
     CalibrationValidation,
-    Comparison,
     Scenario,
     TimeGrid,
 )
@@ -400,25 +399,14 @@ def load_calibration(
         validation,
     )  # fmt: skip
     gravity = np.array([0.0, 0.0, -9.81]) if validation is None else validation.scenario.gravity
-    zero = np.zeros(3)
-    readonly(zero)
-    return Scenario(
-        id=scenario_id,
-        path=path,
-        kind="calibration",
-        description=description,
-        engines=(),
-        gravity=gravity,
-        robot=robot,
-        position=zero,
-        rotation_vector=zero,
-        velocity=zero,
-        angular_velocity=zero,
-        disturbance=np.zeros(6),
-        tensions=None,
-        time=TimeGrid(0.0, 1.0),
-        engine_settings={},
-        comparison=Comparison(position_tolerance(robot), ORIENTATION_TOLERANCE, 0.0, True),
+    return engine_free_scenario(
+        scenario_id,
+        path,
+        "calibration",
+        description,
+        gravity,
+        robot,
+        TimeGrid(0.0, 1.0),
+        inputs,
         calibration=study,
-        inputs=inputs,
     )

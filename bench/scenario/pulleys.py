@@ -24,11 +24,11 @@ from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array, quat_to_matrix_many
 
-from .defaults import ORIENTATION_TOLERANCE, position_tolerance
+from .engine_free import engine_free_scenario
 from .geometry import geometry_warnings
-from .schema import Comparison, PulleyStudy, Scenario, TimeGrid, WorkspaceStudy
+from .schema import PulleyStudy, Scenario, TimeGrid, WorkspaceStudy
 from .sections import read_robot, read_time, read_trajectory, read_workspace, robot_file
-from .table import Table, read_description, readonly
+from .table import Table, read_description
 
 #: The top-level keys of a pulleys scenario.
 KEYS = ("kind", "description", "gravity", "robot", "trajectory", "time", "pulleys", "workspace")
@@ -126,30 +126,17 @@ def load_pulleys(path: Path, top: Table, scenario_id: str) -> Scenario:
     _check_poses(top, robot, trajectory, grid, workspace)
     named = robot_file(top, path.parent)
     files = (path,) if named is None else (path, named)
-    zero = np.zeros(3)
-    readonly(gravity, zero)
-    scenario = Scenario(
-        id=scenario_id,
-        path=path,
-        kind="pulleys",
-        description=description,
-        engines=(),
-        gravity=gravity,
-        robot=robot,
-        position=zero,
-        rotation_vector=zero,
-        velocity=zero,
-        angular_velocity=zero,
-        disturbance=np.zeros(6),
-        tensions=None,
-        time=grid,
-        engine_settings={},
-        comparison=Comparison(  # no engine runs: the defaults, unused
-            position_tolerance(robot), ORIENTATION_TOLERANCE, grid.duration, True
-        ),
+    scenario = engine_free_scenario(
+        scenario_id,
+        path,
+        "pulleys",
+        description,
+        gravity,
+        robot,
+        grid,
+        tuple((f, file_sha256(f)) for f in files),
         trajectory=trajectory,
         pulley_study=PulleyStudy(poses, workspace),
-        inputs=tuple((f, file_sha256(f)) for f in files),
         robot_warnings=geometry_warnings(robot, gravity, None, None),
     )
     check_scenario(scenario, top.file)  # sizes, before anything runs
