@@ -83,8 +83,9 @@ Z_BOUND = 5.0
 
 
 def drawing_of(robot: Robot) -> KinematicParameters:
-    """The drawing's parameters of a robot: its anchors [m], zero offsets."""
-    return KinematicParameters.drawing(robot.frame_anchors, robot.platform_anchors)
+    """The drawing's parameters of a robot: its anchors [m] (over pulleys, their fixed
+    locations and the pulleys), zero offsets."""
+    return KinematicParameters.of_robot(robot)
 
 
 def engine_readings(
@@ -92,9 +93,7 @@ def engine_readings(
 ) -> Array:
     """(N, n) noise-free readings [m] of the built robot at N poses: the engine's cable
     lengths at each pose (the robot's anchors replaced by the built ones) plus the offsets."""
-    plant = robot.replace(
-        frame_anchors=built.frame_anchors, platform_anchors=built.platform_anchors
-    )
+    plant = built.on(robot)
     eng = make_engine(engine, plant, np.zeros(3))
     out = np.empty((positions.shape[0], robot.n_cables))
     zero = np.zeros(3)
@@ -295,9 +294,7 @@ def validate(
     assert study.simulate is not None
     val = study.validation
     vs = val.scenario
-    plant_robot = vs.robot.replace(
-        frame_anchors=plant.frame_anchors, platform_anchors=plant.platform_anchors
-    )
+    plant_robot = plant.on(vs.robot)
     sc = dataclasses.replace(vs, robot=plant_robot, gravity=gravity)
     nominal = drawing_of(scenario.robot)
     controllers = {"ideal": plant, "nominal": nominal, "identified": cal.parameters}
@@ -338,9 +335,7 @@ def validate(
             _mujoco_loop(
                 sc,
                 plant_robot.replace(cable_density=0.0),
-                vs.robot.replace(
-                    frame_anchors=c.frame_anchors, platform_anchors=c.platform_anchors
-                ),
+                c.on(vs.robot),
             )
             for c in controllers.values()
         ]

@@ -357,7 +357,13 @@ def load_calibration(
     reading_noise = cal.number("reading_noise", positive=True, unit="m")
     pose_noise = cal.number("pose_noise", 0.0, minimum=0.0, unit="m")
     angle_noise = cal.number("angle_noise", 0.0, minimum=0.0, unit="rad")
-    params = KinematicParameters.drawing(robot.frame_anchors, robot.platform_anchors)
+    params = KinematicParameters.of_robot(robot)
+    if method == "self" and robot.pulleys is not None:
+        raise cal.error(
+            "method",
+            '"self" over pulleys: their entry vectors tie the frame\'s orientation '
+            'that its datum takes as free; use "external"',
+        )
     if method == "self" and robot.n_cables <= 6:
         raise cal.error(
             "method", f'"self" needs more than 6 cables, the robot has {robot.n_cables}'
@@ -369,6 +375,12 @@ def load_calibration(
     validation: CalibrationValidation | None = None
     if cal.has("simulate"):
         cal.forbid("measurements", "not with [calibration.simulate] (the run writes them)")
+        if robot.pulleys is not None:
+            raise cal.error(
+                "simulate",
+                "over pulleys: its validation's closed loop runs compiled kernels, "
+                "which take straight cables only; calibrate measured data (measurements)",
+            )
         simulate = _simulation(cal, length_offsets)
         if method == "self" and "platform_anchors" in groups:
             raise cal.error(

@@ -507,9 +507,15 @@ def calibrate_self(
         reading_noise: standard deviation of a reading [m], > 0.
 
     Raises:
-        CdrpmError: bad input, too few cables or poses, a singular pose, or a design that
-            cannot observe every estimated coordinate.
+        CdrpmError: bad input, too few cables or poses, a singular pose, a design that
+            cannot observe every estimated coordinate, or cables over pulleys (their entry
+            vectors, held in A, tie the frame's orientation that the datum takes as free).
     """
+    if drawing.pulleys is not None:
+        raise CdrpmError(
+            "self-calibration over pulleys: the pulleys' entry vectors, held in A, tie the "
+            "orientation of the frame that the datum takes as free; calibrate them externally"
+        )
     p0, q0 = check_poses(guess_positions, guess_quaternions, "guess")
     n_poses, n = p0.shape[0], drawing.n_cables
     y = _readings(readings, n_poses, n)

@@ -21,6 +21,8 @@ import numpy as np
 
 from cdrpm_ref.errors import CdrpmError
 from cdrpm_ref.rigid.kinematics import CableGeometry, cable_geometry, jacobian_from_geometry
+from cdrpm_ref.rigid.pulley import Pulleys, pulley_cables, pulley_geometry
+from cdrpm_ref.rigid.robot import Robot
 from cdrpm_ref.rotation import Array, quat_to_matrix_many, skew
 
 #: The parameter groups, in the order of the parameter vector.
@@ -56,14 +58,19 @@ class KinematicParameters:
     """The kinematic parameters of a robot: anchors and length offsets.
 
     Attributes:
-        frame_anchors: (n, 3) A_i in the fixed frame A [m].
+        frame_anchors: (n, 3) A_i in the fixed frame A [m]; over pulleys, their fixed
+            locations F (the pulley points: the ``frame_anchors`` group identifies them).
         platform_anchors: (n, 3) b_i in the platform frame B, relative to G [m].
         offsets: (n,) o_i, reading minus geometric length [m].
+        pulleys: the swivelling pulleys the cables run over (their entry vectors and radii
+            are held; their fixed locations are ``frame_anchors``), or None for straight
+            cables from the frame anchors.
     """
 
     frame_anchors: Array
     platform_anchors: Array
     offsets: Array
+    pulleys: Pulleys | None = None
 
     def __post_init__(self) -> None:
         fa = _finite("frame_anchors", self.frame_anchors, (None, 3))
@@ -73,12 +80,46 @@ class KinematicParameters:
         for name, value in (("frame_anchors", fa), ("platform_anchors", pa), ("offsets", off)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+        if self.pulleys is not None:  # the pulleys at these fixed locations
+            if self.pulleys.count != n:
+                raise CdrpmError(f"pulleys: {self.pulleys.count} pulleys for {n} cables")
+            p = self.pulleys
+            object.__setattr__(self, "pulleys", Pulleys(fa, p.cable_entry_vector, p.pulley_radius))
 
     @classmethod
-    def drawing(cls, frame_anchors: Array, platform_anchors: Array) -> KinematicParameters:
-        """The drawing's parameters: the given anchors [m] and zero offsets."""
+    def drawing(
+        cls, frame_anchors: Array, platform_anchors: Array, pulleys: Pulleys | None = None
+    ) -> KinematicParameters:
+        """The drawing's parameters: the given anchors [m] (with ``pulleys``, their fixed
+        locations F are the frame anchors) and zero offsets."""
         fa = np.asarray(frame_anchors, dtype=float)
-        return cls(fa, platform_anchors, np.zeros(fa.shape[:1]))
+        return cls(fa, platform_anchors, np.zeros(fa.shape[:1]), pulleys)
+
+    @classmethod
+    def of_robot(cls, robot: Robot) -> KinematicParameters:
+        """A robot's drawing: its anchors [m] (over pulleys, the pulleys' fixed locations as
+        the frame anchors), its pulleys, zero offsets."""
+        if robot.pulleys is None:
+            return cls.drawing(robot.frame_anchors, robot.platform_anchors)
+        return cls.drawing(robot.pulleys.fixed_location, robot.platform_anchors, robot.pulleys)
+
+    def on(self, robot: Robot) -> Robot:
+        """``robot`` with these anchors [m] (and pulleys at these fixed locations)."""
+        if self.pulleys is None:
+            return robot.replace(
+                frame_anchors=self.frame_anchors, platform_anchors=self.platform_anchors
+            )
+        return robot.replace(
+            frame_anchors=self.frame_anchors,
+            platform_anchors=self.platform_anchors,
+            pulleys=self.pulleys,
+        )
+
+    def with_values(
+        self, frame_anchors: Array, platform_anchors: Array, offsets: Array
+    ) -> KinematicParameters:
+        """These parameters with new values [m], the same pulleys' entry vectors and radii."""
+        return KinematicParameters(frame_anchors, platform_anchors, offsets, self.pulleys)
 
     @property
     def n_cables(self) -> int:
@@ -123,8 +164,13 @@ def check_poses(positions: Array, quaternions: Array, field: str = "poses") -> t
 def pose_geometry(
     params: KinematicParameters, positions: Array, quaternions: Array
 ) -> CableGeometry:
-    """Cable vectors at N poses, fields (N, n, 3) and (N, n), in A [m]."""
+    """Cable vectors at N poses, fields (N, n, 3) and (N, n), in A [m]: straight from the
+    frame anchors, or over the pulleys (lengths from F, wrap included; ``u`` along the free
+    segments, :func:`cdrpm_ref.rigid.pulley.pulley_geometry`)."""
     rot = quat_to_matrix_many(quaternions)
+    if params.pulleys is not None:
+        cables = pulley_cables(params.pulleys, params.platform_anchors, positions, rot)
+        return pulley_geometry(cables)
     return cable_geometry(params.frame_anchors, params.platform_anchors, positions, rot)
 
 
@@ -228,11 +274,15 @@ class Layout:
         """``base`` with the estimated coordinates replaced by ``x`` (p,) [m]."""
         full = _full(base)
         full[self.cable_of, self._column()] = x
-        return KinematicParameters(full[:, 0:3], full[:, 3:6], full[:, 6])
+        return base.with_values(full[:, 0:3], full[:, 3:6], full[:, 6])
 
     def jacobian(self, geo: CableGeometry, rotations: Array) -> Array:
         """(N, n, p) derivative of the readings at N poses with respect to the estimated
-        coordinates: ``-u_i`` for A_i, ``R^T u_i`` for b_i, 1 for o_i (m/m)."""
+        coordinates: ``-u_i`` for A_i, ``R^T u_i`` for b_i, 1 for o_i (m/m). Over pulleys
+        the same with ``u_i`` along the free segment: the length's derivative by the anchor
+        is ``u_i`` (the envelope argument, ``docs/pulleys.md``), and moving F and B together
+        leaves the length unchanged (the entry vector and radius held), so by F it is
+        ``-u_i``."""
         u = geo.u
         n_poses = u.shape[0]
         full = np.concatenate(

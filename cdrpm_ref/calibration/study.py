@@ -71,7 +71,7 @@ def built_parameters(
     pr = _noise("platform_radius", platform_radius, False)
     rng = np.random.default_rng(seed)
     n = drawing.n_cables
-    return KinematicParameters(
+    return drawing.with_values(
         drawing.frame_anchors + in_ball(rng, n, fr),
         drawing.platform_anchors + in_ball(rng, n, pr),
         rng.uniform(lo, hi, n),
@@ -243,9 +243,7 @@ def in_datum(
             shift = shift + step[3:]
         out[group] = pts @ rot.T + shift
         motions[group] = (rot, shift)
-    return KinematicParameters(
-        out["frame_anchors"], out["platform_anchors"], truth.offsets
-    ), motions
+    return truth.with_values(out["frame_anchors"], out["platform_anchors"], truth.offsets), motions
 
 
 def timing(runs: int = 5, n_poses: int = 200) -> dict[str, float]:
