@@ -30,6 +30,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from console import in_process
 
 from bench.scenario import SCENARIO_ROOT, STUDIES_ROOT, find_scenarios, shipped_path
 
@@ -212,14 +213,10 @@ def test_a_path_in_the_working_folder_comes_before_an_id(
 
 
 def test_run_of_an_unknown_id_is_refused(tmp_path: Path) -> None:
-    """Neither a path nor a shipped id: exit status 2, one line naming it, nothing written."""
-    proc = subprocess.run(
-        [str(CLI), "run", "open_loop.no_such_scenario", "--out", "out"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    """Neither a path nor a shipped id: exit status 2, one line naming it, nothing written
+    (``main`` in this process, in the empty folder: the console script's ``run`` from another
+    folder is checked above)."""
+    proc = in_process("run", "open_loop.no_such_scenario", "--out", "out", cwd=tmp_path)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
@@ -230,13 +227,9 @@ def test_run_of_an_unknown_id_is_refused(tmp_path: Path) -> None:
 
 def test_run_by_id_runs_the_shipped_file(tmp_path: Path) -> None:
     """``run ID`` from an empty folder runs the shipped scenario: its summary names the
-    shipped file."""
-    proc = subprocess.run(
-        [str(CLI), "run", "open_loop.static_balance", "--engine", "reference", "--out", "out"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=300,
+    shipped file (``main`` in this process, in that folder)."""
+    proc = in_process(
+        "run", "open_loop.static_balance", "--engine", "reference", "--out", "out", cwd=tmp_path
     )
     assert proc.returncode == 0, proc.stderr
     summary_file = tmp_path / "out" / "results" / "open_loop.static_balance" / "summary.json"

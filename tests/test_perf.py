@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from console import in_process
 from markdown_tables import blocks
 
 from bench.perf import flops, results
@@ -80,7 +81,8 @@ def test_every_target_is_a_ratio_with_a_verdict() -> None:
 
 
 def test_perf_help_lists_the_documented_flags() -> None:
-    proc = subprocess.run([CLI, "perf", "--help"], capture_output=True, text=True, check=False)
+    # ``main`` in this process: the flags themselves run through the console script below
+    proc = in_process("perf", "--help")
     assert proc.returncode == 0, proc.stderr
     for flag in ("--quick", "--json", "--out"):
         assert flag in proc.stdout

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from console import in_process
 
 from bench.cli import main, write_main_job
 from bench.report.build import build_report
@@ -671,15 +672,16 @@ def test_perf_section_lays_out_keys_it_has_never_seen() -> None:
 
 
 def test_all_takes_its_flags_and_records_the_main_job(tmp_path: Path) -> None:
-    """``cdrpm-bench all`` (minutes long) through the console script: its flags are accepted
-    and documented; the record it writes at the end is written and read back by the header."""
+    """``cdrpm-bench all`` (minutes long): its flags are documented by the console script's
+    help, an unknown one is refused; the record it writes at the end is written and read back
+    by the header."""
     shown = subprocess.run([CONSOLE, "all", "--help"], capture_output=True, text=True)
     assert shown.returncode == 0, shown.stderr
     assert "--out" in shown.stdout
     assert "--fresh" in shown.stdout
     assert "--jobs" in shown.stdout
     assert MAIN_JOB_FILE in shown.stdout
-    bad = subprocess.run([CONSOLE, "all", "--samples", "3"], capture_output=True, text=True)
+    bad = in_process("all", "--samples", "3")  # refused by the parser, before anything runs
     assert bad.returncode == 2
     assert "unrecognized arguments" in bad.stderr
     phases = {"scenarios": 100.0, "demo": 17.5, "report": 6.0}  # [s]
