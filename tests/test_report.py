@@ -787,13 +787,22 @@ def test_committed_results_make_a_report_with_no_printed_container(
 
 
 def test_a_bad_jobs_count_is_refused_by_report_and_all(tmp_path: Path) -> None:
-    """``report --jobs 0`` and ``all --jobs 0`` through the console script: one line, exit 2,
-    nothing written (``all`` refuses before any scenario or the demo runs)."""
+    """``report --jobs 0`` and ``all --jobs 0``: one line, exit 2, nothing written (``all``
+    refuses before any scenario or the demo runs). ``all --jobs`` runs through the console
+    script; ``report`` runs as ``main`` in this process (its ``--jobs`` goes through the
+    installed console script in ``test_package.py``)."""
     out = tmp_path / "out"
-    for args in (["report", str(COMMITTED), "--out", str(out)], ["all", "--out", str(out)]):
-        done = subprocess.run(
-            [CONSOLE, *args, "--jobs", "0"], capture_output=True, text=True, timeout=120
-        )
+    calls = (
+        lambda: in_process("report", str(COMMITTED), "--out", str(out), "--jobs", "0"),
+        lambda: subprocess.run(
+            [CONSOLE, "all", "--out", str(out), "--jobs", "0"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        ),
+    )
+    for call in calls:
+        done = call()
         assert done.returncode == 2, done.stderr
         assert done.stderr.strip().splitlines() == ["cdrpm-bench: --jobs: 0, expected at least 1"]
         assert not out.exists()
