@@ -36,7 +36,6 @@ from bench.scenario import SCENARIO_ROOT, STUDIES_ROOT, find_scenarios, shipped_
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-CLI = BIN / "cdrpm-bench"
 VERSION = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
 #: The package data the wheel must hold: every file of these folders.
 DATA = ("bench/models", "bench/scenarios", "bench/studies", "bench/report/templates")
