@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 from bad_inputs import calibration_rows
-from console import in_process, script
+from console import in_process
 
 from bench.cases.calibration import drawing_of, engine_readings, simulate
 from bench.cases.options import RunOptions
@@ -96,14 +96,16 @@ def test_in_datum_is_a_rigid_motion_onto_the_datum() -> None:
 
 @pytest.fixture(scope="module")
 def external_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Path]:
-    """The shipped external study run by the console script."""
+    """The shipped external study run by ``cdrpm-bench run`` as ``main`` in this process (no
+    process boundary is under test: ``run`` and its flags go through the console script in
+    ``test_cli.py`` and ``test_package.py``)."""
     out = tmp_path_factory.mktemp("calibration") / "out"
-    proc = script("run", str(EXTERNAL), "--out", str(out))
+    proc = in_process("run", str(EXTERNAL), "--out", str(out))
     return proc, out / "results" / "calibration.kntu_external"
 
 
 @pytest.mark.slow
-def test_shipped_external_study_through_the_console(external_run: tuple[Any, Path]) -> None:
+def test_shipped_external_study_through_the_command_line(external_run: tuple[Any, Path]) -> None:
     """Exit 0; every identified coordinate within 5 reported standard deviations of the
     truth; the identified anchors track better than the nominal ones on both engines, which
     agree; the measurements file is the one the summary names."""
