@@ -131,13 +131,12 @@ def test_small_study_through_the_console_script(tmp_path: Path) -> None:
             assert (r[key] != "") == found, (r["reading"], key)
         if found:
             assert float(r["ratio_band_low"]) <= float(r["ratio_band_high"])
-    # stored per reading: a second run simulates nothing and writes the same table
+    # stored per reading: a second run simulates nothing and writes the same table (``main``
+    # in this process: the first run went through the console script)
     units = sorted((folder / "readings").rglob("*.npz"))
     stamps = [u.stat().st_mtime_ns for u in units]
     table = (folder / "readings.csv").read_text()
-    again = subprocess.run(
-        [str(CLI), "run", str(path), "--out", str(out)], capture_output=True, text=True
-    )
+    again = in_process("run", str(path), "--out", str(out))
     assert again.returncode == 0, again.stderr
     assert units
     assert [u.stat().st_mtime_ns for u in units] == stamps
