@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
+from collections.abc import Callable
 from pathlib import Path
+from subprocess import CompletedProcess
 
 import numpy as np
 import pytest
+from console import in_process, script
 
 from bench.cases.elastic import held_winches
 from bench.engines import make_engine
@@ -22,7 +23,6 @@ from cdrpm_ref import Model
 from cdrpm_ref.elasticity.step import ACCURACY, SLACK_FRACTION, default_step, held_rk4, slack_step
 from cdrpm_ref.rotation import orientation_error_many
 
-CLI = Path(sys.executable).parent / "cdrpm-bench"
 FREE = SCENARIO_ROOT / "open_loop" / "elastic_free_vibration.toml"
 SLACK = SCENARIO_ROOT / "open_loop" / "elastic_slack.toml"
 
@@ -126,11 +126,10 @@ def test_step_doubling_estimates_the_error_through_slack(tmp_path: Path) -> None
             assert actual_rot <= SLACK_FRACTION * 1e-5
 
 
-def _run(path: Path, out: Path) -> tuple[int, dict]:  # type: ignore[type-arg]
-    """Run a scenario through the console script; its exit status and summary."""
-    proc = subprocess.run(
-        [str(CLI), "run", str(path), "--out", str(out)], capture_output=True, text=True
-    )
+def _run(path: Path, out: Path, command: Callable[..., CompletedProcess[str]]) -> tuple[int, dict]:  # type: ignore[type-arg]
+    """Run a scenario by ``command`` (:func:`console.script` or :func:`console.in_process`);
+    its exit status and summary."""
+    proc = command("run", str(path), "--out", str(out))
     assert "Traceback" not in proc.stderr, proc.stderr
     (summary,) = (out / "results").glob("*/summary.json")
     return proc.returncode, json.loads(summary.read_text())
@@ -144,14 +143,15 @@ def test_large_slack_default_step_meets_the_bound_where_the_accuracy_step_fails(
     in the file, fails the 1e-5 m and 1e-5 rad bounds against the massless DOP853 run (exit
     1); at its default, the estimated step, it passes (exit 0), and the default is the step
     the estimate chose, recorded in the summary."""
-    old_path = _large_slack(tmp_path / "old", 1.0)
-    scenario = load_scenario(old_path)
+    # the file at its defaults, loaded once: its estimate is the default the run must take
+    new_path = _large_slack(tmp_path / "new", 1.0)
+    scenario = load_scenario(new_path)
     h = _accuracy_step(scenario)
     assert scenario.fixed_step is not None
     assert scenario.fixed_step.accuracy_step == pytest.approx(h, rel=1e-12)
-    # the accuracy step set in the file: the old default
+    # the accuracy step set in the file: the old default, through the console script
     old_path = _large_slack(tmp_path / "old", 1.0, f"{{ timestep = {h!r} }}")
-    status, old = _run(old_path, tmp_path / "old" / "out")
+    status, old = _run(old_path, tmp_path / "old" / "out", script)
     cmp_old = old["comparisons"]["mujoco_vs_reference"]
     assert old["engines"]["mujoco"]["settings"]["timestep"] == h
     assert status == 1, cmp_old
@@ -160,14 +160,15 @@ def test_large_slack_default_step_meets_the_bound_where_the_accuracy_step_fails(
     assert cmp_old["max_orientation_error_rad"] > 1e-5
     assert sum(old["engines"]["mujoco"]["slack_events"]) > 150
 
-    new_path = _large_slack(tmp_path / "new", 1.0)
-    status, new = _run(new_path, tmp_path / "new" / "out")
+    # the default step: the same command's main in this process (the exit status as the
+    # console script gives it is checked on the run above)
+    status, new = _run(new_path, tmp_path / "new" / "out", in_process)
     cmp_new = new["comparisons"]["mujoco_vs_reference"]
     fixed = new["cables"]["fixed_step"]
     step = new["engines"]["mujoco"]["settings"]["timestep"]
     assert status == 0, cmp_new
     assert cmp_new["passed"]
-    assert step == fixed["step_s"] == load_scenario(new_path).engine_settings["mujoco"]["timestep"]
+    assert step == fixed["step_s"] == scenario.engine_settings["mujoco"]["timestep"]
     assert step < h
     assert fixed["accuracy_step_s"] == pytest.approx(h, rel=1e-12)
     assert not fixed["smooth"]
