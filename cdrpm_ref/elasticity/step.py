@@ -19,6 +19,7 @@ a run on held winches from an error estimate instead: step doubling over the com
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -226,6 +227,13 @@ class SlackStep:
         }
 
 
+#: How many runs of :func:`held_rk4` are kept for a repeated call (each (m, 13) states).
+HELD_RUNS_KEPT = 16
+
+#: The kept runs of :func:`held_rk4`: the SHA-256 of their inputs to (states, kinked).
+_HELD_RUNS: dict[bytes, tuple[Array, bool]] = {}
+
+
 def held_rk4(
     model: Model,
     cables: ElasticCables,
@@ -249,7 +257,10 @@ def held_rk4(
 
     Returns:
         The states (m, 13) at ``times``, and whether a cable was slack or clipped at the end
-        of any step.
+        of any step. The run is pure: the last :data:`HELD_RUNS_KEPT` runs are kept, keyed by
+        every number that shapes them, and a repeated call returns a copy of the kept states
+        (the estimate of :func:`slack_step` is asked again when the same scenario is loaded
+        twice in one process).
     """
     # numba loads on the first run, not when the scenario loader imports this module
     from cdrpm_ref.elasticity.compiled import rk4_elastic_run
@@ -262,6 +273,16 @@ def held_rk4(
     still = np.zeros(n)
     tmax = kernel_array(model.robot.tension_max)
     wr = kernel_array(wrench)
+    times = np.asarray(times, dtype=float)
+    key = hashlib.sha256()
+    for part in (fa, pa, mass, inertia, rho, kappa, gravity, ea, c, held, tmax, wr, y0, times,
+                 dt):  # fmt: skip
+        key.update(np.ascontiguousarray(part, dtype=float).tobytes())
+        key.update(repr(np.shape(part)).encode())
+    digest = key.digest()
+    kept = _HELD_RUNS.get(digest)
+    if kept is not None:
+        return kept[0].copy(), kept[1]
     last = np.zeros((2, n), dtype=np.int64)
     counts = np.zeros((4, n), dtype=np.int64)
     spent = np.zeros((2, n))
@@ -275,6 +296,9 @@ def held_rk4(
         )  # fmt: skip
         out[k] = y
     kinked = bool(counts[SLACK_INSTANTS].any() or counts[CLIP_INSTANTS].any())
+    while len(_HELD_RUNS) >= HELD_RUNS_KEPT:
+        del _HELD_RUNS[next(iter(_HELD_RUNS))]  # the oldest run first
+    _HELD_RUNS[digest] = (out.copy(), kinked)
     return out, kinked
 
 
