@@ -37,12 +37,23 @@ def skew(v: Array) -> Array:
 
 def cross(a: Array, b: Array) -> Array:
     """Cross product over the last axis, broadcasting like ``np.cross`` but several times
-    faster for the small (n, 3) stacks of this package."""
+    faster for the small (n, 3) stacks of this package. Two single vectors of doubles are
+    multiplied in Python floats (the same IEEE operations, without an array per entry); the
+    components of a stack are written into one array, not stacked."""
     a = np.asarray(a)
     b = np.asarray(b)
+    if a.shape == (3,) == b.shape and a.dtype == np.float64 == b.dtype:
+        x0, x1, x2 = a.tolist()
+        y0, y1, y2 = b.tolist()
+        return np.array([x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0])
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    c0 = a1 * b2 - a2 * b1
+    out = np.empty((*np.shape(c0), 3), dtype=c0.dtype)
+    out[..., 0] = c0
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def quat_to_matrix(q: Array) -> Array:
