@@ -90,7 +90,12 @@ class LpPose:
         model = daqp.Model()
         model.settings = {"primal_tol": LP_PRIMAL_TOL, "sing_tol": LP_SING_TOL}
         flag, _ = model.setup(
-            np.eye(self.n), -ref, W, np.r_[hi, rhs], np.r_[lo, rhs], self.sense.copy()
+            np.eye(self.n),
+            -ref,
+            W,
+            np.concatenate((hi, rhs)),
+            np.concatenate((lo, rhs)),
+            self.sense.copy(),
         )
         return model if flag >= 0 else None
 
@@ -98,7 +103,9 @@ class LpPose:
         self, model: object, criterion: str, W: Array, lo: Array, hi: Array, rhs: Array
     ) -> bool:
         model.update(  # type: ignore[attr-defined]
-            bupper=np.r_[hi, rhs], blower=np.r_[lo, rhs], sense=self.sense.copy()
+            bupper=np.concatenate((hi, rhs)),
+            blower=np.concatenate((lo, rhs)),
+            sense=self.sense.copy(),
         )
         x, _, flag, _ = model.solve()  # type: ignore[attr-defined]
         if flag == _INFEASIBLE:
