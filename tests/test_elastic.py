@@ -411,6 +411,17 @@ def mujoco_run(pairing: str, y0: Array, damping: float, timestep: float) -> Arra
     return np.array(out)
 
 
+@cache
+def mujoco_from_reference(pairing: str, amplitude: float, damping: float, timestep: float) -> Array:
+    """:func:`mujoco_run` from the start of ``reference_run(pairing, amplitude, damping)``,
+    run once per argument set in the module (the taut runs serve the agreement and the
+    frequency checks); read-only, since callers share it."""
+    y0 = reference_run(pairing, amplitude, damping)[1][0]
+    out = mujoco_run(pairing, y0, damping, timestep)
+    out.setflags(write=False)
+    return out
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("pairing", "damping"), [("crossed", 0.0), ("plain", 0.0), ("crossed", 20.0)]
@@ -421,7 +432,10 @@ def test_mujoco_agrees_while_taut(pairing: str, damping: float) -> None:
     falls at fourth order as the step halves (checked at 5e-5 s: at least 8x smaller)."""
     t, ref, slack = reference_run(pairing, 1e-3, damping)
     assert not slack.any(), "the 1 mm case is meant to stay taut"
-    errors = [pose_errors(mujoco_run(pairing, ref[0], damping, dt), ref) for dt in MUJOCO_STEPS[:2]]
+    errors = [
+        pose_errors(mujoco_from_reference(pairing, 1e-3, damping, dt), ref)
+        for dt in MUJOCO_STEPS[:2]
+    ]
     (pos, rot), (pos2, rot2) = errors
     assert pos < 1e-8, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
     assert rot < 1e-8, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
@@ -438,7 +452,9 @@ def test_mujoco_agrees_through_slack_events() -> None:
     events = slack_events(slack)
     assert events.sum() >= 4, f"slack events per cable {events}"
     assert not slack[-1].all()
-    errors = [pose_errors(mujoco_run("crossed", ref[0], 0.0, dt), ref) for dt in MUJOCO_STEPS]
+    errors = [
+        pose_errors(mujoco_from_reference("crossed", 5e-3, 0.0, dt), ref) for dt in MUJOCO_STEPS
+    ]
     pos, rot = errors[0]
     assert pos < 1e-5, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
     assert rot < 1e-5, f"MuJoCo vs reference: {pos:.2e} m, {rot:.2e} rad"
@@ -548,7 +564,7 @@ def test_frequencies_measured_from_trajectories(pairing: str) -> None:
     model, l0 = preset(pairing)
     modes = modal_analysis(model, ElasticCables(EA), l0)
     t, ref, _ = reference_run(pairing, 1e-3, 0.0)
-    mj = mujoco_run(pairing, ref[0], 0.0, 1e-4)
+    mj = mujoco_from_reference(pairing, 1e-3, 0.0, 1e-4)
     for name, y in [("reference", ref), ("mujoco", mj)]:
         got = modal_frequencies(modes, t, y)
         rel = np.abs(got / modes.frequencies_hz - 1.0)
