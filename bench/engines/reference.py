@@ -228,16 +228,18 @@ class ReferenceEngine(Engine):
         tmax = kernel_array(self.robot.tension_max)
         t0 = self._t
         counts = self.law_counts
+        # winches held (rate 0): l0 + 0 (t - t0) is l0 to the bit, computed once (read only)
+        held = None if np.any(rate != 0.0) else np.array(lengths_start, dtype=float)
 
         def rhs(t: float, y: Array) -> Array:
-            l0 = lengths_start + rate * (t - t0)
+            l0 = held if held is not None else lengths_start + rate * (t - t0)
             return elastic_derivative(
                 fa, pa, mass, inertia, rho, kappa, gravity, y, l0, rate, self._ea, self._c,
                 tmax, wr,
             )  # fmt: skip
 
         def count(t: float, y: Array, h: float) -> None:
-            l0 = lengths_start + rate * (t - t0)
+            l0 = held if held is not None else lengths_start + rate * (t - t0)
             count_at_state(fa, pa, y, l0, rate, self._ea, self._c, tmax, h, counts.last,
                            counts.counts, counts.times)  # fmt: skip
             counts.instants += 1
