@@ -260,9 +260,11 @@ def test_an_interrupted_run_resumes_to_the_same_table(
     assert not (folder / case.CSV_FILE).exists()
     with np.load(folder / case.LP_STORE) as data:
         assert int(data["done"]) == 48
-    resumed = cli("run", str(path), "--out", str(tmp_path), cwd=tmp_path)
+    # the resumed and the undisturbed run by the command's main in this process (what the
+    # stores hold is under test, not a process boundary); --fresh through the console script
+    resumed = in_process("run", str(path), "--out", str(tmp_path), cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
-    fresh = cli("run", str(path), "--out", str(tmp_path / "fresh"), cwd=tmp_path)
+    fresh = in_process("run", str(path), "--out", str(tmp_path / "fresh"), cwd=tmp_path)
     assert fresh.returncode == 0, fresh.stderr
     a = (folder / case.CSV_FILE).read_bytes()
     assert a == (tmp_path / "fresh" / "results" / "ws" / case.CSV_FILE).read_bytes()
@@ -339,7 +341,8 @@ def test_a_dask_cluster_gives_the_local_table(tmp_path: Path) -> None:
     text = text.replace("y = [-1.9, 1.9, 5]", "y = [-1.9, 1.9, 21]")
     text = text.replace("z = [-0.9, 0.9, 3]", "z = [-0.9, 0.9, 5]")
     path = write(tmp_path, text)  # 2100 poses: three LP chunks of 1024
-    local = cli("run", str(path), "--out", str(tmp_path / "local"), cwd=tmp_path)
+    # the local run by the command's main in this process; the Dask run through the script
+    local = in_process("run", str(path), "--out", str(tmp_path / "local"), cwd=tmp_path)
     assert local.returncode == 0, local.stderr
     with LocalCluster(
         n_workers=2,
