@@ -1,10 +1,12 @@
 """Stored results are reused only under the key of their resolved inputs (docs/failures.md,
 "Resuming"): the scenario file, every file it names, the code and the library versions.
 
-Each case runs the installed console script on a reference-only open loop of 0.05 s whose
-robot comes from a robot file beside it, changes one input, and checks that the stored run
-is simulated again (and equals a fresh run of the changed inputs), while a rerun of unchanged
-inputs reuses it.
+Each case runs ``cdrpm-bench run`` on a reference-only open loop of 0.05 s whose robot comes
+from a robot file beside it, changes one input, and checks that the stored run is simulated
+again (and equals a fresh run of the changed inputs), while a rerun of unchanged inputs
+reuses it. The first run of a case goes through the installed console script; the reruns of
+the robot file's case call the command's ``main`` in this process (tests/console.py), since
+what they check is on disk; those under another library version need a process of their own.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import sys
 from pathlib import Path
 
 from bad_inputs import changed
+from console import in_process
 
 from bench.scenario import SCENARIO_ROOT, load_scenario
 from bench.store.provenance import results_key
@@ -70,17 +73,17 @@ def test_a_robot_file_edit_recomputes_the_stored_run(tmp_path: Path) -> None:
     folder = out / "results" / "six"
     assert cdrpm(str(scenario), "--out", str(out)).returncode == 0
     first = _stamp(folder)
-    proc = cdrpm(str(scenario), "--out", str(out))
+    proc = in_process("run", str(scenario), "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     assert _stamp(folder) == first, "unchanged inputs reuse the stored run"
     _robot_file(scenario.parent, 40.0)  # the scenario file itself is unchanged
-    proc = cdrpm(str(scenario), "--out", str(out))
+    proc = in_process("run", str(scenario), "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     second = _stamp(folder)
     assert second[0] != first[0], "the 40 kg robot is simulated again"
     assert second[1] != first[1]
     fresh = tmp_path / "fresh"
-    assert cdrpm(str(scenario), "--out", str(fresh)).returncode == 0
+    assert in_process("run", str(scenario), "--out", str(fresh)).returncode == 0
     assert (fresh / "results" / "six" / "reference.csv").read_bytes() == second[1]
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["inputs_sha256"] == results_key(load_scenario(scenario).inputs)
