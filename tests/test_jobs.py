@@ -1,7 +1,9 @@
 """``cdrpm-bench run --jobs N`` through the installed console script: the scenarios of a folder
 on worker processes give the results one process gives, every scenario's line is printed with
 its wall time, a failure in one worker fails the run without losing the others, and a bad
-``--jobs`` is refused on one line with nothing written."""
+``--jobs`` is refused on one line with nothing written. The run in one process and the
+refusal, which start no worker, call the command's ``main`` in this process
+(tests/console.py)."""
 
 from __future__ import annotations
 
@@ -10,6 +12,8 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+
+from console import in_process
 
 from bench.scenario import SCENARIO_ROOT
 
@@ -49,7 +53,9 @@ def _comparisons(out: Path) -> dict[str, object]:
 def test_workers_give_the_results_of_one_process(tmp_path: Path) -> None:
     folder = _folder(tmp_path / "scenarios")
     one, two = tmp_path / "one", tmp_path / "two"
-    first = _run(str(folder), "--out", str(one), "--engine", "reference", "--engine", "mujoco")
+    first = in_process(
+        "run", str(folder), "--out", str(one), "--engine", "reference", "--engine", "mujoco"
+    )
     second = _run(
         str(folder), "--out", str(two), "--engine", "reference", "--engine", "mujoco",
         "--jobs", "2",
@@ -79,7 +85,7 @@ def test_a_failing_scenario_fails_the_pool_and_the_others_finish(tmp_path: Path)
 def test_a_bad_jobs_count_is_refused_on_one_line(tmp_path: Path) -> None:
     folder = _folder(tmp_path / "scenarios")
     out = tmp_path / "out"
-    done = _run(str(folder), "--out", str(out), "--jobs", "0")
+    done = in_process("run", str(folder), "--out", str(out), "--jobs", "0")
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == ["cdrpm-bench: --jobs: 0, expected at least 1"]
     assert not out.exists()
