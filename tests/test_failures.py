@@ -3,7 +3,9 @@ damaged stored results, concurrent runs, run conflicts, Ctrl-C, degenerate robot
 
 Every case runs on scenarios shortened to a fraction of a second; what the process itself does
 (exit statuses, signals, locks held by other processes, tracebacks) through the console script,
-the recovery of damaged stored results through ``main`` in this process (tests/console.py)."""
+the recovery of damaged stored results, the clean-up of temporary files, the warnings on odd
+robots and a single run to compare against through ``main`` in this process
+(tests/console.py)."""
 
 from __future__ import annotations
 
@@ -336,7 +338,7 @@ def test_two_files_with_one_id_leave_the_last_finished_runs_results(tmp_path: Pa
         if meta.name != "summary.json":
             assert json.loads(meta.read_text())["scenario_sha256"] == digest, meta.name
     # and the stored runs are that file's: a single run of it gives the same tables
-    proc = cdrpm(str(last), "--out", str(tmp_path / "single"))
+    proc = in_process("run", str(last), "--out", str(tmp_path / "single"))
     assert proc.returncode == 0, proc.stderr
     for csv in (tmp_path / "single" / "results" / "six").glob("*.csv"):
         assert (folder / csv.name).read_bytes() == csv.read_bytes(), csv.name
@@ -384,7 +386,7 @@ def test_temporary_files_left_by_a_killed_writer_are_removed(tmp_path: Path) -> 
     folder = tmp_path / "out" / "results" / "six"
     folder.mkdir(parents=True)
     (folder / ".reference.csv.k1l2ed.tmp").write_text("t,x\n0.0,")  # a write cut by SIGKILL
-    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    proc = in_process("run", str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     assert not list(folder.glob(".*.tmp"))
 
@@ -496,7 +498,7 @@ def test_open_loop_runs_a_degenerate_robot_with_a_warning(tmp_path: Path) -> Non
         engines=["reference"],
         **{"robot.platform_anchors": [[0.0] * 3] * 8},
     )
-    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    proc = in_process("run", str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
     assert len(summary["warnings"]) == 1
@@ -507,7 +509,7 @@ def test_open_loop_on_a_sound_robot_has_no_warning(tmp_path: Path) -> None:
     scenario = _open_loop_file(
         tmp_path, duration=0.05, engines=["reference"], **{"robot.pairing": "crossed"}
     )
-    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    proc = in_process("run", str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
     assert summary["warnings"] == []
@@ -539,7 +541,7 @@ def test_an_odd_robot_runs_with_a_warning_in_the_summary_and_on_stderr(
     change: dict[str, object], warning: str, tmp_path: Path
 ) -> None:
     scenario = _open_loop_file(tmp_path, duration=0.02, engines=["reference"], **change)
-    proc = cdrpm(str(scenario), "--out", str(tmp_path / "out"))
+    proc = in_process("run", str(scenario), "--out", str(tmp_path / "out"))
     assert proc.returncode in (0, 1), proc.stderr  # it runs; its comparisons are its own
     summary = json.loads((tmp_path / "out" / "results" / "six" / "summary.json").read_text())
     found = [w for w in summary["warnings"] if w.startswith(warning)]
