@@ -19,9 +19,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-import matplotlib.image
 import mujoco
 import numpy as np
+from PIL import Image  # the pictures written without importing matplotlib
 
 # A light sky behind the robot, so that the dark cables read on a page.
 _SKY = (
@@ -82,7 +82,7 @@ def draw(request: dict[str, Any]) -> None:
                 np.asarray(view.get("points", []), dtype=float).reshape(-1, 3),
                 float(view.get("point_radius", 0.015)),
             )
-            matplotlib.image.imsave(out / f"view_{k}.png", renderer.render(), format="png")
+            Image.fromarray(renderer.render()).save(out / f"view_{k}.png", format="png")
     finally:
         renderer.close()
 
