@@ -53,19 +53,23 @@ def test_a_caspr_folder_is_imported_and_every_check_passes(tmp_path: Path) -> No
 
 @pytest.mark.slow
 def test_a_library_robot_failing_one_check_exits_1(tmp_path: Path) -> None:
-    """The KNTU by its library name, --quick, the reference engine alone (--engine): a PD
-    circle relative to its size drives a cable
-    slack inside the cable-effects window, where the sag model has no catenary to compute;
-    that check fails with the error's line, the others pass, the exit status is 1 and the
-    report still comes."""
+    """The KNTU by its library name, --quick, the reference engine alone (--engine), three
+    checks (--check; every check of a robot runs in the CASPR folder's test above): a PD
+    circle relative to its size drives a cable slack inside the cable-effects window, where
+    the sag model has no catenary to compute; that check fails with the error's line, the
+    others pass, those not selected read not run, the exit status is 1 and the report still
+    comes."""
     out = tmp_path / "v"
-    proc = script("validate", "kntu_cdrpm", "--quick", "--engine", "reference", "--out", str(out))
+    selected = ("static_balance", "pd_circle", "cable_effects")
+    checks = [arg for check in selected for arg in ("--check", check)]
+    proc = script("validate", "kntu_cdrpm", "--quick", "--engine", "reference", *checks,
+                  "--out", str(out))  # fmt: skip
     assert proc.returncode == 1, proc.stderr
     record = json.loads((out / "validation.json").read_text())
     assert record["robot"]["as"] == "library name"
     status = {v["check"]: v["status"] for v in record["verdicts"]}
-    expected = dict.fromkeys(CHECKS, "pass") | {"cable_effects": "fail"}
-    assert status == expected | {"elastic_free_vibration": "not run", "pulleys": "not run"}
+    expected = dict.fromkeys(CHECKS, "not run") | dict.fromkeys(selected, "pass")
+    assert status == expected | {"cable_effects": "fail"}
     failed = next(v for v in record["verdicts"] if v["check"] == "cable_effects")
     assert failed["reason"].startswith("error while running: CdrpmError: tensions: ")
     assert f"fail     cable_effects: {failed['reason']}" in proc.stdout.splitlines()
