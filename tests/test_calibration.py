@@ -9,6 +9,7 @@ import re
 
 import numpy as np
 import pytest
+from calibration_checks import assert_parameter_jacobian
 
 from cdrpm_ref import CdrpmError, Robot
 from cdrpm_ref.calibration import (
@@ -235,16 +236,9 @@ def test_jacobians_match_central_differences() -> None:
     central differences of the readings (step 1e-6 m, 1e-6 rad)."""
     truth = built()
     pos, quat = box_poses(5, LOW, HIGH, 0.8, seed=12)
-    layout = Layout.of(GROUPS, 8)
+    assert_parameter_jacobian(truth, pos, quat)
     geo = pose_geometry(truth, pos, quat)
-    jac = layout.jacobian(geo, quat_to_matrix_many(quat))
-    x, h = layout.vector(truth), 1e-6
-    for c in range(layout.size):
-        step = np.zeros_like(x)
-        step[c] = h
-        plus = predicted_readings(layout.parameters(x + step, truth), pos, quat)
-        minus = predicted_readings(layout.parameters(x - step, truth), pos, quat)
-        np.testing.assert_allclose(jac[..., c], (plus - minus) / (2 * h), atol=1e-8)
+    h = 1e-6
     jp = pose_jacobian(geo)
     for a in range(6):
         d = np.zeros((5, 6))

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from calibration_checks import assert_parameter_jacobian
 from console import in_process
 
 from bench.engines import ENGINES
@@ -23,9 +24,7 @@ from cdrpm_ref.calibration import (
     measure,
     predicted_readings,
 )
-from cdrpm_ref.calibration.model import Layout, pose_geometry
 from cdrpm_ref.rigid.pulley import Pulleys
-from cdrpm_ref.rotation import quat_to_matrix_many
 
 BASE = Robot.kntu_cdrpm("plain", cable_density=0.0)
 #: 2 cm pulleys at the frame anchors, each cable arriving vertically from outside the frame.
@@ -51,15 +50,7 @@ def test_readings_wrap_the_pulleys_and_their_jacobian_matches_central_difference
     straight = KinematicParameters(truth.frame_anchors, truth.platform_anchors, truth.offsets)
     wrapped = predicted_readings(truth, pos, quat)
     assert np.min(np.abs(wrapped - predicted_readings(straight, pos, quat))) > 1e-4
-    layout = Layout.of(GROUPS, 8)
-    jac = layout.jacobian(pose_geometry(truth, pos, quat), quat_to_matrix_many(quat))
-    x, h = layout.vector(truth), 1e-6
-    for c in range(layout.size):
-        step = np.zeros_like(x)
-        step[c] = h
-        plus = predicted_readings(layout.parameters(x + step, truth), pos, quat)
-        minus = predicted_readings(layout.parameters(x - step, truth), pos, quat)
-        np.testing.assert_allclose(jac[..., c], (plus - minus) / (2 * h), atol=1e-8)
+    assert_parameter_jacobian(truth, pos, quat)
 
 
 def test_mujoco_wraps_the_built_robots_readings() -> None:
