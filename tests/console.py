@@ -47,3 +47,19 @@ def in_process(*args: str, cwd: Path | None = None) -> subprocess.CompletedProce
     return subprocess.CompletedProcess(
         ["cdrpm-bench", *args], status, out.getvalue(), err.getvalue()
     )
+
+
+def assert_run_refused(scenario: Path, out: Path, *words: str) -> str:
+    """``run SCENARIO --out OUT`` in this process is refused as bad input: exit status 2, one
+    line on standard error naming the file and holding each of ``words`` (the field, the
+    reason), no traceback, and nothing written to ``out``. Returns the line."""
+    proc = in_process("run", str(scenario), "--out", str(out))
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2, proc.stderr
+    assert len(lines) == 1, proc.stderr
+    assert scenario.name in lines[0], lines[0]
+    for word in words:
+        assert word in lines[0], lines[0]
+    assert "Traceback" not in proc.stderr
+    assert not out.exists(), "nothing is written for bad input"
+    return lines[0]

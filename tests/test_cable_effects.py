@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from console import in_process
+from console import assert_run_refused, in_process
 
 from bench.cases import cable_effects as ce
 from bench.report.load import collect
@@ -105,14 +105,7 @@ def test_bad_input_exits_2_naming_file_and_key(
     assert edit[0] in text
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace(edit[0], edit[1]))
-    out = tmp_path / "out"
-    proc = in_process("run", str(bad), "--out", str(out))
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert "bad.toml" in lines[0], proc.stderr
-    assert key in lines[0], proc.stderr
-    assert not out.exists(), "nothing is written for bad input"
+    assert_run_refused(bad, tmp_path / "out", key)
 
 
 def test_a_pd_scenario_of_another_kind_is_refused(tmp_path: Path) -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from calibration_checks import assert_parameter_jacobian
-from console import in_process
+from console import assert_run_refused, in_process
 
 from bench.engines import ENGINES
 from cdrpm_ref import CdrpmError, Robot
@@ -149,9 +149,5 @@ def test_what_cannot_run_over_pulleys_is_refused_naming_the_field(
     tmp_path: Path, calibration: str, field: str
 ) -> None:
     (tmp_path / "data.csv").write_text("x\n")
-    proc = in_process("run", str(_scenario(tmp_path, calibration)), "--out", str(tmp_path / "o"))
-    assert proc.returncode == 2, proc.stderr
-    assert len(proc.stderr.splitlines()) == 1
-    assert f"calibration.{field}" in proc.stderr
-    assert "pulleys" in proc.stderr
-    assert not (tmp_path / "o").exists()
+    assert_run_refused(_scenario(tmp_path, calibration), tmp_path / "o", f"calibration.{field}",
+                       "pulleys")  # fmt: skip

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from console import in_process
+from console import assert_run_refused
 
 from bench.cli import main
 from bench.scenario import SCENARIO_ROOT
@@ -132,15 +132,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path, edit: str, key: str) ->
     else:
         text = edit + text
     scenario.write_text(text)
-    out = tmp_path / "out"
-    proc = in_process("run", str(scenario), "--out", str(out))
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1
-    assert "bad.toml" in lines[0]
-    assert key in lines[0]
-    assert "Traceback" not in proc.stderr
-    assert not out.exists(), "nothing is written for bad input"
+    assert_run_refused(scenario, tmp_path / "out", key)
 
 
 def test_missing_file_and_unknown_engine_exit_2(tmp_path: Path) -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from console import in_process
+from console import assert_run_refused
 
 from bench.cases.elastic import law_counts, observed_order, pairwise_orders
 from bench.cases.pd import PdLaw, run_closed_loop
@@ -101,16 +101,7 @@ def test_bad_elastic_input_exits_2_with_one_line(
     tmp_path: Path, src: Path, edits: list[tuple[str, str]], key: str, words: str
 ) -> None:
     """Each refusal: exit status 2, one line naming the file and the key, nothing written."""
-    bad = _edited(tmp_path, src, *edits)
-    out = tmp_path / "out"
-    proc = in_process("run", str(bad), "--out", str(out))
-    lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 2, proc.stderr
-    assert len(lines) == 1, lines
-    assert "bad.toml" in lines[0], lines
-    assert key in lines[0], lines
-    assert words in lines[0]
-    assert not out.exists(), "nothing is written for bad input"
+    assert_run_refused(_edited(tmp_path, src, *edits), tmp_path / "out", key, words)
 
 
 @pytest.mark.parametrize(
