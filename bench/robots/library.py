@@ -304,27 +304,19 @@ class _ClosedLoop:
         )
 
 
-def scenarios(
-    folder: Path, robot_file: str | None = None, sizes: Sizes = FULL, name: str | None = None
+def balanced_scenarios(
+    robot: Robot, tau: Array, rel: str, sizes: Sizes, name: str
 ) -> dict[str, str]:
-    """File name -> text of the generated scenarios of one model folder that start from the
-    home balance (:data:`bench.robots.checks.NEEDS_BALANCE` but the elastic one) and of its
-    workspaces.
+    """File name -> text of the generated scenarios that start from the home balance
+    (:data:`bench.robots.checks.NEEDS_BALANCE` but the elastic one).
 
     Args:
-        folder: the model folder (its ``robot.toml``).
-        robot_file: the ``robot.file`` the scenarios name, relative to where they are
-            written; the library's own path under :data:`LIBRARY_ROOT` when None.
-        sizes: the runs' durations, the workspace grid and the tolerance draws.
-        name: the robot's name in the descriptions (the folder's name when None).
-
-    Raises:
-        CdrpmError: the robot file is bad, or no tensions within the limits hold the platform
-            at home (the force distribution's message).
+        robot: the robot of the model folder.
+        tau: (n,) its home balance's tensions [N] (:func:`home_tensions`).
+        rel: the ``robot.file`` the scenarios name, relative to where they are written.
+        sizes: the runs' durations and the tolerance draws.
+        name: the robot's name in the descriptions.
     """
-    robot = load_robot(folder)
-    name = folder.name if name is None else name
-    tau = home_tensions(robot)
     model = Model(robot.replace(cable_density=0.0), np.array([0.0, 0.0, -GRAVITY]))
     m = modes(model, robot.home_position, matrix_to_quat(robot.home_rotation), tau)
     vals = np.asarray(m.eigenvalues)
@@ -337,7 +329,6 @@ def scenarios(
     step = next((s for s in _STEPS if fastest * s <= 1.0 / STEPS_PER_RADIAN), _STEPS[-1])
     verdict = "stable" if m.stable else "unstable"
     eig = ", ".join(f"{v.real:.4g}" for v in vals)
-    rel = _robot_path(folder, robot_file)
     duration = sizes.duration
     common = [
         "gravity = [0.0, 0.0, -9.81]                # m/s^2, fixed frame",
@@ -463,7 +454,6 @@ def scenarios(
     texts["cable_effects.toml"] = cable_effects_text(
         name, float(robot.tension_max.max()), "pd_circle.toml", sizes.pd_duration
     )
-    texts.update(workspace_scenarios(folder, robot, rel, sizes.workspace_points))
     return texts
 
 
@@ -557,19 +547,21 @@ def suite(
     rel = _robot_path(folder, robot_file)
     cables = tomllib.loads((folder / "robot.toml").read_text()).get("cables", {})
     reasons: dict[str, str] = {}
+    texts: dict[str, str] = {}
     try:
-        texts = scenarios(folder, robot_file, sizes, name)
+        tau = home_tensions(robot)
     except CdrpmError as exc:  # no home balance: the checks that need it are not built
         reasons = dict.fromkeys(NEEDS_BALANCE, str(exc))
-        texts = workspace_scenarios(folder, robot, rel, sizes.workspace_points)
-    if "pd_circle.toml" in texts:
+    else:
+        texts.update(balanced_scenarios(robot, tau, rel, sizes, name))
         if "stiffness" in cables:
             ea = _stiffness(folder / "robot.toml", cables["stiffness"], robot.n_cables)
-            texts["elastic_free_vibration.toml"] = elastic_text(robot, ea, rel, sizes)
+            texts["elastic_free_vibration.toml"] = elastic_text(robot, tau, ea, rel, sizes)
         else:
             reasons["elastic_free_vibration"] = (
                 "the robot's cables are rigid: its robot.toml gives no [cables] stiffness (EA)"
             )
+    texts.update(workspace_scenarios(folder, robot, rel, sizes.workspace_points))
     if robot.pulleys is None:
         reasons["pulleys"] = "the robot has no pulleys: its cables leave fixed anchors"
     return Suite(texts, reasons)
@@ -625,15 +617,14 @@ def _stiffness(path: Path, value: object, n: int) -> Array:
     return ea
 
 
-def elastic_text(robot: Robot, ea: Array, rel: str, sizes: Sizes) -> str:
+def elastic_text(robot: Robot, tau: Array, ea: Array, rel: str, sizes: Sizes) -> str:
     """The free vibration on the robot's elastic cables of EA ``ea`` (n,) [N] (its robot
-    file's ``[cables] stiffness``): the winches held at the lengths that carry
-    the home balance's tensions at home, ``l0 = L / (1 + tau / EA)`` [m], released at rest
+    file's ``[cables] stiffness``): the winches held at the lengths that carry the home
+    balance's tensions ``tau`` (n,) [N] at home, ``l0 = L / (1 + tau / EA)`` [m], released at rest
     below home by a tenth of the smallest stretch (every cable stays taut); the reference by
     DOP853, MuJoCo and Pinocchio by RK4 at the default step; compared to
     :data:`PD_TOLERANCE_PER_METRE` of the frame's size, the measured frequencies to the modal
     ones."""
-    tau = home_tensions(robot)
     lengths = robot.cable_lengths(robot.home_position, robot.home_rotation)
     l0 = lengths / (1.0 + tau / ea)
     drop = 0.1 * float(np.min(lengths - l0))
