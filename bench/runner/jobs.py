@@ -256,6 +256,39 @@ def run_scenarios(
     scenarios = [_prepared(s, samples) for s in load_all(paths)]
     for s in scenarios:
         check_scenario(s, str(s.path))  # --samples may have raised the size
+    return _run(scenarios, out, engines, fresh, scheduler, wait_s, jobs)
+
+
+def run_loaded(
+    scenarios: list[Scenario],
+    out: Path,
+    engines: list[str] | None = None,
+    fresh: bool = False,
+    jobs: int = 1,
+) -> tuple[int, dict[str, float]]:
+    """:func:`run_scenarios` of scenarios already loaded (each validated by its loader), a
+    line printed for each; the same exit status and wall times [s].
+
+    Raises:
+        CdrpmError: bad ``jobs`` or ``out`` (nothing is written).
+        Interrupted: Ctrl-C; what is stored stays stored.
+    """
+    check_jobs(jobs)
+    check_out(out)
+    return _run(scenarios, out, engines, fresh, None, DEFAULT_WAIT_S, jobs)
+
+
+def _run(
+    scenarios: list[Scenario],
+    out: Path,
+    engines: list[str] | None,
+    fresh: bool,
+    scheduler: str | None,
+    wait_s: float,
+    jobs: int,
+) -> tuple[int, dict[str, float]]:
+    """The loaded scenarios run (on ``jobs`` processes), a line printed for each: the exit
+    status and the wall time [s] of each, by id."""
     scenarios = selected(scenarios, engines)
     args = (out, engines, fresh, scheduler, wait_s)
     done: list[Finished] = []

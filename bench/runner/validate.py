@@ -43,7 +43,7 @@ from bench.robots.folders import MODELS_ROOT
 from bench.robots.library import FULL, QUICK, load_robot, suite
 from bench.robots.mjcf import model_name
 from bench.runner.exits import RuntimeFailure
-from bench.runner.jobs import run_scenarios
+from bench.runner.jobs import run_loaded
 from bench.runner.plan import check_jobs
 from bench.scenario import load_scenario
 from bench.store.results import write_atomic
@@ -167,7 +167,7 @@ def validate(
         fresh: ignore stored runs.
         jobs: worker processes.
         checks: run only these checks (``--check``, keys of
-            :data:`bench.robots.library.CHECKS`), or None for all; the others read not run.
+            :data:`bench.robots.checks.CHECKS`), or None for all; the others read not run.
 
     Returns:
         The exit status (that of ``run``: 0 every check that ran passed, 1 one failed) and the
@@ -177,36 +177,39 @@ def validate(
         CdrpmError: bad input (nothing is written for a robot that cannot be read).
     """
     check_jobs(jobs)  # before the suite is written
+    if checks is not None:
+        unknown = sorted(set(checks) - set(CHECKS))
+        if unknown:
+            raise CdrpmError(f"--check: {', '.join(unknown)}: expected one of {', '.join(CHECKS)}")
     target = resolve(robot, out)
     model = load_robot(target.folder)
     name = model_name(model.name)  # the suite's folder and id prefix, file-safe
     files, reasons = write_suite(target, name, out, quick)
     if checks is not None:
-        unknown = sorted(set(checks) - set(CHECKS))
-        if unknown:
-            raise CdrpmError(f"--check: {', '.join(unknown)}: expected one of {', '.join(CHECKS)}")
         reasons.update({c: "not selected (--check)" for c in CHECKS if c not in checks})
-    files = [f for f in files if f.stem not in reasons]
-    for file in list(files):  # a check the bench refuses for this robot is not run, with why
+    loaded = {}
+    for file in files:  # a check the bench refuses for this robot is not run, with why
+        if file.stem in reasons:
+            continue
         try:
-            load_scenario(file)
+            loaded[file.stem] = load_scenario(file)
         except CdrpmError as exc:
             reasons[file.stem] = f"the bench cannot run it on this robot: {exc}"
-            files.remove(file)
     # --engine selects the engines of the checks that compare engines; the others run as they are
     status, errors = 0, {}
-    free = [f for f in files if f.stem in ENGINE_FREE]
-    for group, selected in (([f for f in files if f not in free], engines), (free, None)):
+    free = [s for check, s in loaded.items() if check in ENGINE_FREE]
+    compared = [s for check, s in loaded.items() if check not in ENGINE_FREE]
+    for group, selected in ((compared, engines), (free, None)):
         if not group:
             continue
         try:
-            status = max(status, run_scenarios(group, out, selected, fresh, jobs=jobs)[0])
+            status = max(status, run_loaded(group, out, selected, fresh, jobs)[0])
         except RuntimeFailure:  # which check: each alone (finished ones are reused)
-            for file in group:
+            for scenario in group:
                 try:
-                    status = max(status, run_scenarios([file], out, selected, jobs=1)[0])
+                    status = max(status, run_loaded([scenario], out, selected)[0])
                 except RuntimeFailure as exc:
-                    status, errors[file.stem] = 1, f"error while running: {exc}"
+                    status, errors[scenario.path.stem] = 1, f"error while running: {exc}"
     verdicts = []
     for check in CHECKS:
         if check in errors:
