@@ -239,13 +239,19 @@ class PinocchioEngine(Engine):
             raise IntegrationError(f"pinocchio DOP853: {sol.message}")
         return np.array(sol.y.T)
 
-    def _rk4(self, t_out: Array) -> Array:
+    def _fixed_steps(self, t_out: Array) -> tuple[Array, Array]:
+        """The output interval's edges from the current time [s] and the ``timestep``
+        setting's steps in each; a timestep that does not divide an interval is refused."""
         dt = float(self.settings["timestep"])
         edges = np.concatenate([[self._t], t_out])
         intervals = np.diff(edges) / dt
         counts = np.rint(intervals).astype(int)
         if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
             raise CdrpmError(f"pinocchio.timestep: {dt} s does not divide every output interval")
+        return edges, counts
+
+    def _rk4(self, t_out: Array) -> Array:
+        edges, counts = self._fixed_steps(t_out)
         self._work[st.X] = self._x
         out = np.empty((t_out.size, 13))
         for k, count in enumerate(counts):
@@ -286,7 +292,7 @@ class PinocchioEngine(Engine):
             )  # fmt: skip
         else:
             winch = kernel_array(np.vstack([lengths_start, rate]))
-            xs = self._rk4_law(t_out, winch, count)
+            xs = self._rk4_law(t_out, winch, tmax, count)
         if not np.all(np.isfinite(xs)):
             raise IntegrationError(f"pinocchio {self.settings['method']}: non-finite state")
         xs[:, 3:7] /= np.linalg.norm(xs[:, 3:7], axis=1, keepdims=True)
@@ -308,22 +314,22 @@ class PinocchioEngine(Engine):
         )
 
     def _rk4_law(
-        self, t_out: Array, winch: Array, count: Callable[[float, Array, float], None]
+        self,
+        t_out: Array,
+        winch: Array,
+        tmax: Array,
+        count: Callable[[float, Array, float], None],
     ) -> Array:
         """Classical RK4 on Pinocchio's state with the elastic law at every stage, its winches
         paid out at ``winch[0] + winch[1] (t - t0)`` (``winch`` (2, n): lengths [m] at the
-        run's start t0 [s] and rates [m/s]), the quaternion renormalised after every step,
-        then ``count(t, x, h)`` at the step's end; each stage is one compiled call and one
-        ``pin.aba`` (:mod:`bench.engines.pinocchio_stages`)."""
-        dt = float(self.settings["timestep"])
+        run's start t0 [s] and rates [m/s]; ``tmax`` (n,) the tension limits [N]), the
+        quaternion renormalised after every step, then ``count(t, x, h)`` at the step's end;
+        each stage is one compiled call and one ``pin.aba``
+        (:mod:`bench.engines.pinocchio_stages`)."""
         t0 = self._t
-        edges = np.concatenate([[t0], t_out])
-        intervals = np.diff(edges) / dt
-        counts = np.rint(intervals).astype(int)
-        if np.any(np.abs(intervals - counts) > 1e-9 * np.maximum(1.0, intervals)):
-            raise CdrpmError(f"pinocchio.timestep: {dt} s does not divide every output interval")
+        edges, counts = self._fixed_steps(t_out)
         w, anchors, inputs, aba = self._work, self._anchors, self._inputs, self._stage_aba
-        ea, c, tmax = self._ea, self._c, kernel_array(self.robot.tension_max)
+        ea, c = self._ea, self._c
         prepare, next_stage, finish = st.law_prepare, st.law_next_stage, st.finish
         w[st.X] = self._x
         out = np.empty((t_out.size, 13))
