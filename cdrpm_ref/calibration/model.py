@@ -104,11 +104,8 @@ class KinematicParameters:
         return cls.drawing(robot.pulleys.fixed_location, robot.platform_anchors, robot.pulleys)
 
     def on(self, robot: Robot) -> Robot:
-        """``robot`` with these anchors [m] (and pulleys at these fixed locations)."""
-        if self.pulleys is None:
-            return robot.replace(
-                frame_anchors=self.frame_anchors, platform_anchors=self.platform_anchors
-            )
+        """``robot`` with these anchors [m] and these pulleys (at these fixed locations), or
+        straight cables when these parameters have none."""
         return robot.replace(
             frame_anchors=self.frame_anchors,
             platform_anchors=self.platform_anchors,
