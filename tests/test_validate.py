@@ -137,6 +137,16 @@ def test_a_bad_robot_exits_2_with_one_line_and_writes_nothing(tmp_path: Path) ->
         assert refused.returncode == 2, refused.stderr
         assert len(refused.stderr.splitlines()) == 1, refused.stderr
         assert refused.stderr.startswith("cdrpm-bench: ROBOT: ")
+    for stiffness in ('"lots"', "[1.0, 2.0]", "-2e4"):  # a robot file's bad [cables] EA
+        folder = tmp_path / f"cables {stiffness}"
+        folder.mkdir()
+        text = (ACROBOT / "robot.toml").read_text() + f"\n[cables]\nstiffness = {stiffness}\n"
+        (folder / "robot.toml").write_text(text)
+        bad = in_process("validate", str(folder / "robot.toml"), "--check",
+                         "elastic_free_vibration", "--out", str(out))  # fmt: skip
+        assert bad.returncode == 2, bad.stderr
+        assert len(bad.stderr.splitlines()) == 1, bad.stderr
+        assert f"{folder / 'robot.toml'}: cables.stiffness: " in bad.stderr
     check = in_process("validate", "acrobot", "--check", "nothing", "--out", str(out))
     assert check.returncode == 2
     assert "--check: invalid choice: 'nothing'" in check.stderr

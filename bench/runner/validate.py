@@ -113,9 +113,9 @@ def write_suite(
         The files written and, for each check that could not be built, the reason.
     """
     folder = out / "scenarios" / name
-    folder.mkdir(parents=True, exist_ok=True)
     robot_file = os.path.relpath(target.folder / "robot.toml", folder)
-    built = suite(target.folder, robot_file, QUICK if quick else FULL, name)
+    built = suite(target.folder, robot_file, QUICK if quick else FULL, name)  # bad input first
+    folder.mkdir(parents=True, exist_ok=True)
     written = []
     for file, text in built.texts.items():
         write_atomic(folder / file, text)
